@@ -1,0 +1,95 @@
+"""Rigid-body motion of the e-pucks and blue robots, compiled with numba.
+
+Each robot is a frictionless disc driven at a set velocity; after each move it is pushed out of walls, obstacles
+and its own blue robot (equal masses share the push). This is the contact model pymunk applies to the same
+geometry (``tests/arenas/test_dynamics.py`` holds the two against each other), written per robot so that a
+robot's motion depends on nothing but its own state: bit-for-bit reproducible, and identical whether the robot is
+stepped alone or in a batch. ``docs/architecture.md`` says why we departed from stepping pymunk itself.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from arenas.robot import ACTION_VELOCITIES, BODY_RADIUS
+
+_CONTACT_PASSES = 3
+"""Push-out passes per step: enough for a disc wedged between a wall and an obstacle to settle."""
+
+
+@njit(cache=True, inline="always")
+def _push_out_box(x, y, r, x0, y0, x1, y1):
+    """The disc centre moved out of the box grown by r (unchanged when not touching)."""
+    cx, cy = min(max(x, x0), x1), min(max(y, y0), y1)
+    dx, dy = x - cx, y - cy
+    d2 = dx * dx + dy * dy
+    if d2 >= r * r:
+        return x, y
+    if d2 > 0.0:
+        d = math.sqrt(d2)
+        return cx + dx / d * r, cy + dy / d * r
+    # centre inside the box: leave through the nearest side
+    left, right, bottom, top = x - x0, x1 - x, y - y0, y1 - y
+    m = min(left, right, bottom, top)
+    if m == left:
+        return x0 - r, y
+    if m == right:
+        return x1 + r, y
+    if m == bottom:
+        return x, y0 - r
+    return x, y1 + r
+
+
+@njit(cache=True, inline="always")
+def _push_out_disc(x, y, r, cx, cy, cr):
+    dx, dy = x - cx, y - cy
+    d = math.hypot(dx, dy)
+    reach = r + cr
+    if d >= reach:
+        return x, y
+    if d == 0.0:
+        return cx + reach, cy
+    return cx + dx / d * reach, cy + dy / d * reach
+
+
+@njit(cache=True)
+def _resolve_static(x, y, width, height, boxes, discs):
+    r = BODY_RADIUS
+    for _ in range(_CONTACT_PASSES):
+        x = min(max(x, r), width - r)
+        y = min(max(y, r), height - r)
+        for k in range(boxes.shape[0]):
+            x, y = _push_out_box(x, y, r, boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3])
+        for k in range(discs.shape[0]):
+            x, y = _push_out_disc(x, y, r, discs[k, 0], discs[k, 1], discs[k, 2])
+    return x, y
+
+
+@njit(cache=True)
+def step_bodies(actions, poses, blue, blue_heading, blue_speed, has_blue, dt, width, height, boxes, discs,
+                forward):
+    """Advance every robot (and its blue robot) by ``dt`` in place; ``forward`` gets the real displacement
+    along each e-puck's previous heading."""
+    for i in range(poses.shape[0]):
+        x0, y0, th = poses[i, 0], poses[i, 1], poses[i, 2]
+        lin, ang = ACTION_VELOCITIES[actions[i], 0], ACTION_VELOCITIES[actions[i], 1]
+        c, s = math.cos(th), math.sin(th)
+        x, y = _resolve_static(x0 + lin * c * dt, y0 + lin * s * dt, width, height, boxes, discs)
+        if has_blue:
+            bx = blue[i, 0] + blue_speed * math.cos(blue_heading[i]) * dt
+            by = blue[i, 1] + blue_speed * math.sin(blue_heading[i]) * dt
+            bx, by = _resolve_static(bx, by, width, height, boxes, discs)
+            dx, dy = x - bx, y - by
+            d = math.hypot(dx, dy)
+            if 0.0 < d < 2.0 * BODY_RADIUS:
+                half = (2.0 * BODY_RADIUS - d) / 2.0
+                x, y = x + dx / d * half, y + dy / d * half
+                bx, by = bx - dx / d * half, by - dy / d * half
+                x, y = _resolve_static(x, y, width, height, boxes, discs)
+                bx, by = _resolve_static(bx, by, width, height, boxes, discs)
+            blue[i, 0], blue[i, 1] = bx, by
+        poses[i, 0], poses[i, 1] = x, y
+        poses[i, 2] = math.atan2(math.sin(th + ang * dt), math.cos(th + ang * dt))
+        forward[i] = (x - x0) * c + (y - y0) * s

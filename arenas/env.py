@@ -1,0 +1,162 @@
+"""Gymnasium environments over :class:`arenas.world.World`: one robot, or a batch stepped in one call.
+
+The world has no reward of its own. A task plugs one in as ``reward_fn``: a pure function of the batched
+:class:`~arenas.world.Readings` returning one float per robot. Without one, every reward is 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from arenas.render import render_top_view
+from arenas.robot import ACTION_NAMES, FEATURES
+from arenas.spec import ArenaSpec, load_arena
+from arenas.world import Readings, World
+
+RewardFn = Callable[[Readings], np.ndarray]
+"""Batched reward: readings of N robots in, (N,) float rewards out."""
+
+
+def _zero_reward(readings: Readings) -> np.ndarray:
+    return np.zeros(len(readings.state))
+
+
+def _info(readings: Readings, i: int) -> dict[str, Any]:
+    return {"ir_raw": readings.ir_raw[i], "ground_raw": readings.ground_raw[i],
+            "camera_count": int(readings.camera_count[i]), "forward": float(readings.forward[i])}
+
+
+def _resolve(arena: ArenaSpec | str | Path) -> ArenaSpec:
+    return arena if isinstance(arena, ArenaSpec) else load_arena(arena)
+
+
+class EPuckEnv(gym.Env):
+    """An e-puck in one of the paper's 2 m x 2 m walled arenas.
+
+    ## Description
+    A differential-drive e-puck (body radius 37 mm, wheels 20.5 mm, top wheel speed 6.28 rad/s) with 8 IR
+    proximity sensors, 3 ground sensors and a 52x39 camera that recognises the blue robot. Each step holds one
+    action for 64 ms.
+
+    ## Action Space
+    ``Discrete(3)``: 0 turn left in place, 1 step forward (8.2 mm), 2 turn right in place (18 degrees).
+
+    ## Observation Space
+    ``MultiBinary(12)``: ``[pFR pRD pR pRR pRL pL pLD pFL gL gC gR c]``. IR bits are raw > 500, ground bits
+    raw > 300 (black), ``c`` is 1 when at least one blue robot is recognised. Raw readings are in ``info``.
+
+    ## Rewards
+    None of its own: pass ``reward_fn`` (tasks in :mod:`lifelong.tasks` do). Default 0.
+
+    ## Episode End
+    Maintenance task: never terminates; truncates after ``max_episode_steps`` if given.
+
+    ## Arguments
+    ``arena`` (name, path or :class:`ArenaSpec`), ``reward_fn``, ``max_episode_steps``, ``render_mode``
+    (``"rgb_array"``: a top view with the trajectory and the IR rays).
+
+    ## Version History
+    v0: first release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 15}
+
+    def __init__(self, arena: ArenaSpec | str | Path = "Test_Arena_4", reward_fn: RewardFn | None = None,
+                 max_episode_steps: int | None = None, render_mode: str | None = None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.spec_arena = _resolve(arena)
+        self.world = World(self.spec_arena, 1, record_trajectories=True)
+        self.reward_fn = reward_fn or _zero_reward
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = render_mode
+        self.action_space = spaces.Discrete(len(ACTION_NAMES))
+        self.observation_space = spaces.MultiBinary(len(FEATURES))
+        self._steps = 0
+        self._last: Readings | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        if seed is None:
+            seed = int(self.np_random.integers(2**31))
+        readings = self.world.reset_all([seed])
+        self._steps, self._last = 0, readings
+        return readings.state[0].copy(), _info(readings, 0)
+
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
+        readings = self.world.step(np.array([int(action)]))
+        self._steps += 1
+        self._last = readings
+        reward = float(self.reward_fn(readings)[0])
+        truncated = self.max_episode_steps is not None and self._steps >= self.max_episode_steps
+        return readings.state[0].copy(), reward, False, truncated, _info(readings, 0)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        return render_top_view(self.world, robot=0, show_rays=True)
+
+
+class EPuckVectorEnv(VectorEnv):
+    """``num_envs`` e-pucks, each in its own copy of the arena, stepped in one call (what the trainer uses).
+
+    Robot ``i`` after ``reset(seed=s)`` behaves exactly like ``EPuckEnv`` after ``reset(seed=s + i)`` under
+    the same actions. Truncated robots are reset in the same step (``AutoresetMode.SAME_STEP``); their last
+    observation is in ``infos["final_obs"]``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, num_envs: int, arena: ArenaSpec | str | Path = "Test_Arena_4",
+                 reward_fn: RewardFn | None = None, max_episode_steps: int | None = None,
+                 render_mode: str | None = None) -> None:
+        self.spec_arena = _resolve(arena)
+        self.num_envs = num_envs
+        self.world = World(self.spec_arena, num_envs)
+        self.reward_fn = reward_fn or _zero_reward
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = render_mode
+        self.single_action_space = spaces.Discrete(len(ACTION_NAMES))
+        self.single_observation_space = spaces.MultiBinary(len(FEATURES))
+        self.action_space = spaces.MultiDiscrete([len(ACTION_NAMES)] * num_envs)
+        self.observation_space = spaces.MultiBinary((num_envs, len(FEATURES)))
+        self._steps = np.zeros(num_envs, dtype=np.int64)
+        self.last_readings: Readings | None = None
+
+    def reset(self, *, seed: int | list[int] | None = None,
+              options: dict | None = None) -> tuple[np.ndarray, dict]:
+        if seed is None:
+            seed = int(np.random.default_rng().integers(2**31))
+        seeds = list(seed) if isinstance(seed, list) else [seed + i for i in range(self.num_envs)]
+        readings = self.world.reset_all(seeds)
+        self._steps[:] = 0
+        self.last_readings = readings
+        return readings.state.copy(), {}
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        readings = self.world.step(actions)
+        self.last_readings = readings
+        rewards = np.asarray(self.reward_fn(readings), dtype=np.float64)
+        obs = readings.state.copy()
+        self._steps += 1
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        truncated = (self._steps >= self.max_episode_steps if self.max_episode_steps is not None
+                     else np.zeros(self.num_envs, dtype=bool))
+        infos: dict[str, Any] = {}
+        if truncated.any():
+            infos["final_obs"] = obs.copy()
+            for i in np.flatnonzero(truncated):
+                self.world.reset(i)
+                self._steps[i] = 0
+            obs = self.world.readings(readings.action, readings.forward).state
+        return obs, rewards, terminated, truncated, infos
+
+    def render(self) -> np.ndarray | None:
+        return render_top_view(self.world, robot=0) if self.render_mode == "rgb_array" else None

@@ -1,0 +1,153 @@
+"""Sensor models computed outside pymunk, compiled with numba: the simulator's hot path.
+
+pymunk owns the dynamics; these kernels read the poses it produced and cast the e-puck's IR rays, sample its
+ground sensors and decide what its camera recognises. ``tests/arenas/test_sensors.py`` holds them against
+pymunk's own ``segment_query_first`` on the same geometry.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from arenas.robot import (
+    BODY_RADIUS,
+    CAMERA_FOV,
+    GROUND_BLACK_RAW,
+    GROUND_OFFSETS,
+    GROUND_THRESHOLD,
+    GROUND_WHITE_RAW,
+    IR_BEARINGS,
+    IR_MAX_RAW,
+    IR_RANGE,
+    IR_THRESHOLD,
+    camera_range,
+)
+
+CAMERA_RANGE = camera_range()
+NO_HIT = math.inf
+
+
+@njit(cache=True, inline="always")
+def _ray_segment(ox, oy, dx, dy, x0, y0, x1, y1):
+    """Distance along the unit ray (o, d) to segment (x0,y0)-(x1,y1), inf when it misses."""
+    ex, ey = x1 - x0, y1 - y0
+    denom = dx * ey - dy * ex
+    if denom == 0.0:
+        return NO_HIT
+    wx, wy = x0 - ox, y0 - oy
+    t = (wx * ey - wy * ex) / denom
+    u = (wx * dy - wy * dx) / denom
+    if t < 0.0 or u < 0.0 or u > 1.0:
+        return NO_HIT
+    return t
+
+
+@njit(cache=True, inline="always")
+def _ray_disc(ox, oy, dx, dy, cx, cy, r):
+    """Distance along the unit ray to the first crossing of a disc's boundary, inf when it misses."""
+    fx, fy = ox - cx, oy - cy
+    b = fx * dx + fy * dy
+    c = fx * fx + fy * fy - r * r
+    disc = b * b - c
+    if disc < 0.0:
+        return NO_HIT
+    root = math.sqrt(disc)
+    t = -b - root
+    if t < 0.0:
+        t = -b + root if c > 0.0 else 0.0  # origin inside the disc: touching
+    return t if t >= 0.0 else NO_HIT
+
+
+@njit(cache=True)
+def cast_ray(ox, oy, dx, dy, max_t, segments, discs, bx, by, br):
+    """Nearest hit along a ray against segments, disc obstacles and one extra disc (bx, by, br; br <= 0: none)."""
+    best = max_t
+    for k in range(segments.shape[0]):
+        t = _ray_segment(ox, oy, dx, dy, segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3])
+        if t < best:
+            best = t
+    for k in range(discs.shape[0]):
+        t = _ray_disc(ox, oy, dx, dy, discs[k, 0], discs[k, 1], discs[k, 2])
+        if t < best:
+            best = t
+    if br > 0.0:
+        t = _ray_disc(ox, oy, dx, dy, bx, by, br)
+        if t < best:
+            best = t
+    return best
+
+
+@njit(cache=True)
+def _on_black(x, y, black_boxes, black_discs):
+    for k in range(black_boxes.shape[0]):
+        if black_boxes[k, 0] <= x <= black_boxes[k, 2] and black_boxes[k, 1] <= y <= black_boxes[k, 3]:
+            return True
+    for k in range(black_discs.shape[0]):
+        if (x - black_discs[k, 0]) ** 2 + (y - black_discs[k, 1]) ** 2 <= black_discs[k, 2] ** 2:
+            return True
+    return False
+
+
+@njit(cache=True)
+def sense(poses, blue, has_blue, segments, discs, obstacle_segments, black_boxes, black_discs,
+          ir_raw, ground_raw, camera_count, state):
+    """Fill the raw sensor arrays for every robot.
+
+    Args:
+        poses: (N, 3) x, y, heading of each e-puck.
+        blue: (N, 2) position of each robot's own blue robot (ignored when ``has_blue`` is False).
+        ir_raw, ground_raw, camera_count, state: outputs, (N, 8), (N, 3), (N,), (N, 12) binary.
+    """
+    blue_r = BODY_RADIUS if has_blue else 0.0
+    reach = BODY_RADIUS + IR_RANGE
+    for i in range(poses.shape[0]):
+        x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
+        bx, by = blue[i, 0], blue[i, 1]
+        # IR: rays leave the centre radially, so distance past the body surface is t - radius.
+        for s in range(IR_BEARINGS.shape[0]):
+            a = th + IR_BEARINGS[s]
+            t = cast_ray(x, y, math.cos(a), math.sin(a), reach, segments, discs, bx, by, blue_r)
+            d = max(t - BODY_RADIUS, 0.0)
+            ir_raw[i, s] = IR_MAX_RAW * (1.0 - d / IR_RANGE) if d < IR_RANGE else 0.0
+            state[i, s] = ir_raw[i, s] > IR_THRESHOLD
+        c, sn = math.cos(th), math.sin(th)
+        for g in range(GROUND_OFFSETS.shape[0]):
+            gx = x + c * GROUND_OFFSETS[g, 0] - sn * GROUND_OFFSETS[g, 1]
+            gy = y + sn * GROUND_OFFSETS[g, 0] + c * GROUND_OFFSETS[g, 1]
+            ground_raw[i, g] = GROUND_BLACK_RAW if _on_black(gx, gy, black_boxes, black_discs) else GROUND_WHITE_RAW
+            state[i, 8 + g] = ground_raw[i, g] > GROUND_THRESHOLD
+        camera_count[i] = 0
+        if has_blue:
+            camera_count[i] = _sees(x + c * BODY_RADIUS, y + sn * BODY_RADIUS, th, bx, by,
+                                    obstacle_segments, discs)
+        state[i, 11] = camera_count[i] > 0
+
+
+@njit(cache=True)
+def _sees(cx, cy, th, bx, by, obstacle_segments, discs):
+    """1 when the blue robot at (bx, by) is in the camera's view, large enough and not hidden by an obstacle."""
+    vx, vy = bx - cx, by - cy
+    dist = math.hypot(vx, vy)
+    if dist > CAMERA_RANGE or dist < 1e-9:
+        return 0
+    bearing = math.atan2(vy, vx) - th
+    bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
+    half_width = math.asin(min(1.0, BODY_RADIUS / dist))
+    if abs(bearing) - half_width > CAMERA_FOV / 2.0:
+        return 0
+    ux, uy = vx / dist, vy / dist
+    if cast_ray(cx, cy, ux, uy, dist, obstacle_segments, discs, 0.0, 0.0, 0.0) < dist:
+        return 0
+    return 1
+
+
+@njit(cache=True)
+def blue_clearance(blue, headings, poses, segments, discs, out):
+    """Free distance ahead of each blue robot's body along its heading (its own e-puck counts as an obstacle)."""
+    reach = BODY_RADIUS + 1.0
+    for i in range(blue.shape[0]):
+        t = cast_ray(blue[i, 0], blue[i, 1], math.cos(headings[i]), math.sin(headings[i]), reach,
+                     segments, discs, poses[i, 0], poses[i, 1], BODY_RADIUS)
+        out[i] = t - BODY_RADIUS

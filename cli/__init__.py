@@ -1,0 +1,1 @@
+"""The ``lifelong`` command line: a thin skin over the public Python API."""

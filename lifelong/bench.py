@@ -1,0 +1,90 @@
+"""Throughput benchmarks: every figure is a ratio against a baseline measured in the same run.
+
+These machines are noisy, so absolute steps/s move from run to run; the ratios are what to compare.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from arenas import EPuckEnv, World, load_arena
+from arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
+from arenas.spec import Box
+
+BENCH_ARENA = "Test_Arena_4"
+
+
+def _timed(fn: Callable[[], None], steps: int) -> float:
+    """Seconds per call of ``fn``, best of three rounds of ``steps`` calls."""
+    best = math.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        for _ in range(steps):
+            fn()
+        best = min(best, (time.perf_counter() - start) / steps)
+    return best
+
+
+def _pymunk_floor(steps: int) -> float:
+    """Seconds per step of bare pymunk: one ``space.step`` and 8 ``segment_query_first`` (the IR rays)."""
+    import pymunk
+
+    spec = load_arena(BENCH_ARENA)
+    space = pymunk.Space()
+    w, h = spec.size
+    for a, b in [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]:
+        space.add(pymunk.Segment(space.static_body, a, b, 0.0))
+    for o in spec.obstacles:
+        if isinstance(o, Box):
+            x0, y0, x1, y1 = o.bounds()
+            space.add(pymunk.Poly(space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
+        else:
+            space.add(pymunk.Circle(space.static_body, o.radius, o.center))
+    body = pymunk.Body(0.15, pymunk.moment_for_circle(0.15, 0, BODY_RADIUS))
+    body.position = (1.0, 0.8)
+    space.add(body, pymunk.Circle(body, BODY_RADIUS))
+    query_filter = pymunk.ShapeFilter()
+    reach = BODY_RADIUS + IR_RANGE
+    angles = [float(b) for b in IR_BEARINGS]
+
+    def floor_step() -> None:
+        body.velocity, body.angular_velocity = (0.05, 0.0), 1.0
+        space.step(0.064)
+        x, y = body.position
+        th = body.angle
+        for b in angles:
+            space.segment_query_first((x, y), (x + reach * math.cos(th + b), y + reach * math.sin(th + b)), 0.0,
+                                      query_filter)
+
+    return _timed(floor_step, steps)
+
+
+def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128)) -> dict:
+    """Raw pymunk floor vs our single Gymnasium env vs the batched world, all in Test_Arena_4."""
+    floor = _pymunk_floor(steps)
+    env = EPuckEnv(BENCH_ARENA)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = rng.choice(3, 4096, p=[0.2, 0.6, 0.2]).tolist()
+    counter = iter(range(10**12))
+    single = _timed(lambda: env.step(actions[next(counter) % 4096]), steps)
+    batched = {}
+    for n in robots:
+        world = World(load_arena(BENCH_ARENA), n)
+        world.reset_all(list(range(n)))
+        batch_actions = rng.choice(3, (64, n), p=[0.2, 0.6, 0.2])
+        k = iter(range(10**12))
+        per_step = _timed(lambda: world.step(batch_actions[next(k) % 64]), max(steps // n, 50))
+        batched[n] = n / per_step
+    return {
+        "arena": BENCH_ARENA,
+        "floor_us_per_step": floor * 1e6,
+        "single_us_per_step": single * 1e6,
+        "single_over_floor": single / floor,
+        "batched": batched,
+        "batched_over_single": {n: v * single for n, v in batched.items()},
+    }

@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import gymnasium as gym
+from arenas import EPuckEnv, EPuckVectorEnv, builtin_arena_names, save_png
+from arenas.registry import registered_ids
+
+
+@pytest.mark.parametrize("env_id", registered_ids())
+def test_check_env(env_id):
+    check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("arena", builtin_arena_names())
+def test_every_arena_renders(arena, tmp_path):
+    env = EPuckEnv(arena, render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(1)
+    img = env.render()
+    assert img.shape == (401, 401, 3) and img.dtype == np.uint8
+    path = save_png(env.spec_arena, tmp_path / f"{arena}.png", env.world.trajectories[0])
+    assert path.stat().st_size > 0
+
+
+def test_vector_env_matches_single_envs():
+    n, steps = 6, 300
+    actions = np.random.default_rng(2).choice(3, (steps, n), p=[0.2, 0.6, 0.2])
+    vec = EPuckVectorEnv(n, "Test_Arena_4")
+    obs, _ = vec.reset(seed=10)
+    vec_obs = [obs]
+    for a in actions:
+        vec_obs.append(vec.step(a)[0])
+    for i in range(n):
+        single = EPuckEnv("Test_Arena_4")
+        o, _ = single.reset(seed=10 + i)
+        assert (o == vec_obs[0][i]).all()
+        for t, a in enumerate(actions[:, i]):
+            o = single.step(int(a))[0]
+            assert (o == vec_obs[t + 1][i]).all(), f"robot {i} differs at step {t}"
+
+
+def test_vector_env_truncates_and_resets():
+    vec = EPuckVectorEnv(3, "Training_Arena_1", max_episode_steps=5)
+    vec.reset(seed=0)
+    for _ in range(4):
+        assert not vec.step(np.ones(3, dtype=int))[3].any()
+    _, _, _, truncated, infos = vec.step(np.ones(3, dtype=int))
+    assert truncated.all() and "final_obs" in infos

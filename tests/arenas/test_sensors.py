@@ -1,0 +1,87 @@
+import math
+
+import numpy as np
+import pymunk
+import pytest
+
+from arenas import World, load_arena
+from arenas.robot import BODY_RADIUS, FEATURES, IR_BEARINGS, IR_RANGE
+from arenas.spec import BlueRobot, Box, Circle
+from tests.arenas.conftest import readings_at
+
+
+def fired(state: np.ndarray) -> set[str]:
+    return {name for name, bit in zip(FEATURES, state) if bit}
+
+
+def test_wall_3cm_ahead_fires_front_sensors_only(empty):
+    # facing the east wall (x = 2) with the body's front 3 cm from it
+    r = readings_at(empty, 2.0 - BODY_RADIUS - 0.03, 1.0, 0.0)
+    assert fired(r.state[0]) == {"pFR", "pFL"}
+
+
+def test_black_under_left_ground_sensor_fires_gl_only(make_spec):
+    # heading north: the left ground sensor sits at x - 0.010, y + 0.030
+    spec = make_spec(black_regions=[Box(center=(0.4, 1.0), size=(0.2, 0.6))])
+    r = readings_at(spec, 0.5 + 0.005, 0.9, math.pi / 2)
+    assert fired(r.state[0]) == {"gL"}
+    assert r.ground_raw[0, 0] > 300 >= r.ground_raw[0, 1]
+
+
+def test_blue_robot_in_view_is_seen_and_hidden_behind_obstacle_is_not(make_spec):
+    open_spec = make_spec(blue_robot=BlueRobot())
+    assert readings_at(open_spec, 0.5, 1.0, 0.0, blue=(1.0, 1.0)).state[0, 11] == 1
+    assert readings_at(open_spec, 0.5, 1.0, math.pi, blue=(1.0, 1.0)).state[0, 11] == 0  # behind the camera
+    assert readings_at(open_spec, 0.2, 1.0, 0.0, blue=(1.8, 1.0)).state[0, 11] == 0  # too far to recognise
+    hidden = make_spec(blue_robot=BlueRobot(), obstacles=[Box(center=(0.75, 1.0), size=(0.1, 0.3))])
+    assert readings_at(hidden, 0.5, 1.0, 0.0, blue=(1.0, 1.0)).state[0, 11] == 0
+
+
+def _pymunk_ir(spec, x, y, heading) -> np.ndarray:
+    """Reference IR distances from pymunk's own segment queries on the same geometry."""
+    space = pymunk.Space()
+    width, height = spec.size
+    for a, b in [((0, 0), (width, 0)), ((width, 0), (width, height)), ((width, height), (0, height)),
+                 ((0, height), (0, 0))]:
+        space.add(pymunk.Segment(space.static_body, a, b, 0.0))
+    for o in spec.obstacles:
+        if isinstance(o, Box):
+            x0, y0, x1, y1 = o.bounds()
+            space.add(pymunk.Poly(space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)], radius=0.0))
+        else:
+            space.add(pymunk.Circle(space.static_body, o.radius, o.center))
+    out = np.zeros(8)
+    for s, bearing in enumerate(IR_BEARINGS):
+        a = heading + bearing
+        start = (x + BODY_RADIUS * math.cos(a), y + BODY_RADIUS * math.sin(a))
+        end = (start[0] + IR_RANGE * math.cos(a), start[1] + IR_RANGE * math.sin(a))
+        hit = space.segment_query_first(start, end, 0.0, pymunk.ShapeFilter())
+        out[s] = hit.alpha * IR_RANGE if hit else IR_RANGE
+    return out
+
+
+def test_ir_distances_agree_with_pymunk_queries():
+    spec = load_arena("Training_Arena_1")
+    world = World(spec, 1)
+    world.reset_all([3])
+    rng = np.random.default_rng(0)
+    checked = 0
+    for _ in range(400):
+        world.step(np.array([rng.choice(3, p=[0.2, 0.6, 0.2])]))
+        x, y, th = world.poses[0]
+        ours = world.readings(np.array([-1]), np.zeros(1)).ir_raw[0]
+        ours_d = IR_RANGE * (1 - ours / 2000)
+        ref = _pymunk_ir(spec, x, y, th)
+        inside = ours < 2000  # pymunk cannot see a shape the ray starts in
+        np.testing.assert_allclose(ours_d[inside], ref[inside], atol=1e-6)
+        checked += int((ref < IR_RANGE).sum())
+    assert checked > 50, "the walk should meet obstacles"
+
+
+@pytest.mark.parametrize("x", [0.5, 1.5])
+def test_disc_obstacle_is_seen_by_ir(make_spec, x):
+    spec = make_spec(obstacles=[Circle(center=(1.0, 1.0), radius=0.1)])
+    heading = 0.0 if x < 1 else math.pi
+    gap = 0.02
+    r = readings_at(spec, 1.0 + (-1 if x < 1 else 1) * (0.1 + BODY_RADIUS + gap), 1.0, heading)
+    assert {"pFR", "pFL"} <= fired(r.state[0])
