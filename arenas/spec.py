@@ -165,7 +165,7 @@ def arena_from_dict(data: dict, source: str = "<arena>") -> ArenaSpec:
         return ArenaSpec.model_validate(data)
     except ValidationError as exc:
         problems = "; ".join(
-            f"{'.'.join(str(p) for p in err['loc'] if not str(p) in ('box', 'circle')) or 'arena'}: {err['msg']}"
+            f"{'.'.join(str(p) for p in err['loc'] if str(p) not in ('box', 'circle')) or 'arena'}: {err['msg']}"
             for err in exc.errors())
         raise ArenaError(f"{source}: {problems}") from None
 

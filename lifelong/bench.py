@@ -63,6 +63,12 @@ def _pymunk_floor(steps: int) -> float:
     return _timed(floor_step, steps)
 
 
+def _stepper(world: World, actions: np.ndarray) -> Callable[[], None]:
+    """A no-argument step of ``world`` cycling through ``actions``."""
+    counter = iter(range(10**12))
+    return lambda: world.step(actions[next(counter) % len(actions)])
+
+
 def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128)) -> dict:
     """Raw pymunk floor vs our single Gymnasium env vs the batched world, all in Test_Arena_4."""
     floor = _pymunk_floor(steps)
@@ -77,8 +83,7 @@ def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128)) -> 
         world = World(load_arena(BENCH_ARENA), n)
         world.reset_all(list(range(n)))
         batch_actions = rng.choice(3, (64, n), p=[0.2, 0.6, 0.2])
-        k = iter(range(10**12))
-        per_step = _timed(lambda: world.step(batch_actions[next(k) % 64]), max(steps // n, 50))
+        per_step = _timed(_stepper(world, batch_actions), max(steps // n, 50))
         batched[n] = n / per_step
     return {
         "arena": BENCH_ARENA,

@@ -1,8 +1,8 @@
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import gymnasium as gym
 from arenas import EPuckEnv, EPuckVectorEnv, builtin_arena_names, save_png
 from arenas.registry import registered_ids
 

@@ -1,0 +1,226 @@
+"""Advantage actor-critic on the batched e-puck world, shaped like Stable-Baselines3:
+``learn()`` -> ``collect_rollouts()`` -> ``train()``.
+
+Budgets are in the paper's units, episodes x steps per episode. An *episode* is a block of ``steps`` robot-steps
+shared by the parallel robots (each robot runs ``steps / robots`` of them; robots are never reset between
+episodes, since these are maintenance tasks). The episode's reward is the sum of the rewards of those steps: the
+same sample count and the same scale as the paper's cumulative reward over one robot's 20,000-step episode.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from arenas import ArenaSpec, EPuckVectorEnv
+from lifelong.agents.networks import NumpyForward, architecture, copy_into, make_network, sample_actions
+from lifelong.errors import InputError, Interrupted, TrainingFailed
+from lifelong.representation import feature_indices
+from lifelong.tasks import RewardFunction
+
+
+@dataclass(frozen=True)
+class A2CConfig:
+    """Hyperparameters. Defaults follow the paper where it gives them."""
+
+    learning_rate: float = 0.01
+    """Adam step size for actor and critic (paper: 0.01)."""
+    entropy_coef: float = 0.03
+    """Weight of the entropy bonus (paper's EntropyLossWeight: 0.03)."""
+    hidden: int = 32
+    """Width of the hidden layer (the paper does not give it)."""
+    gamma: float = 0.9
+    """Discount. Maintenance rewards are local in time: a 10-step horizon sees a turn's payoff."""
+    n_steps: int = 8
+    """Steps each robot takes between updates (n-step returns)."""
+    value_coef: float = 0.5
+    """Weight of the critic's loss."""
+    max_grad_norm: float = 0.5
+    """Gradient clipping per network."""
+    robots: int = 32
+    """Parallel robots in the batched env."""
+    optimizer: str = "adam"
+    """'adam' or 'rmsprop'."""
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Training length in the paper's units: ``episodes`` x ``steps`` robot-steps."""
+
+    episodes: int
+    steps: int
+
+    def __post_init__(self) -> None:
+        if self.episodes <= 0 or self.steps <= 0:
+            raise InputError(f"budget must have episodes > 0 and steps > 0, got {self.episodes} x {self.steps}")
+
+
+class TrainResult(NamedTuple):
+    """What a training run returns: pure data, picklable, no database handles."""
+
+    actor: dict[str, torch.Tensor]
+    critic: dict[str, torch.Tensor]
+    architecture: dict
+    episode_rewards: list[float]
+    steps: int
+    wall_time: float
+
+
+ProgressCallback = Callable[[int, int, float], None]
+"""Called after each episode with (episode, episodes, episode reward)."""
+
+
+@dataclass
+class _Checkpoint:
+    episode: int
+    rewards: list[float] = field(default_factory=list)
+
+
+class A2C:
+    """A2C learner for one task in one arena.
+
+    Args:
+        reward_fn: the task's batched reward.
+        arena: where it trains.
+        features: the input features (representation) of its networks.
+        config: hyperparameters.
+        seed: seeds the networks, the sampling and the robots' starts; same seed, same weights.
+        init: optional (actor, critic) state dicts to start from (fine-tuning, task arithmetic).
+    """
+
+    def __init__(self, reward_fn: RewardFunction, arena: ArenaSpec, features: tuple[str, ...],
+                 config: A2CConfig = A2CConfig(), seed: int = 0,
+                 init: tuple[dict, dict] | None = None) -> None:
+        torch.set_num_threads(1)
+        torch.manual_seed(seed)
+        self.config, self.seed, self.features = config, seed, features
+        self.columns = feature_indices(features)
+        self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn)
+        self.actor = make_network(len(features), config.hidden, 3)
+        self.critic = make_network(len(features), config.hidden, 1)
+        if init is not None:
+            copy_into(self.actor, init[0])
+            copy_into(self.critic, init[1])
+        opt = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop}.get(config.optimizer)
+        if opt is None:
+            raise InputError(f"optimizer must be 'adam' or 'rmsprop', got {config.optimizer!r}")
+        self.actor_opt = opt(self.actor.parameters(), lr=config.learning_rate)
+        self.critic_opt = opt(self.critic.parameters(), lr=config.learning_rate)
+        self._actor_np, self._critic_np = NumpyForward(self.actor), NumpyForward(self.critic)
+        self.rng = np.random.default_rng(seed)
+        obs, _ = self.env.reset(seed=seed * 1000)
+        self._x = obs[:, self.columns].astype(np.float32)
+
+    # --- the loop -------------------------------------------------------------------------------------------
+
+    def learn(self, budget: Budget, callback: ProgressCallback | None = None,
+              checkpoint: str | Path | None = None) -> TrainResult:
+        """Train for ``budget``; Ctrl-C saves ``checkpoint`` (if given) and raises :class:`Interrupted`.
+
+        If ``checkpoint`` exists, training resumes from it.
+        """
+        start = time.perf_counter()
+        state = self._resume(checkpoint) if checkpoint and Path(checkpoint).exists() else _Checkpoint(0)
+        robots, n = self.config.robots, self.config.n_steps
+        updates = max(1, round(budget.steps / (robots * n)))
+        try:
+            for episode in range(state.episode, budget.episodes):
+                total = 0.0
+                for _ in range(updates):
+                    rollout = self.collect_rollouts()
+                    total += float(rollout.rewards.sum())
+                    self.train(rollout)
+                state.rewards.append(total * budget.steps / (updates * robots * n))
+                state.episode = episode + 1
+                if callback is not None:
+                    callback(episode + 1, budget.episodes, state.rewards[-1])
+        except KeyboardInterrupt:
+            if checkpoint is None:
+                raise Interrupted("training interrupted; no checkpoint path was given") from None
+            self._save(checkpoint, state)
+            raise Interrupted(f"training interrupted after {state.episode} episodes", str(checkpoint)) from None
+        return TrainResult(
+            actor={k: v.clone() for k, v in self.actor.state_dict().items()},
+            critic={k: v.clone() for k, v in self.critic.state_dict().items()},
+            architecture=architecture(self.actor), episode_rewards=state.rewards,
+            steps=budget.episodes * updates * robots * n, wall_time=time.perf_counter() - start)
+
+    class Rollout(NamedTuple):
+        obs: np.ndarray
+        """(n_steps, robots, features) float32."""
+        actions: np.ndarray
+        rewards: np.ndarray
+        """(n_steps, robots)."""
+        returns: np.ndarray
+        """(n_steps, robots) n-step discounted returns bootstrapped from the critic."""
+
+    def collect_rollouts(self) -> A2C.Rollout:
+        """Run every robot ``n_steps`` steps with the current policy."""
+        n, robots = self.config.n_steps, self.config.robots
+        obs = np.empty((n, robots, len(self.columns)), np.float32)
+        actions = np.empty((n, robots), np.int64)
+        rewards = np.empty((n, robots))
+        for t in range(n):
+            obs[t] = self._x
+            actions[t] = sample_actions(self._actor_np(self._x), self.rng)
+            state, rewards[t], *_ = self.env.step(actions[t])
+            self._x = state[:, self.columns].astype(np.float32)
+        if not np.isfinite(rewards).all():
+            raise TrainingFailed("the task's reward returned NaN or inf; no weights were kept")
+        returns = np.empty_like(rewards)
+        running = self._critic_np(self._x)[:, 0].astype(np.float64)
+        for t in reversed(range(n)):
+            running = rewards[t] + self.config.gamma * running
+            returns[t] = running
+        return A2C.Rollout(obs, actions, rewards, returns)
+
+    def train(self, rollout: A2C.Rollout) -> None:
+        """One gradient step for the actor and one for the critic."""
+        c = self.config
+        x = torch.from_numpy(rollout.obs.reshape(-1, rollout.obs.shape[-1]))
+        actions = torch.from_numpy(rollout.actions.reshape(-1))
+        returns = torch.from_numpy(rollout.returns.reshape(-1).astype(np.float32))
+        # critic: regress V(s) on the n-step return
+        values = self.critic(x).squeeze(1)
+        value_loss = c.value_coef * (returns - values).pow(2).mean()
+        # actor: raise log-prob of actions with positive advantage, keep entropy up
+        advantages = (returns - values.detach())
+        log_probs = torch.log_softmax(self.actor(x), dim=1)
+        policy_loss = -(log_probs.gather(1, actions[:, None]).squeeze(1) * advantages).mean()
+        entropy_loss = (log_probs.exp() * log_probs).sum(dim=1).mean()  # = -entropy
+        actor_loss = policy_loss + c.entropy_coef * entropy_loss
+        if not (torch.isfinite(actor_loss) and torch.isfinite(value_loss)):
+            raise TrainingFailed("a loss became NaN or inf; no weights were kept")
+        for loss, net, opt in ((actor_loss, self.actor, self.actor_opt), (value_loss, self.critic, self.critic_opt)):
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(net.parameters(), c.max_grad_norm)
+            opt.step()
+
+    # --- checkpoints ----------------------------------------------------------------------------------------
+
+    def _save(self, path: str | Path, state: _Checkpoint) -> None:
+        tensors = {f"actor.{k}": v for k, v in self.actor.state_dict().items()}
+        tensors |= {f"critic.{k}": v for k, v in self.critic.state_dict().items()}
+        meta = {"episode": str(state.episode), "rewards": ",".join(map(repr, state.rewards)),
+                "config": repr(asdict(self.config))}
+        save_file(tensors, str(path), metadata=meta)
+
+    def _resume(self, path: str | Path) -> _Checkpoint:
+        from safetensors import safe_open
+
+        tensors = load_file(str(path))
+        copy_into(self.actor, {k[6:]: v for k, v in tensors.items() if k.startswith("actor.")})
+        copy_into(self.critic, {k[7:]: v for k, v in tensors.items() if k.startswith("critic.")})
+        with safe_open(str(path), "pt") as f:
+            meta = f.metadata()
+        rewards = [float(r) for r in meta["rewards"].split(",") if r]
+        return _Checkpoint(int(meta["episode"]), rewards)

@@ -1,0 +1,62 @@
+"""Actor and critic: input -> fully connected -> LeakyReLU -> fully connected (paper, Section IV)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+NEGATIVE_SLOPE = 0.01
+
+
+def make_network(inputs: int, hidden: int, outputs: int) -> nn.Sequential:
+    """The paper's two-layer network; the actor has 3 outputs (action logits), the critic 1 (state value)."""
+    return nn.Sequential(nn.Linear(inputs, hidden), nn.LeakyReLU(NEGATIVE_SLOPE), nn.Linear(hidden, outputs))
+
+
+def architecture(net: nn.Sequential) -> dict:
+    """A JSON-ready description that :func:`from_architecture` rebuilds."""
+    first, last = net[0], net[2]
+    return {"type": "mlp-leakyrelu", "inputs": first.in_features, "hidden": first.out_features,
+            "outputs": last.out_features}
+
+
+def from_architecture(arch: dict) -> nn.Sequential:
+    return make_network(arch["inputs"], arch["hidden"], arch["outputs"])
+
+
+class NumpyForward:
+    """The same network evaluated in numpy on views of the torch parameters.
+
+    For a batch of 64 twelve-bit states this is several times faster than a torch call, which matters on the
+    rollout path; the views share memory with the parameters, so optimizer steps are seen at once.
+    """
+
+    def __init__(self, net: nn.Sequential) -> None:
+        self.w1 = net[0].weight.detach().numpy()
+        self.b1 = net[0].bias.detach().numpy()
+        self.w2 = net[2].weight.detach().numpy()
+        self.b2 = net[2].bias.detach().numpy()
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        h = x @ self.w1.T + self.b1
+        h = np.where(h > 0, h, NEGATIVE_SLOPE * h)
+        return h @ self.w2.T + self.b2
+
+
+def sample_actions(logits: np.ndarray, rng: np.random.Generator, greedy: bool = False) -> np.ndarray:
+    """One action per row from softmax(logits) (or the argmax)."""
+    if greedy:
+        return logits.argmax(axis=1)
+    z = logits - logits.max(axis=1, keepdims=True)
+    p = np.exp(z)
+    cdf = np.cumsum(p, axis=1)
+    u = rng.random(len(logits))[:, None] * cdf[:, -1:]
+    return np.minimum((u > cdf).sum(axis=1), logits.shape[1] - 1)
+
+
+@torch.no_grad()
+def copy_into(net: nn.Sequential, state: dict[str, torch.Tensor]) -> None:
+    """Load ``state`` into ``net`` in place (so existing numpy views stay valid)."""
+    for name, p in net.state_dict().items():
+        p.copy_(state[name])

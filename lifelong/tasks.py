@@ -1,0 +1,173 @@
+"""Task definitions: primitives (a reward, features, arenas) and AND-compounds of primitives.
+
+A :class:`TaskSpec` is self-contained: it carries its arenas as full definitions and, for a compound, its
+constituents' specs, so a job can rebuild the task in a fresh process from the spec alone. Rewards are
+referenced by ``module:function`` and resolve only to functions registered through :func:`register_reward`
+or declared by an installed package under the ``lifelong.rewards`` entry-point group: a knowledge base from
+elsewhere cannot make the library call an arbitrary callable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
+from lifelong import rewards as builtin_rewards
+from lifelong.errors import InputError
+from lifelong.representation import canonical, validate_features
+
+RewardFunction = Callable[[Readings], np.ndarray]
+NON_SCAFFOLDED_ARENA = "Test_Arena_4"
+_REWARDS: dict[str, RewardFunction] = {}
+
+
+def reward_ref(fn: Callable) -> str:
+    """The ``module:function`` reference of a function."""
+    return f"{fn.__module__}:{fn.__qualname__}"
+
+
+def register_reward(fn: RewardFunction) -> str:
+    """Allow ``fn`` as a task reward and return its reference. It must be a module-level function of
+    batched :class:`arenas.Readings` returning one finite number per robot."""
+    if not callable(fn):
+        raise InputError(f"a reward must be a callable taking arenas.Readings, got {type(fn).__name__}")
+    ref = reward_ref(fn)
+    _check_reward_output(fn, ref)
+    _REWARDS[ref] = fn
+    return ref
+
+
+def _check_reward_output(fn: RewardFunction, ref: str) -> None:
+    probe = Readings(np.zeros((2, 12), np.int8), np.zeros((2, 8)), np.full((2, 3), 100.0), np.zeros(2, np.int64),
+                     np.ones(2, np.int64), np.zeros(2))
+    try:
+        out = np.asarray(fn(probe), dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"reward {ref} must return one number per robot: {exc}") from None
+    if out.shape != (2,):
+        raise InputError(f"reward {ref} must return an array of shape (robots,), got shape {out.shape}")
+    if not np.isfinite(out).all():
+        raise InputError(f"reward {ref} returned NaN or inf on a plain reading; rewards must be finite")
+
+
+def resolve_reward(ref: str) -> RewardFunction:
+    """The registered function behind ``ref``; never imports an arbitrary callable."""
+    if ref in _REWARDS:
+        return _REWARDS[ref]
+    for ep in entry_points(group="lifelong.rewards"):
+        if ep.value.replace(" ", "") == ref:
+            fn = ep.load()
+            _REWARDS[ref] = fn
+            return fn
+    raise InputError(f"reward {ref!r} is not registered: register it with lifelong.register_reward (or ship it "
+                     "under the 'lifelong.rewards' entry-point group) before using a task that names it")
+
+
+for _fn in (builtin_rewards.avoid_obstacles, builtin_rewards.follow_blue, builtin_rewards.avoid_black):
+    register_reward(_fn)
+
+
+class TaskSpec(BaseModel):
+    """A primitive task or an AND of primitives, validated and self-contained."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
+    kind: Literal["primitive", "and"]
+    description: str = ""
+    reward: str | None = None
+    """``module:function`` of a primitive's reward; None for a compound (the mean of its constituents')."""
+    features: tuple[str, ...]
+    """Task-specific state vector (representation #2); a compound's is its constituents' union."""
+    scaffold_arena: dict
+    """Full definition of the arena the task trains in."""
+    test_arena: dict
+    """Full definition of the non-scaffolded arena."""
+    constituents: tuple[TaskSpec, ...] = ()
+
+    @property
+    def constituent_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.constituents)
+
+    def arena(self, scaffolded: bool = True) -> ArenaSpec:
+        return arena_from_dict(self.scaffold_arena if scaffolded else self.test_arena, f"task {self.name}")
+
+    def reward_function(self) -> RewardFunction:
+        """The batched reward; a compound's is the mean of its constituents' (paper, Section III)."""
+        if self.kind == "primitive":
+            return resolve_reward(self.reward)
+        parts = [c.reward_function() for c in self.constituents]
+
+        def and_reward(readings: Readings) -> np.ndarray:
+            return sum(p(readings) for p in parts) / len(parts)
+
+        return and_reward
+
+
+def _arena_dict(arena: str | Path | ArenaSpec | dict) -> dict:
+    try:
+        if isinstance(arena, dict):
+            return arena_to_dict(arena_from_dict(arena))
+        return arena_to_dict(arena if isinstance(arena, ArenaSpec) else load_arena(arena))
+    except ArenaError as exc:
+        raise InputError(str(exc)) from None
+
+
+def primitive(name: str, reward: str | RewardFunction, features: Sequence[str], arena: str | Path | ArenaSpec,
+              test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA, description: str = "") -> TaskSpec:
+    """Define a primitive task: its reward, its task-specific features and its scaffolded arena."""
+    ref = register_reward(reward) if callable(reward) else reward
+    if not isinstance(ref, str):
+        raise InputError(f"reward must be a function or a 'module:function' reference, got {type(reward).__name__}")
+    resolve_reward(ref)
+    return _make(name=name, kind="primitive", description=description, reward=ref,
+                 features=validate_features(features), scaffold_arena=_arena_dict(arena),
+                 test_arena=_arena_dict(test_arena))
+
+
+def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
+                description: str = "") -> TaskSpec:
+    """Define ``part_1 AND part_2 AND ...``. Nested ANDs flatten; identity is the set of primitives."""
+    flat: dict[str, TaskSpec] = {}
+    for part in parts:
+        for p in (part.constituents if part.kind == "and" else (part,)):
+            flat[p.name] = p
+    if len(parts) != len({p.name for p in parts}):
+        raise InputError(f"task {name}: an AND cannot repeat a task ({', '.join(p.name for p in parts)})")
+    if len(flat) < 2:
+        raise InputError(f"task {name}: an AND needs at least two distinct primitives, got {', '.join(flat)}")
+    constituents = tuple(flat[k] for k in sorted(flat))
+    test = _arena_dict(arena) if arena is not None else _arena_dict(NON_SCAFFOLDED_ARENA)
+    return _make(name=name, kind="and", description=description or " AND ".join(flat),
+                 features=canonical(f for c in constituents for f in c.features), scaffold_arena=test,
+                 test_arena=_arena_dict(NON_SCAFFOLDED_ARENA), constituents=constituents)
+
+
+def _make(**fields) -> TaskSpec:
+    try:
+        return TaskSpec(**fields)
+    except ValueError as exc:
+        raise InputError(f"task {fields.get('name')!r}: {exc}") from None
+
+
+def builtin_tasks() -> dict[str, TaskSpec]:
+    """The paper's Table I: p1-p3 with their scaffolds, C1-C4 with the test arenas they train in."""
+    ir = ["pFR", "pRD", "pR", "pRR", "pRL", "pL", "pLD", "pFL"]
+    p1 = primitive("p1", builtin_rewards.avoid_obstacles, ir, "Training_Arena_1", description="Avoid obstacles")
+    p2 = primitive("p2", builtin_rewards.follow_blue, ["c"], "Training_Arena_2",
+                   description="Follow the randomly moving blue robot")
+    p3 = primitive("p3", builtin_rewards.avoid_black, ["gL", "gC", "gR"], "Training_Arena_3",
+                   description="Avoid the black regions on the floor")
+    return {
+        "p1": p1, "p2": p2, "p3": p3,
+        "C1": conjunction("C1", [p1, p3], "Test_Arena_1"),
+        "C2": conjunction("C2", [p2, p3], "Test_Arena_2"),
+        "C3": conjunction("C3", [p1, p2], "Test_Arena_3"),
+        "C4": conjunction("C4", [p1, p2, p3], "Test_Arena_4"),
+    }

@@ -1,0 +1,72 @@
+import numpy as np
+import pytest
+import torch
+
+from lifelong.agents.a2c import A2C, A2CConfig, Budget
+from lifelong.errors import InputError, Interrupted, TrainingFailed
+from lifelong.representation import features_for
+from lifelong.tasks import builtin_tasks
+
+TINY = A2CConfig(robots=4, n_steps=5)
+
+
+def make(task="p1", seed=0, reward=None):
+    t = builtin_tasks()[task]
+    return A2C(reward or t.reward_function(), t.arena(), features_for(1, t.features), TINY, seed=seed)
+
+
+def test_same_seed_identical_weights():
+    a, b = make(seed=3).learn(Budget(2, 200)), make(seed=3).learn(Budget(2, 200))
+    for k in a.actor:
+        assert torch.equal(a.actor[k], b.actor[k])
+    assert a.episode_rewards == b.episode_rewards
+    c = make(seed=4).learn(Budget(2, 200))
+    assert not all(torch.equal(a.actor[k], c.actor[k]) for k in a.actor)
+
+
+def test_progress_callback_and_episode_rewards():
+    seen = []
+    result = make().learn(Budget(3, 100), callback=lambda e, n, r: seen.append((e, n)))
+    assert seen == [(1, 3), (2, 3), (3, 3)] and len(result.episode_rewards) == 3
+
+
+def test_nan_reward_fails_the_run():
+    def nan_reward(readings):
+        return np.full(len(readings.state), np.nan)
+
+    with pytest.raises(TrainingFailed):
+        make(reward=nan_reward).learn(Budget(1, 100))
+
+
+@pytest.mark.parametrize("episodes,steps", [(0, 10), (5, 0), (-1, 5)])
+def test_bad_budget(episodes, steps):
+    with pytest.raises(InputError):
+        Budget(episodes, steps)
+
+
+def test_ctrl_c_checkpoints_and_resumes(tmp_path, monkeypatch):
+    ckpt = tmp_path / "run.safetensors"
+    agent = make()
+    calls = {"n": 0}
+
+    def interrupt(e, n, r):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as info:
+        agent.learn(Budget(4, 100), callback=interrupt, checkpoint=ckpt)
+    assert info.value.checkpoint == str(ckpt) and ckpt.exists()
+    resumed = make().learn(Budget(4, 100), checkpoint=ckpt)
+    assert len(resumed.episode_rewards) == 4
+
+
+def test_stable_baselines3_a2c_trains_on_the_single_env():
+    sb3 = pytest.importorskip("stable_baselines3")
+    from arenas import EPuckEnv
+
+    env = EPuckEnv("Training_Arena_1", reward_fn=builtin_tasks()["p1"].reward_function(), max_episode_steps=100)
+    model = sb3.A2C("MlpPolicy", env, n_steps=5, seed=0, device="cpu")
+    model.learn(total_timesteps=200)
+    action, _ = model.predict(env.reset(seed=0)[0])
+    assert 0 <= int(action) < 3

@@ -1,0 +1,67 @@
+import numpy as np
+import pytest
+
+from arenas import Readings
+from lifelong.errors import InputError
+from lifelong.representation import features_for, validate_features
+from lifelong.tasks import builtin_tasks, conjunction, primitive, resolve_reward
+
+
+def test_builtin_tasks_table_one():
+    tasks = builtin_tasks()
+    assert tasks["C4"].constituent_names == ("p1", "p2", "p3")
+    assert tasks["C2"].features == ("gL", "gC", "gR", "c")  # Fig. 8
+
+
+def test_and_identity_is_the_set_and_nested_ands_flatten():
+    t = builtin_tasks()
+    assert conjunction("x", [t["p3"], t["p1"]]).constituent_names == ("p1", "p3")
+    assert conjunction("y", [t["C1"], t["p2"]]).constituent_names == ("p1", "p2", "p3")
+
+
+def test_and_reward_is_the_mean():
+    t = builtin_tasks()
+    r = Readings(np.zeros((1, 12), np.int8), np.full((1, 8), 1000.0), np.full((1, 3), 100.0), np.ones(1, int),
+                 np.ones(1, int), np.full(1, 0.004))
+    parts = [t[p].reward_function()(r) for p in ("p1", "p2", "p3")]
+    np.testing.assert_allclose(t["C4"].reward_function()(r), sum(parts) / 3)
+
+
+@pytest.mark.parametrize("bad", [[], ["pX"], ["pFR", "nope"]])
+def test_bad_features(bad):
+    with pytest.raises(InputError, match="feature"):
+        validate_features(bad)
+
+
+def test_and_of_one_or_of_itself_is_refused():
+    p1 = builtin_tasks()["p1"]
+    with pytest.raises(InputError, match="at least two"):
+        conjunction("x", [p1])
+    with pytest.raises(InputError, match="repeat"):
+        conjunction("x", [p1, p1])
+
+
+def nan_reward(readings):
+    return np.full(len(readings.state), np.nan)
+
+
+def text_reward(readings):
+    return ["a"] * len(readings.state)
+
+
+@pytest.mark.parametrize("fn,match", [(nan_reward, "NaN"), (text_reward, "number"), (42, "function")])
+def test_bad_rewards_are_refused(fn, match):
+    with pytest.raises(InputError, match=match):
+        primitive("px", fn, ["c"], "Training_Arena_2")
+
+
+def test_unregistered_reference_never_imports():
+    with pytest.raises(InputError, match="not registered"):
+        resolve_reward("os:system")
+
+
+def test_representations():
+    assert len(features_for(1, ("c",))) == 12
+    assert features_for(2, ("gR", "gL")) == ("gL", "gR")
+    with pytest.raises(InputError):
+        features_for(3, ("c",))
