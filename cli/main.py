@@ -1,51 +1,250 @@
-"""``lifelong`` commands. Each parses, calls one public API function and renders the result."""
+"""``lifelong`` commands. Each parses, calls the public Python API and renders; data to stdout, messages to
+stderr, exit code 2 for bad input and 1 for runtime failures."""
 
 from __future__ import annotations
 
 import json
+import os
+import sys
 import time
+from collections.abc import Callable
+from functools import wraps
 from pathlib import Path
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.tree import Tree
 
 import lifelong
-from arenas import EPuckVectorEnv, builtin_arena_names, load_arena, save_png
+from lifelong import Budget, InputError, Library, LifelongError
 
 app = typer.Typer(help="Lifelong-learning e-puck agents with a knowledge base of composable skills.",
-                  no_args_is_help=True, add_completion=False)
+                  no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
 bench_app = typer.Typer(help="Throughput benchmarks (ratios measured in the same run).", no_args_is_help=True)
 app.add_typer(bench_app, name="bench")
-err = Console(stderr=True)
-out = Console()
+_no_color = bool(os.environ.get("NO_COLOR"))
+out = Console(no_color=_no_color, highlight=False)
+err = Console(stderr=True, no_color=_no_color, highlight=False)
+_state: dict[str, str | None] = {"db": None}
+
+
+@app.callback()
+def main(db: str | None = typer.Option(None, "--db", envvar="LIFELONG_DB",
+                                         help="Knowledge base: a SQLite path or SQLAlchemy URL (default ./skills.db).")
+         ) -> None:
+    """Train primitive skills once, keep them, compose them for compound tasks."""
+    _state["db"] = db
+
+
+def _library() -> Library:
+    return Library(_state["db"])
+
+
+def handled(fn: Callable) -> Callable:
+    """Map library errors to messages and exit codes at the edge."""
+
+    @wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except InputError as exc:
+            err.print(f"error: {exc}")
+            raise typer.Exit(2) from None
+        except LifelongError as exc:
+            err.print(f"failed: {exc}")
+            raise typer.Exit(1) from None
+
+    return wrapper
+
+
+def _budget(episodes: int, steps: int) -> Budget:
+    return Budget(episodes, steps)
+
+
+@app.command("add-task")
+@handled
+def add_task(name: str = typer.Argument(..., help="Task name."),
+             and_: list[str] = typer.Option([], "--and", help="A constituent (repeat for an AND task)."),
+             reward: str | None = typer.Option(None, help="module:function of a registered reward (primitive)."),
+             features: list[str] = typer.Option([], "--features", help="Task-specific features (repeat)."),
+             arena: str | None = typer.Option(None, help="Scaffolded arena: a built-in name or a .toml path."),
+             description: str = typer.Option("", help="What the task is.")) -> None:
+    """Register a task: a primitive (--reward --features --arena) or an AND (--and p1 --and p3).
+
+    Example: lifelong add-task C5 --and p1 --and p2 --arena Test_Arena_3
+    """
+    lib = _library()
+    if and_:
+        spec = lifelong.conjunction(name, [lib.task(t) for t in and_], arena, description)
+    else:
+        if not (reward and features and arena):
+            raise InputError("a primitive needs --reward module:function, --features and --arena "
+                             "(or give --and twice for an AND task)")
+        spec = lifelong.primitive(name, reward, features, arena, description=description)
+    lib.add_task(spec)
+    err.print(f"added {spec.kind} task {spec.name}")
 
 
 @app.command()
-def demo(out_dir: Path = typer.Option(Path("out/demo"), help="Where the PNG figures go.")) -> None:
-    """Render the seven arenas with a random robot's trajectory and print steps/s.
+@handled
+def train(task: str = typer.Argument(..., help="Task name."),
+          representation: int = typer.Option(1, help="1: shared 12-bit state; 2: task-specific."),
+          episodes: int = typer.Option(20, help="Episodes."), steps: int = typer.Option(5000, help="Steps/episode."),
+          seed: int = typer.Option(0, help="Seed of the first trial."),
+          trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
+          non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
+          executor: str = typer.Option("process", help="inline | process."),
+          workers: int | None = typer.Option(None, help="Worker processes.")) -> None:
+    """Train skills for a task from scratch and store them.
 
-    Example: lifelong demo --out-dir out/demo
+    Example: lifelong train p1 --episodes 20 --steps 5000 --trials 2
     """
-    table = Table(title="Random robot in each arena")
-    for col in ("arena", "robots", "steps/s", "figure"):
-        table.add_column(col)
-    rng = np.random.default_rng(0)
-    for name in builtin_arena_names():
-        env = EPuckVectorEnv(16, name)
-        env.world.trajectories = [[] for _ in range(16)]
-        env.reset(seed=0)
-        start = time.perf_counter()
-        for _ in range(1000):
-            env.step(rng.choice(3, 16, p=[0.15, 0.7, 0.15]))
-        rate = 16 * 1000 / (time.perf_counter() - start)
-        path = save_png(load_arena(name), out_dir / f"{name}.png", env.world.trajectories[0])
-        table.add_row(name, "16", f"{rate:,.0f}", str(path))
+    start = time.perf_counter()
+    ids = _library().train(task, representation, _budget(episodes, steps), seed, not non_scaffolded,
+                           trials=trials, executor=executor, workers=workers)
+    err.print(f"trained {task}: skill(s) {', '.join(map(str, ids))} in {time.perf_counter() - start:.1f}s")
+    print(json.dumps({"task": task, "skills": ids}))
+
+
+@app.command()
+@handled
+def compose(task: str = typer.Argument(..., help="An AND task."),
+            method: str = typer.Option("1", help="1: shared state; 2: task-specific, aligned by feature name."),
+            weights: list[float] = typer.Option([], "--weights", help="One coefficient per constituent."),
+            train_missing: bool = typer.Option(False, "--train-missing", help="Train absent constituents first."),
+            fine_tune: int | None = typer.Option(None, "--fine-tune", help="Fine-tune for this many episodes."),
+            episodes: int = typer.Option(20, help="Episodes for missing constituents."),
+            steps: int = typer.Option(5000, help="Steps per episode (training and fine-tuning)."),
+            seed: int = typer.Option(0)) -> None:
+    """Compose an AND task's skill from its constituents' skills.
+
+    Example: lifelong compose C1 --method 1 --train-missing --fine-tune 2
+    """
+    skill = _library().compose(task, method, weights or None, train_missing,
+                               _budget(fine_tune, steps) if fine_tune else None, _budget(episodes, steps), seed)
+    err.print(f"composed {task} by method {method}: skill {skill}")
+    print(json.dumps({"task": task, "skill": skill}))
+
+
+@app.command()
+@handled
+def evaluate(target: str = typer.Argument(..., help="A task name (its latest skill) or a skill id."),
+             arena: str | None = typer.Option(None, help="Default: Test_Arena_4 for a compound, the scaffold for "
+                                                       "a primitive."),
+             trials: int = typer.Option(10), episodes: int = typer.Option(5), steps: int = typer.Option(2000),
+             seed: int = typer.Option(10_000),
+             as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+    """Evaluate a skill: average reward per episode +/- std over trials; stored in the knowledge base.
+
+    Example: lifelong evaluate C1 --trials 10 --json
+    """
+    for name, value in (("trials", trials), ("episodes", episodes), ("steps", steps)):
+        if value <= 0:
+            raise InputError(f"--{name} must be > 0, got {value}")
+    lib = _library()
+    skill = int(target) if target.isdigit() else lib.latest_skill_id(lib.task(target).name)
+    if skill is None:
+        raise InputError(f"task {target!r} has no skill yet: train or compose it first")
+    result = lib.evaluate(skill, arena=arena, trials=trials, episodes=episodes, steps=steps, seed=seed)
+    if as_json:
+        print(json.dumps(result))
+    else:
+        out.print(f"{result['task']} skill {skill} in {result['arena']}: "
+                  f"{result['mean_reward_per_episode']:.1f} ± {result['std_reward_per_episode']:.1f} "
+                  f"per episode ({trials} trials × {episodes} episodes × {steps} steps)")
+
+
+_SPARK = "▁▂▃▄▅▆▇█"
+
+
+def _sparkline(values: list[float]) -> str:
+    if not values:
+        return ""
+    lo, hi = min(values), max(values)
+    return "".join(_SPARK[int((v - lo) / (hi - lo + 1e-12) * (len(_SPARK) - 1))] for v in values)
+
+
+@app.command()
+@handled
+def report(as_json: bool = typer.Option(False, "--json", help="Print the report as JSON.")) -> None:
+    """The skill library as a tree: compounds under their constituents' names, skills with lineage.
+
+    Example: lifelong report
+    """
+    data = _library().report()
+    if as_json:
+        print(json.dumps(data))
+        return
+    out.print(_report_tree(data))
+
+
+def _report_tree(data: list[dict]) -> Tree:
+    tree = Tree("[bold]skill library[/bold]")
+    for task in data:
+        label = f"[bold]{task['name']}[/bold] ({task['kind']}) {task['description']}"
+        if task["constituents"]:
+            label += f" = {' ∧ '.join(task['constituents'])}"
+        node = tree.add(label)
+        for k in task["skills"]:
+            ev = k["last_evaluation"]
+            text = (f"v{k['version']} #{k['id']} {k['origin']}" + (f" method {k['method']}" if k["method"] else "")
+                    + f" rep {k['representation']}" + (f" budget {k['budget']}" if k["budget"] else "")
+                    + (f" from {', '.join(k['parents'])}" if k["parents"] else "")
+                    + (f" | eval {ev['mean']:.0f} ± {ev['std']:.0f} in {ev['arena']}" if ev else "")
+                    + (f" {_sparkline(k['curve'])}" if k["curve"] else ""))
+            node.add(text)
+    return tree
+
+
+@app.command()
+@handled
+def demo(episodes: int = typer.Option(20, help="Training episodes per primitive."),
+         steps: int = typer.Option(5000, help="Steps per episode."),
+         trials: int = typer.Option(5, help="Evaluation trials."),
+         scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
+         out_dir: Path = typer.Option(Path("out/demo"), help="Where figures go.")) -> None:
+    """The main job: register the paper's tasks, train p1-p3, compose C1-C4 by method 1, learn C1-C4 from
+    scratch, evaluate all in Test_Arena_4 next to each constituent alone and a random policy, print the report.
+
+    Example: lifelong demo --scale quick
+    """
+    if scale == "paper":
+        episodes, steps, trials = 50, 20_000, 10
+    elif scale != "quick":
+        raise InputError(f"--scale must be quick or paper, got {scale!r}")
+    lib, budget = _library(), _budget(episodes, steps)
+    start = time.perf_counter()
+    lib.add_builtin_tasks()
+    missing = [p for p in ("p1", "p2", "p3") if lib.latest_skill_id(p, origin="trained", representation=1) is None]
+    if missing:
+        err.print(f"training {', '.join(missing)} in their scaffolded arenas ({episodes} x {steps} steps)...")
+        lib.train_many(missing, budget)
+    scratch = [c for c in ("C1", "C2", "C3", "C4") if lib.latest_skill_id(c, origin="trained") is None]
+    if scratch:
+        err.print(f"learning {', '.join(scratch)} from scratch in their training arenas, for comparison...")
+        lib.train_many(scratch, budget)
+    table = Table(title=f"Average reward per episode in Test_Arena_4 ({trials} trials x 3 episodes x 2000 steps)")
+    for col in ("task", "composed (m1)", "from scratch", "best constituent alone", "random"):
+        table.add_column(col, justify="right")
+    for c in ("C1", "C2", "C3", "C4"):
+        composed = lib.compose(c, "1")
+        kw = {"arena": "Test_Arena_4", "trials": trials, "episodes": 3, "steps": 2000}
+        comp = lib.evaluate(composed, **kw)
+        scr = lib.evaluate(lib.latest_skill_id(c, origin="trained"), **kw)
+        alone = max((lib.evaluate(lib.latest_skill_id(p, origin="trained", representation=1), task=c, **kw)
+                     | {"p": p} for p in lib.task(c).constituent_names), key=lambda r: r["mean_reward_per_episode"])
+        rand = lib.evaluate_random(c, **kw)
+        fmt = lambda r: f"{r['mean_reward_per_episode']:.0f} ± {r['std_reward_per_episode']:.0f}"  # noqa: E731
+        table.add_row(c, fmt(comp), fmt(scr), f"{fmt(alone)} ({alone['p']})", fmt(rand))
+    out.print(_report_tree(lib.report()))
     out.print(table)
+    path = lib.trajectory_png(lib.latest_skill_id("C4", origin="composed"), "Test_Arena_4", out_dir / "C4_composed.png")
+    err.print(f"figure: {path}\ndone in {time.perf_counter() - start:.0f}s")
 
 
 @bench_app.command("env")
+@handled
 def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing round."),
               as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
     """Simulator speed: pymunk floor, single env, batched env at 1/16/64/128 robots.
@@ -65,4 +264,4 @@ def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing ro
 
 
 if __name__ == "__main__":
-    app()
+    sys.exit(app())

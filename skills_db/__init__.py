@@ -1,0 +1,12 @@
+"""The knowledge base: SQLAlchemy models, engine setup, repository functions, weight blobs.
+
+Knows nothing about torch training or pymunk (see DESIGN.md).
+"""
+
+from skills_db import repository
+from skills_db.database import SCHEMA_VERSION, database_url, open_engine
+from skills_db.errors import Conflict, CorruptWeights, KnowledgeBaseError, NotFound, SchemaTooNew
+from skills_db.repository import NewRun, NewSkill
+
+__all__ = ["SCHEMA_VERSION", "Conflict", "CorruptWeights", "KnowledgeBaseError", "NewRun", "NewSkill", "NotFound",
+           "SchemaTooNew", "database_url", "open_engine", "repository"]

@@ -1,0 +1,261 @@
+"""The public Python API: a skill library over a knowledge base.
+
+``Library`` is the coordinator of DESIGN.md: it plans jobs, hands them to an executor, and is the only writer
+to the database.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from contextlib import contextmanager
+from dataclasses import asdict
+from importlib.metadata import version as package_version
+
+from sqlalchemy.orm import Session
+
+import skills_db
+from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
+from lifelong.composition import Constituent, compose
+from lifelong.errors import InputError, LifelongError
+from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy
+from lifelong.representation import FULL, features_for
+from lifelong.scheduler import TrainJob, run_jobs
+from lifelong.tasks import TaskSpec, builtin_tasks
+from skills_db import NewRun, NewSkill
+from skills_db import repository as repo
+
+
+class Library:
+    """A knowledge base of tasks and skills. ``db`` is a path or SQLAlchemy URL (default ``$LIFELONG_DB`` or
+    ``./skills.db``)."""
+
+    def __init__(self, db: str | None = None) -> None:
+        try:
+            self.engine = skills_db.open_engine(db)
+        except skills_db.SchemaTooNew as exc:
+            raise InputError(str(exc)) from None
+
+    @contextmanager
+    def _write(self):
+        with Session(self.engine) as session, session.begin(), _translated():
+            yield session
+
+    @contextmanager
+    def _read(self):
+        with Session(self.engine) as session, _translated():
+            yield session
+
+    # --- tasks ----------------------------------------------------------------------------------------------
+
+    def add_task(self, spec: TaskSpec) -> TaskSpec:
+        """Store a task; a compound's constituents must already be in the library."""
+        with self._write() as s:
+            repo.add_task(s, spec.model_dump(mode="json"), list(spec.constituent_names))
+        return spec
+
+    def add_builtin_tasks(self) -> list[str]:
+        """Add whichever of the paper's p1-p3 and C1-C4 are missing."""
+        with self._read() as s:
+            have = {t.name for t in repo.list_tasks(s)}
+        added = [self.add_task(t).name for name, t in builtin_tasks().items() if name not in have]
+        return added
+
+    def task(self, name: str) -> TaskSpec:
+        with self._read() as s:
+            return TaskSpec.model_validate(repo.get_task(s, name).spec)
+
+    def tasks(self) -> list[TaskSpec]:
+        with self._read() as s:
+            return [TaskSpec.model_validate(t.spec) for t in repo.list_tasks(s)]
+
+    # --- training -------------------------------------------------------------------------------------------
+
+    def train(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
+              scaffolded: bool = True, config: A2CConfig = A2CConfig(), trials: int = 1,
+              executor: str = "process", workers: int | None = None) -> list[int]:
+        """Train ``trials`` skills for ``task`` from scratch (seeds ``seed``, ``seed + 1``...); returns skill ids."""
+        spec = self.task(task)
+        features_for(representation, spec.features)
+        jobs = [TrainJob(spec, representation, budget, seed + i, scaffolded, config) for i in range(trials)]
+        return self._run_and_store(jobs, executor, workers)
+
+    def train_many(self, tasks: Sequence[str], budget: Budget = Budget(20, 5000), representation: int = FULL,
+                   seed: int = 0, executor: str = "process", workers: int | None = None) -> list[int]:
+        """Train one skill for each task, in parallel; returns the skill ids."""
+        jobs = [TrainJob(self.task(t), representation, budget, seed) for t in tasks]
+        return self._run_and_store(jobs, executor, workers)
+
+    def _run_and_store(self, jobs: Sequence[TrainJob], executor: str, workers: int | None,
+                       origin: str = "trained", parents: Sequence[tuple[int, str]] = ()) -> list[int]:
+        outcomes = run_jobs(jobs, executor, workers)
+        ids = [self._store(o.job, o.result, origin, parents) for o in outcomes if o.result is not None]
+        failures = [o.error for o in outcomes if o.error]
+        if failures:
+            raise LifelongError(f"{len(failures)} of {len(jobs)} training job(s) failed (the others were stored): "
+                                + "; ".join(failures))
+        return ids
+
+    def _store(self, job: TrainJob, result: TrainResult, origin: str, parents: Sequence[tuple[int, str]]) -> int:
+        arena = job.task.arena(job.scaffolded).name
+        skill = NewSkill(origin=origin, representation=job.representation, features=list(job.features),
+                         architecture=result.architecture, hyperparameters=asdict(job.config), arena=arena,
+                         actor=result.actor, critic=result.critic, seed=job.seed)
+        run = NewRun(job.budget.episodes, job.budget.steps, result.episode_rewards, result.steps,
+                     result.wall_time, package_version("lifelong"))
+        with self._write() as s:
+            return repo.add_skill(s, job.task.name, skill, list(parents), run).id
+
+    def missing_primitives(self, task: str, representation: int) -> list[str]:
+        """Constituents of ``task`` with no trained skill of ``representation``."""
+        spec = self.task(task)
+        with self._read() as s:
+            return [c for c in spec.constituent_names
+                    if repo.latest_skill(s, c, origin="trained", representation=representation) is None]
+
+    # --- composition ----------------------------------------------------------------------------------------
+
+    def compose(self, task: str, method: str = "1", coefficients: Sequence[float] | None = None,
+                train_missing: bool = False, fine_tune: Budget | None = None, budget: Budget = Budget(20, 5000),
+                seed: int = 0, executor: str = "process", workers: int | None = None) -> int:
+        """Compose ``task`` from its constituents' latest trained skills (training the missing ones first if
+        allowed, in parallel), store it with its lineage, optionally fine-tune it; returns the final skill id.
+        A second call trains nothing."""
+        spec = self.task(task)
+        if spec.kind != "and":
+            raise InputError(f"task {task!r} is a primitive; only an AND task can be composed")
+        representation = FULL if method == "1" else 2
+        missing = self.missing_primitives(task, representation)
+        if missing and not train_missing:
+            raise InputError(f"{task}: no trained skill (representation {representation}) for "
+                             f"{', '.join(missing)}; train them or pass --train-missing")
+        if missing:
+            jobs = [TrainJob(self.task(m), representation, budget, seed) for m in missing]
+            self._run_and_store(jobs, executor, workers)
+        with self._read() as s:
+            skills = [repo.latest_skill(s, c, origin="trained", representation=representation)
+                      for c in spec.constituent_names]
+            parts = [Constituent(*repo.load_weights(k), tuple(k.features)) for k in skills]
+            parent_ids = [k.id for k in skills]
+            arch = skills[0].architecture
+            hyper = skills[0].hyperparameters
+        composed = compose(method, parts, coefficients)
+        arch = {**arch, "inputs": len(composed.features)}
+        with self._write() as s:
+            row = repo.add_skill(s, task, NewSkill(
+                origin="composed", representation=representation, features=list(composed.features),
+                architecture=arch, hyperparameters=hyper, arena="-", actor=composed.actor, critic=composed.critic,
+                method=method, coefficients=list(composed.coefficients)),
+                parents=[(i, "constituent") for i in parent_ids])
+            composed_id = row.id
+        if fine_tune is None:
+            return composed_id
+        job = TrainJob(spec, representation, fine_tune, seed, True, A2CConfig(**hyper),
+                       init=(composed.actor, composed.critic), init_features=composed.features)
+        return self._run_and_store([job], "inline", None, "fine-tuned", [(composed_id, "fine-tuned-from")])[0]
+
+    # --- evaluation -----------------------------------------------------------------------------------------
+
+    def evaluate(self, skill_id: int, task: str | None = None, arena: str | None = None, trials: int = 10,
+                 episodes: int = 5, steps: int = 2000, seed: int = 10_000) -> dict:
+        """Evaluate a stored skill on ``task``'s reward (default: its own task) and store the result.
+
+        Default arena: Test_Arena_4 for a compound task (Table III), the scaffolded arena for a primitive.
+        """
+        with self._read() as s:
+            skill = repo.get_skill(s, skill_id)
+            actor, _ = repo.load_weights(skill)
+            policy = Policy(actor, skill.architecture, tuple(skill.features))
+            own = skill.task.name
+        spec = self.task(task or own)
+        arena_spec = self._arena(spec, arena)
+        result = evaluate_policy(policy, spec.reward_function(), arena_spec, trials, episodes, steps, seed)
+        with self._write() as s:
+            repo.add_evaluation(s, skill_id, arena_spec.name, result.per_trial, result.seeds, steps)
+        return self._summary(spec.name, skill_id, arena_spec.name, result, episodes)
+
+    def evaluate_random(self, task: str, arena: str | None = None, trials: int = 10, episodes: int = 5,
+                        steps: int = 2000, seed: int = 10_000) -> dict:
+        """The uniform random policy on the same seeds (a baseline; not stored)."""
+        spec = self.task(task)
+        arena_spec = self._arena(spec, arena)
+        result = evaluate_policy(RANDOM, spec.reward_function(), arena_spec, trials, episodes, steps, seed)
+        return self._summary(task, None, arena_spec.name, result, episodes)
+
+    @staticmethod
+    def _arena(spec: TaskSpec, arena: str | None):
+        from arenas import ArenaError, load_arena
+
+        if arena is None:
+            return spec.arena(scaffolded=spec.kind == "primitive")
+        try:
+            return load_arena(arena)
+        except ArenaError as exc:
+            raise InputError(str(exc)) from None
+
+    @staticmethod
+    def _summary(task: str, skill: int | None, arena: str, result: EvalResult, episodes: int) -> dict:
+        return {"task": task, "skill": skill, "arena": arena, "trials": len(result.per_trial), "episodes": episodes,
+                "mean_reward_per_episode": result.mean, "std_reward_per_episode": result.std,
+                "per_trial": result.trial_means.tolist()}
+
+    def trajectory_png(self, skill_id: int, arena: str, path, steps: int = 1500, seed: int = 10_000):
+        """Run a skill once from a random start and save its trajectory over the arena (like Fig. 10)."""
+        import numpy as np
+
+        from arenas import EPuckEnv, save_png
+        from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, sample_actions
+        from lifelong.representation import feature_indices
+
+        with self._read() as s:
+            skill = repo.get_skill(s, skill_id)
+            actor, _ = repo.load_weights(skill)
+            net = from_architecture(skill.architecture)
+            columns = feature_indices(skill.features)
+        copy_into(net, actor)
+        forward, rng = NumpyForward(net), np.random.default_rng(seed)
+        env = EPuckEnv(self._arena(self.task(skill.task.name), arena) if arena else arena)
+        obs, _ = env.reset(seed=seed)
+        for _ in range(steps):
+            obs = env.step(int(sample_actions(forward(obs[None, columns].astype(np.float32)), rng)[0]))[0]
+        world = env.world
+        return save_png(world.spec, path, world.trajectories[0], tuple(world.poses[0]), tuple(world.blue[0])
+                        if world.has_blue else None)
+
+    def latest_skill_id(self, task: str, origin: str | None = None, method: str | None = None,
+                        representation: int | None = None) -> int | None:
+        with self._read() as s:
+            row = repo.latest_skill(s, task, origin, method, representation)
+            return None if row is None else row.id
+
+    # --- report ---------------------------------------------------------------------------------------------
+
+    def report(self) -> list[dict]:
+        """Every task with its skills, lineage, training budget, curve and last evaluation (plain data)."""
+        with self._read() as s:
+            out = []
+            for t in repo.report(s):
+                skills = []
+                for k in t.skills:
+                    last = k.evaluations[-1] if k.evaluations else None
+                    skills.append({
+                        "id": k.id, "version": k.version, "origin": k.origin, "method": k.method,
+                        "representation": k.representation,
+                        "parents": [f"{p.parent.task.name} v{p.parent.version} ({p.role})" for p in k.parents],
+                        "budget": f"{k.run.episodes}x{k.run.steps_per_episode}" if k.run else None,
+                        "curve": k.run.episode_rewards if k.run else [],
+                        "last_evaluation": None if last is None else
+                        {"arena": last.arena, "mean": last.mean, "std": last.std, "trials": last.trials}})
+                out.append({"name": t.name, "kind": t.kind, "description": t.description,
+                            "constituents": [c.name for c in t.constituents], "skills": skills})
+            return out
+
+
+@contextmanager
+def _translated():
+    """Knowledge-base errors reach users as library errors: bad input for missing/conflicting names."""
+    try:
+        yield
+    except (skills_db.NotFound, skills_db.Conflict) as exc:
+        raise InputError(str(exc)) from None
+    except skills_db.CorruptWeights as exc:
+        raise LifelongError(str(exc)) from None

@@ -1,0 +1,125 @@
+"""SQLAlchemy 2 ORM models of the knowledge base: tasks, skills with lineage, training runs, evaluations."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+
+from sqlalchemy import JSON, ForeignKey, LargeBinary, String, UniqueConstraint
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+def _now() -> datetime:
+    return datetime.now(UTC)
+
+
+class Base(DeclarativeBase):
+    pass
+
+
+class Meta(Base):
+    """Key-value facts about the database itself (``schema_version``)."""
+
+    __tablename__ = "meta"
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    value: Mapped[str] = mapped_column(String(256))
+
+
+class TaskRow(Base):
+    """A task definition, self-contained: its full spec (arenas included) is stored as JSON."""
+
+    __tablename__ = "tasks"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(64), unique=True)
+    kind: Mapped[str] = mapped_column(String(16))
+    description: Mapped[str] = mapped_column(default="")
+    reward: Mapped[str | None]
+    features: Mapped[list] = mapped_column(JSON)
+    scaffold_arena: Mapped[dict] = mapped_column(JSON)
+    test_arena: Mapped[dict] = mapped_column(JSON)
+    spec: Mapped[dict] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=_now)
+    constituents: Mapped[list[TaskRow]] = relationship(
+        secondary="task_constituents", primaryjoin="TaskRow.id == TaskConstituent.task_id",
+        secondaryjoin="TaskRow.id == TaskConstituent.constituent_id", order_by="TaskRow.name", viewonly=True)
+    skills: Mapped[list[SkillRow]] = relationship(back_populates="task", order_by="SkillRow.version")
+
+
+class TaskConstituent(Base):
+    __tablename__ = "task_constituents"
+    task_id: Mapped[int] = mapped_column(ForeignKey("tasks.id", ondelete="CASCADE"), primary_key=True)
+    constituent_id: Mapped[int] = mapped_column(ForeignKey("tasks.id", ondelete="RESTRICT"), primary_key=True)
+
+
+class SkillRow(Base):
+    """Trained, composed or fine-tuned actor and critic weights for one task (safetensors + sha256)."""
+
+    __tablename__ = "skills"
+    __table_args__ = (UniqueConstraint("task_id", "version"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    task_id: Mapped[int] = mapped_column(ForeignKey("tasks.id", ondelete="RESTRICT"))
+    version: Mapped[int]
+    origin: Mapped[str] = mapped_column(String(16))
+    method: Mapped[str | None] = mapped_column(String(32))
+    coefficients: Mapped[list | None] = mapped_column(JSON)
+    representation: Mapped[int]
+    features: Mapped[list] = mapped_column(JSON)
+    architecture: Mapped[dict] = mapped_column(JSON)
+    hyperparameters: Mapped[dict] = mapped_column(JSON)
+    seed: Mapped[int | None]
+    arena: Mapped[str] = mapped_column(String(128))
+    actor_weights: Mapped[bytes] = mapped_column(LargeBinary)
+    actor_sha256: Mapped[str] = mapped_column(String(64))
+    critic_weights: Mapped[bytes] = mapped_column(LargeBinary)
+    critic_sha256: Mapped[str] = mapped_column(String(64))
+    status: Mapped[str] = mapped_column(String(16), default="ready")
+    created_at: Mapped[datetime] = mapped_column(default=_now)
+    task: Mapped[TaskRow] = relationship(back_populates="skills")
+    parents: Mapped[list[SkillParent]] = relationship(foreign_keys="SkillParent.skill_id",
+                                                      cascade="all, delete-orphan", order_by="SkillParent.position")
+    run: Mapped[RunRow | None] = relationship(back_populates="skill", cascade="all, delete-orphan")
+    evaluations: Mapped[list[EvaluationRow]] = relationship(back_populates="skill", order_by="EvaluationRow.id")
+
+
+class SkillParent(Base):
+    """Lineage: a composed skill's exact constituent versions, or a fine-tuned skill's starting skill."""
+
+    __tablename__ = "skill_parents"
+    skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"), primary_key=True)
+    parent_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="RESTRICT"), primary_key=True)
+    role: Mapped[str] = mapped_column(String(16))
+    position: Mapped[int] = mapped_column(default=0)
+    parent: Mapped[SkillRow] = relationship(foreign_keys=[parent_id])
+
+
+class RunRow(Base):
+    """The training run that produced a skill."""
+
+    __tablename__ = "runs"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"), unique=True)
+    episodes: Mapped[int]
+    steps_per_episode: Mapped[int]
+    episode_rewards: Mapped[list] = mapped_column(JSON)
+    steps: Mapped[int]
+    wall_time: Mapped[float]
+    package_version: Mapped[str] = mapped_column(String(32))
+    machine: Mapped[str] = mapped_column(String(128))
+    skill: Mapped[SkillRow] = relationship(back_populates="run")
+
+
+class EvaluationRow(Base):
+    """N trials x E episodes of a skill in an arena: every per-episode reward, with the seeds used."""
+
+    __tablename__ = "evaluations"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"))
+    arena: Mapped[str] = mapped_column(String(128))
+    trials: Mapped[int]
+    episodes: Mapped[int]
+    steps_per_episode: Mapped[int]
+    per_trial: Mapped[list] = mapped_column(JSON)
+    mean: Mapped[float]
+    std: Mapped[float]
+    seeds: Mapped[list] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=_now)
+    skill: Mapped[SkillRow] = relationship(back_populates="evaluations")

@@ -1,0 +1,174 @@
+"""The repository API the rest of the code uses. Every function takes a Session; each write function is one
+transaction (the caller's ``with session.begin()``), so a skill, its blobs, its lineage and its run are stored
+together or not at all."""
+
+from __future__ import annotations
+
+import difflib
+import platform
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session, selectinload
+
+from skills_db.errors import Conflict, NotFound
+from skills_db.models import EvaluationRow, RunRow, SkillParent, SkillRow, TaskConstituent, TaskRow
+from skills_db.weights import from_blob, to_blob
+
+
+def add_task(session: Session, spec: dict[str, Any], constituents: list[str] = ()) -> TaskRow:
+    """Store a task from its spec dict (``name``, ``kind``, ``features``, arenas...) built on the named
+    ``constituents`` (which must exist)."""
+    if session.scalar(select(TaskRow.id).where(TaskRow.name == spec["name"])) is not None:
+        raise Conflict(f"a task named {spec['name']!r} already exists; choose another name")
+    parts = []
+    for name in constituents:
+        try:
+            parts.append(get_task(session, name))
+        except NotFound as exc:
+            raise Conflict(f"task {spec['name']!r} is built on {name!r}, which is not in the library: "
+                           f"add it first ({exc})") from None
+    row = TaskRow(name=spec["name"], kind=spec["kind"], description=spec.get("description", ""),
+                  reward=spec.get("reward"), features=list(spec["features"]),
+                  scaffold_arena=spec["scaffold_arena"], test_arena=spec["test_arena"], spec=spec)
+    session.add(row)
+    session.flush()
+    for part in parts:
+        session.add(TaskConstituent(task_id=row.id, constituent_id=part.id))
+    session.flush()
+    return row
+
+
+def get_task(session: Session, name: str) -> TaskRow:
+    row = session.scalar(select(TaskRow).where(TaskRow.name == name))
+    if row is None:
+        names = list(session.scalars(select(TaskRow.name)))
+        close = difflib.get_close_matches(name, names, n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else f"; known tasks: {', '.join(names) or 'none'}"
+        raise NotFound(f"no task named {name!r}{hint}")
+    return row
+
+
+def list_tasks(session: Session) -> list[TaskRow]:
+    return list(session.scalars(select(TaskRow).order_by(TaskRow.id)))
+
+
+def delete_task(session: Session, name: str) -> None:
+    """Delete a task with no skills that no compound is built on."""
+    row = get_task(session, name)
+    users = session.scalars(select(TaskRow.name).join(TaskConstituent, TaskConstituent.task_id == TaskRow.id)
+                            .where(TaskConstituent.constituent_id == row.id)).all()
+    if users:
+        raise Conflict(f"task {name!r} cannot be deleted: {', '.join(users)} are built on it")
+    if row.skills:
+        raise Conflict(f"task {name!r} cannot be deleted: it has {len(row.skills)} skill(s)")
+    session.delete(row)
+    session.flush()
+
+
+@dataclass(frozen=True)
+class NewSkill:
+    """Everything a skill row needs, as plain data."""
+
+    origin: str
+    representation: int
+    features: list[str]
+    architecture: dict
+    hyperparameters: dict
+    arena: str
+    actor: dict[str, torch.Tensor]
+    critic: dict[str, torch.Tensor]
+    seed: int | None = None
+    method: str | None = None
+    coefficients: list[float] | None = None
+
+
+@dataclass(frozen=True)
+class NewRun:
+    episodes: int
+    steps_per_episode: int
+    episode_rewards: list[float]
+    steps: int
+    wall_time: float
+    package_version: str
+
+
+def add_skill(session: Session, task_name: str, skill: NewSkill, parents: list[tuple[int, str]] = (),
+              run: NewRun | None = None) -> SkillRow:
+    """Store a skill with its lineage (``(parent skill id, role)``) and its run, as the next version."""
+    task = get_task(session, task_name)
+    version = (session.scalar(select(func.max(SkillRow.version)).where(SkillRow.task_id == task.id)) or 0) + 1
+    actor_blob, actor_sha = to_blob(skill.actor)
+    critic_blob, critic_sha = to_blob(skill.critic)
+    row = SkillRow(task_id=task.id, version=version, origin=skill.origin, method=skill.method,
+                   coefficients=skill.coefficients, representation=skill.representation, features=skill.features,
+                   architecture=skill.architecture, hyperparameters=skill.hyperparameters, seed=skill.seed,
+                   arena=skill.arena, actor_weights=actor_blob, actor_sha256=actor_sha, critic_weights=critic_blob,
+                   critic_sha256=critic_sha)
+    for position, (parent_id, role) in enumerate(parents):
+        if session.get(SkillRow, parent_id) is None:
+            raise Conflict(f"parent skill {parent_id} does not exist")
+        row.parents.append(SkillParent(parent_id=parent_id, role=role, position=position))
+    if run is not None:
+        row.run = RunRow(episodes=run.episodes, steps_per_episode=run.steps_per_episode,
+                         episode_rewards=run.episode_rewards, steps=run.steps, wall_time=run.wall_time,
+                         package_version=run.package_version, machine=platform.node()[:128])
+    session.add(row)
+    session.flush()
+    return row
+
+
+def get_skill(session: Session, skill_id: int) -> SkillRow:
+    row = session.get(SkillRow, skill_id)
+    if row is None:
+        raise NotFound(f"no skill with id {skill_id}")
+    return row
+
+
+def latest_skill(session: Session, task_name: str, origin: str | None = None, method: str | None = None,
+                 representation: int | None = None) -> SkillRow | None:
+    """The newest skill of a task, optionally of one origin / method / representation."""
+    task = get_task(session, task_name)
+    query = select(SkillRow).where(SkillRow.task_id == task.id, SkillRow.status == "ready")
+    if origin is not None:
+        query = query.where(SkillRow.origin == origin)
+    if method is not None:
+        query = query.where(SkillRow.method == method)
+    if representation is not None:
+        query = query.where(SkillRow.representation == representation)
+    return session.scalar(query.order_by(SkillRow.version.desc()).limit(1))
+
+
+def load_weights(skill: SkillRow) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+    """(actor, critic) state dicts, verified against their sha256."""
+    what = f"skill {skill.id} ({skill.task.name} v{skill.version})"
+    return (from_blob(skill.actor_weights, skill.actor_sha256, what + " actor"),
+            from_blob(skill.critic_weights, skill.critic_sha256, what + " critic"))
+
+
+def add_evaluation(session: Session, skill_id: int, arena: str, per_trial: list[list[float]], seeds: list[int],
+                   steps_per_episode: int) -> EvaluationRow:
+    """Store every per-episode reward of every trial; mean and std are over the trials' averages."""
+    import numpy as np
+
+    trial_means = np.array([np.mean(t) for t in per_trial])
+    row = EvaluationRow(skill_id=get_skill(session, skill_id).id, arena=arena, trials=len(per_trial),
+                        episodes=len(per_trial[0]), steps_per_episode=steps_per_episode, per_trial=per_trial,
+                        mean=float(trial_means.mean()), std=float(trial_means.std()), seeds=seeds)
+    session.add(row)
+    session.flush()
+    return row
+
+
+def report(session: Session) -> list[TaskRow]:
+    """Everything the library report shows, in one query: tasks, constituents, skills, lineage, runs and
+    evaluations (eager-loaded, so rendering issues no further queries)."""
+    return list(session.scalars(
+        select(TaskRow).order_by(TaskRow.id).options(
+            selectinload(TaskRow.constituents),
+            selectinload(TaskRow.skills).selectinload(SkillRow.parents).selectinload(SkillParent.parent)
+            .selectinload(SkillRow.task),
+            selectinload(TaskRow.skills).selectinload(SkillRow.run),
+            selectinload(TaskRow.skills).selectinload(SkillRow.evaluations))))

@@ -1,0 +1,24 @@
+"""Weights as safetensors bytes with their sha256: nothing is ever unpickled from the database."""
+
+from __future__ import annotations
+
+import hashlib
+
+import torch
+from safetensors.torch import load, save
+
+from skills_db.errors import CorruptWeights
+
+
+def to_blob(state: dict[str, torch.Tensor]) -> tuple[bytes, str]:
+    """Serialise a state dict; returns (bytes, sha256 hex)."""
+    blob = save({k: v.detach().contiguous().cpu() for k, v in state.items()})
+    return blob, hashlib.sha256(blob).hexdigest()
+
+
+def from_blob(blob: bytes, sha256: str, what: str) -> dict[str, torch.Tensor]:
+    """Verify and deserialise; ``what`` names the skill in the error."""
+    if hashlib.sha256(blob).hexdigest() != sha256:
+        raise CorruptWeights(f"{what}: stored weights do not match their sha256 (the database was altered or "
+                             "damaged); retrain or restore this skill")
+    return load(blob)

@@ -1,0 +1,83 @@
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from cli.main import app
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def run(tmp_path):
+    runner = CliRunner()
+
+    def invoke(*args):
+        return runner.invoke(app, ["--db", str(tmp_path / "kb.db"), *args])
+
+    return invoke
+
+
+def test_primitive_to_report_end_to_end(run):
+    assert run("add-task", "p1", "--reward", "lifelong.rewards:avoid_obstacles", "--features", "pFR",
+               "--features", "pFL", "--arena", "Training_Arena_1").exit_code == 0
+    assert run("add-task", "p3", "--reward", "lifelong.rewards:avoid_black", "--features", "gL",
+               "--arena", "Training_Arena_3").exit_code == 0
+    assert run("add-task", "C1", "--and", "p1", "--and", "p3", "--arena", "Test_Arena_1").exit_code == 0
+    r = run("compose", "C1", "--train-missing", "--episodes", "1", "--steps", "256")
+    assert r.exit_code == 0, r.output
+    r = run("evaluate", "C1", "--trials", "2", "--episodes", "1", "--steps", "50", "--json")
+    data = json.loads(r.stdout)
+    assert {"task", "skill", "arena", "trials", "episodes", "mean_reward_per_episode", "std_reward_per_episode",
+            "per_trial"} <= data.keys() and data["arena"] == "Test_Arena_4"
+    r = run("report", "--json")
+    assert [t["name"] for t in json.loads(r.stdout)] == ["p1", "p3", "C1"]
+    assert run("report").exit_code == 0
+
+
+@pytest.mark.parametrize("args,needle", [
+    (("add-task", "px", "--reward", "os:system", "--features", "c", "--arena", "Training_Arena_2"), "not registered"),
+    (("add-task", "px", "--reward", "lifelong.rewards:follow_blue", "--features", "zz", "--arena",
+      "Training_Arena_2"), "unknown feature"),
+    (("add-task", "px", "--reward", "lifelong.rewards:follow_blue", "--features", "c", "--arena", "Nowhere"),
+     "unknown arena"),
+    (("add-task", "C9", "--and", "nope", "--and", "p1"), "no task named"),
+    (("train", "p9"), "no task named"),
+    (("train", "p1", "--episodes", "0"), "budget"),
+    (("compose", "C1", "--method", "1"), "no task"),
+    (("evaluate", "p1", "--trials", "0"), "trials"),
+])
+def test_bad_input_exits_2_with_a_message(run, args, needle):
+    r = run(*args)
+    assert r.exit_code == 2, r.output
+    assert needle in r.output
+
+
+def test_compose_without_trained_constituents_is_refused(run):
+    run("add-task", "p1", "--reward", "lifelong.rewards:avoid_obstacles", "--features", "pFR", "--arena",
+        "Training_Arena_1")
+    run("add-task", "p2", "--reward", "lifelong.rewards:follow_blue", "--features", "c", "--arena",
+        "Training_Arena_2")
+    run("add-task", "C3", "--and", "p1", "--and", "p2")
+    r = run("compose", "C3")
+    assert r.exit_code == 2 and "--train-missing" in r.output
+    assert "is a primitive" in run("compose", "p1").output
+
+
+def test_every_command_is_documented():
+    doc = (ROOT / "docs" / "cli.md").read_text()
+    names = {c.name or c.callback.__name__.replace("_", "-") for c in app.registered_commands}
+    names |= {f"bench {c.name}" for g in app.registered_groups for c in g.typer_instance.registered_commands}
+    missing = [n for n in sorted(names) if not re.search(rf"`lifelong {n}\b", doc)]
+    assert not missing, f"docs/cli.md lacks {missing}"
+
+
+def test_installed_entry_point(tmp_path):
+    exe = Path(sys.executable).with_name("lifelong")
+    r = subprocess.run([str(exe), "--db", str(tmp_path / "e.db"), "report", "--json"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0 and json.loads(r.stdout) == []

@@ -1,0 +1,141 @@
+import multiprocessing
+import os
+import signal
+import sqlite3
+import time
+
+import pytest
+import torch
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from skills_db import Conflict, CorruptWeights, NewRun, NewSkill, NotFound, SchemaTooNew, open_engine
+from skills_db import repository as repo
+from skills_db.models import Meta, SkillRow
+
+
+def task(name, constituents=()):
+    return {"name": name, "kind": "and" if constituents else "primitive", "features": ["c"],
+            "scaffold_arena": {"name": "a"}, "test_arena": {"name": "b"}}
+
+
+def skill(value=1.0):
+    return NewSkill("trained", 1, ["c"], {"inputs": 1}, {}, "a", {"w": torch.full((4,), value)},
+                    {"w": torch.zeros(4)})
+
+
+@pytest.fixture
+def engine(tmp_path):
+    return open_engine(tmp_path / "kb.db")
+
+
+def test_roundtrip_lineage_and_latest(engine):
+    with Session(engine) as s, s.begin():
+        repo.add_task(s, task("p1"))
+        repo.add_task(s, task("p3"))
+        repo.add_task(s, task("C1"), ["p1", "p3"])
+        a = repo.add_skill(s, "p1", skill(1.0), run=NewRun(2, 10, [1.0, 2.0], 20, 0.1, "0.1"))
+        b = repo.add_skill(s, "p3", skill(3.0))
+        c = repo.add_skill(s, "C1", NewSkill("composed", 1, ["c"], {}, {}, "-", {"w": torch.ones(4)},
+                                             {"w": torch.ones(4)}, method="1"),
+                           parents=[(a.id, "constituent"), (b.id, "constituent")])
+        composed_id = c.id
+    with Session(engine) as s:
+        latest = repo.latest_skill(s, "C1", origin="composed")
+        assert latest.id == composed_id and [p.parent.task.name for p in latest.parents] == ["p1", "p3"]
+        actor, _ = repo.load_weights(repo.latest_skill(s, "p1"))
+        assert torch.equal(actor["w"], torch.ones(4))
+        rows = repo.report(s)
+        assert [t.name for t in rows] == ["p1", "p3", "C1"] and rows[2].constituents[0].name == "p1"
+
+
+def test_unknown_name_suggests(engine):
+    with Session(engine) as s, s.begin():
+        repo.add_task(s, task("p1"))
+    with Session(engine) as s, pytest.raises(NotFound, match="did you mean p1"):
+        repo.get_task(s, "p11")
+
+
+def test_refusals_leave_the_database_unchanged(engine):
+    with Session(engine) as s, s.begin():
+        repo.add_task(s, task("p1"))
+        repo.add_task(s, task("p3"))
+        repo.add_task(s, task("C1"), ["p1", "p3"])
+    for bad in (lambda s: repo.add_task(s, task("p1")), lambda s: repo.add_task(s, task("C9"), ["p1", "pX"]),
+                lambda s: repo.delete_task(s, "p1")):
+        with pytest.raises(Conflict), Session(engine) as s, s.begin():
+            bad(s)
+    with Session(engine) as s:
+        assert [t.name for t in repo.list_tasks(s)] == ["p1", "p3", "C1"]
+
+
+def test_skill_write_is_one_transaction(engine):
+    with Session(engine) as s, s.begin():
+        repo.add_task(s, task("p1"))
+    with pytest.raises(Conflict), Session(engine) as s, s.begin():
+        repo.add_skill(s, "p1", skill(), parents=[(999, "constituent")])
+    with Session(engine) as s:
+        assert s.scalar(select(func.count(SkillRow.id))) == 0
+
+
+def test_altered_blob_is_detected(engine, tmp_path):
+    with Session(engine) as s, s.begin():
+        repo.add_task(s, task("p1"))
+        sid = repo.add_skill(s, "p1", skill()).id
+    con = sqlite3.connect(tmp_path / "kb.db")
+    blob = bytearray(con.execute("select actor_weights from skills").fetchone()[0])
+    blob[-1] ^= 0xFF
+    con.execute("update skills set actor_weights = ?", (bytes(blob),))
+    con.commit()
+    con.close()
+    with Session(engine) as s, pytest.raises(CorruptWeights, match=f"skill {sid}"):
+        repo.load_weights(repo.get_skill(s, sid))
+
+
+def test_newer_schema_is_refused(engine, tmp_path):
+    with Session(engine) as s, s.begin():
+        s.get(Meta, "schema_version").value = "99"
+    with pytest.raises(SchemaTooNew, match="upgrade"):
+        open_engine(tmp_path / "kb.db")
+
+
+def _writer(path, name, n):
+    engine = open_engine(path)
+    for i in range(n):
+        with Session(engine) as s, s.begin():
+            repo.add_skill(s, name, skill(float(i)))
+
+
+def test_two_processes_writing_lose_nothing(engine, tmp_path):
+    with Session(engine) as s, s.begin():
+        repo.add_task(s, task("p1"))
+        repo.add_task(s, task("p2"))
+    ctx = multiprocessing.get_context("fork")
+    procs = [ctx.Process(target=_writer, args=(tmp_path / "kb.db", n, 100)) for n in ("p1", "p2")]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(60)
+    assert [p.exitcode for p in procs] == [0, 0]
+    with Session(engine) as s:
+        assert s.scalar(select(func.count(SkillRow.id))) == 200
+
+
+def _slow_writer(path):
+    engine = open_engine(path)
+    with Session(engine) as s, s.begin():
+        repo.add_skill(s, "p1", skill())
+        time.sleep(30)  # killed here, mid-transaction
+
+
+def test_sigkill_mid_write_leaves_no_half_skill(engine, tmp_path):
+    with Session(engine) as s, s.begin():
+        repo.add_task(s, task("p1"))
+    proc = multiprocessing.get_context("fork").Process(target=_slow_writer, args=(tmp_path / "kb.db",))
+    proc.start()
+    time.sleep(2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.join()
+    with Session(engine) as s, s.begin():
+        assert s.scalar(select(func.count(SkillRow.id))) == 0
+        repo.add_skill(s, "p1", skill())  # and the database still takes writes
