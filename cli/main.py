@@ -263,5 +263,25 @@ def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing ro
                   f"({result['batched_over_single'][n]:.1f}x the single env)")
 
 
+@bench_app.command("train")
+@handled
+def bench_train(robots: int = typer.Option(64, min=1, help="Parallel robots."),
+                steps: int = typer.Option(100_000, min=1000, help="Training steps for our A2C."),
+                as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+    """Trainer speed: our A2C vs Stable-Baselines3's A2C (the 'bench' extra) on the same env and robots.
+
+    Example: lifelong bench train --robots 64 --json
+    """
+    result = lifelong.bench_train(robots, steps)
+    if as_json:
+        print(json.dumps(result))
+        return
+    out.print(f"our A2C, {robots} robots: {result['steps_per_s']:,.0f} training steps/s")
+    if result["sb3_steps_per_s"]:
+        out.print(f"Stable-Baselines3 A2C: {result['sb3_steps_per_s']:,.0f} steps/s ({result['speedup']:.1f}x)")
+    else:
+        out.print("Stable-Baselines3 not installed: pip install 'lifelong[bench]'")
+
+
 if __name__ == "__main__":
     sys.exit(app())

@@ -93,3 +93,37 @@ def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128)) -> 
         "batched": batched,
         "batched_over_single": {n: v * single for n, v in batched.items()},
     }
+
+
+def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000) -> dict:
+    """Our A2C's training steps/s (learning included) vs Stable-Baselines3's A2C on the same env (p1 in its
+    scaffold), the same network shape and the same number of robots, in one run on one core."""
+    import torch
+
+    from lifelong.agents.a2c import A2C, A2CConfig, Budget
+    from lifelong.representation import features_for
+    from lifelong.tasks import builtin_tasks
+
+    torch.set_num_threads(1)
+    task = builtin_tasks()["p1"]
+    config = A2CConfig(robots=robots)
+    agent = A2C(task.reward_function(), task.arena(), features_for(1, task.features), config, seed=0)
+    start = time.perf_counter()
+    result = agent.learn(Budget(1, steps))
+    ours = result.steps / (time.perf_counter() - start)
+    out = {"robots": robots, "steps_per_s": ours, "sb3_steps_per_s": None, "speedup": None}
+    try:
+        from stable_baselines3 import A2C as SB3A2C
+        from stable_baselines3.common.vec_env import DummyVecEnv
+    except ImportError:
+        return out
+    reward_fn = task.reward_function()
+    venv = DummyVecEnv([lambda: EPuckEnv(task.arena(), reward_fn=reward_fn) for _ in range(robots)])
+    model = SB3A2C("MlpPolicy", venv, n_steps=config.n_steps, learning_rate=config.learning_rate,
+                   ent_coef=config.entropy_coef, gamma=config.gamma, device="cpu", seed=0,
+                   policy_kwargs={"net_arch": {"pi": [config.hidden], "vf": [config.hidden]},
+                                  "activation_fn": torch.nn.LeakyReLU})
+    start = time.perf_counter()
+    model.learn(total_timesteps=sb3_steps)
+    sb3 = sb3_steps / (time.perf_counter() - start)
+    return out | {"sb3_steps_per_s": sb3, "speedup": ours / sb3}
