@@ -1,0 +1,44 @@
+"""Register a new primitive from Python, train it, compose it with p1, evaluate, print the report.
+
+Run: python examples/new_primitive.py [--db PATH] [--steps N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+import lifelong
+from arenas import Readings
+from lifelong import Budget, Library
+
+
+def seek_open_floor(readings: Readings) -> np.ndarray:
+    """p4: keep moving while nothing is within IR range at the sides (a wall-shy explorer), in [-1, 1]."""
+    sides = readings.ir_raw[:, [2, 5]].max(axis=1) / 2000.0
+    moving = np.clip(readings.forward / 0.0082, 0.0, 1.0)
+    return moving * (1.0 - sides) - sides
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--db", default="out/example.db")
+    parser.add_argument("--steps", type=int, default=5000)
+    args = parser.parse_args()
+    lib = Library(args.db)
+    lib.add_builtin_tasks()
+    if "p4" not in {t.name for t in lib.tasks()}:
+        lib.add_task(lifelong.primitive("p4", seek_open_floor, ["pR", "pL"], "Training_Arena_1",
+                                        description="Keep the sides clear while moving"))
+        lib.add_task(lifelong.conjunction("C5", [lib.task("p1"), lib.task("p4")], "Test_Arena_3"))
+    budget = Budget(2, args.steps)
+    skill = lib.compose("C5", "1", train_missing=True, budget=budget, executor="inline")
+    print(json.dumps(lib.evaluate(skill, trials=2, episodes=1, steps=500)))
+    for task in lib.report():
+        print(task["name"], [f"v{s['version']} {s['origin']}" for s in task["skills"]])
+
+
+if __name__ == "__main__":
+    main()
