@@ -12,8 +12,8 @@ from collections.abc import Callable
 import numpy as np
 
 from arenas import EPuckEnv, World, load_arena
+from arenas.pymunk_reference import build_space
 from arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
-from arenas.spec import Box
 
 BENCH_ARENA = "Test_Arena_4"
 
@@ -33,17 +33,7 @@ def _pymunk_floor(steps: int) -> float:
     """Seconds per step of bare pymunk: one ``space.step`` and 8 ``segment_query_first`` (the IR rays)."""
     import pymunk
 
-    spec = load_arena(BENCH_ARENA)
-    space = pymunk.Space()
-    w, h = spec.size
-    for a, b in [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]:
-        space.add(pymunk.Segment(space.static_body, a, b, 0.0))
-    for o in spec.obstacles:
-        if isinstance(o, Box):
-            x0, y0, x1, y1 = o.bounds()
-            space.add(pymunk.Poly(space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
-        else:
-            space.add(pymunk.Circle(space.static_body, o.radius, o.center))
+    space = build_space(load_arena(BENCH_ARENA))
     body = pymunk.Body(0.15, pymunk.moment_for_circle(0.15, 0, BODY_RADIUS))
     body.position = (1.0, 0.8)
     space.add(body, pymunk.Circle(body, BODY_RADIUS))

@@ -5,6 +5,7 @@ import pymunk
 import pytest
 
 from arenas import World, load_arena
+from arenas.pymunk_reference import build_space
 from arenas.robot import BODY_RADIUS, FEATURES, IR_BEARINGS, IR_RANGE
 from arenas.spec import BlueRobot, Box, Circle
 from tests.arenas.conftest import readings_at
@@ -39,17 +40,7 @@ def test_blue_robot_in_view_is_seen_and_hidden_behind_obstacle_is_not(make_spec)
 
 def _pymunk_ir(spec, x, y, heading) -> np.ndarray:
     """Reference IR distances from pymunk's own segment queries on the same geometry."""
-    space = pymunk.Space()
-    width, height = spec.size
-    for a, b in [((0, 0), (width, 0)), ((width, 0), (width, height)), ((width, height), (0, height)),
-                 ((0, height), (0, 0))]:
-        space.add(pymunk.Segment(space.static_body, a, b, 0.0))
-    for o in spec.obstacles:
-        if isinstance(o, Box):
-            x0, y0, x1, y1 = o.bounds()
-            space.add(pymunk.Poly(space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)], radius=0.0))
-        else:
-            space.add(pymunk.Circle(space.static_body, o.radius, o.center))
+    space = build_space(spec)
     out = np.zeros(8)
     for s, bearing in enumerate(IR_BEARINGS):
         a = heading + bearing
