@@ -4,6 +4,15 @@ Method #1 (Eq. 1-2, Algorithm 1): every constituent reads the same state vector;
 actors, and separately of the critics. Method #2: constituents read task-specific vectors; each first-layer
 weight matrix is first widened to the compound's vector (its columns placed at its features' positions by
 name, zeros elsewhere), then all parameters are averaged. Coefficients weight the average (default 1/n).
+
+Beyond the paper, side by side in the same API:
+
+- ``task-arithmetic``: θ0 + λ Σ (θi − θ0) from the shared initial network θ0 the primitives were trained from.
+  Where tasks are disjoint, each one moved different first-layer columns away from θ0; averaging dilutes each
+  move by 1/n, task arithmetic keeps it whole (λ = coefficients, default 1 each).
+- ``ensemble``: merges no weights. The constituents' networks are stacked side by side into one network with n
+  times the hidden units whose output is the (weighted) mean of theirs: exactly the mean of the actors' logits
+  and of the critics' values, in the same architecture family, so it is stored and run like any skill.
 """
 
 from __future__ import annotations
@@ -17,15 +26,17 @@ from lifelong.errors import InputError
 from lifelong.representation import canonical
 
 FIRST_LAYER = "0.weight"
-METHODS = ("1", "2")
+METHODS = ("1", "2", "task-arithmetic", "ensemble")
 
 
 class Constituent(NamedTuple):
-    """One skill to compose: its networks' state dicts and the features its input reads."""
+    """One skill to compose: its networks' state dicts, the features its input reads, and (for task
+    arithmetic) the initial (actor, critic) it was trained from."""
 
     actor: dict[str, torch.Tensor]
     critic: dict[str, torch.Tensor]
     features: tuple[str, ...]
+    init: tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]] | None = None
 
 
 class Composed(NamedTuple):
@@ -83,13 +94,66 @@ def method_2(parts: Sequence[Constituent], coefficients: Sequence[float] | None 
     return Composed(weighted_average(actors, coef), weighted_average(critics, coef), target, coef)
 
 
+def task_arithmetic(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
+    """θ0 + Σ λi (θi − θ0) for skills of one representation trained from the same initial network θ0."""
+    _need_two(parts)
+    if len({p.features for p in parts}) != 1:
+        raise InputError("task arithmetic needs constituents with the same state vector (representation 1)")
+    if any(p.init is None for p in parts):
+        raise InputError("task arithmetic needs each constituent's initial network; these skills were stored "
+                         "without one (retrain them with this version of lifelong)")
+    inits = [p.init for p in parts]
+    if not all(_same(i[0], inits[0][0]) and _same(i[1], inits[0][1]) for i in inits):
+        raise InputError("task arithmetic needs constituents trained from one shared initialization; these were "
+                         "not (train them with the same seed and representation)")
+    lam = tuple(float(c) for c in coefficients) if coefficients is not None else tuple(1.0 for _ in parts)
+    if len(lam) != len(parts):
+        raise InputError(f"got {len(lam)} coefficients for {len(parts)} constituents; give one per constituent")
+    actor0, critic0 = inits[0]
+
+    def combine(states: list[dict], base: dict) -> dict:
+        weighted_average(states, lam)  # shape check
+        return {k: base[k] + sum(c * (s[k] - base[k]) for c, s in zip(lam, states)) for k in base}
+
+    return Composed(combine([p.actor for p in parts], actor0), combine([p.critic for p in parts], critic0),
+                    parts[0].features, lam)
+
+
+def _same(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> bool:
+    return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def stack(states: Sequence[dict[str, torch.Tensor]], coefficients: Sequence[float]) -> dict:
+    """One wide network computing Σ c_i net_i(x): hidden layers side by side, output layer scaled."""
+    return {"0.weight": torch.cat([s["0.weight"] for s in states], 0),
+            "0.bias": torch.cat([s["0.bias"] for s in states], 0),
+            "2.weight": torch.cat([c * s["2.weight"] for c, s in zip(coefficients, states)], 1),
+            "2.bias": sum(c * s["2.bias"] for c, s in zip(coefficients, states))}
+
+
+def ensemble(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
+    """The output ensemble: mean of the actors' logits and of the critics' values, merging no weights."""
+    _need_two(parts)
+    target = canonical(f for p in parts for f in p.features)
+    coef = _coefficients(len(parts), coefficients)
+    actors = [widen(p.actor, p.features, target) for p in parts]
+    critics = [widen(p.critic, p.features, target) for p in parts]
+    return Composed(stack(actors, coef), stack(critics, coef), target, coef)
+
+
 def compose(method: str, parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
-    """Dispatch by method name ('1' or '2')."""
-    if method == "1":
-        return method_1(parts, coefficients)
-    if method == "2":
-        return method_2(parts, coefficients)
-    raise InputError(f"unknown composition method {method!r}: choose one of {', '.join(METHODS)}")
+    """Dispatch by method name (one of ``METHODS``)."""
+    methods = {"1": method_1, "2": method_2, "task-arithmetic": task_arithmetic, "ensemble": ensemble}
+    if method not in methods:
+        raise InputError(f"unknown composition method {method!r}: choose one of {', '.join(METHODS)}")
+    return methods[method](parts, coefficients)
+
+
+def shares_initialization(parts: Sequence[Constituent]) -> bool:
+    """Whether every constituent records the same initial network (weight averaging is known to fail for
+    independently initialised networks)."""
+    first = parts[0].init
+    return first is not None and all(p.init is not None and _same(p.init[0], first[0]) for p in parts)
 
 
 def _need_two(parts: Sequence[Constituent]) -> None:

@@ -6,6 +6,7 @@ to the database.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from contextlib import contextmanager
 from dataclasses import asdict
@@ -15,7 +16,8 @@ from sqlalchemy.orm import Session
 
 import skills_db
 from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
-from lifelong.composition import Constituent, compose
+from lifelong.agents.networks import architecture, initial_networks
+from lifelong.composition import METHODS, Constituent, compose
 from lifelong.errors import InputError, LifelongError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy
 from lifelong.representation import FULL, features_for
@@ -75,15 +77,26 @@ class Library:
               executor: str = "process", workers: int | None = None) -> list[int]:
         """Train ``trials`` skills for ``task`` from scratch (seeds ``seed``, ``seed + 1``...); returns skill ids."""
         spec = self.task(task)
-        features_for(representation, spec.features)
-        jobs = [TrainJob(spec, representation, budget, seed + i, scaffolded, config) for i in range(trials)]
+        jobs = [self._job(spec, representation, budget, seed + i, scaffolded, config) for i in range(trials)]
         return self._run_and_store(jobs, executor, workers)
 
     def train_many(self, tasks: Sequence[str], budget: Budget = Budget(20, 5000), representation: int = FULL,
-                   seed: int = 0, executor: str = "process", workers: int | None = None) -> list[int]:
-        """Train one skill for each task, in parallel; returns the skill ids."""
-        jobs = [TrainJob(self.task(t), representation, budget, seed) for t in tasks]
+                   seed: int = 0, executor: str = "process", workers: int | None = None,
+                   config: A2CConfig = A2CConfig()) -> list[int]:
+        """Train one skill for each task, in parallel; returns the skill ids. With one seed and representation
+        #1 they all start from one stored initial network (what task arithmetic needs)."""
+        jobs = [self._job(self.task(t), representation, budget, seed, True, config) for t in tasks]
         return self._run_and_store(jobs, executor, workers)
+
+    def _job(self, spec: TaskSpec, representation: int, budget: Budget, seed: int, scaffolded: bool,
+             config: A2CConfig) -> TrainJob:
+        """A training job starting from the seed's initial networks, recorded in the knowledge base."""
+        features = features_for(representation, spec.features)
+        actor, critic = initial_networks(len(features), config.hidden, seed)
+        with self._write() as s:
+            init_id = repo.add_initialization(s, list(features), architecture(actor), seed, actor.state_dict(),
+                                              critic.state_dict()).id
+        return TrainJob(spec, representation, budget, seed, scaffolded, config, init_id=init_id)
 
     def _run_and_store(self, jobs: Sequence[TrainJob], executor: str, workers: int | None,
                        origin: str = "trained", parents: Sequence[tuple[int, str]] = ()) -> list[int]:
@@ -99,7 +112,7 @@ class Library:
         arena = job.task.arena(job.scaffolded).name
         skill = NewSkill(origin=origin, representation=job.representation, features=list(job.features),
                          architecture=result.architecture, hyperparameters=asdict(job.config), arena=arena,
-                         actor=result.actor, critic=result.critic, seed=job.seed)
+                         actor=result.actor, critic=result.critic, seed=job.seed, init_id=job.init_id)
         run = NewRun(job.budget.episodes, job.budget.steps, result.episode_rewards, result.steps,
                      result.wall_time, package_version("lifelong"))
         with self._write() as s:
@@ -116,30 +129,43 @@ class Library:
 
     def compose(self, task: str, method: str = "1", coefficients: Sequence[float] | None = None,
                 train_missing: bool = False, fine_tune: Budget | None = None, budget: Budget = Budget(20, 5000),
-                seed: int = 0, executor: str = "process", workers: int | None = None) -> int:
+                seed: int = 0, executor: str = "process", workers: int | None = None,
+                representation: int | None = None) -> int:
         """Compose ``task`` from its constituents' latest trained skills (training the missing ones first if
         allowed, in parallel), store it with its lineage, optionally fine-tune it; returns the final skill id.
-        A second call trains nothing."""
+        A second call trains nothing.
+
+        ``method`` is one of ``lifelong.composition.METHODS``; ``representation`` defaults to 2 for method 2
+        and to 1 otherwise (the ensemble also takes task-specific skills).
+        """
         spec = self.task(task)
         if spec.kind != "and":
             raise InputError(f"task {task!r} is a primitive; only an AND task can be composed")
-        representation = FULL if method == "1" else 2
+        if method not in METHODS:
+            raise InputError(f"unknown composition method {method!r}: choose one of {', '.join(METHODS)}")
+        if representation is None:
+            representation = 2 if method == "2" else FULL
         missing = self.missing_primitives(task, representation)
         if missing and not train_missing:
             raise InputError(f"{task}: no trained skill (representation {representation}) for "
                              f"{', '.join(missing)}; train them or pass --train-missing")
         if missing:
-            jobs = [TrainJob(self.task(m), representation, budget, seed) for m in missing]
-            self._run_and_store(jobs, executor, workers)
+            self.train_many(missing, budget, representation, seed, executor, workers)
         with self._read() as s:
             skills = [repo.latest_skill(s, c, origin="trained", representation=representation)
                       for c in spec.constituent_names]
-            parts = [Constituent(*repo.load_weights(k), tuple(k.features)) for k in skills]
+            parts = [Constituent(*repo.load_weights(k), tuple(k.features),
+                                 repo.load_initialization(k.init) if k.init else None) for k in skills]
             parent_ids = [k.id for k in skills]
             arch = skills[0].architecture
             hyper = skills[0].hyperparameters
+            shared_init = len({k.init_id for k in skills}) == 1 and skills[0].init_id is not None
+        if method in ("1", "2") and not shared_init:
+            warnings.warn(f"{task}: the constituent skills do not share an initialization; averaging the weights "
+                          "of independently initialised networks is known to fail (train them with one seed)",
+                          stacklevel=2)
         composed = compose(method, parts, coefficients)
-        arch = {**arch, "inputs": len(composed.features)}
+        arch = {**arch, "inputs": len(composed.features), "hidden": composed.actor["0.bias"].shape[0]}
         with self._write() as s:
             row = repo.add_skill(s, task, NewSkill(
                 origin="composed", representation=representation, features=list(composed.features),
@@ -149,7 +175,7 @@ class Library:
             composed_id = row.id
         if fine_tune is None:
             return composed_id
-        job = TrainJob(spec, representation, fine_tune, seed, True, A2CConfig(**hyper),
+        job = TrainJob(spec, representation, fine_tune, seed, True, A2CConfig(**{**hyper, "hidden": arch["hidden"]}),
                        init=(composed.actor, composed.critic), init_features=composed.features)
         return self._run_and_store([job], "inline", None, "fine-tuned", [(composed_id, "fine-tuned-from")])[0]
 

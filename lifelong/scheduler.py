@@ -28,8 +28,10 @@ class TrainJob:
     scaffolded: bool = True
     config: A2CConfig = A2CConfig()
     init: tuple[dict, dict] | None = None
-    """Starting (actor, critic) state dicts, for fine-tuning."""
+    """Starting (actor, critic) state dicts (fine-tuning); None: the seed's initial networks."""
     init_features: tuple[str, ...] | None = None
+    init_id: int | None = None
+    """The knowledge base's record of the initial networks, kept on the resulting skill."""
 
     @property
     def features(self) -> tuple[str, ...]:

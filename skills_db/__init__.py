@@ -4,9 +4,9 @@ Knows nothing about torch training or pymunk (see DESIGN.md).
 """
 
 from skills_db import repository
-from skills_db.database import SCHEMA_VERSION, database_url, open_engine
+from skills_db.database import database_url, open_engine, schema_head
 from skills_db.errors import Conflict, CorruptWeights, KnowledgeBaseError, NotFound, SchemaTooNew
 from skills_db.repository import NewRun, NewSkill
 
-__all__ = ["SCHEMA_VERSION", "Conflict", "CorruptWeights", "KnowledgeBaseError", "NewRun", "NewSkill", "NotFound",
-           "SchemaTooNew", "database_url", "open_engine", "repository"]
+__all__ = ["Conflict", "CorruptWeights", "KnowledgeBaseError", "NewRun", "NewSkill", "NotFound",
+           "SchemaTooNew", "database_url", "open_engine", "repository", "schema_head"]

@@ -1,7 +1,8 @@
 """Engines for the knowledge base. SQLite is the embedded default, set up for safe concurrent use.
 
 Default location: ``$LIFELONG_DB`` if set, else ``./skills.db`` (the working directory's library). Any
-SQLAlchemy URL is accepted; a bare path means a SQLite file.
+SQLAlchemy URL is accepted; a bare path means a SQLite file. The schema is versioned by Alembic migrations
+(``skills_db/migrations``), applied when a database is opened.
 """
 
 from __future__ import annotations
@@ -9,14 +10,16 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from sqlalchemy import Engine, create_engine, event, select
-from sqlalchemy.orm import Session
+from alembic import command
+from alembic.config import Config
+from alembic.runtime.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from sqlalchemy import Engine, create_engine, event
 
 from skills_db.errors import SchemaTooNew
-from skills_db.models import Base, Meta
 
-SCHEMA_VERSION = 1
 DEFAULT_PATH = "skills.db"
+_MIGRATIONS = Path(__file__).with_name("migrations")
 
 
 def database_url(target: str | Path | None = None) -> str:
@@ -25,8 +28,19 @@ def database_url(target: str | Path | None = None) -> str:
     return target if "://" in target else f"sqlite:///{Path(target).expanduser()}"
 
 
+def _alembic_config() -> Config:
+    cfg = Config()
+    cfg.set_main_option("script_location", str(_MIGRATIONS))
+    return cfg
+
+
+def schema_head() -> str:
+    """The newest schema revision this code knows."""
+    return ScriptDirectory.from_config(_alembic_config()).get_current_head()
+
+
 def open_engine(target: str | Path | None = None) -> Engine:
-    """Create an engine, create or check the schema, and return it.
+    """Create an engine and bring the schema up to date.
 
     Raises:
         SchemaTooNew: the database was written by a newer lifelong (it is left untouched).
@@ -35,16 +49,17 @@ def open_engine(target: str | Path | None = None) -> Engine:
     engine = create_engine(url, connect_args={"timeout": 30} if url.startswith("sqlite") else {})
     if url.startswith("sqlite"):
         _sqlite_safety(engine)
-    with Session(engine) as session:
-        Base.metadata.create_all(engine, tables=[Meta.__table__])
-        row = session.scalar(select(Meta).where(Meta.key == "schema_version"))
-        if row is not None and int(row.value) > SCHEMA_VERSION:
-            raise SchemaTooNew(f"{url}: schema version {row.value} is newer than this lifelong's "
-                               f"({SCHEMA_VERSION}); upgrade lifelong to open it")
-    Base.metadata.create_all(engine)
-    with Session(engine) as session, session.begin():
-        if session.get(Meta, "schema_version") is None:
-            session.add(Meta(key="schema_version", value=str(SCHEMA_VERSION)))
+    cfg = _alembic_config()
+    known = {rev.revision for rev in ScriptDirectory.from_config(cfg).walk_revisions()}
+    with engine.connect() as conn:
+        current = MigrationContext.configure(conn).get_current_revision()
+    if current is not None and current not in known:
+        raise SchemaTooNew(f"{url}: schema revision {current} is newer than this lifelong knows "
+                           f"(head {schema_head()}); upgrade lifelong to open it")
+    if current != schema_head():
+        with engine.begin() as conn:
+            cfg.attributes["connection"] = conn
+            command.upgrade(cfg, "head")
     return engine
 
 

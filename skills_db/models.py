@@ -16,14 +16,6 @@ class Base(DeclarativeBase):
     pass
 
 
-class Meta(Base):
-    """Key-value facts about the database itself (``schema_version``)."""
-
-    __tablename__ = "meta"
-    key: Mapped[str] = mapped_column(String(64), primary_key=True)
-    value: Mapped[str] = mapped_column(String(256))
-
-
 class TaskRow(Base):
     """A task definition, self-contained: its full spec (arenas included) is stored as JSON."""
 
@@ -50,6 +42,22 @@ class TaskConstituent(Base):
     constituent_id: Mapped[int] = mapped_column(ForeignKey("tasks.id", ondelete="RESTRICT"), primary_key=True)
 
 
+class InitRow(Base):
+    """A stored initial network: skills trained from the same one can be merged by task arithmetic, and
+    averaging skills that do not share one is warned about."""
+
+    __tablename__ = "initializations"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    features: Mapped[list] = mapped_column(JSON)
+    architecture: Mapped[dict] = mapped_column(JSON)
+    seed: Mapped[int]
+    actor_weights: Mapped[bytes] = mapped_column(LargeBinary)
+    critic_weights: Mapped[bytes] = mapped_column(LargeBinary)
+    sha256: Mapped[str] = mapped_column(String(64), unique=True)
+    """Of the actor and critic blobs together: one row per distinct initial network."""
+    created_at: Mapped[datetime] = mapped_column(default=_now)
+
+
 class SkillRow(Base):
     """Trained, composed or fine-tuned actor and critic weights for one task (safetensors + sha256)."""
 
@@ -71,9 +79,11 @@ class SkillRow(Base):
     actor_sha256: Mapped[str] = mapped_column(String(64))
     critic_weights: Mapped[bytes] = mapped_column(LargeBinary)
     critic_sha256: Mapped[str] = mapped_column(String(64))
+    init_id: Mapped[int | None] = mapped_column(ForeignKey("initializations.id", ondelete="RESTRICT"))
     status: Mapped[str] = mapped_column(String(16), default="ready")
     created_at: Mapped[datetime] = mapped_column(default=_now)
     task: Mapped[TaskRow] = relationship(back_populates="skills")
+    init: Mapped[InitRow | None] = relationship()
     parents: Mapped[list[SkillParent]] = relationship(foreign_keys="SkillParent.skill_id",
                                                       cascade="all, delete-orphan", order_by="SkillParent.position")
     run: Mapped[RunRow | None] = relationship(back_populates="skill", cascade="all, delete-orphan")
@@ -112,7 +122,7 @@ class EvaluationRow(Base):
 
     __tablename__ = "evaluations"
     id: Mapped[int] = mapped_column(primary_key=True)
-    skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"))
+    skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"), index=True)
     arena: Mapped[str] = mapped_column(String(128))
     trials: Mapped[int]
     episodes: Mapped[int]

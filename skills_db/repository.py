@@ -13,9 +13,9 @@ import torch
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
-from skills_db.errors import Conflict, NotFound
-from skills_db.models import EvaluationRow, RunRow, SkillParent, SkillRow, TaskConstituent, TaskRow
-from skills_db.weights import from_blob, to_blob
+from skills_db.errors import Conflict, CorruptWeights, NotFound
+from skills_db.models import EvaluationRow, InitRow, RunRow, SkillParent, SkillRow, TaskConstituent, TaskRow
+from skills_db.weights import from_blob, sha256_of, to_blob
 
 
 def add_task(session: Session, spec: dict[str, Any], constituents: list[str] = ()) -> TaskRow:
@@ -83,6 +83,7 @@ class NewSkill:
     seed: int | None = None
     method: str | None = None
     coefficients: list[float] | None = None
+    init_id: int | None = None
 
 
 @dataclass(frozen=True)
@@ -106,7 +107,7 @@ def add_skill(session: Session, task_name: str, skill: NewSkill, parents: list[t
                    coefficients=skill.coefficients, representation=skill.representation, features=skill.features,
                    architecture=skill.architecture, hyperparameters=skill.hyperparameters, seed=skill.seed,
                    arena=skill.arena, actor_weights=actor_blob, actor_sha256=actor_sha, critic_weights=critic_blob,
-                   critic_sha256=critic_sha)
+                   critic_sha256=critic_sha, init_id=skill.init_id)
     for position, (parent_id, role) in enumerate(parents):
         if session.get(SkillRow, parent_id) is None:
             raise Conflict(f"parent skill {parent_id} does not exist")
@@ -118,6 +119,30 @@ def add_skill(session: Session, task_name: str, skill: NewSkill, parents: list[t
     session.add(row)
     session.flush()
     return row
+
+
+def add_initialization(session: Session, features: list[str], architecture: dict, seed: int,
+                       actor: dict[str, torch.Tensor], critic: dict[str, torch.Tensor]) -> InitRow:
+    """Store an initial network once; the same weights return the existing row."""
+    actor_blob, _ = to_blob(actor)
+    critic_blob, _ = to_blob(critic)
+    digest = sha256_of(actor_blob + critic_blob)
+    row = session.scalar(select(InitRow).where(InitRow.sha256 == digest))
+    if row is None:
+        row = InitRow(features=features, architecture=architecture, seed=seed, actor_weights=actor_blob,
+                      critic_weights=critic_blob, sha256=digest)
+        session.add(row)
+        session.flush()
+    return row
+
+
+def load_initialization(init: InitRow) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+    """(actor, critic) of a stored initial network, verified against its sha256."""
+    what = f"initialization {init.id}"
+    if sha256_of(init.actor_weights + init.critic_weights) != init.sha256:
+        raise CorruptWeights(f"{what}: stored weights do not match their sha256; retrain the skills built on it")
+    return (from_blob(init.actor_weights, sha256_of(init.actor_weights), what),
+            from_blob(init.critic_weights, sha256_of(init.critic_weights), what))
 
 
 def get_skill(session: Session, skill_id: int) -> SkillRow:

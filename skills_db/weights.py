@@ -10,15 +10,19 @@ from safetensors.torch import load, save
 from skills_db.errors import CorruptWeights
 
 
+def sha256_of(blob: bytes) -> str:
+    return hashlib.sha256(blob).hexdigest()
+
+
 def to_blob(state: dict[str, torch.Tensor]) -> tuple[bytes, str]:
     """Serialise a state dict; returns (bytes, sha256 hex)."""
     blob = save({k: v.detach().contiguous().cpu() for k, v in state.items()})
-    return blob, hashlib.sha256(blob).hexdigest()
+    return blob, sha256_of(blob)
 
 
 def from_blob(blob: bytes, sha256: str, what: str) -> dict[str, torch.Tensor]:
     """Verify and deserialise; ``what`` names the skill in the error."""
-    if hashlib.sha256(blob).hexdigest() != sha256:
+    if sha256_of(blob) != sha256:
         raise CorruptWeights(f"{what}: stored weights do not match their sha256 (the database was altered or "
                              "damaged); retrain or restore this skill")
     return load(blob)

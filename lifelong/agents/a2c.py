@@ -21,7 +21,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 from arenas import ArenaSpec, EPuckVectorEnv
-from lifelong.agents.networks import NumpyForward, architecture, copy_into, make_network, sample_actions
+from lifelong.agents.networks import NumpyForward, architecture, copy_into, initial_networks, sample_actions
 from lifelong.errors import InputError, Interrupted, TrainingFailed
 from lifelong.representation import feature_indices
 from lifelong.tasks import RewardFunction
@@ -104,8 +104,7 @@ class A2C:
         self.config, self.seed, self.features = config, seed, features
         self.columns = feature_indices(features)
         self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn)
-        self.actor = make_network(len(features), config.hidden, 3)
-        self.critic = make_network(len(features), config.hidden, 1)
+        self.actor, self.critic = initial_networks(len(features), config.hidden, seed)
         if init is not None:
             copy_into(self.actor, init[0])
             copy_into(self.critic, init[1])

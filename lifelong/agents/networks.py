@@ -14,6 +14,16 @@ def make_network(inputs: int, hidden: int, outputs: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(inputs, hidden), nn.LeakyReLU(NEGATIVE_SLOPE), nn.Linear(hidden, outputs))
 
 
+def initial_networks(features: int, hidden: int, seed: int) -> tuple[nn.Sequential, nn.Sequential]:
+    """The (actor, critic) a run with ``seed`` starts from: the same seed gives the same networks, which is
+    what lets skills of one representation share an initialization."""
+    generator_state = torch.random.get_rng_state()
+    torch.manual_seed(seed)
+    nets = make_network(features, hidden, 3), make_network(features, hidden, 1)
+    torch.random.set_rng_state(generator_state)
+    return nets
+
+
 def architecture(net: nn.Sequential) -> dict:
     """A JSON-ready description that :func:`from_architecture` rebuilds."""
     first, last = net[0], net[2]

@@ -48,3 +48,32 @@ def test_bad_composition_input():
         compose("7", [a, a])
     with pytest.raises(InputError, match="at least two"):
         method_1([a])
+
+
+def test_task_arithmetic_adds_task_vectors_to_the_shared_init():
+    init = (net(1.0), net(1.0))
+    a = Constituent(net(2.0), net(1.0), ("pFR", "c"), init)
+    b = Constituent(net(4.0), net(1.0), ("pFR", "c"), init)
+    out = compose("task-arithmetic", [a, b])
+    assert torch.equal(out.actor["0.weight"], torch.full((3, 2), 1.0 + 1.0 + 3.0))
+    half = compose("task-arithmetic", [a, b], [0.5, 0.5])
+    assert torch.equal(half.actor["0.bias"], method_1([a, b]).actor["0.bias"])  # λ = 1/n is the average
+    with pytest.raises(InputError, match="shared initialization"):
+        compose("task-arithmetic", [a, Constituent(net(4.0), net(1.0), ("pFR", "c"), (net(0.0), net(0.0)))])
+    with pytest.raises(InputError, match="initial network"):
+        compose("task-arithmetic", [a, Constituent(net(4.0), net(1.0), ("pFR", "c"))])
+
+
+def test_ensemble_network_outputs_the_mean_of_the_constituents():
+    from lifelong.agents.networks import make_network
+
+    torch.manual_seed(0)
+    nets = [make_network(2, 4, 3), make_network(1, 4, 3)]
+    parts = [Constituent(nets[0].state_dict(), nets[0].state_dict(), ("pFR", "c")),
+             Constituent(nets[1].state_dict(), nets[1].state_dict(), ("c",))]
+    out = compose("ensemble", parts)
+    wide = make_network(2, 8, 3)
+    wide.load_state_dict(out.actor)
+    x = torch.tensor([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    expected = (nets[0](x) + nets[1](x[:, 1:])) / 2
+    assert torch.allclose(wide(x), expected, atol=1e-6)

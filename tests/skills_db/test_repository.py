@@ -9,9 +9,9 @@ import torch
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from skills_db import Conflict, CorruptWeights, NewRun, NewSkill, NotFound, SchemaTooNew, open_engine
+from skills_db import Conflict, CorruptWeights, NewRun, NewSkill, NotFound, SchemaTooNew, open_engine, schema_head
 from skills_db import repository as repo
-from skills_db.models import Meta, SkillRow
+from skills_db.models import SkillRow
 
 
 def task(name, constituents=()):
@@ -92,11 +92,18 @@ def test_altered_blob_is_detected(engine, tmp_path):
         repo.load_weights(repo.get_skill(s, sid))
 
 
-def test_newer_schema_is_refused(engine, tmp_path):
-    with Session(engine) as s, s.begin():
-        s.get(Meta, "schema_version").value = "99"
+def test_newer_schema_is_refused_and_left_untouched(engine, tmp_path):
+    with engine.begin() as conn:
+        conn.exec_driver_sql("UPDATE alembic_version SET version_num = '9999'")
+    before = (tmp_path / "kb.db").read_bytes()
     with pytest.raises(SchemaTooNew, match="upgrade"):
         open_engine(tmp_path / "kb.db")
+    assert (tmp_path / "kb.db").read_bytes() == before
+
+
+def test_schema_is_at_the_migration_head(engine):
+    with engine.connect() as conn:
+        assert conn.exec_driver_sql("SELECT version_num FROM alembic_version").scalar() == schema_head()
 
 
 def _writer(path, name, n):
@@ -139,3 +146,14 @@ def test_sigkill_mid_write_leaves_no_half_skill(engine, tmp_path):
     with Session(engine) as s, s.begin():
         assert s.scalar(select(func.count(SkillRow.id))) == 0
         repo.add_skill(s, "p1", skill())  # and the database still takes writes
+
+
+def test_migrations_match_the_models(engine):
+    from alembic.autogenerate import compare_metadata
+    from alembic.runtime.migration import MigrationContext
+
+    from skills_db.models import Base
+
+    with engine.connect() as conn:
+        diff = compare_metadata(MigrationContext.configure(conn), Base.metadata)
+    assert diff == [], f"models and migrations differ: add a migration for {diff}"

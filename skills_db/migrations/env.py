@@ -1,0 +1,10 @@
+"""Alembic environment: migrations run on the connection :func:`skills_db.database.open_engine` hands in."""
+
+from alembic import context
+
+from skills_db.models import Base
+
+connection = context.config.attributes["connection"]
+context.configure(connection=connection, target_metadata=Base.metadata, render_as_batch=True)
+with context.begin_transaction():
+    context.run_migrations()
