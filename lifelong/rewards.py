@@ -1,12 +1,16 @@
-"""The built-in primitives' rewards: pure, batched functions of the world's readings, each in [-1, 1].
+"""The built-in primitives' rewards: pure, batched functions of the world's readings, all in [-1, 0.25].
 
-All three share one shape so their ranges match (the paper assumes equal ranges): progress ``f`` is the real
-forward displacement as a fraction of a full step (0 when pushing a wall, never negative), and a task's
-"failure" signal ``x`` in [0, 1] both blocks the progress reward and costs up to 1:
+All three share one shape, so their ranges match (the paper assumes equal ranges). Progress ``f`` is the real
+forward displacement as a fraction of a full step (0 when pushing a wall, never negative); ``x`` in [0, 1] is
+how badly the task is failing right now:
 
-    r = f * (1 - x) - x
+    r = P * f * (1 - x)  -  x * (B + Q * f)        P = 0.25, B = 0.25, Q = 0.75
 
-See docs/tasks.md for each formula and why.
+Failing costs ``B`` whatever the robot does, and driving on while failing costs ``Q`` more. ``Q`` is three times
+``P`` on purpose: in an AND of n <= 3 tasks (the mean of their rewards) the other tasks' progress pays at most
+``(n - 1) * P / n`` for driving on, so driving on while one constituent fails always scores below turning away.
+With the paper's symmetric shape (progress minus failure) a compound learner drove straight across black
+floor, since p1's progress reward paid for it; see docs/tasks.md.
 """
 
 from __future__ import annotations
@@ -16,28 +20,34 @@ import numpy as np
 from arenas import Readings
 from arenas.robot import IR_MAX_RAW, MAX_STEP
 
+PROGRESS = 0.25
+"""P: reward for a full forward step while the task is satisfied."""
+FAILING = 0.25
+"""B: cost per step of failing, whatever the action."""
+FAILING_FORWARD = 0.75
+"""Q: extra cost of a full forward step while failing."""
+
 
 def progress(readings: Readings) -> np.ndarray:
     """Forward displacement this step as a fraction of a full forward step, in [0, 1]."""
     return np.clip(readings.forward / MAX_STEP, 0.0, 1.0)
 
 
+def shaped(f: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The shared reward shape, from progress ``f`` and failure ``x`` (both in [0, 1])."""
+    return PROGRESS * f * (1.0 - x) - x * (FAILING + FAILING_FORWARD * f)
+
+
 def avoid_obstacles(readings: Readings) -> np.ndarray:
-    """p1: drive, and keep every IR sensor quiet (x = strongest IR reading / 2000)."""
-    x = readings.ir_raw.max(axis=1) / IR_MAX_RAW
-    return progress(readings) * (1.0 - x) - x
+    """p1: drive, keeping every IR sensor quiet (x = strongest IR reading / 2000)."""
+    return shaped(progress(readings), readings.ir_raw.max(axis=1) / IR_MAX_RAW)
 
 
 def avoid_black(readings: Readings) -> np.ndarray:
-    """p3: drive, and keep the ground sensors off black (x = share of ground sensors on black)."""
-    x = readings.state[:, 8:11].mean(axis=1)
-    return progress(readings) * (1.0 - x) - x
+    """p3: drive, keeping the ground sensors off black (x = share of ground sensors on black)."""
+    return shaped(progress(readings), readings.state[:, 8:11].mean(axis=1))
 
 
 def follow_blue(readings: Readings) -> np.ndarray:
-    """p2: keep the blue robot recognised by the camera, driving after it.
-
-    Seen: 0.5 + 0.5 f (1 for a full step towards it); not seen: -0.5.
-    """
-    seen = (readings.camera_count > 0).astype(np.float64)
-    return seen * (0.5 + 0.5 * progress(readings)) - (1.0 - seen) * 0.5
+    """p2: drive after the blue robot while the camera recognises it (x = 1 when it does not)."""
+    return shaped(progress(readings), (readings.camera_count == 0).astype(np.float64))
