@@ -17,12 +17,14 @@ from rich.table import Table
 from rich.tree import Tree
 
 import lifelong
-from lifelong import Budget, InputError, Library, LifelongError
+from lifelong import Budget, InputError, Library, LifelongError, experiments
 
 app = typer.Typer(help="Lifelong-learning e-puck agents with a knowledge base of composable skills.",
                   no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
 bench_app = typer.Typer(help="Throughput benchmarks (ratios measured in the same run).", no_args_is_help=True)
 app.add_typer(bench_app, name="bench")
+experiment_app = typer.Typer(help="The paper's experiments (Tables II and III).", no_args_is_help=True)
+app.add_typer(experiment_app, name="experiment")
 _no_color = bool(os.environ.get("NO_COLOR"))
 out = Console(no_color=_no_color, highlight=False)
 err = Console(stderr=True, no_color=_no_color, highlight=False)
@@ -241,6 +243,52 @@ def demo(episodes: int = typer.Option(20, help="Training episodes per primitive.
     out.print(table)
     path = lib.trajectory_png(lib.latest_skill_id("C4", origin="composed"), "Test_Arena_4", out_dir / "C4_composed.png")
     err.print(f"figure: {path}\ndone in {time.perf_counter() - start:.0f}s")
+
+
+@experiment_app.command("table2")
+@handled
+def experiment_table2(scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
+                      executor: str = typer.Option("process", help="inline | process."),
+                      workers: int | None = typer.Option(None, help="Worker processes."),
+                      as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+                      markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
+                      figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go.")) -> None:
+    """Table II: primitives trained in scaffolded vs non-scaffolded arenas, representations #1 and #2.
+
+    Example: lifelong experiment table2 --scale quick --markdown out/table2.md
+    """
+    _experiment(experiments.table2, scale, executor, workers, as_json, markdown, figures)
+
+
+@experiment_app.command("table3")
+@handled
+def experiment_table3(scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
+                      executor: str = typer.Option("process", help="inline | process."),
+                      workers: int | None = typer.Option(None, help="Worker processes."),
+                      as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+                      markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
+                      figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go.")) -> None:
+    """Table III: compound tasks composed (methods 1, 2, task arithmetic, ensemble, fine-tuned) vs learned
+    from scratch, all tested in Test_Arena_4 on the same seeds.
+
+    Example: lifelong experiment table3 --scale quick --json
+    """
+    _experiment(experiments.table3, scale, executor, workers, as_json, markdown, figures)
+
+
+def _experiment(fn, scale, executor, workers, as_json, markdown, figures) -> None:
+    err.print(f"running {fn.__name__} at scale {scale} (finished runs in the knowledge base are reused)...")
+    result = fn(_library(), scale, executor, workers)
+    paths = experiments.figures(result, figures)
+    text = experiments.markdown(result)
+    if markdown is not None:
+        markdown.parent.mkdir(parents=True, exist_ok=True)
+        markdown.write_text(text)
+    if as_json:
+        print(json.dumps(result))
+    else:
+        out.print(text)
+    err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
 
 
 @bench_app.command("env")

@@ -7,13 +7,20 @@ one batched world, which changes nothing about each trial's numbers.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 import torch
 
 from arenas import ArenaSpec, EPuckVectorEnv
-from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, sample_actions
+from lifelong.agents.networks import (
+    NEGATIVE_SLOPE,
+    NumpyForward,
+    copy_into,
+    from_architecture,
+    sample_actions,
+)
 from lifelong.representation import feature_indices
 from lifelong.tasks import RewardFunction
 
@@ -50,21 +57,46 @@ class EvalResult(NamedTuple):
 def evaluate_policy(policy: Policy, reward_fn: RewardFunction, arena: ArenaSpec, trials: int = 10,
                     episodes: int = 5, steps: int = 2000, seed: int = 10_000) -> EvalResult:
     """Run ``trials`` independent robots for ``episodes`` x ``steps`` steps, sampling from the policy."""
+    return evaluate_trials([policy] * trials, reward_fn, arena, episodes, steps, seed)
+
+
+def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena: ArenaSpec, episodes: int = 5,
+                    steps: int = 2000, seed: int = 10_000) -> EvalResult:
+    """Trial ``i`` runs ``policies[i]`` (e.g. the skill trained with seed i) from seed ``seed + i``; all trials
+    step together in one batched world. Policies must share architecture and features (or all be random)."""
+    trials = len(policies)
     env = EPuckVectorEnv(trials, arena, reward_fn=reward_fn)
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    forward = None
-    if policy.actor is not None:
-        net = from_architecture(policy.architecture)
-        copy_into(net, policy.actor)
-        forward, columns = NumpyForward(net), feature_indices(policy.features)
+    forward = None if policies[0].actor is None else _StackedActors(policies)
     per_trial = np.zeros((trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
-            if forward is None:
-                actions = rng.integers(0, 3, trials)
-            else:
-                actions = sample_actions(forward(obs[:, columns].astype(np.float32)), rng)
+            actions = rng.integers(0, 3, trials) if forward is None else sample_actions(forward(obs), rng)
             obs, rewards, *_ = env.step(actions)
             per_trial[:, e] += rewards
     return EvalResult(per_trial.tolist(), [seed + i for i in range(trials)])
+
+
+class _StackedActors:
+    """One actor per robot, evaluated together: (robots, hidden, inputs) weights and batched matmuls."""
+
+    def __init__(self, policies: Sequence[Policy]) -> None:
+        if len({(p.features, p.architecture["hidden"]) for p in policies}) != 1:
+            raise ValueError("policies evaluated together must share features and architecture")
+        self.columns = feature_indices(policies[0].features)
+        nets = []
+        for p in policies:
+            net = from_architecture(p.architecture)
+            copy_into(net, p.actor)
+            nets.append(NumpyForward(net))
+        self.w1 = np.stack([n.w1 for n in nets])
+        self.b1 = np.stack([n.b1 for n in nets])
+        self.w2 = np.stack([n.w2 for n in nets])
+        self.b2 = np.stack([n.b2 for n in nets])
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        x = obs[:, self.columns].astype(np.float32)
+        h = np.einsum("rd,rhd->rh", x, self.w1) + self.b1
+        h = np.where(h > 0, h, NEGATIVE_SLOPE * h)
+        return np.einsum("rh,rah->ra", h, self.w2) + self.b2

@@ -88,15 +88,27 @@ class Library:
         jobs = [self._job(self.task(t), representation, budget, seed, True, config) for t in tasks]
         return self._run_and_store(jobs, executor, workers)
 
+    def train_tagged(self, runs: Sequence[tuple[str, str, int, bool, int]], budget: Budget,
+                     executor: str = "process", workers: int | None = None,
+                     config: A2CConfig = A2CConfig()) -> dict[str, int]:
+        """Train each run ``(tag, task, representation, scaffolded, seed)`` whose tag is not stored yet, in
+        parallel; returns tag -> skill id for all of them. What makes experiments resumable."""
+        todo = [r for r in runs if self.skill_id_by_tag(r[0]) is None]
+        if todo:
+            jobs = [self._job(self.task(task), rep, budget, seed, scaffolded, config, tag)
+                    for tag, task, rep, scaffolded, seed in todo]
+            self._run_and_store(jobs, executor, workers)
+        return {r[0]: self.skill_id_by_tag(r[0]) for r in runs}
+
     def _job(self, spec: TaskSpec, representation: int, budget: Budget, seed: int, scaffolded: bool,
-             config: A2CConfig) -> TrainJob:
+             config: A2CConfig, tag: str | None = None) -> TrainJob:
         """A training job starting from the seed's initial networks, recorded in the knowledge base."""
         features = features_for(representation, spec.features)
         actor, critic = initial_networks(len(features), config.hidden, seed)
         with self._write() as s:
             init_id = repo.add_initialization(s, list(features), architecture(actor), seed, actor.state_dict(),
                                               critic.state_dict()).id
-        return TrainJob(spec, representation, budget, seed, scaffolded, config, init_id=init_id)
+        return TrainJob(spec, representation, budget, seed, scaffolded, config, init_id=init_id, tag=tag)
 
     def _run_and_store(self, jobs: Sequence[TrainJob], executor: str, workers: int | None,
                        origin: str = "trained", parents: Sequence[tuple[int, str]] = ()) -> list[int]:
@@ -112,7 +124,8 @@ class Library:
         arena = job.task.arena(job.scaffolded).name
         skill = NewSkill(origin=origin, representation=job.representation, features=list(job.features),
                          architecture=result.architecture, hyperparameters=asdict(job.config), arena=arena,
-                         actor=result.actor, critic=result.critic, seed=job.seed, init_id=job.init_id)
+                         actor=result.actor, critic=result.critic, seed=job.seed, init_id=job.init_id,
+                         tag=job.tag)
         run = NewRun(job.budget.episodes, job.budget.steps, result.episode_rewards, result.steps,
                      result.wall_time, package_version("lifelong"))
         with self._write() as s:
@@ -152,32 +165,63 @@ class Library:
         if missing:
             self.train_many(missing, budget, representation, seed, executor, workers)
         with self._read() as s:
-            skills = [repo.latest_skill(s, c, origin="trained", representation=representation)
+            skills = [repo.latest_skill(s, c, origin="trained", representation=representation).id
                       for c in spec.constituent_names]
+        composed = self.compose_skills(task, skills, method, coefficients)
+        return composed if fine_tune is None else self.fine_tune(composed, fine_tune, seed)
+
+    def compose_skills(self, task: str, skill_ids: Sequence[int], method: str = "1",
+                       coefficients: Sequence[float] | None = None, tag: str | None = None) -> int:
+        """Compose ``task`` from the given constituent skills (one per constituent) and store it with its
+        lineage; returns the composed skill's id."""
+        spec = self.task(task)
+        with self._read() as s:
+            skills = [repo.get_skill(s, i) for i in skill_ids]
+            names = sorted(k.task.name for k in skills)
+            if names != sorted(spec.constituent_names):
+                raise InputError(f"{task} is {' AND '.join(spec.constituent_names)}; got skills of "
+                                 f"{', '.join(names)}")
             parts = [Constituent(*repo.load_weights(k), tuple(k.features),
                                  repo.load_initialization(k.init) if k.init else None) for k in skills]
-            parent_ids = [k.id for k in skills]
-            arch = skills[0].architecture
-            hyper = skills[0].hyperparameters
+            arch, hyper = skills[0].architecture, skills[0].hyperparameters
+            representation = skills[0].representation
             shared_init = len({k.init_id for k in skills}) == 1 and skills[0].init_id is not None
         if method in ("1", "2") and not shared_init:
             warnings.warn(f"{task}: the constituent skills do not share an initialization; averaging the weights "
                           "of independently initialised networks is known to fail (train them with one seed)",
                           stacklevel=2)
         composed = compose(method, parts, coefficients)
-        arch = {**arch, "inputs": len(composed.features), "hidden": composed.actor["0.bias"].shape[0]}
+        arch = {**arch, "inputs": len(composed.features), "hidden": int(composed.actor["0.bias"].shape[0])}
         with self._write() as s:
-            row = repo.add_skill(s, task, NewSkill(
+            return repo.add_skill(s, task, NewSkill(
                 origin="composed", representation=representation, features=list(composed.features),
                 architecture=arch, hyperparameters=hyper, arena="-", actor=composed.actor, critic=composed.critic,
-                method=method, coefficients=list(composed.coefficients)),
-                parents=[(i, "constituent") for i in parent_ids])
-            composed_id = row.id
-        if fine_tune is None:
-            return composed_id
-        job = TrainJob(spec, representation, fine_tune, seed, True, A2CConfig(**{**hyper, "hidden": arch["hidden"]}),
-                       init=(composed.actor, composed.critic), init_features=composed.features)
-        return self._run_and_store([job], "inline", None, "fine-tuned", [(composed_id, "fine-tuned-from")])[0]
+                method=method, coefficients=list(composed.coefficients), tag=tag),
+                parents=[(i, "constituent") for i in skill_ids]).id
+
+    def fine_tune(self, skill_id: int, budget: Budget, seed: int = 0, tag: str | None = None) -> int:
+        """Continue training a (composed) skill in its task's training arena; the result's parent is it."""
+        return self.fine_tune_many([(skill_id, budget, seed, tag)], "inline")[0]
+
+    def fine_tune_many(self, runs: Sequence[tuple[int, Budget, int, str | None]], executor: str = "process",
+                       workers: int | None = None) -> list[int]:
+        """Fine-tune several skills ``(skill id, budget, seed, tag)`` in parallel; returns the new skill ids."""
+        jobs, parents = [], []
+        with self._read() as s:
+            for skill_id, budget, seed, tag in runs:
+                skill = repo.get_skill(s, skill_id)
+                actor, critic = repo.load_weights(skill)
+                config = A2CConfig(**{**skill.hyperparameters, "hidden": skill.architecture["hidden"]})
+                jobs.append(TrainJob(TaskSpec.model_validate(skill.task.spec), skill.representation, budget, seed,
+                                     True, config, init=(actor, critic), init_features=tuple(skill.features),
+                                     tag=tag))
+                parents.append(skill_id)
+        outcomes = run_jobs(jobs, executor, workers)
+        failures = [o.error for o in outcomes if o.error]
+        if failures:
+            raise LifelongError("fine-tuning failed: " + "; ".join(failures))
+        return [self._store(o.job, o.result, "fine-tuned", [(p, "fine-tuned-from")])
+                for o, p in zip(outcomes, parents)]
 
     # --- evaluation -----------------------------------------------------------------------------------------
 
@@ -187,16 +231,14 @@ class Library:
 
         Default arena: Test_Arena_4 for a compound task (Table III), the scaffolded arena for a primitive.
         """
+        policy = self.policy(skill_id)
         with self._read() as s:
-            skill = repo.get_skill(s, skill_id)
-            actor, _ = repo.load_weights(skill)
-            policy = Policy(actor, skill.architecture, tuple(skill.features))
-            own = skill.task.name
+            own = repo.get_skill(s, skill_id).task.name
         spec = self.task(task or own)
         arena_spec = self._arena(spec, arena)
         result = evaluate_policy(policy, spec.reward_function(), arena_spec, trials, episodes, steps, seed)
         with self._write() as s:
-            repo.add_evaluation(s, skill_id, arena_spec.name, result.per_trial, result.seeds, steps)
+            repo.add_evaluation(s, skill_id, arena_spec.name, result.per_trial, result.seeds, steps, spec.name)
         return self._summary(spec.name, skill_id, arena_spec.name, result, episodes)
 
     def evaluate_random(self, task: str, arena: str | None = None, trials: int = 10, episodes: int = 5,
@@ -246,6 +288,38 @@ class Library:
         world = env.world
         return save_png(world.spec, path, world.trajectories[0], tuple(world.poses[0]), tuple(world.blue[0])
                         if world.has_blue else None)
+
+    def skill_id_by_tag(self, tag: str) -> int | None:
+        """The skill stored under an experiment's run tag, if any."""
+        with self._read() as s:
+            row = repo.skill_by_tag(s, tag)
+            return None if row is None else row.id
+
+    def training_curve(self, skill_id: int) -> list[float]:
+        """Per-episode training rewards of a trained or fine-tuned skill."""
+        with self._read() as s:
+            skill = repo.get_skill(s, skill_id)
+            return list(skill.run.episode_rewards) if skill.run else []
+
+    def policy(self, skill_id: int) -> Policy:
+        """A stored skill's actor as an evaluable policy (weights verified)."""
+        with self._read() as s:
+            skill = repo.get_skill(s, skill_id)
+            return Policy(repo.load_weights(skill)[0], skill.architecture, tuple(skill.features))
+
+    def stored_evaluation(self, skill_id: int | None, task: str, arena: str, episodes: int, steps: int,
+                          seeds: list[int]) -> list[list[float]] | None:
+        """Per-trial rewards of an evaluation already stored with exactly these settings."""
+        if skill_id is None:
+            return None
+        with self._read() as s:
+            row = repo.find_evaluation(s, skill_id, task, arena, episodes, steps, seeds)
+            return None if row is None else row.per_trial
+
+    def store_evaluation(self, skill_id: int, task: str, arena: str, per_trial: list[list[float]],
+                         seeds: list[int], steps: int) -> None:
+        with self._write() as s:
+            repo.add_evaluation(s, skill_id, arena, per_trial, seeds, steps, task)
 
     def latest_skill_id(self, task: str, origin: str | None = None, method: str | None = None,
                         representation: int | None = None) -> int | None:

@@ -5,9 +5,10 @@ parallel training."""
 from __future__ import annotations
 
 import multiprocessing
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import TypeVar
 
 from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
 from lifelong.errors import InputError, LifelongError
@@ -32,6 +33,8 @@ class TrainJob:
     init_features: tuple[str, ...] | None = None
     init_id: int | None = None
     """The knowledge base's record of the initial networks, kept on the resulting skill."""
+    tag: str | None = None
+    """A stable name for the run (experiments look runs up by it to resume)."""
 
     @property
     def features(self) -> tuple[str, ...]:
@@ -53,15 +56,25 @@ class JobOutcome:
 
 
 def run_jobs(jobs: Sequence[TrainJob], executor: str = "process", workers: int | None = None) -> list[JobOutcome]:
-    """Run jobs inline or on a local process pool; one failing job does not lose the others' results."""
+    """Run training jobs; one failing job does not lose the others' results."""
+    return parallel_map(_guarded, jobs, executor, workers)
+
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "process",
+                 workers: int | None = None) -> list[R]:
+    """``[fn(x) for x in items]`` inline or on a local process pool (one process per core by default)."""
     if executor not in EXECUTORS:
         raise InputError(f"unknown executor {executor!r}: choose one of {', '.join(EXECUTORS)} "
                          "(Ray is not supported yet)")
-    if executor == "inline" or len(jobs) <= 1:
-        return [_guarded(job) for job in jobs]
-    workers = workers or min(len(jobs), multiprocessing.cpu_count())
+    if executor == "inline" or len(items) <= 1:
+        return [fn(x) for x in items]
+    workers = workers or min(len(items), multiprocessing.cpu_count())
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-        return list(pool.map(_guarded, jobs))
+        return list(pool.map(fn, items))
 
 
 def _guarded(job: TrainJob) -> JobOutcome:

@@ -80,6 +80,8 @@ class SkillRow(Base):
     critic_weights: Mapped[bytes] = mapped_column(LargeBinary)
     critic_sha256: Mapped[str] = mapped_column(String(64))
     init_id: Mapped[int | None] = mapped_column(ForeignKey("initializations.id", ondelete="RESTRICT"))
+    tag: Mapped[str | None] = mapped_column(String(200), index=True)
+    """Stable run name given by an experiment, so an interrupted one resumes where it stopped."""
     status: Mapped[str] = mapped_column(String(16), default="ready")
     created_at: Mapped[datetime] = mapped_column(default=_now)
     task: Mapped[TaskRow] = relationship(back_populates="skills")
@@ -123,6 +125,8 @@ class EvaluationRow(Base):
     __tablename__ = "evaluations"
     id: Mapped[int] = mapped_column(primary_key=True)
     skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"), index=True)
+    task: Mapped[str | None] = mapped_column(String(64))
+    """The task whose reward was measured (a skill can be scored on a compound it is part of)."""
     arena: Mapped[str] = mapped_column(String(128))
     trials: Mapped[int]
     episodes: Mapped[int]

@@ -84,6 +84,7 @@ class NewSkill:
     method: str | None = None
     coefficients: list[float] | None = None
     init_id: int | None = None
+    tag: str | None = None
 
 
 @dataclass(frozen=True)
@@ -107,7 +108,7 @@ def add_skill(session: Session, task_name: str, skill: NewSkill, parents: list[t
                    coefficients=skill.coefficients, representation=skill.representation, features=skill.features,
                    architecture=skill.architecture, hyperparameters=skill.hyperparameters, seed=skill.seed,
                    arena=skill.arena, actor_weights=actor_blob, actor_sha256=actor_sha, critic_weights=critic_blob,
-                   critic_sha256=critic_sha, init_id=skill.init_id)
+                   critic_sha256=critic_sha, init_id=skill.init_id, tag=skill.tag)
     for position, (parent_id, role) in enumerate(parents):
         if session.get(SkillRow, parent_id) is None:
             raise Conflict(f"parent skill {parent_id} does not exist")
@@ -152,6 +153,20 @@ def get_skill(session: Session, skill_id: int) -> SkillRow:
     return row
 
 
+def skill_by_tag(session: Session, tag: str) -> SkillRow | None:
+    """The skill stored under a run tag, if any (how interrupted experiments resume)."""
+    return session.scalar(select(SkillRow).where(SkillRow.tag == tag).limit(1))
+
+
+def find_evaluation(session: Session, skill_id: int, task: str, arena: str, episodes: int, steps: int,
+                    seeds: list[int]) -> EvaluationRow | None:
+    """An evaluation already stored for exactly this skill, task reward, arena, length and seeds."""
+    rows = session.scalars(select(EvaluationRow).where(
+        EvaluationRow.skill_id == skill_id, EvaluationRow.task == task, EvaluationRow.arena == arena,
+        EvaluationRow.episodes == episodes, EvaluationRow.steps_per_episode == steps))
+    return next((r for r in rows if r.seeds == seeds), None)
+
+
 def latest_skill(session: Session, task_name: str, origin: str | None = None, method: str | None = None,
                  representation: int | None = None) -> SkillRow | None:
     """The newest skill of a task, optionally of one origin / method / representation."""
@@ -174,12 +189,13 @@ def load_weights(skill: SkillRow) -> tuple[dict[str, torch.Tensor], dict[str, to
 
 
 def add_evaluation(session: Session, skill_id: int, arena: str, per_trial: list[list[float]], seeds: list[int],
-                   steps_per_episode: int) -> EvaluationRow:
+                   steps_per_episode: int, task: str | None = None) -> EvaluationRow:
     """Store every per-episode reward of every trial; mean and std are over the trials' averages."""
     import numpy as np
 
     trial_means = np.array([np.mean(t) for t in per_trial])
-    row = EvaluationRow(skill_id=get_skill(session, skill_id).id, arena=arena, trials=len(per_trial),
+    skill = get_skill(session, skill_id)
+    row = EvaluationRow(skill_id=skill.id, task=task or skill.task.name, arena=arena, trials=len(per_trial),
                         episodes=len(per_trial[0]), steps_per_episode=steps_per_episode, per_trial=per_trial,
                         mean=float(trial_means.mean()), std=float(trial_means.std()), seeds=seeds)
     session.add(row)

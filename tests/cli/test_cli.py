@@ -71,7 +71,7 @@ def test_compose_without_trained_constituents_is_refused(run):
 def test_every_command_is_documented():
     doc = (ROOT / "docs" / "cli.md").read_text()
     names = {c.name or c.callback.__name__.replace("_", "-") for c in app.registered_commands}
-    names |= {f"bench {c.name}" for g in app.registered_groups for c in g.typer_instance.registered_commands}
+    names |= {f"{g.name} {c.name}" for g in app.registered_groups for c in g.typer_instance.registered_commands}
     missing = [n for n in sorted(names) if not re.search(rf"`lifelong {n}\b", doc)]
     assert not missing, f"docs/cli.md lacks {missing}"
 

@@ -157,3 +157,20 @@ def test_migrations_match_the_models(engine):
     with engine.connect() as conn:
         diff = compare_metadata(MigrationContext.configure(conn), Base.metadata)
     assert diff == [], f"models and migrations differ: add a migration for {diff}"
+
+
+def test_an_old_database_is_migrated_on_open(tmp_path):
+    from alembic import command
+    from sqlalchemy import create_engine, inspect
+
+    from skills_db.database import _alembic_config, database_url
+
+    path = tmp_path / "old.db"
+    old = create_engine(database_url(path))
+    cfg = _alembic_config()
+    with old.begin() as conn:
+        cfg.attributes["connection"] = conn
+        command.upgrade(cfg, "0001")
+    assert "tag" not in {c["name"] for c in inspect(old).get_columns("skills")}
+    engine = open_engine(path)
+    assert "tag" in {c["name"] for c in inspect(engine).get_columns("skills")}

@@ -1,0 +1,40 @@
+import numpy as np
+import pytest
+
+from lifelong import Library, experiments
+from lifelong.experiments import Scale, one_sided_mwu
+
+
+def test_mann_whitney_as_the_paper_frames_it():
+    low, high = list(np.arange(10.0)), list(np.arange(10.0) + 20)
+    assert one_sided_mwu(low, high)["reject_h0"] and one_sided_mwu(low, high)["effect_a"] == 1.0
+    assert not one_sided_mwu(high, low)["reject_h0"]
+
+
+@pytest.fixture
+def tiny(monkeypatch):
+    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 2, 512, 2, 2, 100))
+    return "tiny"
+
+
+def test_table3_runs_resumes_and_renders(tmp_path, tiny):
+    lib = Library(str(tmp_path / "kb.db"))
+    result = experiments.table3(lib, tiny, executor="inline")
+    rows = {r["task"]: r for r in result["rows"]}
+    assert set(rows) == {"C1", "C2", "C3", "C4"}
+    assert {"m1", "m2", "task-arithmetic", "ensemble", "m1 + fine-tune 10%", "m1 + fine-tune 20%"} <= set(
+        rows["C1"]["variants"])
+    assert set(rows["C4"]["alone"]) == {"p1 alone", "p2 alone", "p3 alone"}
+    skills = len(lib.report()[0]["skills"])
+    again = experiments.table3(lib, tiny, executor="inline")  # resumes: nothing retrained or re-evaluated
+    assert len(lib.report()[0]["skills"]) == skills
+    assert again["rows"][0]["scratch"] == result["rows"][0]["scratch"]
+    assert "| C1 | m1 |" in experiments.markdown(result)
+    assert all(p.exists() for p in experiments.figures(result, tmp_path))
+
+
+def test_table2_rows(tmp_path, tiny):
+    result = experiments.table2(Library(str(tmp_path / "kb.db")), tiny, executor="inline")
+    assert [(r["task"], r["representation"]) for r in result["rows"]] == [
+        (p, rep) for p in ("p1", "p2", "p3") for rep in (1, 2)]
+    assert "p_value" in result["rows"][0]["mwu"]
