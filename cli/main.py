@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import sys
 import time
 from collections.abc import Callable
@@ -13,11 +14,12 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 from rich.tree import Tree
 
 import lifelong
-from lifelong import Budget, InputError, Library, LifelongError, experiments
+from lifelong.errors import InputError, Interrupted, LifelongError
 
 app = typer.Typer(help="Lifelong-learning e-puck agents with a knowledge base of composable skills.",
                   no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
@@ -29,6 +31,7 @@ _no_color = bool(os.environ.get("NO_COLOR"))
 out = Console(no_color=_no_color, highlight=False)
 err = Console(stderr=True, no_color=_no_color, highlight=False)
 _state: dict[str, str | None] = {"db": None}
+CHECKPOINTS = Path(".lifelong/checkpoints")
 
 
 @app.callback()
@@ -39,8 +42,8 @@ def main(db: str | None = typer.Option(None, "--db", envvar="LIFELONG_DB",
     _state["db"] = db
 
 
-def _library() -> Library:
-    return Library(_state["db"])
+def _library() -> lifelong.Library:
+    return lifelong.Library(_state["db"])
 
 
 def handled(fn: Callable) -> Callable:
@@ -60,8 +63,8 @@ def handled(fn: Callable) -> Callable:
     return wrapper
 
 
-def _budget(episodes: int, steps: int) -> Budget:
-    return Budget(episodes, steps)
+def _budget(episodes: int, steps: int) -> lifelong.Budget:
+    return lifelong.Budget(episodes, steps)
 
 
 @app.command("add-task")
@@ -98,13 +101,34 @@ def train(task: str = typer.Argument(..., help="Task name."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
           executor: str = typer.Option("process", help="inline | process."),
           workers: int | None = typer.Option(None, help="Worker processes.")) -> None:
-    """Train skills for a task from scratch and store them.
+    """Train skills for a task from scratch and store them (a compound too: that is learning it from scratch).
+
+    A progress bar follows each run. Ctrl-C leaves checkpoints in .lifelong/checkpoints; the same command
+    resumes them.
 
     Example: lifelong train p1 --episodes 20 --steps 5000 --trials 2
     """
     start = time.perf_counter()
-    ids = _library().train(task, representation, _budget(episodes, steps), seed, not non_scaffolded,
-                           trials=trials, executor=executor, workers=workers)
+    budget = _budget(episodes, steps)
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=err, transient=True) as progress:
+        bars = [progress.add_task(f"{task} seed {seed + i}", total=episodes) for i in range(trials)]
+
+        def on_episode(episode: int, total: int, reward: float) -> None:
+            progress.update(bars[0], completed=episode, description=f"{task} seed {seed} (last {reward:.0f})")
+
+        def on_job(index: int, outcome) -> None:
+            progress.update(bars[index], completed=episodes)
+
+        try:
+            ids = _library().train(task, representation, budget, seed, not non_scaffolded, trials=trials,
+                                   executor=executor, workers=workers, checkpoint_dir=CHECKPOINTS,
+                                   on_job=on_job, on_episode=on_episode if executor == "inline" else None)
+        except (KeyboardInterrupt, Interrupted):
+            progress.stop()
+            err.print(f"interrupted: checkpoints are in {CHECKPOINTS}; resume with:\n  lifelong "
+                      + " ".join(shlex.quote(a) for a in sys.argv[1:]))
+            raise typer.Exit(130) from None
     err.print(f"trained {task}: skill(s) {', '.join(map(str, ids))} in {time.perf_counter() - start:.1f}s")
     print(json.dumps({"task": task, "skills": ids}))
 
@@ -257,7 +281,7 @@ def experiment_table2(scale: str = typer.Option("quick", help="quick | paper (50
 
     Example: lifelong experiment table2 --scale quick --markdown out/table2.md
     """
-    _experiment(experiments.table2, scale, executor, workers, as_json, markdown, figures)
+    _experiment(lifelong.experiments.table2, scale, executor, workers, as_json, markdown, figures)
 
 
 @experiment_app.command("table3")
@@ -273,14 +297,14 @@ def experiment_table3(scale: str = typer.Option("quick", help="quick | paper (50
 
     Example: lifelong experiment table3 --scale quick --json
     """
-    _experiment(experiments.table3, scale, executor, workers, as_json, markdown, figures)
+    _experiment(lifelong.experiments.table3, scale, executor, workers, as_json, markdown, figures)
 
 
 def _experiment(fn, scale, executor, workers, as_json, markdown, figures) -> None:
     err.print(f"running {fn.__name__} at scale {scale} (finished runs in the knowledge base are reused)...")
     result = fn(_library(), scale, executor, workers)
-    paths = experiments.figures(result, figures)
-    text = experiments.markdown(result)
+    paths = lifelong.experiments.figures(result, figures)
+    text = lifelong.experiments.markdown(result)
     if markdown is not None:
         markdown.parent.mkdir(parents=True, exist_ok=True)
         markdown.write_text(text)

@@ -14,7 +14,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import mannwhitneyu
 
 from lifelong.agents.a2c import Budget
 from lifelong.errors import InputError
@@ -65,6 +64,8 @@ def scale_named(name: str) -> Scale:
 def one_sided_mwu(lower: Sequence[float], higher: Sequence[float]) -> dict:
     """Mann-Whitney U with H1: ``lower`` < ``higher`` (so H0: ``lower`` >= ``higher``), plus the effect size
     A = P(higher > lower) + P(tie)/2 (Vargha-Delaney; 0.5 is no effect)."""
+    from scipy.stats import mannwhitneyu  # scipy.stats takes a second to import: only here
+
     result = mannwhitneyu(higher, lower, alternative="greater")
     a = float(result.statistic) / (len(lower) * len(higher))
     return {"u": float(result.statistic), "p_value": float(result.pvalue), "reject_h0": bool(result.pvalue < ALPHA),

@@ -9,19 +9,20 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from contextlib import contextmanager
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from importlib.metadata import version as package_version
+from pathlib import Path
 
 from sqlalchemy.orm import Session
 
 import skills_db
-from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
+from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.networks import architecture, initial_networks
 from lifelong.composition import METHODS, Constituent, compose
-from lifelong.errors import InputError, LifelongError
+from lifelong.errors import InputError, Interrupted, LifelongError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy
 from lifelong.representation import FULL, features_for
-from lifelong.scheduler import TrainJob, run_jobs
+from lifelong.scheduler import OnJob, TrainJob, run_jobs
 from lifelong.tasks import TaskSpec, builtin_tasks
 from skills_db import NewRun, NewSkill
 from skills_db import repository as repo
@@ -74,11 +75,24 @@ class Library:
 
     def train(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
               scaffolded: bool = True, config: A2CConfig = A2CConfig(), trials: int = 1,
-              executor: str = "process", workers: int | None = None) -> list[int]:
-        """Train ``trials`` skills for ``task`` from scratch (seeds ``seed``, ``seed + 1``...); returns skill ids."""
+              executor: str = "process", workers: int | None = None, checkpoint_dir: str | Path | None = None,
+              on_job: OnJob | None = None, on_episode: ProgressCallback | None = None) -> list[int]:
+        """Train ``trials`` skills for ``task`` from scratch (seeds ``seed``, ``seed + 1``...); returns skill ids.
+
+        With ``checkpoint_dir``, Ctrl-C leaves one checkpoint per unfinished run there and raises
+        :class:`Interrupted`; calling ``train`` again with the same arguments resumes them.
+        """
         spec = self.task(task)
-        jobs = [self._job(spec, representation, budget, seed + i, scaffolded, config) for i in range(trials)]
-        return self._run_and_store(jobs, executor, workers)
+        jobs = []
+        for i in range(trials):
+            job = self._job(spec, representation, budget, seed + i, scaffolded, config)
+            if checkpoint_dir is not None:
+                name = (f"{task}-rep{representation}-{'scaffold' if scaffolded else 'test'}-seed{seed + i}-"
+                        f"{budget.episodes}x{budget.steps}.safetensors")
+                Path(checkpoint_dir).mkdir(parents=True, exist_ok=True)
+                job = replace(job, checkpoint=str(Path(checkpoint_dir) / name))
+            jobs.append(job)
+        return self._run_and_store(jobs, executor, workers, on_job=on_job, on_episode=on_episode)
 
     def train_many(self, tasks: Sequence[str], budget: Budget = Budget(20, 5000), representation: int = FULL,
                    seed: int = 0, executor: str = "process", workers: int | None = None,
@@ -104,16 +118,21 @@ class Library:
              config: A2CConfig, tag: str | None = None) -> TrainJob:
         """A training job starting from the seed's initial networks, recorded in the knowledge base."""
         features = features_for(representation, spec.features)
-        actor, critic = initial_networks(len(features), config.hidden, seed)
+        actor, critic = initial_networks(features, config.hidden, seed)
         with self._write() as s:
             init_id = repo.add_initialization(s, list(features), architecture(actor), seed, actor.state_dict(),
                                               critic.state_dict()).id
         return TrainJob(spec, representation, budget, seed, scaffolded, config, init_id=init_id, tag=tag)
 
     def _run_and_store(self, jobs: Sequence[TrainJob], executor: str, workers: int | None,
-                       origin: str = "trained", parents: Sequence[tuple[int, str]] = ()) -> list[int]:
-        outcomes = run_jobs(jobs, executor, workers)
+                       origin: str = "trained", parents: Sequence[tuple[int, str]] = (),
+                       on_job: OnJob | None = None, on_episode: ProgressCallback | None = None) -> list[int]:
+        outcomes = run_jobs(jobs, executor, workers, on_job, on_episode)
         ids = [self._store(o.job, o.result, origin, parents) for o in outcomes if o.result is not None]
+        stopped = [o.job.checkpoint for o in outcomes if o.interrupted]
+        if stopped:
+            raise Interrupted(f"training interrupted; {len(ids)} run(s) finished and were stored, "
+                              f"{len(stopped)} left checkpoints", ", ".join(c for c in stopped if c))
         failures = [o.error for o in outcomes if o.error]
         if failures:
             raise LifelongError(f"{len(failures)} of {len(jobs)} training job(s) failed (the others were stored): "
@@ -185,7 +204,9 @@ class Library:
                                  repo.load_initialization(k.init) if k.init else None) for k in skills]
             arch, hyper = skills[0].architecture, skills[0].hyperparameters
             representation = skills[0].representation
-            shared_init = len({k.init_id for k in skills}) == 1 and skills[0].init_id is not None
+            # one seed and width means one full initial network (representation 2 cuts columns from it)
+            shared_init = all(k.init is not None for k in skills) and len(
+                {(k.init.seed, k.init.architecture["hidden"]) for k in skills}) == 1
         if method in ("1", "2") and not shared_init:
             warnings.warn(f"{task}: the constituent skills do not share an initialization; averaging the weights "
                           "of independently initialised networks is known to fail (train them with one seed)",

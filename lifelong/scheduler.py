@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import multiprocessing
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
 from typing import TypeVar
 
-from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
-from lifelong.errors import InputError, LifelongError
+from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
+from lifelong.errors import InputError, Interrupted, LifelongError
 from lifelong.representation import features_for
 from lifelong.tasks import TaskSpec
 
@@ -35,17 +37,22 @@ class TrainJob:
     """The knowledge base's record of the initial networks, kept on the resulting skill."""
     tag: str | None = None
     """A stable name for the run (experiments look runs up by it to resume)."""
+    checkpoint: str | None = None
+    """Where Ctrl-C saves the run, and where a rerun of the same job resumes from."""
 
     @property
     def features(self) -> tuple[str, ...]:
         return self.init_features or features_for(self.representation, self.task.features)
 
 
-def run_job(job: TrainJob) -> TrainResult:
-    """Train one job in this process."""
+def run_job(job: TrainJob, callback: ProgressCallback | None = None) -> TrainResult:
+    """Train one job in this process (resuming from its checkpoint if one was left)."""
     agent = A2C(job.task.reward_function(), job.task.arena(job.scaffolded), job.features, job.config, job.seed,
                 init=job.init)
-    return agent.learn(job.budget)
+    result = agent.learn(job.budget, callback=callback, checkpoint=job.checkpoint)
+    if job.checkpoint:
+        Path(job.checkpoint).unlink(missing_ok=True)
+    return result
 
 
 @dataclass(frozen=True)
@@ -53,11 +60,20 @@ class JobOutcome:
     job: TrainJob
     result: TrainResult | None
     error: str | None
+    interrupted: bool = False
 
 
-def run_jobs(jobs: Sequence[TrainJob], executor: str = "process", workers: int | None = None) -> list[JobOutcome]:
-    """Run training jobs; one failing job does not lose the others' results."""
-    return parallel_map(_guarded, jobs, executor, workers)
+OnJob = Callable[[int, "JobOutcome"], None]
+"""Called in the coordinator as each job ends, with its index and outcome."""
+
+
+def run_jobs(jobs: Sequence[TrainJob], executor: str = "process", workers: int | None = None,
+             on_job: OnJob | None = None, on_episode: ProgressCallback | None = None) -> list[JobOutcome]:
+    """Run training jobs; one failing job does not lose the others' results. ``on_episode`` reports every
+    episode of inline jobs (a process pool reports per finished job through ``on_job``)."""
+    if executor == "inline" and on_episode is not None:
+        return parallel_map(partial(_guarded, callback=on_episode), jobs, "inline", workers, on_job)
+    return parallel_map(_guarded, jobs, executor, workers, on_job)
 
 
 T = TypeVar("T")
@@ -65,20 +81,34 @@ R = TypeVar("R")
 
 
 def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "process",
-                 workers: int | None = None) -> list[R]:
-    """``[fn(x) for x in items]`` inline or on a local process pool (one process per core by default)."""
+                 workers: int | None = None, on_result: Callable[[int, R], None] | None = None) -> list[R]:
+    """``[fn(x) for x in items]`` inline or on a local process pool (one process per core by default);
+    ``on_result(index, result)`` is called in this process as each one finishes."""
     if executor not in EXECUTORS:
         raise InputError(f"unknown executor {executor!r}: choose one of {', '.join(EXECUTORS)} "
                          "(Ray is not supported yet)")
+    results: list = [None] * len(items)
     if executor == "inline" or len(items) <= 1:
-        return [fn(x) for x in items]
+        for i, x in enumerate(items):
+            results[i] = fn(x)
+            if on_result:
+                on_result(i, results[i])
+        return results
     workers = workers or min(len(items), multiprocessing.cpu_count())
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-        return list(pool.map(fn, items))
+        futures = {pool.submit(fn, x): i for i, x in enumerate(items)}
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i] = future.result()
+            if on_result:
+                on_result(i, results[i])
+    return results
 
 
-def _guarded(job: TrainJob) -> JobOutcome:
+def _guarded(job: TrainJob, callback: ProgressCallback | None = None) -> JobOutcome:
     try:
-        return JobOutcome(job, run_job(job), None)
+        return JobOutcome(job, run_job(job, callback), None)
+    except Interrupted as exc:
+        return JobOutcome(job, None, f"{job.task.name}: {exc}", interrupted=True)
     except LifelongError as exc:
         return JobOutcome(job, None, f"{job.task.name}: {exc}")

@@ -104,7 +104,7 @@ class A2C:
         self.config, self.seed, self.features = config, seed, features
         self.columns = feature_indices(features)
         self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn)
-        self.actor, self.critic = initial_networks(len(features), config.hidden, seed)
+        self.actor, self.critic = initial_networks(features, config.hidden, seed)
         if init is not None:
             copy_into(self.actor, init[0])
             copy_into(self.critic, init[1])

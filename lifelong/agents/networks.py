@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import torch
 from torch import nn
+
+from arenas import FEATURES
 
 NEGATIVE_SLOPE = 0.01
 
@@ -14,13 +18,24 @@ def make_network(inputs: int, hidden: int, outputs: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(inputs, hidden), nn.LeakyReLU(NEGATIVE_SLOPE), nn.Linear(hidden, outputs))
 
 
-def initial_networks(features: int, hidden: int, seed: int) -> tuple[nn.Sequential, nn.Sequential]:
-    """The (actor, critic) a run with ``seed`` starts from: the same seed gives the same networks, which is
-    what lets skills of one representation share an initialization."""
+def initial_networks(features: Sequence[str], hidden: int, seed: int) -> tuple[nn.Sequential, nn.Sequential]:
+    """The (actor, critic) a run with ``seed`` starts from.
+
+    Both are cut from one full-state network per seed: a task-specific network keeps the first-layer columns
+    of its features. So every skill trained with one seed shares its hidden units' starting point, whatever
+    its representation, which is what weight averaging (methods 1 and 2) and task arithmetic rely on.
+    """
     generator_state = torch.random.get_rng_state()
     torch.manual_seed(seed)
-    nets = make_network(features, hidden, 3), make_network(features, hidden, 1)
+    full = make_network(len(FEATURES), hidden, 3), make_network(len(FEATURES), hidden, 1)
     torch.random.set_rng_state(generator_state)
+    columns = [FEATURES.index(f) for f in features]
+    nets = make_network(len(features), hidden, 3), make_network(len(features), hidden, 1)
+    with torch.no_grad():
+        for net, source in zip(nets, full):
+            net[0].weight.copy_(source[0].weight[:, columns])
+            net[0].bias.copy_(source[0].bias)
+            net[2].load_state_dict(source[2].state_dict())
     return nets
 
 

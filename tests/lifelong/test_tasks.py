@@ -65,3 +65,11 @@ def test_representations():
     assert features_for(2, ("gR", "gL")) == ("gL", "gR")
     with pytest.raises(InputError):
         features_for(3, ("c",))
+
+
+def test_public_api_names_resolve():
+    import lifelong
+
+    assert sorted(lifelong.__all__) == sorted([*lifelong._EXPORTS, *lifelong._MODULES])
+    for name in lifelong.__all__:
+        assert getattr(lifelong, name) is not None

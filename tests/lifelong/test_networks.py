@@ -1,0 +1,25 @@
+import numpy as np
+import torch
+
+from arenas import FEATURES
+from lifelong.agents.networks import NumpyForward, initial_networks, sample_actions
+
+
+def test_task_specific_inits_are_cut_from_the_full_one():
+    full_actor, full_critic = initial_networks(FEATURES, 8, seed=3)
+    actor, critic = initial_networks(("gL", "c"), 8, seed=3)
+    assert torch.equal(actor[0].weight, full_actor[0].weight[:, [8, 11]])
+    assert torch.equal(critic[2].weight, full_critic[2].weight)
+    assert not torch.equal(initial_networks(FEATURES, 8, seed=4)[0][0].weight, full_actor[0].weight)
+
+
+def test_numpy_forward_matches_torch():
+    actor, _ = initial_networks(FEATURES, 16, seed=0)
+    x = np.random.default_rng(0).integers(0, 2, (5, 12)).astype(np.float32)
+    np.testing.assert_allclose(NumpyForward(actor)(x), actor(torch.from_numpy(x)).detach().numpy(), atol=1e-6)
+
+
+def test_sampling_follows_the_softmax():
+    logits = np.log(np.array([[0.2, 0.5, 0.3]] * 20000))
+    counts = np.bincount(sample_actions(logits, np.random.default_rng(0)), minlength=3) / 20000
+    np.testing.assert_allclose(counts, [0.2, 0.5, 0.3], atol=0.015)
