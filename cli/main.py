@@ -25,6 +25,8 @@ app = typer.Typer(help="Lifelong-learning e-puck agents with a knowledge base of
                   no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
 bench_app = typer.Typer(help="Throughput benchmarks (ratios measured in the same run).", no_args_is_help=True)
 app.add_typer(bench_app, name="bench")
+plot_app = typer.Typer(help="Figures: reward curves and trajectories (PNG).", no_args_is_help=True)
+app.add_typer(plot_app, name="plot")
 experiment_app = typer.Typer(help="The paper's experiments (Tables II and III).", no_args_is_help=True)
 app.add_typer(experiment_app, name="experiment")
 _no_color = bool(os.environ.get("NO_COLOR"))
@@ -206,21 +208,54 @@ def report(as_json: bool = typer.Option(False, "--json", help="Print the report 
 
 
 def _report_tree(data: list[dict]) -> Tree:
+    """Primitives first, each listing the compounds built on it; every compound with its constituents; under
+    each skill, the skills it was made from (its lineage)."""
     tree = Tree("[bold]skill library[/bold]")
+    users: dict[str, list[str]] = {}
     for task in data:
+        for c in task["constituents"]:
+            users.setdefault(c, []).append(task["name"])
+    for task in sorted(data, key=lambda t: t["kind"] != "primitive"):
         label = f"[bold]{task['name']}[/bold] ({task['kind']}) {task['description']}"
         if task["constituents"]:
             label += f" = {' ∧ '.join(task['constituents'])}"
+        if users.get(task["name"]):
+            label += f"  [dim]used by {', '.join(users[task['name']])}[/dim]"
         node = tree.add(label)
         for k in task["skills"]:
             ev = k["last_evaluation"]
             text = (f"v{k['version']} #{k['id']} {k['origin']}" + (f" method {k['method']}" if k["method"] else "")
                     + f" rep {k['representation']}" + (f" budget {k['budget']}" if k["budget"] else "")
-                    + (f" from {', '.join(k['parents'])}" if k["parents"] else "")
                     + (f" | eval {ev['mean']:.0f} ± {ev['std']:.0f} in {ev['arena']}" if ev else "")
                     + (f" {_sparkline(k['curve'])}" if k["curve"] else ""))
-            node.add(text)
+            skill_node = node.add(text)
+            for parent in k["parents"]:
+                skill_node.add(f"[dim]from {parent}[/dim]")
     return tree
+
+
+@app.command()
+@handled
+def show(target: str = typer.Argument(..., help="A task name or a skill id."),
+         as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+    """Everything stored about a task (definition, skills) or a skill (lineage, run, evaluations).
+
+    Example: lifelong show C1 ; lifelong show 7 --json
+    """
+    lib = _library()
+    info = lib.skill_info(int(target)) if target.isdigit() else lib.task_info(target)
+    if as_json:
+        print(json.dumps(info))
+        return
+    table = Table(show_header=False, box=None)
+    for key, value in info.items():
+        if key in ("skills", "evaluations", "parents") and value:
+            value = "\n".join(json.dumps(v) for v in value)
+        elif key == "run" and value:
+            value = (f"{value['episodes']} x {value['steps_per_episode']} steps in {value['wall_time_s']:.1f}s, "
+                     f"curve {_sparkline(value['episode_rewards'])}")
+        table.add_row(f"[bold]{key}[/bold]", str(value))
+    out.print(table)
 
 
 @app.command()
@@ -267,6 +302,33 @@ def demo(episodes: int = typer.Option(20, help="Training episodes per primitive.
     out.print(table)
     path = lib.trajectory_png(lib.latest_skill_id("C4", origin="composed"), "Test_Arena_4", out_dir / "C4_composed.png")
     err.print(f"figure: {path}\ndone in {time.perf_counter() - start:.0f}s")
+
+
+@plot_app.command("curves")
+@handled
+def plot_curves(skills: list[int] = typer.Argument(..., help="Skill ids: their training curves are averaged."),
+                output: Path = typer.Option(Path("out/curves.png"), "--out", help="PNG to write.")) -> None:
+    """Training reward per episode, mean ± std over the given skills (like Fig. 11).
+
+    Example: lifelong plot curves 1 2 3 --out out/p1.png
+    """
+    path = _library().plot_curves(skills, output)
+    err.print(f"wrote {path}")
+
+
+@plot_app.command("trajectory")
+@handled
+def plot_trajectory(skill: int = typer.Argument(..., help="Skill id."),
+                    arena: str = typer.Option("Test_Arena_4", help="Arena name or .toml path."),
+                    steps: int = typer.Option(1500, min=1, help="Steps to run."),
+                    seed: int = typer.Option(10_000, help="Start seed."),
+                    output: Path = typer.Option(Path("out/trajectory.png"), "--out", help="PNG to write.")) -> None:
+    """The skill's path over the arena from a random start, seen from above (like Fig. 10).
+
+    Example: lifelong plot trajectory 7 --arena Test_Arena_1 --out out/c1.png
+    """
+    path = _library().trajectory_png(skill, arena, output, steps, seed)
+    err.print(f"wrote {path}")
 
 
 @experiment_app.command("table2")

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from arenas import ArenaSpec, EPuckVectorEnv
+from arenas import ArenaSpec, EPuckVectorEnv, World
 from lifelong.agents.networks import (
     NEGATIVE_SLOPE,
     NumpyForward,
@@ -76,6 +76,18 @@ def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena
             obs, rewards, *_ = env.step(actions)
             per_trial[:, e] += rewards
     return EvalResult(per_trial.tolist(), [seed + i for i in range(trials)])
+
+
+def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: int = 10_000) -> World:
+    """One robot running ``policy`` from seed ``seed``'s start; the world keeps its trajectory."""
+    world = World(arena, 1, record_trajectories=True)
+    readings = world.reset_all([seed])
+    rng = np.random.default_rng(seed)
+    forward = None if policy.actor is None else _StackedActors([policy])
+    for _ in range(steps):
+        actions = rng.integers(0, 3, 1) if forward is None else sample_actions(forward(readings.state), rng)
+        readings = world.step(actions)
+    return world
 
 
 class _StackedActors:

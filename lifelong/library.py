@@ -20,7 +20,7 @@ from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.networks import architecture, initial_networks
 from lifelong.composition import METHODS, Constituent, compose
 from lifelong.errors import InputError, Interrupted, LifelongError
-from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy
+from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
 from lifelong.representation import FULL, features_for
 from lifelong.scheduler import OnJob, TrainJob, run_jobs
 from lifelong.tasks import TaskSpec, builtin_tasks
@@ -287,28 +287,42 @@ class Library:
                 "mean_reward_per_episode": result.mean, "std_reward_per_episode": result.std,
                 "per_trial": result.trial_means.tolist()}
 
-    def trajectory_png(self, skill_id: int, arena: str, path, steps: int = 1500, seed: int = 10_000):
-        """Run a skill once from a random start and save its trajectory over the arena (like Fig. 10)."""
+    def plot_curves(self, skill_ids: Sequence[int], path: str | Path) -> Path:
+        """Mean ± std band of the skills' training curves, as PNG."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
         import numpy as np
 
-        from arenas import EPuckEnv, save_png
-        from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, sample_actions
-        from lifelong.representation import feature_indices
+        curves = [self.training_curve(i) for i in skill_ids]
+        if not all(curves) or len({len(c) for c in curves}) != 1:
+            raise InputError("plot curves needs trained skills with training curves of one length")
+        data = np.array(curves)
+        x = np.arange(1, data.shape[1] + 1)
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        ax.plot(x, data.mean(0), color="tab:blue")
+        ax.fill_between(x, data.mean(0) - data.std(0), data.mean(0) + data.std(0), color="tab:blue", alpha=0.25)
+        ax.set_xlabel("episode")
+        ax.set_ylabel("reward per episode")
+        ax.set_title(f"{len(curves)} skill(s): {', '.join(map(str, skill_ids))}")
+        fig.tight_layout()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return path
+
+    def trajectory_png(self, skill_id: int, arena: str | None, path: str | Path, steps: int = 1500,
+                       seed: int = 10_000) -> Path:
+        """Run a skill once from a random start and save its trajectory over the arena (like Fig. 10)."""
+        from arenas import save_png
 
         with self._read() as s:
-            skill = repo.get_skill(s, skill_id)
-            actor, _ = repo.load_weights(skill)
-            net = from_architecture(skill.architecture)
-            columns = feature_indices(skill.features)
-        copy_into(net, actor)
-        forward, rng = NumpyForward(net), np.random.default_rng(seed)
-        env = EPuckEnv(self._arena(self.task(skill.task.name), arena) if arena else arena)
-        obs, _ = env.reset(seed=seed)
-        for _ in range(steps):
-            obs = env.step(int(sample_actions(forward(obs[None, columns].astype(np.float32)), rng)[0]))[0]
-        world = env.world
-        return save_png(world.spec, path, world.trajectories[0], tuple(world.poses[0]), tuple(world.blue[0])
-                        if world.has_blue else None)
+            task = repo.get_skill(s, skill_id).task.name
+        world = run_trajectory(self.policy(skill_id), self._arena(self.task(task), arena), steps, seed)
+        return save_png(world.spec, path, world.trajectories[0], tuple(world.poses[0]),
+                        tuple(world.blue[0]) if world.has_blue else None)
 
     def skill_id_by_tag(self, tag: str) -> int | None:
         """The skill stored under an experiment's run tag, if any."""
@@ -347,6 +361,37 @@ class Library:
         with self._read() as s:
             row = repo.latest_skill(s, task, origin, method, representation)
             return None if row is None else row.id
+
+    # --- inspection -----------------------------------------------------------------------------------------
+
+    def task_info(self, name: str) -> dict:
+        """A task's definition (arenas by name) and a line per skill."""
+        spec = self.task(name)
+        task = next(t for t in self.report() if t["name"] == spec.name)
+        return {"name": spec.name, "kind": spec.kind, "description": spec.description, "reward": spec.reward,
+                "features": list(spec.features), "scaffold_arena": spec.scaffold_arena["name"],
+                "test_arena": spec.test_arena["name"], "constituents": list(spec.constituent_names),
+                "skills": [{k: v for k, v in sk.items() if k != "curve"} for sk in task["skills"]]}
+
+    def skill_info(self, skill_id: int) -> dict:
+        """Everything stored about one skill except its weights."""
+        with self._read() as s:
+            k = repo.get_skill(s, skill_id)
+            return {
+                "id": k.id, "task": k.task.name, "version": k.version, "origin": k.origin, "method": k.method,
+                "coefficients": k.coefficients, "representation": k.representation, "features": k.features,
+                "architecture": k.architecture, "hyperparameters": k.hyperparameters, "seed": k.seed,
+                "arena": k.arena, "tag": k.tag, "actor_sha256": k.actor_sha256, "critic_sha256": k.critic_sha256,
+                "initialization": None if k.init is None else {"id": k.init.id, "seed": k.init.seed},
+                "parents": [{"skill": p.parent_id, "task": p.parent.task.name, "version": p.parent.version,
+                             "role": p.role} for p in k.parents],
+                "run": None if k.run is None else {
+                    "episodes": k.run.episodes, "steps_per_episode": k.run.steps_per_episode,
+                    "episode_rewards": k.run.episode_rewards, "wall_time_s": k.run.wall_time,
+                    "package_version": k.run.package_version, "machine": k.run.machine},
+                "evaluations": [{"task": e.task, "arena": e.arena, "trials": e.trials, "episodes": e.episodes,
+                                 "steps": e.steps_per_episode, "mean": e.mean, "std": e.std} for e in k.evaluations],
+                "created_at": k.created_at.isoformat()}
 
     # --- report ---------------------------------------------------------------------------------------------
 

@@ -81,3 +81,18 @@ def test_installed_entry_point(tmp_path):
     r = subprocess.run([str(exe), "--db", str(tmp_path / "e.db"), "report", "--json"], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0 and json.loads(r.stdout) == []
+
+
+def test_show_and_plot(run, tmp_path):
+    run("add-task", "p1", "--reward", "lifelong.rewards:avoid_obstacles", "--features", "pFR", "--arena",
+        "Training_Arena_1")
+    r = run("train", "p1", "--episodes", "2", "--steps", "256", "--trials", "2", "--executor", "inline")
+    assert r.exit_code == 0, r.output
+    assert json.loads(run("show", "p1", "--json").stdout)["skills"][0]["origin"] == "trained"
+    info = json.loads(run("show", "1", "--json").stdout)
+    assert info["task"] == "p1" and len(info["run"]["episode_rewards"]) == 2
+    assert run("show", "1").exit_code == 0
+    assert run("plot", "curves", "1", "2", "--out", str(tmp_path / "c.png")).exit_code == 0
+    r = run("plot", "trajectory", "1", "--steps", "50", "--out", str(tmp_path / "t.png"))
+    assert r.exit_code == 0 and (tmp_path / "t.png").stat().st_size > 0
+    assert run("show", "99").exit_code == 2
