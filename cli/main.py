@@ -34,6 +34,7 @@ out = Console(no_color=_no_color, highlight=False)
 err = Console(stderr=True, no_color=_no_color, highlight=False)
 _state: dict[str, str | None] = {"db": None}
 CHECKPOINTS = Path(".lifelong/checkpoints")
+EXECUTOR_HELP = "inline | process (local pool) | ray ($RAY_ADDRESS, else a local Ray)."
 
 
 @app.callback()
@@ -101,7 +102,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
           seed: int = typer.Option(0, help="Seed of the first trial."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
-          executor: str = typer.Option("process", help="inline | process."),
+          executor: str = typer.Option("process", help=EXECUTOR_HELP),
           workers: int | None = typer.Option(None, help="Worker processes.")) -> None:
     """Train skills for a task from scratch and store them (a compound too: that is learning it from scratch).
 
@@ -334,7 +335,7 @@ def plot_trajectory(skill: int = typer.Argument(..., help="Skill id."),
 @experiment_app.command("table2")
 @handled
 def experiment_table2(scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
-                      executor: str = typer.Option("process", help="inline | process."),
+                      executor: str = typer.Option("process", help=EXECUTOR_HELP),
                       workers: int | None = typer.Option(None, help="Worker processes."),
                       as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
                       markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
@@ -349,7 +350,7 @@ def experiment_table2(scale: str = typer.Option("quick", help="quick | paper (50
 @experiment_app.command("table3")
 @handled
 def experiment_table3(scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
-                      executor: str = typer.Option("process", help="inline | process."),
+                      executor: str = typer.Option("process", help=EXECUTOR_HELP),
                       workers: int | None = typer.Option(None, help="Worker processes."),
                       as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
                       markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),

@@ -5,6 +5,7 @@ parallel training."""
 from __future__ import annotations
 
 import multiprocessing
+import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -17,7 +18,7 @@ from lifelong.errors import InputError, Interrupted, LifelongError
 from lifelong.representation import features_for
 from lifelong.tasks import TaskSpec
 
-EXECUTORS = ("inline", "process")
+EXECUTORS = ("inline", "process", "ray")
 
 
 @dataclass(frozen=True)
@@ -85,9 +86,10 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "proc
     """``[fn(x) for x in items]`` inline or on a local process pool (one process per core by default);
     ``on_result(index, result)`` is called in this process as each one finishes."""
     if executor not in EXECUTORS:
-        raise InputError(f"unknown executor {executor!r}: choose one of {', '.join(EXECUTORS)} "
-                         "(Ray is not supported yet)")
+        raise InputError(f"unknown executor {executor!r}: choose one of {', '.join(EXECUTORS)}")
     results: list = [None] * len(items)
+    if executor == "ray":
+        return _ray_map(fn, items, workers, on_result)
     if executor == "inline" or len(items) <= 1:
         for i, x in enumerate(items):
             results[i] = fn(x)
@@ -103,6 +105,33 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "proc
             if on_result:
                 on_result(i, results[i])
     return results
+
+
+def _ray_map(fn: Callable[[T], R], items: Sequence[T], workers: int | None,
+             on_result: Callable[[int, R], None] | None) -> list[R]:
+    """The same map on a Ray cluster: ``$RAY_ADDRESS`` if set, else a local Ray started with ``workers`` CPUs.
+    Jobs are pure, so nothing but their results comes back; the coordinator still does every write."""
+    try:
+        import ray
+    except ImportError:
+        raise InputError("the ray executor needs Ray: pip install 'lifelong[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=os.environ.get("RAY_ADDRESS"), num_cpus=None if os.environ.get("RAY_ADDRESS") else workers,
+                 include_dashboard=False, log_to_driver=False)
+    task = ray.remote(num_cpus=1)(_apply)
+    pending = {task.remote(fn, x): i for i, x in enumerate(items)}
+    results: list = [None] * len(items)
+    while pending:
+        done, _ = ray.wait(list(pending), num_returns=1)
+        i = pending.pop(done[0])
+        results[i] = ray.get(done[0])
+        if on_result:
+            on_result(i, results[i])
+    return results
+
+
+def _apply(fn: Callable[[T], R], x: T) -> R:
+    return fn(x)
 
 
 def _guarded(job: TrainJob, callback: ProgressCallback | None = None) -> JobOutcome:

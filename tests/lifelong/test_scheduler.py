@@ -1,0 +1,55 @@
+import pytest
+
+from lifelong import Budget, Library
+from lifelong.agents.a2c import A2CConfig
+from lifelong.errors import InputError, LifelongError
+from lifelong.scheduler import TrainJob, parallel_map, run_jobs
+from lifelong.tasks import builtin_tasks
+
+TINY = A2CConfig(robots=4, n_steps=4)
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def test_parallel_map_backends_agree():
+    assert parallel_map(_square, [1, 2, 3], "inline") == parallel_map(_square, [1, 2, 3], "process", 2) == [1, 4, 9]
+    with pytest.raises(InputError, match="unknown executor"):
+        parallel_map(_square, [1], "slurm")
+
+
+def test_one_failing_job_does_not_lose_the_others():
+    tasks = builtin_tasks()
+    good = TrainJob(tasks["p1"], 1, Budget(1, 64), config=TINY)
+    bad = TrainJob(tasks["p1"], 1, Budget(1, 64), config=A2CConfig(robots=4, n_steps=4, optimizer="sgd"))
+    outcomes = run_jobs([good, bad], "inline")
+    assert outcomes[0].result is not None and outcomes[1].result is None and "optimizer" in outcomes[1].error
+
+
+def test_compose_trains_missing_once(tmp_path):
+    lib = Library(str(tmp_path / "kb.db"))
+    lib.add_builtin_tasks()
+    first = lib.compose("C1", train_missing=True, budget=Budget(1, 128), executor="inline")
+    trained = [s for t in lib.report() for s in t["skills"] if s["origin"] == "trained"]
+    second = lib.compose("C1", executor="inline")  # idempotent: trains nothing
+    assert len([s for t in lib.report() for s in t["skills"] if s["origin"] == "trained"]) == len(trained) == 2
+    assert second != first
+
+
+def test_failures_are_reported_against_their_task(tmp_path):
+    lib = Library(str(tmp_path / "kb.db"))
+    lib.add_builtin_tasks()
+    with pytest.raises(LifelongError, match="p1"):
+        lib.train("p1", budget=Budget(1, 64), config=A2CConfig(optimizer="sgd"), executor="inline")
+
+
+def test_ray_executor_on_a_real_local_cluster(tmp_path):
+    ray = pytest.importorskip("ray")
+    try:
+        lib = Library(str(tmp_path / "kb.db"))
+        lib.add_builtin_tasks()
+        ids = lib.train("p1", budget=Budget(1, 128), trials=2, executor="ray", workers=2, config=TINY)
+        assert len(ids) == 2 and ray.cluster_resources().get("CPU") == 2
+    finally:
+        ray.shutdown()
