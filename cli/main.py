@@ -378,6 +378,23 @@ def _experiment(fn, scale, executor, workers, as_json, markdown, figures) -> Non
     err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
 
 
+@bench_app.command("db")
+@handled
+def bench_db(skills: int = typer.Option(1000, min=1, help="Skills in the temporary library."),
+             as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+    """Knowledge-base speed: ms to store a skill, seconds for the library report over N skills.
+
+    Example: lifelong bench db --skills 1000
+    """
+    result = lifelong.bench_db(skills)
+    if as_json:
+        print(json.dumps(result))
+        return
+    out.print(f"store a skill (weights + run + lineage + evaluation, one transaction): "
+              f"{result['store_ms_per_skill']:.2f} ms")
+    out.print(f"library report over {result['report_skills']} skills: {result['report_s']:.3f} s")
+
+
 @bench_app.command("env")
 @handled
 def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing round."),
