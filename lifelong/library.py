@@ -125,10 +125,20 @@ class Library:
         return TrainJob(spec, representation, budget, seed, scaffolded, config, init_id=init_id, tag=tag)
 
     def _run_and_store(self, jobs: Sequence[TrainJob], executor: str, workers: int | None,
-                       origin: str = "trained", parents: Sequence[tuple[int, str]] = (),
+                       origin: str = "trained", lineage: Sequence[Sequence[tuple[int, str]]] | None = None,
                        on_job: OnJob | None = None, on_episode: ProgressCallback | None = None) -> list[int]:
-        outcomes = run_jobs(jobs, executor, workers, on_job, on_episode)
-        ids = [self._store(o.job, o.result, origin, parents) for o in outcomes if o.result is not None]
+        """Run jobs and store each result as soon as it comes back (so an interrupted batch keeps what
+        finished); ``lineage[i]`` are job i's parents."""
+        stored: dict[int, int] = {}
+
+        def store(index: int, outcome) -> None:
+            if outcome.result is not None:
+                stored[index] = self._store(outcome.job, outcome.result, origin, lineage[index] if lineage else ())
+            if on_job is not None:
+                on_job(index, outcome)
+
+        outcomes = run_jobs(jobs, executor, workers, store, on_episode)
+        ids = [stored[i] for i in sorted(stored)]
         stopped = [o.job.checkpoint for o in outcomes if o.interrupted]
         if stopped:
             raise Interrupted(f"training interrupted; {len(ids)} run(s) finished and were stored, "
@@ -227,7 +237,7 @@ class Library:
     def fine_tune_many(self, runs: Sequence[tuple[int, Budget, int, str | None]], executor: str = "process",
                        workers: int | None = None) -> list[int]:
         """Fine-tune several skills ``(skill id, budget, seed, tag)`` in parallel; returns the new skill ids."""
-        jobs, parents = [], []
+        jobs, lineage = [], []
         with self._read() as s:
             for skill_id, budget, seed, tag in runs:
                 skill = repo.get_skill(s, skill_id)
@@ -236,13 +246,8 @@ class Library:
                 jobs.append(TrainJob(TaskSpec.model_validate(skill.task.spec), skill.representation, budget, seed,
                                      True, config, init=(actor, critic), init_features=tuple(skill.features),
                                      tag=tag))
-                parents.append(skill_id)
-        outcomes = run_jobs(jobs, executor, workers)
-        failures = [o.error for o in outcomes if o.error]
-        if failures:
-            raise LifelongError("fine-tuning failed: " + "; ".join(failures))
-        return [self._store(o.job, o.result, "fine-tuned", [(p, "fine-tuned-from")])
-                for o, p in zip(outcomes, parents)]
+                lineage.append([(skill_id, "fine-tuned-from")])
+        return self._run_and_store(jobs, executor, workers, "fine-tuned", lineage)
 
     # --- evaluation -----------------------------------------------------------------------------------------
 
