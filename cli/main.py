@@ -261,48 +261,33 @@ def show(target: str = typer.Argument(..., help="A task name or a skill id."),
 
 @app.command()
 @handled
-def demo(episodes: int = typer.Option(20, help="Training episodes per primitive."),
-         steps: int = typer.Option(5000, help="Steps per episode."),
-         trials: int = typer.Option(5, help="Evaluation trials."),
-         scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
+def demo(scale: str = typer.Option("quick", help="quick (20 x 5,000 steps, 5 test trials) | paper (50 x 20,000, 10)."),
          out_dir: Path = typer.Option(Path("out/demo"), help="Where figures go.")) -> None:
-    """The main job: register the paper's tasks, train p1-p3, compose C1-C4 by method 1, learn C1-C4 from
-    scratch, evaluate all in Test_Arena_4 next to each constituent alone and a random policy, print the report.
+    """The main job: register the paper's tasks, train p1-p3 in their scaffolds, learn C1-C4 from scratch,
+    compose C1-C4 by method 1, test all in Test_Arena_4 next to each constituent alone and a random policy,
+    print the report and the comparison.
 
     Example: lifelong demo --scale quick
     """
-    if scale == "paper":
-        episodes, steps, trials = 50, 20_000, 10
-    elif scale != "quick":
-        raise InputError(f"--scale must be quick or paper, got {scale!r}")
-    lib, budget = _library(), _budget(episodes, steps)
-    start = time.perf_counter()
-    lib.add_builtin_tasks()
-    missing = [p for p in ("p1", "p2", "p3") if lib.latest_skill_id(p, origin="trained", representation=1) is None]
-    if missing:
-        err.print(f"training {', '.join(missing)} in their scaffolded arenas ({episodes} x {steps} steps)...")
-        lib.train_many(missing, budget)
-    scratch = [c for c in ("C1", "C2", "C3", "C4") if lib.latest_skill_id(c, origin="trained") is None]
-    if scratch:
-        err.print(f"learning {', '.join(scratch)} from scratch in their training arenas, for comparison...")
-        lib.train_many(scratch, budget)
-    table = Table(title=f"Average reward per episode in Test_Arena_4 ({trials} trials x 3 episodes x 2000 steps)")
-    for col in ("task", "composed (m1)", "from scratch", "best constituent alone", "random"):
-        table.add_column(col, justify="right")
-    for c in ("C1", "C2", "C3", "C4"):
-        composed = lib.compose(c, "1")
-        kw = {"arena": "Test_Arena_4", "trials": trials, "episodes": 3, "steps": 2000}
-        comp = lib.evaluate(composed, **kw)
-        scr = lib.evaluate(lib.latest_skill_id(c, origin="trained"), **kw)
-        alone = max((lib.evaluate(lib.latest_skill_id(p, origin="trained", representation=1), task=c, **kw)
-                     | {"p": p} for p in lib.task(c).constituent_names), key=lambda r: r["mean_reward_per_episode"])
-        rand = lib.evaluate_random(c, **kw)
-        fmt = lambda r: f"{r['mean_reward_per_episode']:.0f} ± {r['std_reward_per_episode']:.0f}"  # noqa: E731
-        table.add_row(c, fmt(comp), fmt(scr), f"{fmt(alone)} ({alone['p']})", fmt(rand))
+    from lifelong.demo import TEST, run_demo
+
+    err.print(f"running the demo at scale {scale} (work already in the knowledge base is reused)...")
+    lib = _library()
+    result = run_demo(lib, scale, out_dir)
     out.print(_report_tree(lib.report()))
+    table = Table(title=f"Average reward per episode in {TEST['arena']} ({TEST['episodes']} episodes x "
+                        f"{TEST['steps']} steps per trial, same seeds for every policy)")
+    for col in ("task", "composed (method 1)", "learned from scratch", "best constituent alone", "random"):
+        table.add_column(col, justify="right")
+
+    def fmt(r: dict) -> str:
+        return f"{r['mean_reward_per_episode']:.0f} ± {r['std_reward_per_episode']:.0f}"
+
+    for r in result["rows"]:
+        table.add_row(r["task"], fmt(r["composed"]), fmt(r["scratch"]),
+                      f"{fmt(r['alone'][r['best_alone']])} ({r['best_alone']})", fmt(r["random"]))
     out.print(table)
-    path = lib.trajectory_png(lib.latest_skill_id("C4", origin="composed"), "Test_Arena_4", out_dir / "C4_composed.png")
-    err.print(f"figure: {path}\ndone in {time.perf_counter() - start:.0f}s")
+    err.print(f"figure: {result['figure']}; done in {result['wall_time_s']:.0f}s")
 
 
 @plot_app.command("curves")

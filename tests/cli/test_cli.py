@@ -96,3 +96,18 @@ def test_show_and_plot(run, tmp_path):
     r = run("plot", "trajectory", "1", "--steps", "50", "--out", str(tmp_path / "t.png"))
     assert r.exit_code == 0 and (tmp_path / "t.png").stat().st_size > 0
     assert run("show", "99").exit_code == 2
+
+
+def test_demo_end_to_end_at_a_tiny_scale(run, tmp_path, monkeypatch):
+    from lifelong import Budget, demo
+
+    monkeypatch.setitem(demo.SCALES, "tiny", (Budget(1, 256), 2))
+    monkeypatch.setattr(demo, "TEST", {"arena": "Test_Arena_4", "episodes": 1, "steps": 50})
+    r = run("demo", "--scale", "tiny", "--out-dir", str(tmp_path))
+    assert r.exit_code == 0, r.output
+    assert "C4" in r.stdout and "constituent" in r.stdout
+    assert (tmp_path / "C4_composed.png").exists()
+    skills = len(json.loads(run("report", "--json").stdout)[3]["skills"])
+    assert run("demo", "--scale", "tiny", "--out-dir", str(tmp_path)).exit_code == 0  # reuses, composes nothing new
+    assert len(json.loads(run("report", "--json").stdout)[3]["skills"]) == skills
+    assert run("demo", "--scale", "huge").exit_code == 2
