@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from arenas.robot import (
@@ -79,6 +80,31 @@ def cast_ray(ox, oy, dx, dy, max_t, segments, discs, bx, by, br):
     return best
 
 
+@njit(cache=True, inline="always")
+def _point_segment_distance(px, py, x0, y0, x1, y1):
+    ex, ey = x1 - x0, y1 - y0
+    length2 = ex * ex + ey * ey
+    u = 0.0 if length2 == 0.0 else min(max(((px - x0) * ex + (py - y0) * ey) / length2, 0.0), 1.0)
+    return math.hypot(px - (x0 + u * ex), py - (y0 + u * ey))
+
+
+@njit(cache=True)
+def _cast_ray_near(ox, oy, dx, dy, max_t, segments, seg_idx, n_seg, discs, disc_idx, n_disc):
+    """:func:`cast_ray` over the pre-selected nearby segments and discs only."""
+    best = max_t
+    for j in range(n_seg):
+        k = seg_idx[j]
+        t = _ray_segment(ox, oy, dx, dy, segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3])
+        if t < best:
+            best = t
+    for j in range(n_disc):
+        k = disc_idx[j]
+        t = _ray_disc(ox, oy, dx, dy, discs[k, 0], discs[k, 1], discs[k, 2])
+        if t < best:
+            best = t
+    return best
+
+
 @njit(cache=True)
 def _on_black(x, y, black_boxes, black_discs):
     for k in range(black_boxes.shape[0]):
@@ -100,15 +126,35 @@ def sense(poses, blue, has_blue, segments, discs, obstacle_segments, black_boxes
         blue: (N, 2) position of each robot's own blue robot (ignored when ``has_blue`` is False).
         ir_raw, ground_raw, camera_count, state: outputs, (N, 8), (N, 3), (N,), (N, 12) binary.
     """
-    blue_r = BODY_RADIUS if has_blue else 0.0
     reach = BODY_RADIUS + IR_RANGE
+    seg_idx = np.empty(segments.shape[0], np.int64)
+    disc_idx = np.empty(discs.shape[0] + 1, np.int64)
+    local_discs = np.empty((discs.shape[0] + 1, 3))
+    local_discs[: discs.shape[0]] = discs
     for i in range(poses.shape[0]):
         x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
         bx, by = blue[i, 0], blue[i, 1]
+        # Only shapes within IR reach can be hit: select them once, then cast the 8 rays against those.
+        n_seg = 0
+        for k in range(segments.shape[0]):
+            if _point_segment_distance(x, y, segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3]) < reach:
+                seg_idx[n_seg] = k
+                n_seg += 1
+        n_disc = 0
+        for k in range(discs.shape[0]):
+            if math.hypot(x - discs[k, 0], y - discs[k, 1]) < reach + discs[k, 2]:
+                disc_idx[n_disc] = k
+                n_disc += 1
+        if has_blue and math.hypot(x - bx, y - by) < reach + BODY_RADIUS:
+            local_discs[discs.shape[0], 0], local_discs[discs.shape[0], 1] = bx, by
+            local_discs[discs.shape[0], 2] = BODY_RADIUS
+            disc_idx[n_disc] = discs.shape[0]
+            n_disc += 1
         # IR: rays leave the centre radially, so distance past the body surface is t - radius.
         for s in range(IR_BEARINGS.shape[0]):
             a = th + IR_BEARINGS[s]
-            t = cast_ray(x, y, math.cos(a), math.sin(a), reach, segments, discs, bx, by, blue_r)
+            t = _cast_ray_near(x, y, math.cos(a), math.sin(a), reach, segments, seg_idx, n_seg, local_discs,
+                               disc_idx, n_disc)
             d = max(t - BODY_RADIUS, 0.0)
             ir_raw[i, s] = IR_MAX_RAW * (1.0 - d / IR_RANGE) if d < IR_RANGE else 0.0
             state[i, s] = ir_raw[i, s] > IR_THRESHOLD

@@ -110,5 +110,5 @@ class _StackedActors:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         x = obs[:, self.columns].astype(np.float32)
         h = np.einsum("rd,rhd->rh", x, self.w1) + self.b1
-        h = np.where(h > 0, h, NEGATIVE_SLOPE * h)
+        h = np.maximum(h, NEGATIVE_SLOPE * h)
         return np.einsum("rh,rah->ra", h, self.w2) + self.b2

@@ -111,8 +111,10 @@ class A2C:
         opt = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop}.get(config.optimizer)
         if opt is None:
             raise InputError(f"optimizer must be 'adam' or 'rmsprop', got {config.optimizer!r}")
-        self.actor_opt = opt(self.actor.parameters(), lr=config.learning_rate)
-        self.critic_opt = opt(self.critic.parameters(), lr=config.learning_rate)
+        # one optimizer over both networks (Adam and RMSprop are per-parameter, so this equals two), one
+        # multi-tensor step instead of two: the update is half of the training time at 64 robots
+        self.optimizer = opt([*self.actor.parameters(), *self.critic.parameters()], lr=config.learning_rate,
+                             foreach=True)
         self._actor_np, self._critic_np = NumpyForward(self.actor), NumpyForward(self.critic)
         self.rng = np.random.default_rng(seed)
         obs, _ = self.env.reset(seed=seed * 1000)
@@ -198,11 +200,12 @@ class A2C:
         actor_loss = policy_loss + c.entropy_coef * entropy_loss
         if not (torch.isfinite(actor_loss) and torch.isfinite(value_loss)):
             raise TrainingFailed("a loss became NaN or inf; no weights were kept")
-        for loss, net, opt in ((actor_loss, self.actor, self.actor_opt), (value_loss, self.critic, self.critic_opt)):
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            nn.utils.clip_grad_norm_(net.parameters(), c.max_grad_norm)
-            opt.step()
+        # the two losses touch disjoint parameters (advantages are detached): one backward fills both
+        self.optimizer.zero_grad(set_to_none=True)
+        (actor_loss + value_loss).backward()
+        nn.utils.clip_grad_norm_(self.actor.parameters(), c.max_grad_norm, foreach=True)
+        nn.utils.clip_grad_norm_(self.critic.parameters(), c.max_grad_norm, foreach=True)
+        self.optimizer.step()
 
     # --- checkpoints ----------------------------------------------------------------------------------------
 

@@ -65,7 +65,7 @@ class NumpyForward:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         h = x @ self.w1.T + self.b1
-        h = np.where(h > 0, h, NEGATIVE_SLOPE * h)
+        h = np.maximum(h, NEGATIVE_SLOPE * h)  # LeakyReLU, as the slope is below 1
         return h @ self.w2.T + self.b2
 
 
