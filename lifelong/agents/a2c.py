@@ -21,7 +21,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 from arenas import ArenaSpec, EPuckVectorEnv
-from lifelong.agents.networks import NumpyForward, architecture, copy_into, initial_networks, sample_actions
+from lifelong.agents.networks import NumpyForward, architecture, copy_into, initial_networks, sample_policy
 from lifelong.errors import InputError, Interrupted, TrainingFailed
 from lifelong.representation import feature_indices
 from lifelong.tasks import RewardFunction
@@ -171,7 +171,7 @@ class A2C:
         rewards = np.empty((n, robots))
         for t in range(n):
             obs[t] = self._x
-            actions[t] = sample_actions(self._actor_np(self._x), self.rng)
+            actions[t] = sample_policy(self._actor_np, self._x, self.rng)
             state, rewards[t], *_ = self.env.step(actions[t])
             self._x = state[:, self.columns].astype(np.float32)
         if not np.isfinite(rewards).all():

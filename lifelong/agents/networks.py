@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 import torch
+from numba import njit
 from torch import nn
 
 from arenas import FEATURES
@@ -67,6 +69,45 @@ class NumpyForward:
         h = x @ self.w1.T + self.b1
         h = np.maximum(h, NEGATIVE_SLOPE * h)  # LeakyReLU, as the slope is below 1
         return h @ self.w2.T + self.b2
+
+
+@njit(cache=True)
+def _policy_sample(x, w1, b1, w2, b2, u, actions):
+    """Actor forward pass and categorical sampling for every row, fused: u are uniforms in [0, 1)."""
+    hidden, outputs = w1.shape[0], w2.shape[0]
+    h = np.empty(hidden, np.float32)
+    logits = np.empty(outputs, np.float64)
+    for i in range(x.shape[0]):
+        for j in range(hidden):
+            acc = b1[j]
+            for k in range(x.shape[1]):
+                acc += w1[j, k] * x[i, k]
+            h[j] = acc if acc > 0 else NEGATIVE_SLOPE * acc
+        top = -np.inf
+        for a in range(outputs):
+            acc = b2[a]
+            for j in range(hidden):
+                acc += w2[a, j] * h[j]
+            logits[a] = acc
+            top = max(top, acc)
+        total = 0.0
+        for a in range(outputs):
+            logits[a] = math.exp(logits[a] - top)
+            total += logits[a]
+        threshold, cumulative, pick = u[i] * total, 0.0, outputs - 1
+        for a in range(outputs):
+            cumulative += logits[a]
+            if threshold < cumulative:
+                pick = a
+                break
+        actions[i] = pick
+
+
+def sample_policy(forward: NumpyForward, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Actions for a batch of states: the same draw as ``sample_actions(forward(x), rng)``, in one kernel."""
+    actions = np.empty(len(x), np.int64)
+    _policy_sample(x, forward.w1, forward.b1, forward.w2, forward.b2, rng.random(len(x)), actions)
+    return actions
 
 
 def sample_actions(logits: np.ndarray, rng: np.random.Generator, greedy: bool = False) -> np.ndarray:

@@ -23,3 +23,16 @@ def test_sampling_follows_the_softmax():
     logits = np.log(np.array([[0.2, 0.5, 0.3]] * 20000))
     counts = np.bincount(sample_actions(logits, np.random.default_rng(0)), minlength=3) / 20000
     np.testing.assert_allclose(counts, [0.2, 0.5, 0.3], atol=0.015)
+
+
+def test_fused_policy_kernel_draws_what_numpy_draws():
+    from lifelong.agents.networks import sample_policy
+
+    actor, _ = initial_networks(FEATURES, 16, seed=1)
+    with torch.no_grad():
+        actor[2].weight.mul_(20)  # sharpen, so the logits matter
+    forward = NumpyForward(actor)
+    x = np.random.default_rng(0).integers(0, 2, (4000, 12)).astype(np.float32)
+    fused = sample_policy(forward, x, np.random.default_rng(7))
+    plain = sample_actions(forward(x), np.random.default_rng(7))
+    assert (fused == plain).mean() > 0.999  # float32 vs float64 rounding may flip a draw on a boundary
