@@ -27,8 +27,6 @@ bench_app = typer.Typer(help="Throughput benchmarks (ratios measured in the same
 app.add_typer(bench_app, name="bench")
 plot_app = typer.Typer(help="Figures: reward curves and trajectories (PNG).", no_args_is_help=True)
 app.add_typer(plot_app, name="plot")
-experiment_app = typer.Typer(help="The paper's experiments (Tables II and III).", no_args_is_help=True)
-app.add_typer(experiment_app, name="experiment")
 _no_color = bool(os.environ.get("NO_COLOR"))
 out = Console(no_color=_no_color, highlight=False)
 err = Console(stderr=True, no_color=_no_color, highlight=False)
@@ -317,40 +315,27 @@ def plot_trajectory(skill: int = typer.Argument(..., help="Skill id."),
     err.print(f"wrote {path}")
 
 
-@experiment_app.command("table2")
+@app.command()
 @handled
-def experiment_table2(scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
-                      executor: str = typer.Option("process", help=EXECUTOR_HELP),
-                      workers: int | None = typer.Option(None, help="Worker processes."),
-                      as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
-                      markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
-                      figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go.")) -> None:
-    """Table II: primitives trained in scaffolded vs non-scaffolded arenas, representations #1 and #2.
+def experiment(table: str = typer.Argument(..., help="table2 (primitives) | table3 (compound tasks)."),
+               scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
+               executor: str = typer.Option("process", help=EXECUTOR_HELP),
+               workers: int | None = typer.Option(None, help="Worker processes."),
+               as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+               markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
+               figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go.")) -> None:
+    """Reproduce the paper's Table II (primitives, scaffolded vs non-scaffolded, representations #1 and #2) or
+    Table III (compound tasks composed by every method vs learned from scratch, tested in Test_Arena_4).
 
-    Example: lifelong experiment table2 --scale quick --markdown out/table2.md
+    Finished runs in the knowledge base are reused, so an interrupted experiment resumes.
+
+    Example: lifelong experiment table3 --scale quick --markdown out/table3.md
     """
-    _experiment(lifelong.experiments.table2, scale, executor, workers, as_json, markdown, figures)
-
-
-@experiment_app.command("table3")
-@handled
-def experiment_table3(scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
-                      executor: str = typer.Option("process", help=EXECUTOR_HELP),
-                      workers: int | None = typer.Option(None, help="Worker processes."),
-                      as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
-                      markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
-                      figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go.")) -> None:
-    """Table III: compound tasks composed (methods 1, 2, task arithmetic, ensemble, fine-tuned) vs learned
-    from scratch, all tested in Test_Arena_4 on the same seeds.
-
-    Example: lifelong experiment table3 --scale quick --json
-    """
-    _experiment(lifelong.experiments.table3, scale, executor, workers, as_json, markdown, figures)
-
-
-def _experiment(fn, scale, executor, workers, as_json, markdown, figures) -> None:
-    err.print(f"running {fn.__name__} at scale {scale} (finished runs in the knowledge base are reused)...")
-    result = fn(_library(), scale, executor, workers)
+    runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3}
+    if table not in runners:
+        raise InputError(f"unknown experiment {table!r}: choose table2 or table3")
+    err.print(f"running {table} at scale {scale} (finished runs in the knowledge base are reused)...")
+    result = runners[table](_library(), scale, executor, workers)
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)
     if markdown is not None:

@@ -84,14 +84,20 @@ def widen(state: dict[str, torch.Tensor], features: Sequence[str], target: Seque
     return {**state, FIRST_LAYER: wide}
 
 
-def method_2(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
-    """Align task-specific state vectors into the compound's (union by name), then average."""
+def _aligned(parts: Sequence[Constituent], coefficients: Sequence[float] | None, combine) -> Composed:
+    """Widen every constituent to the compound's state vector (union by name), then ``combine`` the actors,
+    and separately the critics, with the coefficients."""
     _need_two(parts)
     target = canonical(f for p in parts for f in p.features)
     coef = _coefficients(len(parts), coefficients)
     actors = [widen(p.actor, p.features, target) for p in parts]
     critics = [widen(p.critic, p.features, target) for p in parts]
-    return Composed(weighted_average(actors, coef), weighted_average(critics, coef), target, coef)
+    return Composed(combine(actors, coef), combine(critics, coef), target, coef)
+
+
+def method_2(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
+    """Align task-specific state vectors into the compound's (union by name), then average."""
+    return _aligned(parts, coefficients, weighted_average)
 
 
 def task_arithmetic(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
@@ -133,12 +139,7 @@ def stack(states: Sequence[dict[str, torch.Tensor]], coefficients: Sequence[floa
 
 def ensemble(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
     """The output ensemble: mean of the actors' logits and of the critics' values, merging no weights."""
-    _need_two(parts)
-    target = canonical(f for p in parts for f in p.features)
-    coef = _coefficients(len(parts), coefficients)
-    actors = [widen(p.actor, p.features, target) for p in parts]
-    critics = [widen(p.critic, p.features, target) for p in parts]
-    return Composed(stack(actors, coef), stack(critics, coef), target, coef)
+    return _aligned(parts, coefficients, stack)
 
 
 def compose(method: str, parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
