@@ -75,13 +75,21 @@ def add_task(name: str = typer.Argument(..., help="Task name."),
              reward: str | None = typer.Option(None, help="module:function of a registered reward (primitive)."),
              features: list[str] = typer.Option([], "--features", help="Task-specific features (repeat)."),
              arena: str | None = typer.Option(None, help="Scaffolded arena: a built-in name or a .toml path."),
-             description: str = typer.Option("", help="What the task is.")) -> None:
-    """Register a task: a primitive (--reward --features --arena) or an AND (--and p1 --and p3).
+             description: str = typer.Option("", help="What the task is."),
+             from_file: Path | None = typer.Option(None, "--from-file", help="A task .toml (see docs/cli.md).")
+             ) -> None:
+    """Register a task: a primitive (--reward --features --arena), an AND (--and p1 --and p3), or a file.
 
     Example: lifelong add-task C5 --and p1 --and p2 --arena Test_Arena_3
     """
+    from lifelong.tasks import task_from_file
+
     lib = _library()
-    if and_:
+    if from_file is not None:
+        spec = task_from_file(from_file, lib.task)
+        if spec.name != name:
+            raise InputError(f"{from_file}: name is {spec.name!r} but the command names {name!r}")
+    elif and_:
         spec = lifelong.conjunction(name, [lib.task(t) for t in and_], arena, description)
     else:
         if not (reward and features and arena):
@@ -99,6 +107,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
           episodes: int = typer.Option(20, help="Episodes."), steps: int = typer.Option(5000, help="Steps/episode."),
           seed: int = typer.Option(0, help="Seed of the first trial."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
+          arena: str | None = typer.Option(None, help="Train here instead (built-in name or .toml path)."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
           executor: str = typer.Option("process", help=EXECUTOR_HELP),
           workers: int | None = typer.Option(None, help="Worker processes.")) -> None:
@@ -123,7 +132,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
 
         try:
             ids = _library().train(task, representation, budget, seed, not non_scaffolded, trials=trials,
-                                   executor=executor, workers=workers, checkpoint_dir=CHECKPOINTS,
+                                   executor=executor, workers=workers, checkpoint_dir=CHECKPOINTS, arena=arena,
                                    on_job=on_job, on_episode=on_episode if executor == "inline" else None)
         except (KeyboardInterrupt, Interrupted):
             progress.stop()

@@ -76,13 +76,20 @@ class Library:
     def train(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
               scaffolded: bool = True, config: A2CConfig = A2CConfig(), trials: int = 1,
               executor: str = "process", workers: int | None = None, checkpoint_dir: str | Path | None = None,
-              on_job: OnJob | None = None, on_episode: ProgressCallback | None = None) -> list[int]:
+              on_job: OnJob | None = None, on_episode: ProgressCallback | None = None,
+              arena: str | None = None) -> list[int]:
         """Train ``trials`` skills for ``task`` from scratch (seeds ``seed``, ``seed + 1``...); returns skill ids.
 
         With ``checkpoint_dir``, Ctrl-C leaves one checkpoint per unfinished run there and raises
-        :class:`Interrupted`; calling ``train`` again with the same arguments resumes them.
+        :class:`Interrupted`; calling ``train`` again with the same arguments resumes them. ``arena`` (a
+        built-in name or .toml path) replaces the task's scaffolded arena for these runs.
         """
         spec = self.task(task)
+        if arena is not None:
+            from arenas import arena_to_dict
+
+            spec = spec.model_copy(update={"scaffold_arena": arena_to_dict(self._arena(spec, arena))})
+            scaffolded = True
         jobs = []
         for i in range(trials):
             job = self._job(spec, representation, budget, seed + i, scaffolded, config)

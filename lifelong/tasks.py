@@ -156,6 +156,50 @@ def _make(**fields) -> TaskSpec:
         raise InputError(f"task {fields.get('name')!r}: {exc}") from None
 
 
+class TaskFile(BaseModel):
+    """A task written as TOML: a primitive (``reward``, ``features``, ``arena``) or an AND (``and``)."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+    name: str
+    description: str = ""
+    reward: str | None = None
+    features: list[str] = []
+    arena: str | None = None
+    """Built-in arena name, or a .toml path (relative to the task file)."""
+    test_arena: str = NON_SCAFFOLDED_ARENA
+    and_: list[str] = Field(default=[], alias="and")
+
+
+def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskSpec:
+    """Read a task file; ``lookup`` resolves the names an AND is built on. Errors name the file and field."""
+    import tomllib
+
+    path = Path(path)
+    try:
+        data = TaskFile.model_validate(tomllib.loads(path.read_text()))
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such task file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    except ValueError as exc:
+        first = exc.errors()[0] if hasattr(exc, "errors") else {"loc": (), "msg": str(exc)}
+        field = ".".join(str(p) for p in first["loc"]) or "file"
+        raise InputError(f"{path}: {field}: {first['msg']}") from None
+
+    def arena(ref: str) -> str | Path:
+        local = path.parent / ref
+        return local if ref.endswith(".toml") and local.exists() else ref
+
+    if data.and_:
+        return conjunction(data.name, [lookup(n) for n in data.and_], arena(data.arena) if data.arena else None,
+                           data.description)
+    if not (data.reward and data.features and data.arena):
+        raise InputError(f"{path}: a primitive needs reward, features and arena (or give 'and' for a compound)")
+    return primitive(data.name, data.reward, data.features, arena(data.arena), arena(data.test_arena),
+                     data.description)
+
+
 def builtin_tasks() -> dict[str, TaskSpec]:
     """The paper's Table I: p1-p3 with their scaffolds, C1-C4 with the test arenas they train in."""
     ir = ["pFR", "pRD", "pR", "pRR", "pRL", "pL", "pLD", "pFL"]

@@ -111,3 +111,19 @@ def test_demo_end_to_end_at_a_tiny_scale(run, tmp_path, monkeypatch):
     assert run("demo", "--scale", "tiny", "--out-dir", str(tmp_path)).exit_code == 0  # reuses, composes nothing new
     assert len(json.loads(run("report", "--json").stdout)[3]["skills"]) == skills
     assert run("demo", "--scale", "huge").exit_code == 2
+
+
+def test_add_task_from_file_and_train_in_another_arena(run, tmp_path):
+    (tmp_path / "p1.toml").write_text('name = "p1"\nreward = "lifelong.rewards:avoid_obstacles"\n'
+                                      'features = ["pFR", "pFL"]\narena = "Training_Arena_1"\n')
+    (tmp_path / "c.toml").write_text('name = "Cx"\nand = ["p1", "p3"]\narena = "Test_Arena_1"\n')
+    (tmp_path / "bad.toml").write_text('name = "p9"\nrewards = "x:y"\n')
+    assert run("add-task", "p1", "--from-file", str(tmp_path / "p1.toml")).exit_code == 0
+    run("add-task", "p3", "--reward", "lifelong.rewards:avoid_black", "--features", "gL", "--arena",
+        "Training_Arena_3")
+    assert run("add-task", "Cx", "--from-file", str(tmp_path / "c.toml")).exit_code == 0
+    r = run("add-task", "p9", "--from-file", str(tmp_path / "bad.toml"))
+    assert r.exit_code == 2 and "bad.toml" in r.output and "rewards" in r.output
+    r = run("train", "p1", "--arena", "Test_Arena_3", "--episodes", "1", "--steps", "128", "--executor", "inline")
+    assert r.exit_code == 0, r.output
+    assert json.loads(run("show", "1", "--json").stdout)["arena"] == "Test_Arena_3"
