@@ -353,7 +353,11 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     if as_json:
         print(json.dumps(result))
     else:
-        out.print(text)
+        caption, header, rows = lifelong.experiments.table(result)
+        rich_table = Table(*header, title=caption)
+        for row in rows:
+            rich_table.add_row(*row)
+        out.print(rich_table)
     err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
 
 
