@@ -14,13 +14,7 @@ import numpy as np
 import torch
 
 from arenas import ArenaSpec, EPuckVectorEnv, World
-from lifelong.agents.networks import (
-    NEGATIVE_SLOPE,
-    NumpyForward,
-    copy_into,
-    from_architecture,
-    sample_actions,
-)
+from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, stacked_policy_sample
 from lifelong.representation import feature_indices
 from lifelong.tasks import RewardFunction
 
@@ -72,7 +66,7 @@ def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena
     per_trial = np.zeros((trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
-            actions = rng.integers(0, 3, trials) if forward is None else sample_actions(forward(obs), rng)
+            actions = rng.integers(0, 3, trials) if forward is None else forward.sample(obs, rng)
             obs, rewards, *_ = env.step(actions)
             per_trial[:, e] += rewards
     return EvalResult(per_trial.tolist(), [seed + i for i in range(trials)])
@@ -85,7 +79,7 @@ def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: in
     rng = np.random.default_rng(seed)
     forward = None if policy.actor is None else _StackedActors([policy])
     for _ in range(steps):
-        actions = rng.integers(0, 3, 1) if forward is None else sample_actions(forward(readings.state), rng)
+        actions = rng.integers(0, 3, 1) if forward is None else forward.sample(readings.state, rng)
         readings = world.step(actions)
     return world
 
@@ -107,8 +101,9 @@ class _StackedActors:
         self.w2 = np.stack([n.w2 for n in nets])
         self.b2 = np.stack([n.b2 for n in nets])
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
+    def sample(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One action per robot from its own actor (one fused numba kernel)."""
         x = obs[:, self.columns].astype(np.float32)
-        h = np.einsum("rd,rhd->rh", x, self.w1) + self.b1
-        h = np.maximum(h, NEGATIVE_SLOPE * h)
-        return np.einsum("rh,rah->ra", h, self.w2) + self.b2
+        actions = np.empty(len(x), np.int64)
+        stacked_policy_sample(x, self.w1, self.b1, self.w2, self.b2, rng.random(len(x)), actions)
+        return actions

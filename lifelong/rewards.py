@@ -30,12 +30,12 @@ FAILING_FORWARD = 0.75
 
 def progress(readings: Readings) -> np.ndarray:
     """Forward displacement this step as a fraction of a full forward step, in [0, 1]."""
-    return np.clip(readings.forward / MAX_STEP, 0.0, 1.0)
+    return np.minimum(np.maximum(readings.forward * (1.0 / MAX_STEP), 0.0), 1.0)  # np.clip costs 4x more
 
 
 def shaped(f: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The shared reward shape, from progress ``f`` and failure ``x`` (both in [0, 1])."""
-    return PROGRESS * f * (1.0 - x) - x * (FAILING + FAILING_FORWARD * f)
+    return f * (PROGRESS - (PROGRESS + FAILING_FORWARD) * x) - FAILING * x  # = P f (1 - x) - x (B + Q f)
 
 
 def avoid_obstacles(readings: Readings) -> np.ndarray:

@@ -71,36 +71,50 @@ class NumpyForward:
         return h @ self.w2.T + self.b2
 
 
+@njit(cache=True, inline="always")
+def _sample_row(x, w1, b1, w2, b2, u, h, logits):
+    """Actor forward pass for one state and a categorical draw from its softmax (u uniform in [0, 1))."""
+    hidden, outputs = w1.shape[0], w2.shape[0]
+    for j in range(hidden):
+        acc = b1[j]
+        for k in range(x.shape[0]):
+            acc += w1[j, k] * x[k]
+        h[j] = acc if acc > 0 else NEGATIVE_SLOPE * acc
+    top = -np.inf
+    for a in range(outputs):
+        acc = b2[a]
+        for j in range(hidden):
+            acc += w2[a, j] * h[j]
+        logits[a] = acc
+        top = max(top, acc)
+    total = 0.0
+    for a in range(outputs):
+        logits[a] = math.exp(logits[a] - top)
+        total += logits[a]
+    threshold, cumulative = u * total, 0.0
+    for a in range(outputs):
+        cumulative += logits[a]
+        if threshold < cumulative:
+            return a
+    return outputs - 1
+
+
 @njit(cache=True)
 def _policy_sample(x, w1, b1, w2, b2, u, actions):
-    """Actor forward pass and categorical sampling for every row, fused: u are uniforms in [0, 1)."""
-    hidden, outputs = w1.shape[0], w2.shape[0]
-    h = np.empty(hidden, np.float32)
-    logits = np.empty(outputs, np.float64)
+    """One network for every row (the rollout path)."""
+    h = np.empty(w1.shape[0], np.float32)
+    logits = np.empty(w2.shape[0], np.float64)
     for i in range(x.shape[0]):
-        for j in range(hidden):
-            acc = b1[j]
-            for k in range(x.shape[1]):
-                acc += w1[j, k] * x[i, k]
-            h[j] = acc if acc > 0 else NEGATIVE_SLOPE * acc
-        top = -np.inf
-        for a in range(outputs):
-            acc = b2[a]
-            for j in range(hidden):
-                acc += w2[a, j] * h[j]
-            logits[a] = acc
-            top = max(top, acc)
-        total = 0.0
-        for a in range(outputs):
-            logits[a] = math.exp(logits[a] - top)
-            total += logits[a]
-        threshold, cumulative, pick = u[i] * total, 0.0, outputs - 1
-        for a in range(outputs):
-            cumulative += logits[a]
-            if threshold < cumulative:
-                pick = a
-                break
-        actions[i] = pick
+        actions[i] = _sample_row(x[i], w1, b1, w2, b2, u[i], h, logits)
+
+
+@njit(cache=True)
+def stacked_policy_sample(x, w1, b1, w2, b2, u, actions):
+    """Row i uses network i: weights stacked as (rows, ...) (evaluating trials of different skills together)."""
+    h = np.empty(w1.shape[1], np.float32)
+    logits = np.empty(w2.shape[1], np.float64)
+    for i in range(x.shape[0]):
+        actions[i] = _sample_row(x[i], w1[i], b1[i], w2[i], b2[i], u[i], h, logits)
 
 
 def sample_policy(forward: NumpyForward, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:

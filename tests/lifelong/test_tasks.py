@@ -73,3 +73,10 @@ def test_public_api_names_resolve():
     assert sorted(lifelong.__all__) == sorted([*lifelong._EXPORTS, *lifelong._MODULES])
     for name in lifelong.__all__:
         assert getattr(lifelong, name) is not None
+
+
+def test_reward_shape_corners():
+    from lifelong.rewards import shaped
+
+    f, x = np.array([1.0, 0.0, 0.0, 1.0, 0.5]), np.array([0.0, 0.0, 1.0, 1.0, 0.5])
+    np.testing.assert_allclose(shaped(f, x), [0.25, 0.0, -0.25, -1.0, 0.5 * 0.25 * 0.5 - 0.5 * (0.25 + 0.375)])
