@@ -170,23 +170,32 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
                                                        "a primitive."),
              trials: int = typer.Option(10), episodes: int = typer.Option(5), steps: int = typer.Option(2000),
              seed: int = typer.Option(10_000),
+             random: bool = typer.Option(False, "--random", help="Evaluate the uniform random policy on the task "
+                                                                "instead (a baseline on the same seeds; not stored)."),
              as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
     """Evaluate a skill: average reward per episode +/- std over trials; stored in the knowledge base.
 
-    Example: lifelong evaluate C1 --trials 10 --json
+    Example: lifelong evaluate C1 --trials 10 --json ; lifelong evaluate C1 --random
     """
     for name, value in (("trials", trials), ("episodes", episodes), ("steps", steps)):
         if value <= 0:
             raise InputError(f"--{name} must be > 0, got {value}")
     lib = _library()
-    skill = int(target) if target.isdigit() else lib.latest_skill_id(lib.task(target).name)
-    if skill is None:
-        raise InputError(f"task {target!r} has no skill yet: train or compose it first")
-    result = lib.evaluate(skill, arena=arena, trials=trials, episodes=episodes, steps=steps, seed=seed)
+    kw = {"arena": arena, "trials": trials, "episodes": episodes, "steps": steps, "seed": seed}
+    if random:
+        if target.isdigit():
+            raise InputError("--random takes a task name, not a skill id")
+        result = lib.evaluate_random(lib.task(target).name, **kw)
+    else:
+        skill = int(target) if target.isdigit() else lib.latest_skill_id(lib.task(target).name)
+        if skill is None:
+            raise InputError(f"task {target!r} has no skill yet: train or compose it first")
+        result = lib.evaluate(skill, **kw)
     if as_json:
         print(json.dumps(result))
     else:
-        out.print(f"{result['task']} skill {skill} in {result['arena']}: "
+        who = "random policy" if random else f"skill {result['skill']}"
+        out.print(f"{result['task']} {who} in {result['arena']}: "
                   f"{result['mean_reward_per_episode']:.1f} ± {result['std_reward_per_episode']:.1f} "
                   f"per episode ({trials} trials × {episodes} episodes × {steps} steps)")
 
