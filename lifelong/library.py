@@ -13,6 +13,7 @@ from dataclasses import asdict, replace
 from importlib.metadata import version as package_version
 from pathlib import Path
 
+import sqlalchemy.exc
 from sqlalchemy.orm import Session
 
 import skills_db
@@ -37,6 +38,9 @@ class Library:
             self.engine = skills_db.open_engine(db)
         except skills_db.SchemaTooNew as exc:
             raise InputError(str(exc)) from None
+        except (sqlalchemy.exc.ArgumentError, sqlalchemy.exc.OperationalError, ModuleNotFoundError) as exc:
+            raise InputError(f"cannot open the knowledge base {skills_db.database_url(db)!r}: "
+                             f"{str(exc).splitlines()[0]}; give --db a writable path or a SQLAlchemy URL") from None
 
     @contextmanager
     def _write(self):

@@ -127,3 +127,9 @@ def test_add_task_from_file_and_train_in_another_arena(run, tmp_path):
     r = run("train", "p1", "--arena", "Test_Arena_3", "--episodes", "1", "--steps", "128", "--executor", "inline")
     assert r.exit_code == 0, r.output
     assert json.loads(run("show", "1", "--json").stdout)["arena"] == "Test_Arena_3"
+
+
+@pytest.mark.parametrize("db", ["/nonexistent-dir/x/kb.db", "nosuchdialect://x"])
+def test_unusable_database_is_a_clear_error(db):
+    r = CliRunner().invoke(app, ["--db", db, "report"])
+    assert r.exit_code == 2 and "cannot open the knowledge base" in r.output
