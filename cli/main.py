@@ -212,12 +212,18 @@ def _sparkline(values: list[float]) -> str:
 
 @app.command()
 @handled
-def report(as_json: bool = typer.Option(False, "--json", help="Print the report as JSON.")) -> None:
+def report(tasks: list[str] = typer.Option([], "--task", help="Only these tasks (repeat)."),
+           as_json: bool = typer.Option(False, "--json", help="Print the report as JSON.")) -> None:
     """The skill library as a tree: compounds under their constituents' names, skills with lineage.
 
-    Example: lifelong report
+    Example: lifelong report ; lifelong report --task C1 --task p1
     """
     data = _library().report()
+    unknown = set(tasks) - {t["name"] for t in data}
+    if unknown:
+        raise InputError(f"no task named {', '.join(sorted(unknown))} in the library")
+    if tasks:
+        data = [t for t in data if t["name"] in tasks]
     if as_json:
         print(json.dumps(data))
         return

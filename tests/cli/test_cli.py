@@ -37,6 +37,8 @@ def test_primitive_to_report_end_to_end(run):
     r = run("report", "--json")
     assert [t["name"] for t in json.loads(r.stdout)] == ["p1", "p3", "C1"]
     assert run("report").exit_code == 0
+    assert [t["name"] for t in json.loads(run("report", "--task", "C1", "--json").stdout)] == ["C1"]
+    assert run("report", "--task", "C9").exit_code == 2
 
 
 @pytest.mark.parametrize("args,needle", [
