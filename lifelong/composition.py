@@ -150,13 +150,6 @@ def compose(method: str, parts: Sequence[Constituent], coefficients: Sequence[fl
     return methods[method](parts, coefficients)
 
 
-def shares_initialization(parts: Sequence[Constituent]) -> bool:
-    """Whether every constituent records the same initial network (weight averaging is known to fail for
-    independently initialised networks)."""
-    first = parts[0].init
-    return first is not None and all(p.init is not None and _same(p.init[0], first[0]) for p in parts)
-
-
 def _need_two(parts: Sequence[Constituent]) -> None:
     if len(parts) < 2:
         raise InputError(f"composition needs at least two constituent skills, got {len(parts)}")

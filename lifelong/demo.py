@@ -13,9 +13,9 @@ from pathlib import Path
 
 from lifelong.agents.a2c import Budget
 from lifelong.errors import InputError
+from lifelong.experiments import COMPOUNDS, PRIMITIVES
 from lifelong.library import Library
 
-COMPOUNDS = ("C1", "C2", "C3", "C4")
 TEST = {"arena": "Test_Arena_4", "episodes": 3, "steps": 2000}
 SCALES = {"quick": (Budget(20, 5_000), 5), "paper": (Budget(50, 20_000), 10)}
 
@@ -27,7 +27,7 @@ def run_demo(lib: Library, scale: str = "quick", out_dir: str | Path = "out/demo
     budget, trials = SCALES[scale]
     start = time.perf_counter()
     lib.add_builtin_tasks()
-    missing = [t for t in ("p1", "p2", "p3", *COMPOUNDS) if lib.latest_skill_id(t, origin="trained") is None]
+    missing = [t for t in (*PRIMITIVES, *COMPOUNDS) if lib.latest_skill_id(t, origin="trained") is None]
     if missing:
         lib.train_many(missing, budget)
     rows = []

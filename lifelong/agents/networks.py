@@ -124,10 +124,8 @@ def sample_policy(forward: NumpyForward, x: np.ndarray, rng: np.random.Generator
     return actions
 
 
-def sample_actions(logits: np.ndarray, rng: np.random.Generator, greedy: bool = False) -> np.ndarray:
-    """One action per row from softmax(logits) (or the argmax)."""
-    if greedy:
-        return logits.argmax(axis=1)
+def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One action per row from softmax(logits): the plain-numpy reference the fused kernel is tested against."""
     z = logits - logits.max(axis=1, keepdims=True)
     p = np.exp(z)
     cdf = np.cumsum(p, axis=1)
