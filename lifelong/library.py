@@ -68,6 +68,15 @@ class Library:
         return added
 
     def task(self, name: str) -> TaskSpec:
+        """The stored task ``name``. The paper's tasks (p1-p3, C1-C4) are there in every library: the first
+        use of one in a library without it registers the missing ones, so ``lifelong train p1`` works on a
+        fresh database."""
+        with self._read() as s:
+            row = repo.find_task(s, name)
+            if row is not None:
+                return TaskSpec.model_validate(row.spec)
+        if name in builtin_tasks():
+            self.add_builtin_tasks()
         with self._read() as s:
             return TaskSpec.model_validate(repo.get_task(s, name).spec)
 

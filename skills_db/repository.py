@@ -41,8 +41,12 @@ def add_task(session: Session, spec: dict[str, Any], constituents: list[str] = (
     return row
 
 
+def find_task(session: Session, name: str) -> TaskRow | None:
+    return session.scalar(select(TaskRow).where(TaskRow.name == name))
+
+
 def get_task(session: Session, name: str) -> TaskRow:
-    row = session.scalar(select(TaskRow).where(TaskRow.name == name))
+    row = find_task(session, name)
     if row is None:
         names = list(session.scalars(select(TaskRow.name)))
         close = difflib.get_close_matches(name, names, n=3)

@@ -9,6 +9,7 @@ same sample count and the same scale as the paper's cumulative reward over one r
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -18,10 +19,10 @@ from typing import NamedTuple
 import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
-from torch import nn
 
 from arenas import ArenaSpec, EPuckVectorEnv
 from lifelong.agents.networks import NumpyForward, architecture, copy_into, initial_networks, sample_policy
+from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
 from lifelong.errors import InputError, Interrupted, TrainingFailed
 from lifelong.representation import feature_indices
 from lifelong.tasks import RewardFunction
@@ -108,13 +109,10 @@ class A2C:
         if init is not None:
             copy_into(self.actor, init[0])
             copy_into(self.critic, init[1])
-        opt = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop}.get(config.optimizer)
-        if opt is None:
+        if config.optimizer not in Optimizer.KINDS:
             raise InputError(f"optimizer must be 'adam' or 'rmsprop', got {config.optimizer!r}")
-        # one optimizer over both networks (Adam and RMSprop are per-parameter, so this equals two), one
-        # multi-tensor step instead of two: the update is half of the training time at 64 robots
-        self.optimizer = opt([*self.actor.parameters(), *self.critic.parameters()], lr=config.learning_rate,
-                             foreach=True)
+        self.params = FlatParameters(self.actor, self.critic)
+        self.optimizer = Optimizer(config.optimizer, self.params, config.learning_rate, config.max_grad_norm)
         self._actor_np, self._critic_np = NumpyForward(self.actor), NumpyForward(self.critic)
         self.rng = np.random.default_rng(seed)
         obs, _ = self.env.reset(seed=seed * 1000)
@@ -183,37 +181,28 @@ class A2C:
             returns[t] = running
         return A2C.Rollout(obs, actions, rewards, returns)
 
-    def train(self, rollout: A2C.Rollout) -> None:
-        """One gradient step for the actor and one for the critic."""
+    def train(self, rollout: A2C.Rollout) -> Losses:
+        """One gradient step for the actor and one for the critic (critic: regress V(s) on the n-step return;
+        actor: raise the log-probability of actions with positive advantage, keep the entropy up)."""
         c = self.config
-        x = torch.from_numpy(rollout.obs.reshape(-1, rollout.obs.shape[-1]))
-        actions = torch.from_numpy(rollout.actions.reshape(-1))
-        returns = torch.from_numpy(rollout.returns.reshape(-1).astype(np.float32))
-        # critic: regress V(s) on the n-step return
-        values = self.critic(x).squeeze(1)
-        value_loss = c.value_coef * (returns - values).pow(2).mean()
-        # actor: raise log-prob of actions with positive advantage, keep entropy up
-        advantages = (returns - values.detach())
-        log_probs = torch.log_softmax(self.actor(x), dim=1)
-        policy_loss = -(log_probs.gather(1, actions[:, None]).squeeze(1) * advantages).mean()
-        entropy_loss = (log_probs.exp() * log_probs).sum(dim=1).mean()  # = -entropy
-        actor_loss = policy_loss + c.entropy_coef * entropy_loss
-        if not (torch.isfinite(actor_loss) and torch.isfinite(value_loss)):
+        losses = a2c_gradients(self.params, rollout.obs.reshape(-1, rollout.obs.shape[-1]),
+                               rollout.actions.reshape(-1), rollout.returns.reshape(-1).astype(np.float32),
+                               c.entropy_coef, c.value_coef)
+        if not all(math.isfinite(v) for v in losses):
             raise TrainingFailed("a loss became NaN or inf; no weights were kept")
-        # the two losses touch disjoint parameters (advantages are detached): one backward fills both
-        self.optimizer.zero_grad(set_to_none=True)
-        (actor_loss + value_loss).backward()
-        nn.utils.clip_grad_norm_(self.actor.parameters(), c.max_grad_norm, foreach=True)
-        nn.utils.clip_grad_norm_(self.critic.parameters(), c.max_grad_norm, foreach=True)
         self.optimizer.step()
+        return losses
 
     # --- checkpoints ----------------------------------------------------------------------------------------
 
     def _save(self, path: str | Path, state: _Checkpoint) -> None:
+        """Networks, optimizer moments and progress (robots restart from fresh starts on resume)."""
         tensors = {f"actor.{k}": v for k, v in self.actor.state_dict().items()}
         tensors |= {f"critic.{k}": v for k, v in self.critic.state_dict().items()}
+        tensors |= {"optimizer.m": torch.from_numpy(self.optimizer.m),
+                    "optimizer.v": torch.from_numpy(self.optimizer.v)}
         meta = {"episode": str(state.episode), "rewards": ",".join(map(repr, state.rewards)),
-                "config": repr(asdict(self.config))}
+                "optimizer_steps": str(self.optimizer.steps), "config": repr(asdict(self.config))}
         save_file(tensors, str(path), metadata=meta)
 
     def _resume(self, path: str | Path) -> _Checkpoint:
@@ -224,5 +213,9 @@ class A2C:
         copy_into(self.critic, {k[7:]: v for k, v in tensors.items() if k.startswith("critic.")})
         with safe_open(str(path), "pt") as f:
             meta = f.metadata()
+        if "optimizer.m" in tensors:  # older checkpoints hold no optimizer state
+            self.optimizer.m[:] = tensors["optimizer.m"].numpy()
+            self.optimizer.v[:] = tensors["optimizer.v"].numpy()
+            self.optimizer.steps = int(meta["optimizer_steps"])
         rewards = [float(r) for r in meta["rewards"].split(",") if r]
         return _Checkpoint(int(meta["episode"]), rewards)

@@ -41,6 +41,13 @@ def test_primitive_to_report_end_to_end(run):
     assert run("report", "--task", "C9").exit_code == 2
 
 
+def test_the_papers_tasks_need_no_registration(run):
+    r = run("train", "p2", "--episodes", "1", "--steps", "64", "--executor", "inline")
+    assert r.exit_code == 0, r.output
+    names = [t["name"] for t in json.loads(run("report", "--json").stdout)]
+    assert names == ["p1", "p2", "p3", "C1", "C2", "C3", "C4"]
+
+
 @pytest.mark.parametrize("args,needle", [
     (("add-task", "px", "--reward", "os:system", "--features", "c", "--arena", "Training_Arena_2"), "not registered"),
     (("add-task", "px", "--reward", "lifelong.rewards:follow_blue", "--features", "zz", "--arena",
@@ -50,7 +57,7 @@ def test_primitive_to_report_end_to_end(run):
     (("add-task", "C9", "--and", "nope", "--and", "p1"), "no task named"),
     (("train", "p9"), "no task named"),
     (("train", "p1", "--episodes", "0"), "budget"),
-    (("compose", "C1", "--method", "1"), "no task"),
+    (("compose", "C1", "--method", "1"), "no trained skill"),
     (("evaluate", "p1", "--trials", "0"), "trials"),
 ])
 def test_bad_input_exits_2_with_a_message(run, args, needle):

@@ -57,6 +57,10 @@ def test_ctrl_c_checkpoints_and_resumes(tmp_path, monkeypatch):
     with pytest.raises(Interrupted) as info:
         agent.learn(Budget(4, 100), callback=interrupt, checkpoint=ckpt)
     assert info.value.checkpoint == str(ckpt) and ckpt.exists()
+    restored = make()
+    restored._resume(ckpt)  # the optimizer's moments come back with the weights
+    assert restored.optimizer.steps == agent.optimizer.steps > 0
+    np.testing.assert_array_equal(restored.optimizer.v, agent.optimizer.v)
     resumed = make().learn(Budget(4, 100), checkpoint=ckpt)
     assert len(resumed.episode_rewards) == 4
 
