@@ -109,6 +109,8 @@ def train(task: str = typer.Argument(..., help="Task name."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
           arena: str | None = typer.Option(None, help="Train here instead (built-in name or .toml path)."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
+          n_steps: int = typer.Option(8, "--n-steps", help="A2C: steps per robot between updates (32 suits "
+                                      "budgets of 1M steps; 8 suits the quick 100k)."),
           executor: str = typer.Option("process", help=EXECUTOR_HELP),
           workers: int | None = typer.Option(None, help="Worker processes.")) -> None:
     """Train skills for a task from scratch and store them (a compound too: that is learning it from scratch).
@@ -132,6 +134,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
 
         try:
             ids = _library().train(task, representation, budget, seed, not non_scaffolded, trials=trials,
+                                   config=lifelong.A2CConfig(n_steps=n_steps),
                                    executor=executor, workers=workers, checkpoint_dir=CHECKPOINTS, arena=arena,
                                    on_job=on_job, on_episode=on_episode if executor == "inline" else None)
         except (KeyboardInterrupt, Interrupted):

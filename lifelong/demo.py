@@ -11,29 +11,24 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from lifelong.agents.a2c import Budget
-from lifelong.errors import InputError
-from lifelong.experiments import COMPOUNDS, PRIMITIVES
+from lifelong.experiments import COMPOUNDS, PRIMITIVES, scale_named
 from lifelong.library import Library
 
 TEST = {"arena": "Test_Arena_4", "episodes": 3, "steps": 2000}
-SCALES = {"quick": (Budget(20, 5_000), 5), "paper": (Budget(50, 20_000), 10)}
 
 
 def run_demo(lib: Library, scale: str = "quick", out_dir: str | Path = "out/demo") -> dict:
     """Run the main job; returns one row per compound and the figure written."""
-    if scale not in SCALES:
-        raise InputError(f"--scale must be one of {', '.join(SCALES)}, got {scale!r}")
-    budget, trials = SCALES[scale]
+    chosen = scale_named(scale)  # the experiments' scales: same budgets, trials and hyperparameters
     start = time.perf_counter()
     lib.add_builtin_tasks()
     missing = [t for t in (*PRIMITIVES, *COMPOUNDS) if lib.latest_skill_id(t, origin="trained") is None]
     if missing:
-        lib.train_many(missing, budget)
+        lib.train_many(missing, chosen.budget, config=chosen.config)
     rows = []
     for c in COMPOUNDS:
         composed = lib.latest_skill_id(c, origin="composed", method="1") or lib.compose(c, "1")
-        test = {**TEST, "trials": trials}
+        test = {**TEST, "trials": chosen.trials}
         comp = lib.evaluate(composed, **test)
         scratch = lib.evaluate(lib.latest_skill_id(c, origin="trained"), **test)
         alone = {p: lib.evaluate(lib.latest_skill_id(p, origin="trained"), task=c, **test)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lifelong.agents.a2c import Budget
+from lifelong.agents.a2c import A2CConfig, Budget
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, Policy, evaluate_trials
 from lifelong.library import Library
@@ -40,15 +40,22 @@ class Scale:
     trials: int
     test_episodes: int
     test_steps: int
+    n_steps: int = A2CConfig.n_steps
+    """Steps per robot between updates. The paper scale uses 32: with 10x the steps, longer rollouts made the
+    compound learners far better (docs/results.md); at the quick scale 32 leaves too few updates for p2."""
 
     @property
     def budget(self) -> Budget:
         return Budget(self.episodes, self.steps)
 
+    @property
+    def config(self) -> A2CConfig:
+        return A2CConfig(n_steps=self.n_steps)
+
 
 SCALES = {
     "quick": Scale("quick", 20, 5_000, 5, 20, 1_000),
-    "paper": Scale("paper", 50, 20_000, 10, 50, 20_000),
+    "paper": Scale("paper", 50, 20_000, 10, 50, 20_000, n_steps=32),
 }
 
 
@@ -100,7 +107,7 @@ class _Experiment:
     def train(self, runs: Sequence[_Run]) -> dict[str, int]:
         """Train every run whose tag is not stored yet (in parallel); return tag -> skill id for all."""
         return self.lib.train_tagged([(r.tag, r.task, r.representation, r.scaffolded, r.seed) for r in runs],
-                                     self.scale.budget, self.executor, self.workers)
+                                     self.scale.budget, self.executor, self.workers, self.scale.config)
 
     def primitive_runs(self, representation: int, scaffolded: bool) -> list[_Run]:
         where = "scaffolded" if scaffolded else "non-scaffolded"

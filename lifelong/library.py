@@ -108,7 +108,7 @@ class Library:
             job = self._job(spec, representation, budget, seed + i, scaffolded, config)
             if checkpoint_dir is not None:
                 name = (f"{task}-rep{representation}-{'scaffold' if scaffolded else 'test'}-seed{seed + i}-"
-                        f"{budget.episodes}x{budget.steps}.safetensors")
+                        f"{budget.episodes}x{budget.steps}-n{config.n_steps}.safetensors")
                 Path(checkpoint_dir).mkdir(parents=True, exist_ok=True)
                 job = replace(job, checkpoint=str(Path(checkpoint_dir) / name))
             jobs.append(job)
@@ -126,8 +126,22 @@ class Library:
                      executor: str = "process", workers: int | None = None,
                      config: A2CConfig = A2CConfig()) -> dict[str, int]:
         """Train each run ``(tag, task, representation, scaffolded, seed)`` whose tag is not stored yet, in
-        parallel; returns tag -> skill id for all of them. What makes experiments resumable."""
-        todo = [r for r in runs if self.skill_id_by_tag(r[0]) is None]
+        parallel; returns tag -> skill id for all of them. What makes experiments resumable.
+
+        A stored run is reused only if it was trained with the same budget and ``config``; otherwise this
+        refuses (mixing hyperparameters in one table would be silent nonsense)."""
+        todo = []
+        for run in runs:
+            skill_id = self.skill_id_by_tag(run[0])
+            if skill_id is None:
+                todo.append(run)
+                continue
+            with self._read() as s:
+                skill = repo.get_skill(s, skill_id)
+                stored, steps = skill.hyperparameters, (skill.run.episodes, skill.run.steps_per_episode)
+            if stored != asdict(config) or steps != (budget.episodes, budget.steps):
+                raise InputError(f"run {run[0]!r} is stored (skill {skill_id}) with other settings "
+                                 f"({steps[0]} x {steps[1]} steps, {stored}); use a fresh --db for this one")
         if todo:
             jobs = [self._job(self.task(task), rep, budget, seed, scaffolded, config, tag)
                     for tag, task, rep, scaffolded, seed in todo]

@@ -51,6 +51,16 @@ class A2CConfig:
     optimizer: str = "adam"
     """'adam' or 'rmsprop'."""
 
+    def __post_init__(self) -> None:
+        for name in ("hidden", "n_steps", "robots"):
+            if getattr(self, name) < 1:
+                raise InputError(f"A2C {name} must be at least 1, got {getattr(self, name)}")
+        for name in ("learning_rate", "max_grad_norm"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"A2C {name} must be positive, got {getattr(self, name)}")
+        if not 0 <= self.gamma <= 1:
+            raise InputError(f"A2C gamma must be in [0, 1], got {self.gamma}")
+
 
 @dataclass(frozen=True)
 class Budget:

@@ -57,6 +57,7 @@ def test_the_papers_tasks_need_no_registration(run):
     (("add-task", "C9", "--and", "nope", "--and", "p1"), "no task named"),
     (("train", "p9"), "no task named"),
     (("train", "p1", "--episodes", "0"), "budget"),
+    (("train", "p1", "--n-steps", "0"), "n_steps must be at least 1"),
     (("compose", "C1", "--method", "1"), "no trained skill"),
     (("evaluate", "p1", "--trials", "0"), "trials"),
 ])
@@ -108,9 +109,9 @@ def test_show_and_plot(run, tmp_path):
 
 
 def test_demo_end_to_end_at_a_tiny_scale(run, tmp_path, monkeypatch):
-    from lifelong import Budget, demo
+    from lifelong import demo, experiments
 
-    monkeypatch.setitem(demo.SCALES, "tiny", (Budget(1, 256), 2))
+    monkeypatch.setitem(experiments.SCALES, "tiny", experiments.Scale("tiny", 1, 256, 2, 1, 50))
     monkeypatch.setattr(demo, "TEST", {"arena": "Test_Arena_4", "episodes": 1, "steps": 50})
     r = run("demo", "--scale", "tiny", "--out-dir", str(tmp_path))
     assert r.exit_code == 0, r.output

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from lifelong import Library, experiments
+from lifelong import InputError, Library, experiments
 from lifelong.experiments import Scale, one_sided_mwu
 
 
@@ -38,3 +38,11 @@ def test_table2_rows(tmp_path, tiny):
     assert [(r["task"], r["representation"]) for r in result["rows"]] == [
         (p, rep) for p in ("p1", "p2", "p3") for rep in (1, 2)]
     assert "p_value" in result["rows"][0]["mwu"]
+
+
+def test_stored_runs_with_other_hyperparameters_are_refused(tmp_path, tiny, monkeypatch):
+    lib = Library(str(tmp_path / "kb.db"))
+    experiments.table2(lib, tiny, executor="inline")
+    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 2, 512, 2, 2, 100, n_steps=16))
+    with pytest.raises(InputError, match="other settings"):
+        experiments.table2(lib, tiny, executor="inline")
