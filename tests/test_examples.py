@@ -10,3 +10,10 @@ def test_new_primitive_example_runs_end_to_end(tmp_path):
                         "--steps", "512"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "C5" in r.stdout and "composed" in r.stdout
+
+
+def test_c2_tradeoff_example_runs():
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / "c2_tradeoff.py"), "--episodes", "1", "--steps",
+                        "512", "--seeds", "1", "--test-steps", "50"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "switch: p3 on black, else p2" in r.stdout and "C2 from scratch" in r.stdout
