@@ -17,3 +17,11 @@ def test_c2_tradeoff_example_runs():
                         "512", "--seeds", "1", "--test-steps", "50"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "switch: p3 on black, else p2" in r.stdout and "C2 from scratch" in r.stdout
+
+
+def test_sweep_example_runs():
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / "sweep.py"), "p1", "--episodes", "1", "--steps",
+                        "256", "--seeds", "1", "--set", "robots=4,n_steps=4"], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "defaults" in r.stdout and "robots=4, n_steps=4" in r.stdout
