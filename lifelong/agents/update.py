@@ -60,7 +60,7 @@ class FlatParameters:
         with torch.no_grad():
             for net, views in ((actor, self.actor), (critic, self.critic)):
                 for p, view in zip((net[0].weight, net[0].bias, net[2].weight, net[2].bias), views):
-                    view[...] = p.numpy()
+                    view[...] = p.detach().numpy()
                     p.data = torch.from_numpy(view)
 
 
