@@ -2,7 +2,8 @@
 
 A trial is one robot's run from its own random start (trial i uses seed ``seed + i``); an episode is ``steps``
 consecutive steps of it, and its reward is their sum, as in the paper's Table II/III. Trials run side by side in
-one batched world, which changes nothing about each trial's numbers.
+one batched world: a trial's start and its world depend only on its seed; its action draws come from the batch's
+one random stream, so the same trial evaluated in another batch is another, equally valid, sample.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import torch
 
 from arenas import ArenaSpec, EPuckVectorEnv, World
 from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, stacked_policy_sample
-from lifelong.representation import feature_indices
+from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction
 
 
@@ -55,21 +56,22 @@ def evaluate_policy(policy: Policy, reward_fn: RewardFunction, arena: ArenaSpec,
 
 
 def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena: ArenaSpec, episodes: int = 5,
-                    steps: int = 2000, seed: int = 10_000) -> EvalResult:
-    """Trial ``i`` runs ``policies[i]`` (e.g. the skill trained with seed i) from seed ``seed + i``; all trials
-    step together in one batched world. Policies must share architecture and features (or all be random)."""
+                    steps: int = 2000, seed: int = 10_000, seeds: Sequence[int] | None = None) -> EvalResult:
+    """Trial ``i`` runs ``policies[i]`` (e.g. the skill trained with seed i) from start seed ``seeds[i]``
+    (default ``seed + i``); all trials step together in one batched world, so evaluating many policies at once
+    costs little more than one. Policies may mix representations, hidden widths and the random policy."""
     trials = len(policies)
+    starts = list(seeds) if seeds is not None else [seed + i for i in range(trials)]
     env = EPuckVectorEnv(trials, arena, reward_fn=reward_fn)
-    obs, _ = env.reset(seed=seed)
+    obs, _ = env.reset(seed=starts)
     rng = np.random.default_rng(seed)
-    forward = None if policies[0].actor is None else _StackedActors(policies)
+    forward = _StackedActors(policies)
     per_trial = np.zeros((trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
-            actions = rng.integers(0, 3, trials) if forward is None else forward.sample(obs, rng)
-            obs, rewards, *_ = env.step(actions)
+            obs, rewards, *_ = env.step(forward.sample(obs, rng))
             per_trial[:, e] += rewards
-    return EvalResult(per_trial.tolist(), [seed + i for i in range(trials)])
+    return EvalResult(per_trial.tolist(), starts)
 
 
 def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: int = 10_000) -> World:
@@ -77,32 +79,48 @@ def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: in
     world = World(arena, 1, record_trajectories=True)
     readings = world.reset_all([seed])
     rng = np.random.default_rng(seed)
-    forward = None if policy.actor is None else _StackedActors([policy])
+    forward = _StackedActors([policy])
     for _ in range(steps):
-        actions = rng.integers(0, 3, 1) if forward is None else forward.sample(readings.state, rng)
-        readings = world.step(actions)
+        readings = world.step(forward.sample(readings.state, rng))
     return world
 
 
 class _StackedActors:
-    """One actor per robot, evaluated together: (robots, hidden, inputs) weights and batched matmuls."""
+    """One actor per robot, evaluated together in one fused numba kernel.
+
+    Every actor is widened exactly to the union of the features and the widest hidden layer: zero weights
+    for the inputs it does not read, zero units for the hidden width it lacks (LeakyReLU(0) = 0 adds
+    nothing). The random policy is the all-zero actor (uniform logits); a batch of random policies only draws
+    integers, as it always did.
+    """
 
     def __init__(self, policies: Sequence[Policy]) -> None:
-        if len({(p.features, p.architecture["hidden"]) for p in policies}) != 1:
-            raise ValueError("policies evaluated together must share features and architecture")
-        self.columns = feature_indices(policies[0].features)
-        nets = []
-        for p in policies:
+        nets = [p for p in policies if p.actor is not None]
+        self.all_random = not nets
+        features = canonical(f for p in nets for f in p.features)
+        self.columns = feature_indices(features)
+        hidden = max((p.architecture["hidden"] for p in nets), default=1)
+        n, outputs = len(policies), 3
+        self.w1 = np.zeros((n, hidden, len(features)), np.float32)
+        self.b1 = np.zeros((n, hidden), np.float32)
+        self.w2 = np.zeros((n, outputs, hidden), np.float32)
+        self.b2 = np.zeros((n, outputs), np.float32)
+        for i, p in enumerate(policies):
+            if p.actor is None:
+                continue
             net = from_architecture(p.architecture)
             copy_into(net, p.actor)
-            nets.append(NumpyForward(net))
-        self.w1 = np.stack([n.w1 for n in nets])
-        self.b1 = np.stack([n.b1 for n in nets])
-        self.w2 = np.stack([n.w2 for n in nets])
-        self.b2 = np.stack([n.b2 for n in nets])
+            f = NumpyForward(net)
+            h = f.w1.shape[0]
+            self.w1[i, :h][:, [features.index(name) for name in p.features]] = f.w1
+            self.b1[i, :h] = f.b1
+            self.w2[i, :, :h] = f.w2
+            self.b2[i] = f.b2
 
     def sample(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """One action per robot from its own actor (one fused numba kernel)."""
+        """One action per robot from its own actor."""
+        if self.all_random:
+            return rng.integers(0, 3, len(obs))
         x = obs[:, self.columns].astype(np.float32)
         actions = np.empty(len(x), np.int64)
         stacked_policy_sample(x, self.w1, self.b1, self.w2, self.b2, rng.random(len(x)), actions)

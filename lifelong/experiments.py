@@ -120,31 +120,36 @@ class _Experiment:
         skill id per trial, or None for the random policy). Stored evaluations are reused."""
         s = self.scale
         seeds = [EVAL_SEED + i for i in range(s.trials)]
-        out, jobs, keys = {}, [], []
+        out: dict[str, np.ndarray] = {}
+        pending: dict[str, list[str]] = {}  # task -> keys of the groups still to test on its reward
         for key, (task, skills) in groups.items():
             cached = [self.lib.stored_evaluation(k, task, arena, s.test_episodes, s.test_steps, [seed])
                       for k, seed in zip(skills, seeds)]
             if all(c is not None for c in cached):
                 out[key] = np.array([c[0] for c in cached])
-                continue
-            policies = [RANDOM if k is None else self.lib.policy(k) for k in skills]
-            jobs.append((policies, self.lib.task(task), arena, s.test_episodes, s.test_steps))
-            keys.append(key)
+            else:
+                pending.setdefault(task, []).append(key)
+        # every group on one task's reward runs in one batched world: one Python step loop for all of them
+        jobs = [([RANDOM if k is None else self.lib.policy(k) for key in keys for k in groups[key][1]],
+                 seeds * len(keys), self.lib.task(task), arena, s.test_episodes, s.test_steps)
+                for task, keys in pending.items()]
         results = parallel_map(_run_test, jobs, self.executor, self.workers)
-        for key, per_trial in zip(keys, results):
-            out[key] = np.array(per_trial)
-            task, skills = groups[key]
-            for k, seed, row in zip(skills, seeds, per_trial):
-                if k is not None:
-                    self.lib.store_evaluation(k, task, arena, [row], [seed], s.test_steps)
+        for keys, per_trial in zip(pending.values(), results):
+            for j, key in enumerate(keys):
+                out[key] = np.array(per_trial[j * s.trials:(j + 1) * s.trials])
+                task, skills = groups[key]
+                for k, seed, row in zip(skills, seeds, out[key].tolist()):
+                    if k is not None:
+                        self.lib.store_evaluation(k, task, arena, [row], [seed], s.test_steps)
         return out
 
 
-def _run_test(job: tuple[list[Policy], TaskSpec, str, int, int]) -> list[list[float]]:
+def _run_test(job: tuple[list[Policy], list[int], TaskSpec, str, int, int]) -> list[list[float]]:
     from arenas import load_arena
 
-    policies, task, arena, episodes, steps = job
-    return evaluate_trials(policies, task.reward_function(), load_arena(arena), episodes, steps, EVAL_SEED).per_trial
+    policies, seeds, task, arena, episodes, steps = job
+    return evaluate_trials(policies, task.reward_function(), load_arena(arena), episodes, steps, EVAL_SEED,
+                           seeds).per_trial
 
 
 # --- Table II ---------------------------------------------------------------------------------------------------
