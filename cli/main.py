@@ -416,6 +416,24 @@ def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing ro
                   f"({result['batched_over_single'][n]:.1f}x the single env)")
 
 
+@bench_app.command("eval")
+@handled
+def bench_eval(groups: int = typer.Option(11, min=1, help="Policies, each tested on its own trials."),
+               trials: int = typer.Option(10, min=1, help="Robots per policy."),
+               steps: int = typer.Option(2000, min=10, help="Steps per robot."),
+               as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+    """Test-phase speed: each policy in its own world vs all in one batched world (what experiments do).
+
+    Example: lifelong bench eval --json
+    """
+    result = lifelong.bench_eval(groups, trials, steps)
+    if as_json:
+        print(json.dumps(result))
+        return
+    out.print(f"{groups} policies x {trials} trials x {steps} steps: separately {result['separate_s']:.2f} s, "
+              f"in one world {result['together_s']:.2f} s ({result['speedup']:.1f}x)")
+
+
 @bench_app.command("train")
 @handled
 def bench_train(robots: int = typer.Option(64, min=1, help="Parallel robots."),

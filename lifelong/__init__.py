@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "A2C": "lifelong.agents.a2c", "A2CConfig": "lifelong.agents.a2c", "Budget": "lifelong.agents.a2c",
     "TrainResult": "lifelong.agents.a2c",
-    "bench_db": "lifelong.bench", "bench_env": "lifelong.bench", "bench_train": "lifelong.bench",
+    "bench_db": "lifelong.bench", "bench_env": "lifelong.bench", "bench_eval": "lifelong.bench",
+    "bench_train": "lifelong.bench",
     "Constituent": "lifelong.composition", "compose": "lifelong.composition", "method_1": "lifelong.composition",
     "method_2": "lifelong.composition",
     "InputError": "lifelong.errors", "Interrupted": "lifelong.errors", "LifelongError": "lifelong.errors",
@@ -24,8 +25,9 @@ _EXPORTS = {
 _MODULES = ("experiments",)
 
 __all__ = ["A2C", "A2CConfig", "Budget", "Constituent", "InputError", "Interrupted", "Library", "LifelongError",
-           "TaskSpec", "TrainResult", "TrainingFailed", "bench_db", "bench_env", "bench_train", "builtin_tasks",
-           "compose", "conjunction", "experiments", "method_1", "method_2", "primitive", "register_reward"]
+           "TaskSpec", "TrainResult", "TrainingFailed", "bench_db", "bench_env", "bench_eval", "bench_train",
+           "builtin_tasks", "compose", "conjunction", "experiments", "method_1", "method_2", "primitive",
+           "register_reward"]
 
 
 def __getattr__(name: str) -> Any:
@@ -45,7 +47,7 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:
     from lifelong import experiments
     from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
-    from lifelong.bench import bench_db, bench_env, bench_train
+    from lifelong.bench import bench_db, bench_env, bench_eval, bench_train
     from lifelong.composition import Constituent, compose, method_1, method_2
     from lifelong.errors import InputError, Interrupted, LifelongError, TrainingFailed
     from lifelong.library import Library

@@ -119,6 +119,32 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000)
     return out | {"sb3_steps_per_s": sb3, "speedup": ours / sb3}
 
 
+def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000) -> dict:
+    """The experiments' test phase: ``groups`` policies x ``trials`` robots on C4's reward in Test_Arena_4,
+    each group in its own world vs all of them in one batched world (what ``lifelong experiment`` does)."""
+    from arenas import FEATURES
+    from lifelong.agents.networks import architecture, initial_networks
+    from lifelong.evaluation import Policy, evaluate_trials
+    from lifelong.tasks import builtin_tasks
+
+    policies = []
+    for seed in range(groups):
+        actor, _ = initial_networks(FEATURES, 32, seed)
+        policies.append(Policy(actor.state_dict(), architecture(actor), FEATURES))
+    reward, arena = builtin_tasks()["C4"].reward_function(), load_arena(BENCH_ARENA)
+    seeds = list(range(trials))
+    evaluate_trials(policies[:1] * trials, reward, arena, 1, 50)  # compile the kernels outside the timing
+    start = time.perf_counter()
+    for p in policies:
+        evaluate_trials([p] * trials, reward, arena, 1, steps, seeds=seeds)
+    separate = time.perf_counter() - start
+    start = time.perf_counter()
+    evaluate_trials([p for p in policies for _ in seeds], reward, arena, 1, steps, seeds=seeds * groups)
+    together = time.perf_counter() - start
+    return {"groups": groups, "trials": trials, "steps": steps, "separate_s": separate, "together_s": together,
+            "speedup": separate / together}
+
+
 def bench_db(skills: int = 1000) -> dict:
     """Knowledge-base speed on a temporary SQLite file: storing a skill (weights, run, lineage, evaluation in
     one transaction each) and the one query behind the library report, over ``skills`` skills."""

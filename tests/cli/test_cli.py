@@ -143,3 +143,10 @@ def test_add_task_from_file_and_train_in_another_arena(run, tmp_path):
 def test_unusable_database_is_a_clear_error(db):
     r = CliRunner().invoke(app, ["--db", db, "report"])
     assert r.exit_code == 2 and "cannot open the knowledge base" in r.output
+
+
+def test_bench_eval_json(run):
+    r = run("bench", "eval", "--groups", "2", "--trials", "2", "--steps", "20", "--json")
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.stdout)
+    assert data["groups"] == 2 and data["separate_s"] > 0 and data["together_s"] > 0 and data["speedup"] > 0
