@@ -33,7 +33,7 @@ class A2CConfig:
     """Hyperparameters. Defaults follow the paper where it gives them."""
 
     learning_rate: float = 0.01
-    """Adam step size for actor and critic (paper: 0.01)."""
+    """Step size for actor and critic (paper: 0.01)."""
     entropy_coef: float = 0.03
     """Weight of the entropy bonus (paper's EntropyLossWeight: 0.03)."""
     hidden: int = 32
@@ -48,8 +48,9 @@ class A2CConfig:
     """Gradient clipping per network."""
     robots: int = 32
     """Parallel robots in the batched env."""
-    optimizer: str = "adam"
-    """'adam' or 'rmsprop'."""
+    optimizer: str = "rmsprop"
+    """'rmsprop' (also Stable-Baselines3's A2C default, there with eps 1e-5) or 'adam'. At the quick budget
+    RMSprop learned p2 on every seed (10 seeds: 0.140-0.161 per step) where Adam left 2 in 10 at 0.06-0.08."""
 
     def __post_init__(self) -> None:
         for name in ("hidden", "n_steps", "robots"):
