@@ -2,7 +2,7 @@
 
 Why not autograd: for two 12-32-3 networks and a 512-sample batch, torch spends almost all of a step in
 per-operation overhead (about 2 ms, more than collecting the batch). The same step in a few numpy matrix
-products plus one numba loop for the optimizer takes a tenth of that. ``tests/lifelong/test_update.py`` holds
+products and small numba loops takes an eighth of that. ``tests/lifelong/test_update.py`` holds
 it equal to torch's autograd, ``clip_grad_norm_`` and ``Adam`` / ``RMSprop`` on the same batch.
 
 The parameters of both networks live in one float32 buffer; the torch modules' parameters are rebound to
@@ -37,9 +37,13 @@ class Layers(NamedTuple):
     b2: np.ndarray
 
 
+def _parameters(net: nn.Sequential) -> tuple[torch.Tensor, ...]:
+    return net[0].weight, net[0].bias, net[2].weight, net[2].bias
+
+
 def _views(buffer: np.ndarray, net: nn.Sequential, offset: int) -> tuple[Layers, int]:
     views = []
-    for p in (net[0].weight, net[0].bias, net[2].weight, net[2].bias):
+    for p in _parameters(net):
         views.append(buffer[offset:offset + p.numel()].reshape(p.shape))
         offset += p.numel()
     return Layers(*views), offset
@@ -59,7 +63,7 @@ class FlatParameters:
         self.split = split
         with torch.no_grad():
             for net, views in ((actor, self.actor), (critic, self.critic)):
-                for p, view in zip((net[0].weight, net[0].bias, net[2].weight, net[2].bias), views):
+                for p, view in zip(_parameters(net), views):
                     view[...] = p.detach().numpy()
                     p.data = torch.from_numpy(view)
 
