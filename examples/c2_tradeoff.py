@@ -20,7 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from arenas import EPuckVectorEnv, load_arena
+from arenas import EPuckVectorEnv
 from lifelong import A2C, A2CConfig, Budget, builtin_tasks
 from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, sample_policy
 from lifelong.representation import FULL, features_for
@@ -29,20 +29,16 @@ TEST_ARENA, TRIALS, TEST_SEED = "Test_Arena_4", 10, 20_000
 CONFIG = A2CConfig(n_steps=32)  # the paper scale's hyperparameters
 
 
-def train(job: tuple[str, str, int, int, int, bool]) -> dict:
-    """Train ``task`` in ``arena`` (optionally starting from p2's skill trained with the same seed)."""
+def train(job: tuple[str, int, int, int, dict | None]) -> dict:
+    """Train ``task`` in its training arena, from scratch or from ``start`` (a skill of the same features)."""
     import torch
 
     torch.set_num_threads(1)
-    task, arena, seed, episodes, steps, from_p2 = job
-    tasks = builtin_tasks()
-    budget = Budget(episodes, steps)
-    init = None
-    if from_p2:
-        p2 = train(("p2", tasks["p2"].arena().name, seed, episodes, steps, False))
-        init = (p2["actor"], p2["critic"])
-    result = A2C(tasks[task].reward_function(), load_arena(arena), features_for(FULL, tasks[task].features),
-                 CONFIG, seed=seed, init=init).learn(budget)
+    name, seed, episodes, steps, start = job
+    task = builtin_tasks()[name]
+    init = None if start is None else (start["actor"], start["critic"])
+    result = A2C(task.reward_function(), task.arena(), features_for(FULL, task.features), CONFIG, seed=seed,
+                 init=init).learn(Budget(episodes, steps))
     return {"actor": result.actor, "critic": result.critic, "architecture": result.architecture}
 
 
@@ -91,14 +87,14 @@ def main() -> None:
     parser.add_argument("--test-steps", type=int, default=10_000)
     args = parser.parse_args()
     steps = args.test_steps
-    tasks = builtin_tasks()
-    kinds = {"p2": ("p2", tasks["p2"].arena().name, False), "p3": ("p3", tasks["p3"].arena().name, False),
-             "C2 scratch": ("C2", tasks["C2"].arena().name, False),
-             "p2 fine-tuned on C2": ("C2", tasks["C2"].arena().name, True)}
-    jobs = [(*k[:2], seed, args.episodes, args.steps, k[2]) for k in kinds.values() for seed in range(args.seeds)]
+    kinds = {"p2": "p2", "p3": "p3", "C2 scratch": "C2"}
+    seeds = range(args.seeds)
     with ProcessPoolExecutor(2) as pool:
-        skills = list(pool.map(train, jobs))
-    by_kind = {name: skills[i * args.seeds:(i + 1) * args.seeds] for i, name in enumerate(kinds)}
+        skills = list(pool.map(train, [(task, seed, args.episodes, args.steps, None)
+                                       for task in kinds.values() for seed in seeds]))
+        by_kind = {name: skills[i * args.seeds:(i + 1) * args.seeds] for i, name in enumerate(kinds)}
+        by_kind["p2 fine-tuned on C2"] = list(pool.map(train, [("C2", seed, args.episodes, args.steps, p2)
+                                                               for seed, p2 in zip(seeds, by_kind["p2"])]))
 
     rows = {"random": [score(lambda env, obs, rng: rng.integers(0, 3, len(obs)), steps)],
             "expert, follows over black": [score(lambda env, obs, rng: expert(env, obs, False), steps)],

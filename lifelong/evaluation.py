@@ -100,7 +100,7 @@ class _StackedActors:
         features = canonical(f for p in nets for f in p.features)
         self.columns = feature_indices(features)
         hidden = max((p.architecture["hidden"] for p in nets), default=1)
-        n, outputs = len(policies), 3
+        n, outputs = len(policies), max((p.architecture["outputs"] for p in nets), default=3)
         self.w1 = np.zeros((n, hidden, len(features)), np.float32)
         self.b1 = np.zeros((n, hidden), np.float32)
         self.w2 = np.zeros((n, outputs, hidden), np.float32)
