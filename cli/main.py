@@ -111,6 +111,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
           n_steps: int = typer.Option(8, "--n-steps", help="A2C: steps per robot between updates (32 suits "
                                       "budgets of 1M steps; 8 suits the quick 100k)."),
+          gamma: float = typer.Option(0.9, "--gamma", help="A2C: discount (0.97 suits budgets of 1M steps)."),
           executor: str = typer.Option("process", help=EXECUTOR_HELP),
           workers: int | None = typer.Option(None, help="Worker processes.")) -> None:
     """Train skills for a task from scratch and store them (a compound too: that is learning it from scratch).
@@ -134,7 +135,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
 
         try:
             ids = _library().train(task, representation, budget, seed, not non_scaffolded, trials=trials,
-                                   config=lifelong.A2CConfig(n_steps=n_steps),
+                                   config=lifelong.A2CConfig(n_steps=n_steps, gamma=gamma),
                                    executor=executor, workers=workers, checkpoint_dir=CHECKPOINTS, arena=arena,
                                    on_job=on_job, on_episode=on_episode if executor == "inline" else None)
         except (KeyboardInterrupt, Interrupted):

@@ -32,7 +32,8 @@ EVAL_SEED = 50_000
 
 @dataclass(frozen=True)
 class Scale:
-    """How big an experiment is. ``paper``: 50 x 20,000 steps, 10 trials, tests of 50 x 20,000 steps."""
+    """How big an experiment is, and the learner settings that suit that size. ``paper``: 50 x 20,000 steps,
+    10 trials, tests of 50 x 20,000 steps."""
 
     name: str
     episodes: int
@@ -43,6 +44,10 @@ class Scale:
     n_steps: int = A2CConfig.n_steps
     """Steps per robot between updates. The paper scale uses 32: with 10x the steps, longer rollouts made the
     compound learners far better (docs/results.md); at the quick scale 32 leaves too few updates for p2."""
+    gamma: float = A2CConfig.gamma
+    """Discount. The paper scale uses 0.97: its 1M-step tests are long enough for C1 skills trained with 0.9 to
+    get trapped spinning inside black regions, which a longer horizon unlearns; at the quick scale 0.97 costs p2
+    (docs/tasks.md)."""
 
     @property
     def budget(self) -> Budget:
@@ -50,12 +55,12 @@ class Scale:
 
     @property
     def config(self) -> A2CConfig:
-        return A2CConfig(n_steps=self.n_steps)
+        return A2CConfig(n_steps=self.n_steps, gamma=self.gamma)
 
 
 SCALES = {
     "quick": Scale("quick", 20, 5_000, 5, 20, 1_000),
-    "paper": Scale("paper", 50, 20_000, 10, 50, 20_000, n_steps=32),
+    "paper": Scale("paper", 50, 20_000, 10, 50, 20_000, n_steps=32, gamma=0.97),
 }
 
 

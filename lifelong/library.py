@@ -108,7 +108,7 @@ class Library:
             job = self._job(spec, representation, budget, seed + i, scaffolded, config)
             if checkpoint_dir is not None:
                 name = (f"{task}-rep{representation}-{'scaffold' if scaffolded else 'test'}-seed{seed + i}-"
-                        f"{budget.episodes}x{budget.steps}-n{config.n_steps}.safetensors")
+                        f"{budget.episodes}x{budget.steps}-n{config.n_steps}-g{config.gamma:g}.safetensors")
                 Path(checkpoint_dir).mkdir(parents=True, exist_ok=True)
                 job = replace(job, checkpoint=str(Path(checkpoint_dir) / name))
             jobs.append(job)

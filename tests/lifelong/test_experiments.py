@@ -40,9 +40,10 @@ def test_table2_rows(tmp_path, tiny):
     assert "p_value" in result["rows"][0]["mwu"]
 
 
-def test_stored_runs_with_other_hyperparameters_are_refused(tmp_path, tiny, monkeypatch):
+@pytest.mark.parametrize("other", [{"n_steps": 16}, {"gamma": 0.97}])
+def test_stored_runs_with_other_hyperparameters_are_refused(tmp_path, tiny, monkeypatch, other):
     lib = Library(str(tmp_path / "kb.db"))
     experiments.table2(lib, tiny, executor="inline")
-    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 2, 512, 2, 2, 100, n_steps=16))
+    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 2, 512, 2, 2, 100, **other))
     with pytest.raises(InputError, match="other settings"):
         experiments.table2(lib, tiny, executor="inline")
