@@ -38,16 +38,31 @@ def shaped(f: np.ndarray, x: np.ndarray) -> np.ndarray:
     return f * (PROGRESS - (PROGRESS + FAILING_FORWARD) * x) - FAILING * x  # = P f (1 - x) - x (B + Q f)
 
 
+def obstacle_failure(readings: Readings) -> np.ndarray:
+    """p1's x: the strongest IR reading / 2000."""
+    return readings.ir_raw.max(axis=1) / IR_MAX_RAW
+
+
+def lost_failure(readings: Readings) -> np.ndarray:
+    """p2's x: 1 while the camera does not recognise the blue robot, else 0."""
+    return (readings.camera_count == 0).astype(np.float64)
+
+
+def black_failure(readings: Readings) -> np.ndarray:
+    """p3's x: the share of ground sensors on black."""
+    return readings.state[:, 8:11].mean(axis=1)
+
+
 def avoid_obstacles(readings: Readings) -> np.ndarray:
-    """p1: drive, keeping every IR sensor quiet (x = strongest IR reading / 2000)."""
-    return shaped(progress(readings), readings.ir_raw.max(axis=1) / IR_MAX_RAW)
-
-
-def avoid_black(readings: Readings) -> np.ndarray:
-    """p3: drive, keeping the ground sensors off black (x = share of ground sensors on black)."""
-    return shaped(progress(readings), readings.state[:, 8:11].mean(axis=1))
+    """p1: drive, keeping every IR sensor quiet."""
+    return shaped(progress(readings), obstacle_failure(readings))
 
 
 def follow_blue(readings: Readings) -> np.ndarray:
-    """p2: drive after the blue robot while the camera recognises it (x = 1 when it does not)."""
-    return shaped(progress(readings), (readings.camera_count == 0).astype(np.float64))
+    """p2: drive after the blue robot while the camera recognises it."""
+    return shaped(progress(readings), lost_failure(readings))
+
+
+def avoid_black(readings: Readings) -> np.ndarray:
+    """p3: drive, keeping the ground sensors off black."""
+    return shaped(progress(readings), black_failure(readings))

@@ -25,3 +25,11 @@ def test_sweep_example_runs():
                        timeout=300)
     assert r.returncode == 0, r.stderr
     assert "defaults" in r.stdout and "robots=4, n_steps=4" in r.stdout
+
+
+def test_c1_trap_example_runs():
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / "c1_trap.py"), "--episodes", "1", "--steps", "256",
+                        "--seeds", "1", "--gamma", "0.9", "--reward", "grow", "--robots", "2", "--test-steps", "100"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "reward grow, gamma 0.9" in r.stdout and "p1 alone" in r.stdout and "normalized" in r.stdout
