@@ -111,7 +111,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
           n_steps: int = typer.Option(8, "--n-steps", help="A2C: steps per robot between updates (32 suits "
                                       "budgets of 1M steps; 8 suits the quick 100k)."),
-          gamma: float = typer.Option(0.9, "--gamma", help="A2C: discount (0.97 suits budgets of 1M steps)."),
+          gamma: float = typer.Option(0.9, "--gamma", help="A2C: discount (docs/tasks.md)."),
           executor: str = typer.Option("process", help=EXECUTOR_HELP),
           workers: int | None = typer.Option(None, help="Worker processes.")) -> None:
     """Train skills for a task from scratch and store them (a compound too: that is learning it from scratch).
@@ -351,7 +351,9 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                workers: int | None = typer.Option(None, help="Worker processes."),
                as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
                markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
-               figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go.")) -> None:
+               figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go."),
+               gamma: float | None = typer.Option(
+                   None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart.")) -> None:
     """Reproduce the paper's Table II (primitives, scaffolded vs non-scaffolded, representations #1 and #2) or
     Table III (compound tasks composed by every method vs learned from scratch, tested in Test_Arena_4).
 
@@ -363,7 +365,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     if table not in runners:
         raise InputError(f"unknown experiment {table!r}: choose table2 or table3")
     err.print(f"running {table} at scale {scale} (finished runs in the knowledge base are reused)...")
-    result = runners[table](_library(), scale, executor, workers)
+    result = runners[table](_library(), scale, executor, workers, gamma)
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)
     if markdown is not None:

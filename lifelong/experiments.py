@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,9 +45,8 @@ class Scale:
     """Steps per robot between updates. The paper scale uses 32: with 10x the steps, longer rollouts made the
     compound learners far better (docs/results.md); at the quick scale 32 leaves too few updates for p2."""
     gamma: float = A2CConfig.gamma
-    """Discount. The paper scale uses 0.97: its 1M-step tests are long enough for C1 skills trained with 0.9 to
-    get trapped spinning inside black regions, which a longer horizon unlearns; at the quick scale 0.97 costs p2
-    (docs/tasks.md)."""
+    """Discount, 0.9 at both scales. ``lifelong experiment --gamma`` overrides it (0.97 at the paper scale made
+    3 of 10 p2 runs collapse and did not stop C1 skills getting trapped in black: docs/results.md)."""
 
     @property
     def budget(self) -> Budget:
@@ -60,14 +59,21 @@ class Scale:
 
 SCALES = {
     "quick": Scale("quick", 20, 5_000, 5, 20, 1_000),
-    "paper": Scale("paper", 50, 20_000, 10, 50, 20_000, n_steps=32, gamma=0.97),
+    "paper": Scale("paper", 50, 20_000, 10, 50, 20_000, n_steps=32),
 }
 
 
-def scale_named(name: str) -> Scale:
+def scale_named(name: str, gamma: float | None = None) -> Scale:
+    """The scale ``name``; with another ``gamma``, renamed (``paper-gamma0.97``) so that its runs are stored
+    apart from the scale's own and both can share one knowledge base."""
     if name not in SCALES:
         raise InputError(f"unknown scale {name!r}: choose one of {', '.join(SCALES)}")
-    return SCALES[name]
+    scale = SCALES[name]
+    if gamma is None or gamma == scale.gamma:
+        return scale
+    if not 0 < gamma <= 1:
+        raise InputError(f"gamma must be in (0, 1], got {gamma}")
+    return replace(scale, name=f"{name}-gamma{gamma:g}", gamma=gamma)
 
 
 # --- statistics -----------------------------------------------------------------------------------------------
@@ -160,11 +166,12 @@ def _run_test(job: tuple[list[Policy], list[int], TaskSpec, str, int, int]) -> l
 # --- Table II ---------------------------------------------------------------------------------------------------
 
 
-def table2(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None) -> dict:
+def table2(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
+           gamma: float | None = None) -> dict:
     """p1-p3 x {scaffolded, non-scaffolded Test_Arena_4} x {representation #1, #2}, as the paper frames it:
     average training reward per episode, Mann-Whitney on the per-episode points averaged over trials
     (H0: non-scaffolded >= scaffolded), plus each skill tested in Test_Arena_4 on the same seeds."""
-    exp, start = _Experiment(lib, scale_named(scale), executor, workers), time.perf_counter()
+    exp, start = _Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
     runs = [r for rep in (FULL, TASK_SPECIFIC) for scaf in (True, False) for r in exp.primitive_runs(rep, scaf)]
     ids = exp.train(runs)
     curves = {r.tag: lib.training_curve(ids[r.tag]) for r in runs}
@@ -196,12 +203,13 @@ COMPOSED = (("m1", "1", FULL), ("m2", "2", TASK_SPECIFIC), ("task-arithmetic", "
 FINE_TUNE_SHARES = (0.1, 0.2)
 
 
-def table3(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None) -> dict:
+def table3(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
+           gamma: float | None = None) -> dict:
     """C1-C4 learned from scratch in their training arenas vs composed from primitives learned in their
     scaffolds (methods 1, 2, task arithmetic, ensemble), all tested in Test_Arena_4 on the same seeds, with a
     random policy, each constituent alone and the method-1 skill fine-tuned with 10 % and 20 % of the scratch
     budget. Mann-Whitney as the paper frames it (H0: scratch > composed)."""
-    exp, start = _Experiment(lib, scale_named(scale), executor, workers), time.perf_counter()
+    exp, start = _Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
     s = exp.scale
     prim = exp.train([r for rep in (FULL, TASK_SPECIFIC) for r in exp.primitive_runs(rep, True)])
     scratch = exp.train([_Run(f"{s.name}/{c}/scratch/t{i}", c, FULL, True, i) for c in COMPOUNDS

@@ -39,8 +39,8 @@ class A2CConfig:
     hidden: int = 32
     """Width of the hidden layer (the paper does not give it)."""
     gamma: float = 0.9
-    """Discount. Maintenance rewards are local in time: a 10-step horizon sees a turn's payoff, and learns p2
-    fastest at short budgets; 1M-step runs want 0.97 (see ``lifelong.experiments.Scale``)."""
+    """Discount. Maintenance rewards are local in time: a 10-step horizon sees a turn's payoff; longer ones
+    learned p2 worse at both budgets measured (docs/tasks.md)."""
     n_steps: int = 8
     """Steps each robot takes between updates (n-step returns)."""
     value_coef: float = 0.5

@@ -47,3 +47,13 @@ def test_stored_runs_with_other_hyperparameters_are_refused(tmp_path, tiny, monk
     monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 2, 512, 2, 2, 100, **other))
     with pytest.raises(InputError, match="other settings"):
         experiments.table2(lib, tiny, executor="inline")
+
+
+def test_another_discount_is_stored_apart(tmp_path, tiny):
+    lib = Library(str(tmp_path / "kb.db"))
+    own = experiments.table2(lib, tiny, executor="inline")
+    other = experiments.table2(lib, tiny, executor="inline", gamma=0.97)  # not refused: its runs are its own
+    assert (own["scale"]["name"], other["scale"]["name"]) == ("tiny", "tiny-gamma0.97")
+    assert other["scale"]["gamma"] == 0.97
+    tags = ("tiny/p1/scaffolded/rep1/t0", "tiny-gamma0.97/p1/scaffolded/rep1/t0")
+    assert None not in (ids := [lib.skill_id_by_tag(t) for t in tags]) and ids[0] != ids[1]
