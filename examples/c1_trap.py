@@ -1,13 +1,16 @@
-"""C1 (avoid obstacles AND avoid black) skills that get trapped in long tests, and what unlearns the trap.
+"""C1 (avoid obstacles AND avoid black) skills that get trapped in long tests: how often, and why.
 
-A C1 skill trained with discount 0.9 sometimes ends up deep inside a black region of Test_Arena_4 with all
-three ground sensors on black, turning in place for good: on the shipped reward, driving while failing costs
-``Q·f`` more than turning, and within a 10-step horizon driving *out* of a large region costs more than
-spinning in it. This script trains C1 from scratch (Test_Arena_1), p1 and p3 (their scaffolds), for every
-``--gamma`` and ``--reward``, and tests each skill on that reward's C1 in Test_Arena_4 with ``--robots``
-robots per skill for ``--test-steps`` steps from seed 20,000. It prints the reward per step, the share of
-robots trapped (averaging below -0.1 per step over the last 5,000 steps) and, for p1 and p3 alone,
+A C1 skill that ends up deep inside a black region, all three ground sensors on black, turns in place for
+good: the state there (IR quiet, ground all black) is the same as at a region's edge, where turning is right,
+and every C1 skill measured turns there with certainty (P(forward) = 0.000). On the first test arenas, robots
+got there through 5-7.5 cm lanes between black regions and walls; the arenas now extend those regions to the
+walls (docs/tasks.md), and this script measures what is left. It trains C1 from scratch
+(Test_Arena_1), p1 and p3 (their scaffolds), for every ``--gamma`` and ``--reward``, and tests each skill on
+that reward's C1 in Test_Arena_4 with ``--robots`` robots per skill for ``--test-steps`` steps from seed
+20,000. It prints the reward per step, the share of robots trapped (averaging below -0.1 per step over their
+last 5,000 steps), each C1 skill's P(forward | IR quiet, all black) and, for p1 and p3 alone,
 (x - random) / (C1 scratch - random): issue 3 asks for at most 0.8, or the compound is not really compound.
+Trapping is rare and absorbing, so short tests miss it: use ``--test-steps`` of 100,000 or more.
 
 Rewards (``P f (1 - x) - B x - Q f q``, P = B = 0.25, Q = 0.75; ``x`` each primitive's failure):
 - ``level``: q = x, the shipped reward (lifelong/rewards.py);
@@ -17,7 +20,7 @@ The last two need the previous step's failure, which the library's pure rewards 
 remembers it (one reward object per world, never reset in these runs).
 
 Run: python examples/c1_trap.py [--episodes 50] [--steps 20000] [--seeds 4] [--gamma 0.9 --gamma 0.97]
-     [--reward level --reward grow] [--robots 16] [--test-steps 40000]
+     [--reward level --reward grow] [--robots 16] [--test-steps 100000]
 """
 
 from __future__ import annotations
@@ -29,7 +32,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from arenas import Readings, load_arena
+from arenas.robot import GROUND_NAMES
 from lifelong import A2C, A2CConfig, Budget, builtin_tasks
+from lifelong.agents.networks import NumpyForward, copy_into, from_architecture
 from lifelong.evaluation import RANDOM, Policy, evaluate_trials
 from lifelong.representation import FULL, features_for
 from lifelong.rewards import FAILING, FAILING_FORWARD, PROGRESS, black_failure, obstacle_failure, progress
@@ -86,6 +91,16 @@ def test(job: tuple[str, list[Policy], int, int]) -> list[tuple[float, float]]:
     return [(float(p.mean()), float((p[:, -TAIL:].mean(axis=1) < TRAPPED_BELOW).mean())) for p in per_step]
 
 
+def forward_on_black(policy: Policy) -> float:
+    """P(forward) in the state of a robot deep inside black: IR quiet, no blue robot, all ground sensors black."""
+    net = from_architecture(policy.architecture)
+    copy_into(net, policy.actor)
+    x = np.array([[1.0 if f in GROUND_NAMES else 0.0 for f in policy.features]], np.float32)
+    logits = NumpyForward(net)(x)[0]
+    p = np.exp(logits - logits.max())
+    return float(p[1] / p.sum())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--episodes", type=int, default=50)
@@ -94,7 +109,7 @@ def main() -> None:
     parser.add_argument("--gamma", type=float, action="append")
     parser.add_argument("--reward", action="append", choices=["level", "grow", "steady"])
     parser.add_argument("--robots", type=int, default=16)
-    parser.add_argument("--test-steps", type=int, default=40_000)
+    parser.add_argument("--test-steps", type=int, default=100_000)
     args = parser.parse_args()
     seeds = range(args.seeds)
     print(f"C1 in {TEST_ARENA}, reward per step (share of robots trapped); skills trained {args.episodes} x "
@@ -114,6 +129,8 @@ def main() -> None:
                     norm = "" if name == "C1 scratch" else f"   normalized {(mean - random) / (scratch - random):.2f}"
                     cells = ", ".join(f"{m:.3f} ({t:.2f})" for m, t in rows)
                     print(f"  {name:10s} mean {mean:6.3f}{norm}   per seed: {cells}")
+                ahead = ", ".join(f"{forward_on_black(p):.3f}" for p in groups[0])
+                print(f"  C1 scratch P(forward | IR quiet, all black) per seed: {ahead}")
 
 
 if __name__ == "__main__":

@@ -21,12 +21,13 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from arenas import EPuckVectorEnv
-from lifelong import A2C, A2CConfig, Budget, builtin_tasks
+from lifelong import A2C, Budget, builtin_tasks
 from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, sample_policy
+from lifelong.experiments import SCALES
 from lifelong.representation import FULL, features_for
 
 TEST_ARENA, TRIALS, TEST_SEED = "Test_Arena_4", 10, 20_000
-CONFIG = A2CConfig(n_steps=32)  # the paper scale's hyperparameters
+CONFIG = SCALES["paper"].config  # the paper scale's hyperparameters
 
 
 def train(job: tuple[str, int, int, int, dict | None]) -> dict:
