@@ -33,3 +33,19 @@ def test_c1_trap_example_runs():
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "reward grow, gamma 0.9" in r.stdout and "p1 alone" in r.stdout and "normalized" in r.stdout
+
+
+def test_trap_spots_example_runs(tmp_path):
+    from lifelong import Budget, Library
+
+    lib = Library(str(tmp_path / "t.db"))
+    lib.add_builtin_tasks()
+    lib.train_tagged([("x/C1/t0", "C1", 1, True, 0)], Budget(1, 256), executor="inline")
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / "trap_spots.py"), str(tmp_path / "t.db"), "x/C1",
+                        "--trials", "1", "--robots", "2", "--steps", "300", "--stuck", "3"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "of 2 robots (1 skills x 2) stuck on black for 3 steps" in r.stdout
+    missing = subprocess.run([sys.executable, str(ROOT / "examples" / "trap_spots.py"), str(tmp_path / "t.db"),
+                              "nope"], capture_output=True, text=True, timeout=300)
+    assert missing.returncode != 0 and "no skill tagged nope/t0" in missing.stderr
