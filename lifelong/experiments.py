@@ -71,9 +71,9 @@ def scale_named(name: str, gamma: float | None = None) -> Scale:
     scale = SCALES[name]
     if gamma is None or gamma == scale.gamma:
         return scale
-    if not 0 < gamma <= 1:
-        raise InputError(f"gamma must be in (0, 1], got {gamma}")
-    return replace(scale, name=f"{name}-gamma{gamma:g}", gamma=gamma)
+    other = replace(scale, name=f"{name}-gamma{gamma:g}", gamma=gamma)
+    _ = other.config  # a gamma out of range fails here, as in every run, before anything is trained
+    return other
 
 
 # --- statistics -----------------------------------------------------------------------------------------------

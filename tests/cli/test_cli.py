@@ -59,7 +59,7 @@ def test_the_papers_tasks_need_no_registration(run):
     (("train", "p1", "--episodes", "0"), "budget"),
     (("train", "p1", "--n-steps", "0"), "n_steps must be at least 1"),
     (("train", "p1", "--gamma", "1.5"), "gamma"),
-    (("experiment", "table2", "--gamma", "0"), "gamma"),
+    (("experiment", "table2", "--gamma", "1.5"), "gamma"),
     (("compose", "C1", "--method", "1"), "no trained skill"),
     (("evaluate", "p1", "--trials", "0"), "trials"),
 ])
