@@ -28,14 +28,16 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 
 from arenas import Readings, load_arena
 from arenas.robot import GROUND_NAMES
-from lifelong import A2C, A2CConfig, Budget, builtin_tasks
+from lifelong import A2C, Budget, builtin_tasks
 from lifelong.agents.networks import NumpyForward, copy_into, from_architecture
 from lifelong.evaluation import RANDOM, Policy, evaluate_trials
+from lifelong.experiments import SCALES
 from lifelong.representation import FULL, features_for
 from lifelong.rewards import FAILING, FAILING_FORWARD, PROGRESS, black_failure, obstacle_failure, progress
 
@@ -76,7 +78,7 @@ def train(job: tuple[str, str, float, int, int, int]) -> Policy:
     task, variant, gamma, seed, episodes, steps = job
     spec = builtin_tasks()[task]
     features = tuple(features_for(FULL, spec.features))
-    result = A2C(reward(task, variant), spec.arena(), features, A2CConfig(n_steps=32, gamma=gamma),
+    result = A2C(reward(task, variant), spec.arena(), features, replace(SCALES["paper"].config, gamma=gamma),
                  seed=seed).learn(Budget(episodes, steps))
     return Policy(result.actor, result.architecture, features)
 

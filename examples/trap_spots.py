@@ -20,8 +20,7 @@ import numpy as np
 from arenas import load_arena
 from arenas.world import World
 from lifelong import Library
-from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, sample_policy
-from lifelong.representation import feature_indices
+from lifelong.evaluation import StackedActors
 
 
 def main() -> None:
@@ -39,21 +38,14 @@ def main() -> None:
     if None in ids:
         raise SystemExit(f"no skill tagged {args.prefix}/t{ids.index(None)} in {args.db}")
     policies = [lib.policy(i) for i in ids]
-    forwards = []
-    for p in policies:
-        net = from_architecture(p.architecture)
-        copy_into(net, p.actor)
-        forwards.append((NumpyForward(net), feature_indices(p.features)))
+    actors = StackedActors([p for p in policies for _ in range(args.robots)])
     n = args.robots * len(policies)
     world = World(load_arena(args.arena), n)
     readings = world.reset_all([20_000 + i for i in range(n)])
     rng = np.random.default_rng(0)
     on_black, stuck = np.zeros(n, np.int64), {}
     for _ in range(args.steps):
-        actions = np.concatenate([
-            sample_policy(f, readings.state[k * args.robots:(k + 1) * args.robots][:, cols].astype(np.float32), rng)
-            for k, (f, cols) in enumerate(forwards)])
-        readings = world.step(actions)
+        readings = world.step(actors.sample(readings.state, rng))
         on_black = np.where(readings.state[:, 8:11].min(axis=1) > 0.99, on_black + 1, 0)
         for i in np.flatnonzero(on_black == args.stuck):
             stuck.setdefault(int(i), tuple(np.round(world.poses[i, :2], 1)))

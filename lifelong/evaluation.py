@@ -65,7 +65,7 @@ def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena
     env = EPuckVectorEnv(trials, arena, reward_fn=reward_fn)
     obs, _ = env.reset(seed=starts)
     rng = np.random.default_rng(seed)
-    forward = _StackedActors(policies)
+    forward = StackedActors(policies)
     per_trial = np.zeros((trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
@@ -79,13 +79,13 @@ def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: in
     world = World(arena, 1, record_trajectories=True)
     readings = world.reset_all([seed])
     rng = np.random.default_rng(seed)
-    forward = _StackedActors([policy])
+    forward = StackedActors([policy])
     for _ in range(steps):
         readings = world.step(forward.sample(readings.state, rng))
     return world
 
 
-class _StackedActors:
+class StackedActors:
     """One actor per robot, evaluated together in one fused numba kernel.
 
     Every actor is widened exactly to the union of the features and the widest hidden layer: zero weights

@@ -4,7 +4,7 @@ import numpy as np
 
 from arenas import FEATURES
 from lifelong.agents.networks import architecture, initial_networks
-from lifelong.evaluation import RANDOM, Policy, _StackedActors, evaluate_trials
+from lifelong.evaluation import RANDOM, Policy, StackedActors, evaluate_trials
 from lifelong.tasks import builtin_tasks
 
 
@@ -25,14 +25,14 @@ def policy(features, hidden, seed):
 
 def test_mixed_features_widths_and_random_act_as_alone():
     policies = [policy(("gL", "gC", "gR"), 32, 1), policy(FEATURES, 32, 2), RANDOM, policy(FEATURES[:8], 96, 3)]
-    mixed = _StackedActors(policies)
+    mixed = StackedActors(policies)
     rng = np.random.default_rng(0)
     for _ in range(200):
         x = rng.integers(0, 2, len(FEATURES)).astype(np.int8)
         u = rng.random(len(policies))
         together = mixed.sample(np.tile(x, (len(policies), 1)), FixedDraws(u))
         for i, p in enumerate(policies):
-            alone = int(u[i] * 3) if p.actor is None else _StackedActors([p]).sample(x[None], FixedDraws(u[i:i + 1]))[0]
+            alone = int(u[i] * 3) if p.actor is None else StackedActors([p]).sample(x[None], FixedDraws(u[i:i + 1]))[0]
             assert together[i] == alone
 
 
