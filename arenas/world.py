@@ -76,6 +76,20 @@ class World:
         if self.trajectories is not None:
             self.trajectories[index] = [(float(x), float(y))]
 
+    def get_state(self) -> dict:
+        """Everything that decides the world's future given the actions: poses, blue robots and each robot's
+        RNG. With :meth:`set_state` it lets an interrupted training run continue as if never stopped."""
+        return {"poses": self.poses.copy(), "blue": self.blue.copy(), "blue_heading": self.blue_heading.copy(),
+                "rngs": [rng.bit_generator.state for rng in self._rngs]}
+
+    def set_state(self, state: dict) -> None:
+        """Restore what :meth:`get_state` returned, for a world of the same arena and size."""
+        if len(state["rngs"]) != self.num_robots:
+            raise ValueError(f"a state of {len(state['rngs'])} robots cannot restore a world of {self.num_robots}")
+        self.poses[:], self.blue[:], self.blue_heading[:] = state["poses"], state["blue"], state["blue_heading"]
+        for rng, rng_state in zip(self._rngs, state["rngs"]):
+            rng.bit_generator.state = rng_state
+
     def reset_all(self, seeds: list[int] | None = None) -> Readings:
         """Reset every robot (robot ``i`` gets ``seeds[i]``) and return the readings at the starts."""
         for i in range(self.num_robots):

@@ -9,6 +9,7 @@ same sample count and the same scale as the paper's cumulative reward over one r
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
@@ -97,6 +98,17 @@ class _Checkpoint:
     rewards: list[float] = field(default_factory=list)
 
 
+class _Snapshot(NamedTuple):
+    """The learner at an episode boundary: what Ctrl-C saves, so that the resumed run is the uninterrupted one."""
+
+    progress: _Checkpoint
+    params: np.ndarray
+    moments: tuple[np.ndarray, np.ndarray, int]
+    rng: dict
+    world: dict
+    x: np.ndarray
+
+
 class A2C:
     """A2C learner for one task in one arena.
 
@@ -136,12 +148,15 @@ class A2C:
               checkpoint: str | Path | None = None) -> TrainResult:
         """Train for ``budget``; Ctrl-C saves ``checkpoint`` (if given) and raises :class:`Interrupted`.
 
-        If ``checkpoint`` exists, training resumes from it.
+        If ``checkpoint`` exists, training resumes from it. The checkpoint holds the learner as it stood after
+        the last finished episode (networks, optimizer, robots, every RNG), so an interrupted and resumed run
+        ends with the same weights as one never interrupted.
         """
         start = time.perf_counter()
         state = self._resume(checkpoint) if checkpoint and Path(checkpoint).exists() else _Checkpoint(0)
         robots, n = self.config.robots, self.config.n_steps
         updates = max(1, round(budget.steps / (robots * n)))
+        boundary = self._snapshot(state)
         try:
             for episode in range(state.episode, budget.episodes):
                 total = 0.0
@@ -151,13 +166,16 @@ class A2C:
                     self.train(rollout)
                 state.rewards.append(total * budget.steps / (updates * robots * n))
                 state.episode = episode + 1
+                boundary = self._snapshot(state)
                 if callback is not None:
                     callback(episode + 1, budget.episodes, state.rewards[-1])
         except KeyboardInterrupt:
             if checkpoint is None:
                 raise Interrupted("training interrupted; no checkpoint path was given") from None
-            self._save(checkpoint, state)
-            raise Interrupted(f"training interrupted after {state.episode} episodes", str(checkpoint)) from None
+            self._restore(boundary)  # drop the unfinished episode: resuming replays it exactly
+            self._save(checkpoint, boundary.progress)
+            raise Interrupted(f"training interrupted after {boundary.progress.episode} episodes",
+                              str(checkpoint)) from None
         return TrainResult(
             actor={k: v.clone() for k, v in self.actor.state_dict().items()},
             critic={k: v.clone() for k, v in self.critic.state_dict().items()},
@@ -207,14 +225,31 @@ class A2C:
 
     # --- checkpoints ----------------------------------------------------------------------------------------
 
+    def _snapshot(self, state: _Checkpoint) -> _Snapshot:
+        opt = self.optimizer
+        return _Snapshot(_Checkpoint(state.episode, list(state.rewards)), self.params.data.copy(),
+                         (opt.m.copy(), opt.v.copy(), opt.steps), self.rng.bit_generator.state,
+                         self.env.world.get_state(), self._x.copy())
+
+    def _restore(self, snap: _Snapshot) -> None:
+        self.params.data[:] = snap.params  # the networks' parameters are views of this buffer
+        m, v, self.optimizer.steps = snap.moments
+        self.optimizer.m[:], self.optimizer.v[:] = m, v
+        self.rng.bit_generator.state = snap.rng
+        self.env.world.set_state(snap.world)
+        self._x = snap.x.copy()
+
     def _save(self, path: str | Path, state: _Checkpoint) -> None:
-        """Networks, optimizer moments and progress (robots restart from fresh starts on resume)."""
+        """Networks, optimizer moments, progress, and where the robots and every RNG stand."""
+        world = self.env.world.get_state()
         tensors = {f"actor.{k}": v for k, v in self.actor.state_dict().items()}
         tensors |= {f"critic.{k}": v for k, v in self.critic.state_dict().items()}
         tensors |= {"optimizer.m": torch.from_numpy(self.optimizer.m),
-                    "optimizer.v": torch.from_numpy(self.optimizer.v)}
+                    "optimizer.v": torch.from_numpy(self.optimizer.v), "obs": torch.from_numpy(self._x)}
+        tensors |= {f"world.{k}": torch.from_numpy(world[k]) for k in ("poses", "blue", "blue_heading")}
         meta = {"episode": str(state.episode), "rewards": ",".join(map(repr, state.rewards)),
-                "optimizer_steps": str(self.optimizer.steps), "config": repr(asdict(self.config))}
+                "optimizer_steps": str(self.optimizer.steps), "config": repr(asdict(self.config)),
+                "rng": json.dumps(self.rng.bit_generator.state), "world.rngs": json.dumps(world["rngs"])}
         save_file(tensors, str(path), metadata=meta)
 
     def _resume(self, path: str | Path) -> _Checkpoint:
@@ -229,5 +264,10 @@ class A2C:
             self.optimizer.m[:] = tensors["optimizer.m"].numpy()
             self.optimizer.v[:] = tensors["optimizer.v"].numpy()
             self.optimizer.steps = int(meta["optimizer_steps"])
+        if "world.poses" in tensors:  # older checkpoints restart the robots from fresh starts
+            world = {k: tensors[f"world.{k}"].numpy() for k in ("poses", "blue", "blue_heading")}
+            self.env.world.set_state(world | {"rngs": json.loads(meta["world.rngs"])})
+            self.rng.bit_generator.state = json.loads(meta["rng"])
+            self._x = tensors["obs"].numpy().copy()
         rewards = [float(r) for r in meta["rewards"].split(",") if r]
         return _Checkpoint(int(meta["episode"]), rewards)

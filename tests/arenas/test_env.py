@@ -48,3 +48,19 @@ def test_vector_env_truncates_and_resets():
         assert not vec.step(np.ones(3, dtype=int))[3].any()
     _, _, _, truncated, infos = vec.step(np.ones(3, dtype=int))
     assert truncated.all() and "final_obs" in infos
+
+
+def test_world_state_restores_the_future():
+    """get_state/set_state: what checkpoints use so that a resumed run continues the same world."""
+    vec = EPuckVectorEnv(4, "Test_Arena_4")  # blue robots steer with their robots' RNGs
+    vec.reset(seed=5)
+    actions = np.random.default_rng(0).choice(3, (400, 4))
+    for a in actions[:100]:
+        vec.step(a)
+    saved = vec.world.get_state()
+    first = [vec.step(a)[0] for a in actions[100:]]
+    vec.world.set_state(saved)
+    again = [vec.step(a)[0] for a in actions[100:]]
+    np.testing.assert_array_equal(np.array(first), np.array(again))
+    with pytest.raises(ValueError, match="cannot restore"):
+        EPuckVectorEnv(3, "Test_Arena_4").world.set_state(saved)

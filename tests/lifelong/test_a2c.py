@@ -65,6 +65,29 @@ def test_ctrl_c_checkpoints_and_resumes(tmp_path, monkeypatch):
     assert len(resumed.episode_rewards) == 4
 
 
+@pytest.mark.parametrize("interrupt_at_update", [3, 6])  # inside the first episode, inside the second
+def test_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, monkeypatch, interrupt_at_update):
+    budget = Budget(3, 80)  # 4 robots x 5 steps: 4 updates per episode
+    whole = make().learn(budget)
+    agent, ckpt, calls = make(), tmp_path / "run.safetensors", {"n": 0}
+    train = agent.train
+
+    def train_then_interrupt(rollout):
+        calls["n"] += 1
+        if calls["n"] == interrupt_at_update:
+            raise KeyboardInterrupt
+        return train(rollout)
+
+    monkeypatch.setattr(agent, "train", train_then_interrupt)
+    with pytest.raises(Interrupted):
+        agent.learn(budget, checkpoint=ckpt)
+    resumed = make().learn(budget, checkpoint=ckpt)
+    assert resumed.episode_rewards == whole.episode_rewards
+    for name in whole.actor:
+        torch.testing.assert_close(resumed.actor[name], whole.actor[name], rtol=0, atol=0)
+        torch.testing.assert_close(resumed.critic[name], whole.critic[name], rtol=0, atol=0)
+
+
 def test_stable_baselines3_a2c_trains_on_the_single_env():
     sb3 = pytest.importorskip("stable_baselines3")
     from arenas import EPuckEnv
