@@ -17,6 +17,7 @@ def test_c2_tradeoff_example_runs():
                         "512", "--seeds", "1", "--test-steps", "50"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "switch: p3 on black, else p2" in r.stdout and "C2 from scratch" in r.stdout
+    assert "waits at black's edge" in r.stdout and "progress" in r.stdout
 
 
 def test_sweep_example_runs():
