@@ -10,9 +10,12 @@ stepped alone or in a batch. ``docs/architecture.md`` says why we departed from 
 from __future__ import annotations
 
 import math
+import sys
 
 from numba import njit
 
+from arenas import robot
+from arenas.kernel_cache import forget_if_changed
 from arenas.robot import ACTION_VELOCITIES, BODY_RADIUS
 
 _CONTACT_PASSES = 3
@@ -93,3 +96,6 @@ def step_bodies(actions, poses, blue, blue_heading, blue_speed, has_blue, dt, wi
         poses[i, 0], poses[i, 1] = x, y
         poses[i, 2] = math.atan2(math.sin(th + ang * dt), math.cos(th + ang * dt))
         forward[i] = (x - x0) * c + (y - y0) * s
+
+
+forget_if_changed(sys.modules[__name__], robot)  # kernels above compile robot.py's constants in

@@ -8,10 +8,13 @@ pymunk's own ``segment_query_first`` on the same geometry.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 from numba import njit
 
+from arenas import robot
+from arenas.kernel_cache import forget_if_changed
 from arenas.robot import (
     BODY_RADIUS,
     CAMERA_FOV,
@@ -197,3 +200,6 @@ def blue_clearance(blue, headings, poses, segments, discs, out):
         t = cast_ray(blue[i, 0], blue[i, 1], math.cos(headings[i]), math.sin(headings[i]), reach,
                      segments, discs, poses[i, 0], poses[i, 1], BODY_RADIUS)
         out[i] = t - BODY_RADIUS
+
+
+forget_if_changed(sys.modules[__name__], robot)  # kernels above compile robot.py's constants in

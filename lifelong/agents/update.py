@@ -12,6 +12,7 @@ views of it, so ``state_dict()``, :class:`NumpyForward` and ``copy_into`` see ev
 from __future__ import annotations
 
 import math
+import sys
 from typing import NamedTuple
 
 import numpy as np
@@ -19,6 +20,8 @@ import torch
 from numba import njit
 from torch import nn
 
+from arenas.kernel_cache import forget_if_changed
+from lifelong.agents import networks
 from lifelong.agents.networks import NEGATIVE_SLOPE
 
 ADAM_BETAS = (0.9, 0.999)
@@ -224,3 +227,6 @@ class Optimizer:
             _adam(p.data, p.grad, self.m, self.v, self.steps, self.lr, *ADAM_BETAS, ADAM_EPS)
         else:
             _rmsprop(p.data, p.grad, self.v, self.lr, RMSPROP_ALPHA, RMSPROP_EPS)
+
+
+forget_if_changed(sys.modules[__name__], networks)  # kernels above compile NEGATIVE_SLOPE in

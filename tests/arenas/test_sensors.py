@@ -76,3 +76,29 @@ def test_disc_obstacle_is_seen_by_ir(make_spec, x):
     gap = 0.02
     r = readings_at(spec, 1.0 + (-1 if x < 1 else 1) * (0.1 + BODY_RADIUS + gap), 1.0, heading)
     assert {"pFR", "pFL"} <= fired(r.state[0])
+
+
+def test_editing_a_robot_constant_recompiles_the_kernels(tmp_path):
+    """numba freezes robot.py's constants into the cached sensor kernels; arenas.kernel_cache must notice an edit."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    shutil.copytree(Path(__file__).resolve().parents[2] / "arenas", tmp_path / "arenas",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    probe = ("import numpy as np\nfrom arenas import World, load_arena\nw = World(load_arena('Test_Arena_2'))\n"
+             "w.poses[0] = (0.3, 1.0, 0.0)\nw.blue[0] = (1.8, 1.0)\n"  # the blue robot 1.5 m straight ahead
+             "print(int(w.readings(np.zeros(1, np.int64), np.zeros(1)).camera_count[0] > 0))")
+
+    def sees() -> str:
+        r = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                           env={**os.environ, "PYTHONPATH": str(tmp_path)})
+        assert r.returncode == 0, r.stderr
+        return r.stdout.strip()
+
+    assert sees() == "0"  # beyond the 5-pixel recognition range (0.92 m); this run fills the kernel cache
+    robot = tmp_path / "arenas" / "robot.py"
+    robot.write_text(robot.read_text().replace("CAMERA_MIN_PIXELS = 5", "CAMERA_MIN_PIXELS = 2"))
+    assert sees() == "1"  # 2.29 m: the cached kernels were dropped and compiled with the new range
