@@ -107,7 +107,6 @@ def score(choose, arena: str, steps: int) -> np.ndarray:
     env = EPuckVectorEnv(TRIALS, arena, reward_fn=reward)
     obs, _ = env.reset(seed=TEST_SEED)
     rng = np.random.default_rng(TEST_SEED)
-    totals[1:] = 0.0  # the reset's readings are not a step
     for _ in range(steps):
         obs, rewards, *_ = env.step(choose(env, obs.astype(np.float32), rng))
         totals[0] += rewards.mean()
