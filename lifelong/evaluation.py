@@ -2,8 +2,10 @@
 
 A trial is one robot's run from its own random start (trial i uses seed ``seed + i``); an episode is ``steps``
 consecutive steps of it, and its reward is their sum, as in the paper's Table II/III. Trials run side by side in
-one batched world: a trial's start and its world depend only on its seed; its action draws come from the batch's
-one random stream, so the same trial evaluated in another batch is another, equally valid, sample.
+one batched world, and a trial depends only on its policy and its seed: its start and its world come from the
+seed, and so do its action draws (:class:`TrialDraws`). The same trial scores the same alone, in any batch, at
+any position, and under ``lifelong evaluate`` as in an experiment's tables, so a test phase can be split across
+processes freely.
 """
 
 from __future__ import annotations
@@ -29,6 +31,37 @@ class Policy(NamedTuple):
 
 
 RANDOM = Policy(None, None, ())
+
+DRAWS = "per-trial"
+"""How evaluations draw actions, as stored with them: one stream per trial, from its seed. Evaluations stored
+before it (``draws`` empty) drew from one stream per batch, and are not reused as if they were equal."""
+
+
+class TrialDraws:
+    """The uniforms behind every trial's action draws: trial ``i``'s come from its own stream, keyed by its
+    start seed alone, so its actions do not depend on which trials share its batch.
+
+    It stands in for a ``numpy.random.Generator`` (``random(n)``, one uniform per trial per call), drawing each
+    stream in blocks so the per-step cost stays one array lookup.
+    """
+
+    BLOCK = 1024
+
+    def __init__(self, seeds: Sequence[int]) -> None:
+        self._streams = [np.random.Generator(np.random.Philox(np.random.SeedSequence([int(s), 0xD4A5])))
+                         for s in seeds]
+        self._block = np.empty((0, len(seeds)))
+        self._next = 0
+
+    def random(self, n: int) -> np.ndarray:
+        """The next uniform of each of the ``n`` trials' streams."""
+        if n != len(self._streams):
+            raise ValueError(f"asked for {n} draws for {len(self._streams)} trials")
+        if self._next == len(self._block):
+            self._block = np.stack([s.random(self.BLOCK) for s in self._streams], axis=1)
+            self._next = 0
+        self._next += 1
+        return self._block[self._next - 1]
 
 
 class EvalResult(NamedTuple):
@@ -64,24 +97,25 @@ def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena
     starts = list(seeds) if seeds is not None else [seed + i for i in range(trials)]
     env = EPuckVectorEnv(trials, arena, reward_fn=reward_fn)
     obs, _ = env.reset(seed=starts)
-    rng = np.random.default_rng(seed)
+    draws = TrialDraws(starts)
     forward = StackedActors(policies)
     per_trial = np.zeros((trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
-            obs, rewards, *_ = env.step(forward.sample(obs, rng))
+            obs, rewards, *_ = env.step(forward.sample(obs, draws))
             per_trial[:, e] += rewards
     return EvalResult(per_trial.tolist(), starts)
 
 
 def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: int = 10_000) -> World:
-    """One robot running ``policy`` from seed ``seed``'s start; the world keeps its trajectory."""
+    """One robot running ``policy`` from seed ``seed``'s start, drawing its actions as an evaluation trial with
+    that seed does; the world keeps its trajectory."""
     world = World(arena, 1, record_trajectories=True)
     readings = world.reset_all([seed])
-    rng = np.random.default_rng(seed)
+    draws = TrialDraws([seed])
     forward = StackedActors([policy])
     for _ in range(steps):
-        readings = world.step(forward.sample(readings.state, rng))
+        readings = world.step(forward.sample(readings.state, draws))
     return world
 
 
@@ -90,8 +124,8 @@ class StackedActors:
 
     Every actor is widened exactly to the union of the features and the widest hidden layer: zero weights
     for the inputs it does not read, zero units for the hidden width it lacks (LeakyReLU(0) = 0 adds
-    nothing). The random policy is the all-zero actor (uniform logits); a batch of random policies only draws
-    integers, as it always did.
+    nothing). The random policy is the all-zero actor (uniform logits); a batch of random policies skips the
+    forward pass.
     """
 
     def __init__(self, policies: Sequence[Policy]) -> None:
@@ -117,11 +151,12 @@ class StackedActors:
             self.w2[i, :, :h] = f.w2
             self.b2[i] = f.b2
 
-    def sample(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """One action per robot from its own actor."""
-        if self.all_random:
-            return rng.integers(0, 3, len(obs))
+    def sample(self, obs: np.ndarray, rng: np.random.Generator | TrialDraws) -> np.ndarray:
+        """One action per robot from its own actor, robot i's drawn with ``rng.random(n)[i]``."""
+        u = rng.random(len(obs))
+        if self.all_random:  # what the kernel draws for an all-zero actor, without the forward pass
+            return np.minimum((u * 3).astype(np.int64), 2)
         x = obs[:, self.columns].astype(np.float32)
         actions = np.empty(len(x), np.int64)
-        stacked_policy_sample(x, self.w1, self.b1, self.w2, self.b2, rng.random(len(x)), actions)
+        stacked_policy_sample(x, self.w1, self.b1, self.w2, self.b2, u, actions)
         return actions

@@ -8,6 +8,7 @@ finished one only re-renders.
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
@@ -140,27 +141,47 @@ class _Experiment:
                 out[key] = np.array([c[0] for c in cached])
             else:
                 pending.setdefault(task, []).append(key)
-        # every group on one task's reward runs in one batched world: one Python step loop for all of them
-        jobs = [([RANDOM if k is None else self.lib.policy(k) for key in keys for k in groups[key][1]],
-                 seeds * len(keys), self.lib.task(task), arena, s.test_episodes, s.test_steps)
-                for task, keys in pending.items()]
-        results = parallel_map(_run_test, jobs, self.executor, self.workers)
-        for keys, per_trial in zip(pending.values(), results):
-            for j, key in enumerate(keys):
-                out[key] = np.array(per_trial[j * s.trials:(j + 1) * s.trials])
-                task, skills = groups[key]
-                for k, seed, row in zip(skills, seeds, out[key].tolist()):
-                    if k is not None:
-                        self.lib.store_evaluation(k, task, arena, [row], [seed], s.test_steps)
+        # a trial depends only on its policy and seed (lifelong.evaluation), so the test phase is cut into equal
+        # shares of trials, one per worker; each runs its part of each task's trials in one batched world
+        trials = [(task, RANDOM if k is None else self.lib.policy(k), seed)
+                  for task, keys in pending.items() for key in keys for k, seed in zip(groups[key][1], seeds)]
+        shares = _shares(trials, self.workers or multiprocessing.cpu_count())
+        jobs = [[(self.lib.task(task), [p for _, p, _ in part], [seed for *_, seed in part], arena,
+                  s.test_episodes, s.test_steps) for task, part in share] for share in shares]
+        rows = [row for share in parallel_map(_run_tests, jobs, self.executor, self.workers) for row in share]
+        for key in (key for keys in pending.values() for key in keys):
+            out[key], rows = np.array(rows[:s.trials]), rows[s.trials:]
+            task, skills = groups[key]
+            for k, seed, row in zip(skills, seeds, out[key].tolist()):
+                if k is not None:
+                    self.lib.store_evaluation(k, task, arena, [row], [seed], s.test_steps)
         return out
 
 
-def _run_test(job: tuple[list[Policy], list[int], TaskSpec, str, int, int]) -> list[list[float]]:
+def _shares(trials: list[tuple[str, Policy, int]], workers: int) -> list[list[tuple[str, list]]]:
+    """``trials`` cut, in order, into at most ``workers`` shares of (nearly) equal length, each a list of
+    (task, its trials in this share)."""
+    size = -(-len(trials) // workers)
+    shares = []
+    for start in range(0, len(trials), size):
+        share: list[tuple[str, list]] = []
+        for trial in trials[start:start + size]:
+            if not share or share[-1][0] != trial[0]:
+                share.append((trial[0], []))
+            share[-1][1].append(trial)
+        shares.append(share)
+    return shares
+
+
+def _run_tests(job: list[tuple[TaskSpec, list[Policy], list[int], str, int, int]]) -> list[list[float]]:
+    """Per-episode rewards of every trial of a share, batch after batch."""
     from arenas import load_arena
 
-    policies, seeds, task, arena, episodes, steps = job
-    return evaluate_trials(policies, task.reward_function(), load_arena(arena), episodes, steps, EVAL_SEED,
-                           seeds).per_trial
+    rows = []
+    for task, policies, seeds, arena, episodes, steps in job:
+        rows += evaluate_trials(policies, task.reward_function(), load_arena(arena), episodes, steps, EVAL_SEED,
+                                seeds).per_trial
+    return rows
 
 
 # --- Table II ---------------------------------------------------------------------------------------------------

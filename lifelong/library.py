@@ -21,7 +21,7 @@ from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.networks import architecture, initial_networks
 from lifelong.composition import METHODS, Constituent, compose
 from lifelong.errors import InputError, Interrupted, LifelongError
-from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
+from lifelong.evaluation import DRAWS, RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
 from lifelong.representation import FULL, features_for
 from lifelong.scheduler import OnJob, TrainJob, run_jobs
 from lifelong.tasks import TaskSpec, builtin_tasks
@@ -298,7 +298,7 @@ class Library:
         arena_spec = self._arena(spec, arena)
         result = evaluate_policy(policy, spec.reward_function(), arena_spec, trials, episodes, steps, seed)
         with self._write() as s:
-            repo.add_evaluation(s, skill_id, arena_spec.name, result.per_trial, result.seeds, steps, spec.name)
+            repo.add_evaluation(s, skill_id, arena_spec.name, result.per_trial, result.seeds, steps, spec.name, DRAWS)
         return self._summary(spec.name, skill_id, arena_spec.name, result, episodes)
 
     def evaluate_random(self, task: str, arena: str | None = None, trials: int = 10, episodes: int = 5,
@@ -387,13 +387,13 @@ class Library:
         if skill_id is None:
             return None
         with self._read() as s:
-            row = repo.find_evaluation(s, skill_id, task, arena, episodes, steps, seeds)
+            row = repo.find_evaluation(s, skill_id, task, arena, episodes, steps, seeds, DRAWS)
             return None if row is None else row.per_trial
 
     def store_evaluation(self, skill_id: int, task: str, arena: str, per_trial: list[list[float]],
                          seeds: list[int], steps: int) -> None:
         with self._write() as s:
-            repo.add_evaluation(s, skill_id, arena, per_trial, seeds, steps, task)
+            repo.add_evaluation(s, skill_id, arena, per_trial, seeds, steps, task, DRAWS)
 
     def latest_skill_id(self, task: str, origin: str | None = None, method: str | None = None,
                         representation: int | None = None) -> int | None:

@@ -135,5 +135,7 @@ class EvaluationRow(Base):
     mean: Mapped[float]
     std: Mapped[float]
     seeds: Mapped[list] = mapped_column(JSON)
+    draws: Mapped[str | None] = mapped_column(String(32))
+    """How the evaluator drew actions (its own label); empty for rows stored before it said."""
     created_at: Mapped[datetime] = mapped_column(default=_now)
     skill: Mapped[SkillRow] = relationship(back_populates="evaluations")

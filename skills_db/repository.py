@@ -163,11 +163,12 @@ def skill_by_tag(session: Session, tag: str) -> SkillRow | None:
 
 
 def find_evaluation(session: Session, skill_id: int, task: str, arena: str, episodes: int, steps: int,
-                    seeds: list[int]) -> EvaluationRow | None:
-    """An evaluation already stored for exactly this skill, task reward, arena, length and seeds."""
+                    seeds: list[int], draws: str | None = None) -> EvaluationRow | None:
+    """An evaluation already stored for exactly this skill, task reward, arena, length, seeds and draws."""
     rows = session.scalars(select(EvaluationRow).where(
         EvaluationRow.skill_id == skill_id, EvaluationRow.task == task, EvaluationRow.arena == arena,
-        EvaluationRow.episodes == episodes, EvaluationRow.steps_per_episode == steps))
+        EvaluationRow.episodes == episodes, EvaluationRow.steps_per_episode == steps,
+        EvaluationRow.draws.is_(None) if draws is None else EvaluationRow.draws == draws))
     return next((r for r in rows if r.seeds == seeds), None)
 
 
@@ -193,7 +194,7 @@ def load_weights(skill: SkillRow) -> tuple[dict[str, torch.Tensor], dict[str, to
 
 
 def add_evaluation(session: Session, skill_id: int, arena: str, per_trial: list[list[float]], seeds: list[int],
-                   steps_per_episode: int, task: str | None = None) -> EvaluationRow:
+                   steps_per_episode: int, task: str | None = None, draws: str | None = None) -> EvaluationRow:
     """Store every per-episode reward of every trial; mean and std are over the trials' averages."""
     import numpy as np
 
@@ -201,7 +202,7 @@ def add_evaluation(session: Session, skill_id: int, arena: str, per_trial: list[
     skill = get_skill(session, skill_id)
     row = EvaluationRow(skill_id=skill.id, task=task or skill.task.name, arena=arena, trials=len(per_trial),
                         episodes=len(per_trial[0]), steps_per_episode=steps_per_episode, per_trial=per_trial,
-                        mean=float(trial_means.mean()), std=float(trial_means.std()), seeds=seeds)
+                        mean=float(trial_means.mean()), std=float(trial_means.std()), seeds=seeds, draws=draws)
     session.add(row)
     session.flush()
     return row

@@ -4,7 +4,7 @@ import numpy as np
 
 from arenas import FEATURES
 from lifelong.agents.networks import architecture, initial_networks
-from lifelong.evaluation import RANDOM, Policy, StackedActors, evaluate_trials
+from lifelong.evaluation import RANDOM, Policy, StackedActors, TrialDraws, evaluate_trials
 from lifelong.tasks import builtin_tasks
 
 
@@ -45,3 +45,23 @@ def test_explicit_start_seeds_repeat_a_trial():
     result = evaluate_trials([forward] * 3, task.reward_function(), task.arena(), 2, 300, seeds=[7, 8, 7])
     assert result.seeds == [7, 8, 7]
     assert result.per_trial[0] == result.per_trial[2] != result.per_trial[1]
+
+
+def test_a_trial_scores_the_same_in_any_batch():
+    """A trial depends on its policy and seed only: alone, beside other skills or the random policy, at any
+    position (so a test phase can be split across processes without changing a number)."""
+    task = builtin_tasks()["C4"]
+    a, b = policy(FEATURES, 16, 0), policy(("c",), 8, 1)
+    alone = evaluate_trials([a, RANDOM], task.reward_function(), task.arena(), 2, 200, seeds=[5, 3]).per_trial
+    mixed = evaluate_trials([b, RANDOM, a, b, RANDOM], task.reward_function(), task.arena(), 2, 200,
+                            seeds=[6, 4, 5, 9, 3]).per_trial
+    only_random = evaluate_trials([RANDOM], task.reward_function(), task.arena(), 2, 200, seeds=[3]).per_trial
+    assert mixed[2] == alone[0] and mixed[4] == alone[1] == only_random[0]
+    assert mixed[0] != mixed[3]  # other seeds, other draws
+
+
+def test_trial_draws_are_keyed_by_seed_alone():
+    together, alone = TrialDraws([1, 2]), TrialDraws([2])
+    rows = np.array([together.random(2) for _ in range(TrialDraws.BLOCK + 5)])
+    assert np.array_equal(rows[:, 1], [alone.random(1)[0] for _ in range(len(rows))])
+    assert not np.array_equal(rows[:, 0], rows[:, 1]) and ((rows >= 0) & (rows < 1)).all()

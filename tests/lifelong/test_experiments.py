@@ -57,3 +57,13 @@ def test_another_discount_is_stored_apart(tmp_path, tiny):
     assert other["scale"]["gamma"] == 0.97
     tags = ("tiny/p1/scaffolded/rep1/t0", "tiny-gamma0.97/p1/scaffolded/rep1/t0")
     assert None not in (ids := [lib.skill_id_by_tag(t) for t in tags]) and ids[0] != ids[1]
+
+
+def test_test_phase_shares_are_equal_ordered_and_by_task():
+    trials = [("C1", None, i) for i in range(5)] + [("C2", None, i) for i in range(4)]
+    shares = experiments._shares(trials, 2)
+    assert [[(task, len(part)) for task, part in share] for share in shares] == [[("C1", 5)], [("C2", 4)]]
+    shares = experiments._shares(trials, 3)
+    assert [[(task, len(part)) for task, part in share] for share in shares] == [
+        [("C1", 3)], [("C1", 2), ("C2", 1)], [("C2", 3)]]
+    assert [t for share in shares for _, part in share for t in part] == trials

@@ -148,6 +148,18 @@ def test_sigkill_mid_write_leaves_no_half_skill(engine, tmp_path):
         repo.add_skill(s, "p1", skill())  # and the database still takes writes
 
 
+def test_an_evaluation_is_found_only_with_its_draws(engine):
+    with Session(engine) as s, s.begin():
+        repo.add_task(s, task("p1"))
+        k = repo.add_skill(s, "p1", skill()).id
+        repo.add_evaluation(s, k, "a", [[1.0]], [7], 10, "p1")  # as stored before evaluations said
+        repo.add_evaluation(s, k, "a", [[2.0]], [7], 10, "p1", "per-trial")
+    with Session(engine) as s:
+        assert repo.find_evaluation(s, k, "p1", "a", 1, 10, [7]).per_trial == [[1.0]]
+        assert repo.find_evaluation(s, k, "p1", "a", 1, 10, [7], "per-trial").per_trial == [[2.0]]
+        assert repo.find_evaluation(s, k, "p1", "a", 1, 10, [7], "other") is None
+
+
 def test_migrations_match_the_models(engine):
     from alembic.autogenerate import compare_metadata
     from alembic.runtime.migration import MigrationContext
