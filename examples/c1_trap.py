@@ -35,7 +35,7 @@ import numpy as np
 from arenas import Readings, load_arena
 from arenas.robot import GROUND_NAMES
 from lifelong import A2C, Budget, builtin_tasks
-from lifelong.agents.networks import NumpyForward, copy_into, from_architecture
+from lifelong.agents.networks import numpy_actor
 from lifelong.evaluation import RANDOM, Policy, evaluate_trials
 from lifelong.experiments import SCALES
 from lifelong.representation import FULL, features_for
@@ -95,10 +95,8 @@ def test(job: tuple[str, list[Policy], int, int]) -> list[tuple[float, float]]:
 
 def forward_on_black(policy: Policy) -> float:
     """P(forward) in the state of a robot deep inside black: IR quiet, no blue robot, all ground sensors black."""
-    net = from_architecture(policy.architecture)
-    copy_into(net, policy.actor)
     x = np.array([[1.0 if f in GROUND_NAMES else 0.0 for f in policy.features]], np.float32)
-    logits = NumpyForward(net)(x)[0]
+    logits = numpy_actor(policy.architecture, policy.actor)(x)[0]
     p = np.exp(logits - logits.max())
     return float(p[1] / p.sum())
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from arenas import EPuckVectorEnv
 from lifelong import A2C, Budget, builtin_tasks
-from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, sample_policy
+from lifelong.agents.networks import NumpyForward, numpy_actor, sample_policy
 from lifelong.experiments import SCALES
 from lifelong.representation import FULL, features_for
 from lifelong.rewards import black_failure, lost_failure, progress
@@ -53,9 +53,7 @@ def train(job: tuple[str, int, int, int, dict | None]) -> dict:
 
 
 def actor(skill: dict) -> NumpyForward:
-    net = from_architecture(skill["architecture"])
-    copy_into(net, skill["actor"])
-    return NumpyForward(net)
+    return numpy_actor(skill["architecture"], skill["actor"])
 
 
 def bearing_to_blue(env: EPuckVectorEnv) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from arenas import ArenaSpec, EPuckVectorEnv, World
-from lifelong.agents.networks import NumpyForward, copy_into, from_architecture, stacked_policy_sample
+from lifelong.agents.networks import numpy_actor, stacked_policy_sample
 from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction
 
@@ -142,9 +142,7 @@ class StackedActors:
         for i, p in enumerate(policies):
             if p.actor is None:
                 continue
-            net = from_architecture(p.architecture)
-            copy_into(net, p.actor)
-            f = NumpyForward(net)
+            f = numpy_actor(p.architecture, p.actor)
             h = f.w1.shape[0]
             self.w1[i, :h][:, [features.index(name) for name in p.features]] = f.w1
             self.b1[i, :h] = f.b1

@@ -71,6 +71,13 @@ class NumpyForward:
         return h @ self.w2.T + self.b2
 
 
+def numpy_actor(arch: dict, state: dict[str, torch.Tensor]) -> NumpyForward:
+    """A stored actor (its architecture and state dict) as a numpy forward pass."""
+    net = from_architecture(arch)
+    copy_into(net, state)
+    return NumpyForward(net)
+
+
 @njit(cache=True, inline="always")
 def _sample_row(x, w1, b1, w2, b2, u, h, logits):
     """Actor forward pass for one state and a categorical draw from its softmax (u uniform in [0, 1))."""
