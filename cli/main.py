@@ -169,7 +169,8 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
 
 @app.command()
 @handled
-def evaluate(target: str = typer.Argument(..., help="A task name (its latest skill) or a skill id."),
+def evaluate(target: str = typer.Argument(..., help="A task name (its latest skill), a skill id or an "
+                                                    "experiment's run tag."),
              arena: str | None = typer.Option(None, help="Default: Test_Arena_4 for a compound, the scaffold for "
                                                        "a primitive."),
              trials: int = typer.Option(10), episodes: int = typer.Option(5), steps: int = typer.Option(2000),
@@ -179,19 +180,21 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
              as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
     """Evaluate a skill: average reward per episode +/- std over trials; stored in the knowledge base.
 
-    Example: lifelong evaluate C1 --trials 10 --json ; lifelong evaluate C1 --random
+    Example: lifelong evaluate C1 --trials 10 --json ; lifelong evaluate C1 --random ;
+    lifelong evaluate quick/C1/scratch/t1 --trials 1 --seed 50001
     """
     for name, value in (("trials", trials), ("episodes", episodes), ("steps", steps)):
         if value <= 0:
             raise InputError(f"--{name} must be > 0, got {value}")
     lib = _library()
     kw = {"arena": arena, "trials": trials, "episodes": episodes, "steps": steps, "seed": seed}
+    skill = _skill_id(lib, target)
     if random:
-        if target.isdigit():
-            raise InputError("--random takes a task name, not a skill id")
+        if skill is not None:
+            raise InputError("--random takes a task name, not a skill")
         result = lib.evaluate_random(lib.task(target).name, **kw)
     else:
-        skill = int(target) if target.isdigit() else lib.latest_skill_id(lib.task(target).name)
+        skill = skill if skill is not None else lib.latest_skill_id(lib.task(target).name)
         if skill is None:
             raise InputError(f"task {target!r} has no skill yet: train or compose it first")
         result = lib.evaluate(skill, **kw)
@@ -202,6 +205,19 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
         out.print(f"{result['task']} {who} in {result['arena']}: "
                   f"{result['mean_reward_per_episode']:.1f} ± {result['std_reward_per_episode']:.1f} "
                   f"per episode ({trials} trials × {episodes} episodes × {steps} steps)")
+
+
+def _skill_id(lib: lifelong.Library, target: str) -> int | None:
+    """The skill a target names: an id, or an experiment's run tag (tags hold a '/', task names cannot);
+    None for anything else, which is taken as a task name."""
+    if target.isdigit():
+        return int(target)
+    if "/" not in target:
+        return None
+    skill = lib.skill_id_by_tag(target)
+    if skill is None:
+        raise InputError(f"no skill has the run tag {target!r} (`lifelong show ID` prints a skill's tag)")
+    return skill
 
 
 _SPARK = "▁▂▃▄▅▆▇█"
@@ -263,14 +279,15 @@ def _report_tree(data: list[dict]) -> Tree:
 
 @app.command()
 @handled
-def show(target: str = typer.Argument(..., help="A task name or a skill id."),
+def show(target: str = typer.Argument(..., help="A task name, a skill id or an experiment's run tag."),
          as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
     """Everything stored about a task (definition, skills) or a skill (lineage, run, evaluations).
 
-    Example: lifelong show C1 ; lifelong show 7 --json
+    Example: lifelong show C1 ; lifelong show 7 --json ; lifelong show paper/p2/scaffolded/rep1/t0
     """
     lib = _library()
-    info = lib.skill_info(int(target)) if target.isdigit() else lib.task_info(target)
+    skill = _skill_id(lib, target)
+    info = lib.skill_info(skill) if skill is not None else lib.task_info(target)
     if as_json:
         print(json.dumps(info))
         return
@@ -330,7 +347,7 @@ def plot_curves(skills: list[int] = typer.Argument(..., help="Skill ids: their t
 
 @plot_app.command("trajectory")
 @handled
-def plot_trajectory(skill: int = typer.Argument(..., help="Skill id."),
+def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experiment's run tag."),
                     arena: str = typer.Option("Test_Arena_4", help="Arena name or .toml path."),
                     steps: int = typer.Option(1500, min=1, help="Steps to run."),
                     seed: int = typer.Option(10_000, help="Start seed."),
@@ -339,7 +356,11 @@ def plot_trajectory(skill: int = typer.Argument(..., help="Skill id."),
 
     Example: lifelong plot trajectory 7 --arena Test_Arena_1 --out out/c1.png
     """
-    path = _library().trajectory_png(skill, arena, output, steps, seed)
+    lib = _library()
+    skill_id = _skill_id(lib, skill)
+    if skill_id is None:
+        raise InputError(f"{skill!r} is not a skill id or run tag (`lifelong show TASK` lists a task's skills)")
+    path = lib.trajectory_png(skill_id, arena, output, steps, seed)
     err.print(f"wrote {path}")
 
 

@@ -152,3 +152,22 @@ def test_bench_eval_json(run):
     assert r.exit_code == 0, r.output
     data = json.loads(r.stdout)
     assert data["groups"] == 2 and data["separate_s"] > 0 and data["together_s"] > 0 and data["speedup"] > 0
+
+
+def test_a_skill_is_named_by_its_run_tag(run, tmp_path):
+    from lifelong import Budget, Library
+
+    ids = Library(str(tmp_path / "kb.db")).train_tagged([("quick/p1/scaffolded/rep1/t0", "p1", 1, True, 0)],
+                                                        Budget(1, 128), "inline")
+    skill = ids["quick/p1/scaffolded/rep1/t0"]
+    by_tag = json.loads(run("show", "quick/p1/scaffolded/rep1/t0", "--json").stdout)
+    assert by_tag["id"] == skill and by_tag["tag"] == "quick/p1/scaffolded/rep1/t0"
+    scores = [json.loads(run("evaluate", target, "--trials", "1", "--episodes", "1", "--steps", "50", "--seed",
+                             "7", "--json").stdout)["per_trial"] for target in (str(skill), by_tag["tag"])]
+    assert scores[0] == scores[1]
+    r = run("plot", "trajectory", by_tag["tag"], "--steps", "20", "--out", str(tmp_path / "t.png"))
+    assert r.exit_code == 0, r.output
+    r = run("evaluate", "quick/p1/scaffolded/rep1/t9")
+    assert r.exit_code == 2 and "no skill has the run tag" in r.output
+    assert run("evaluate", by_tag["tag"], "--random").exit_code == 2
+    assert run("plot", "trajectory", "p1").exit_code == 2
