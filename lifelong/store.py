@@ -106,9 +106,14 @@ class Store:
     def add_initialization(self, features: Sequence[str], hidden: int, seed: int) -> int:
         """Record the initial networks a run with ``seed`` starts from (once per distinct weights)."""
         actor, critic = initial_networks(features, hidden, seed)
-        with self.write() as s:
-            return repo.add_initialization(s, list(features), architecture(actor), seed, actor.state_dict(),
-                                           critic.state_dict()).id
+        try:
+            with self.write() as s:
+                return repo.add_initialization(s, list(features), architecture(actor), seed, actor.state_dict(),
+                                               critic.state_dict()).id
+        except sqlalchemy.exc.IntegrityError:  # another coordinator stored the same weights since we looked
+            with self.write() as s:
+                return repo.add_initialization(s, list(features), architecture(actor), seed, actor.state_dict(),
+                                               critic.state_dict()).id
 
     def add_trained(self, job: TrainJob, result: TrainResult, origin: str,
                     parents: Sequence[tuple[int, str]] = ()) -> int:
