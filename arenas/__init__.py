@@ -3,16 +3,37 @@
 Knows nothing about tasks, rewards or learning (docs/architecture.md).
 """
 
+from arenas import light  # noqa: E402,F401  (registers the built-in light sensor)
 from arenas.env import EPuckEnv, EPuckVectorEnv, RewardFn
 from arenas.errors import ArenaError
+from arenas.features import (
+    PAPER_FEATURES,
+    Feature,
+    Sensor,
+    SensorError,
+    feature_names,
+    register_sensor,
+    sensors,
+)
 from arenas.registry import env_id, register_arenas
 from arenas.render import draw_arena, save_png
 from arenas.robot import FEATURES
-from arenas.spec import ArenaSpec, arena_from_dict, arena_to_dict, builtin_arena_names, load_arena
-from arenas.world import Readings, World
+from arenas.spec import (
+    ArenaSpec,
+    arena_from_dict,
+    arena_names,
+    arena_to_dict,
+    builtin_arena_names,
+    load_arena,
+    parse_arena,
+    register_arena,
+)
+from arenas.world import Facts, Readings, World
 
 register_arenas()
 
-__all__ = ["FEATURES", "ArenaError", "ArenaSpec", "EPuckEnv", "EPuckVectorEnv", "Readings", "RewardFn", "World",
-           "arena_from_dict", "arena_to_dict", "builtin_arena_names", "draw_arena", "env_id", "load_arena",
-           "register_arenas", "save_png"]
+__all__ = ["FEATURES", "PAPER_FEATURES", "ArenaError", "ArenaSpec", "EPuckEnv", "EPuckVectorEnv", "Facts", "Feature",
+           "Readings", "RewardFn", "Sensor", "SensorError", "World", "arena_from_dict", "arena_to_dict",
+           "arena_names", "builtin_arena_names", "draw_arena", "env_id", "feature_names", "load_arena", "parse_arena",
+           "register_arena", "register_arenas",
+           "register_sensor", "save_png", "sensors"]

@@ -1,7 +1,7 @@
 """Rigid-body motion of the e-pucks and blue robots, compiled with numba.
 
 Each robot is a frictionless disc driven at a set velocity; after each move it is pushed out of walls, obstacles
-and its own blue robot (equal masses share the push). This is the contact model pymunk applies to the same
+and its own blue robots (equal masses share the push). This is the contact model pymunk applies to the same
 geometry (``tests/arenas/test_dynamics.py`` holds the two against each other), written per robot so that a
 robot's motion depends on nothing but its own state: bit-for-bit reproducible, and identical whether the robot is
 stepped alone or in a batch. ``docs/architecture.md`` says why we departed from stepping pymunk itself.
@@ -71,28 +71,44 @@ def _resolve_static(x, y, width, height, boxes, discs):
 
 
 @njit(cache=True)
-def step_bodies(actions, poses, blue, blue_heading, blue_speed, has_blue, dt, width, height, boxes, discs,
-                forward):
-    """Advance every robot (and its blue robot) by ``dt`` in place; ``forward`` gets the real displacement
-    along each e-puck's previous heading."""
+def step_bodies(actions, poses, blue, blue_heading, blue_speed, dt, width, height, boxes, discs, forward):
+    """Advance every robot (and its blue robots) by ``dt`` in place; ``forward`` gets the real displacement
+    along each e-puck's previous heading.
+
+    Args:
+        blue: (N, K, 2) positions of each robot's K blue robots (K may be 0); ``blue_heading`` (N, K);
+            ``blue_speed`` (K,) m/s.
+    """
+    two_r = 2.0 * BODY_RADIUS
     for i in range(poses.shape[0]):
         x0, y0, th = poses[i, 0], poses[i, 1], poses[i, 2]
         lin, ang = ACTION_VELOCITIES[actions[i], 0], ACTION_VELOCITIES[actions[i], 1]
         c, s = math.cos(th), math.sin(th)
         x, y = _resolve_static(x0 + lin * c * dt, y0 + lin * s * dt, width, height, boxes, discs)
-        if has_blue:
-            bx = blue[i, 0] + blue_speed * math.cos(blue_heading[i]) * dt
-            by = blue[i, 1] + blue_speed * math.sin(blue_heading[i]) * dt
+        for k in range(blue.shape[1]):
+            bx = blue[i, k, 0] + blue_speed[k] * math.cos(blue_heading[i, k]) * dt
+            by = blue[i, k, 1] + blue_speed[k] * math.sin(blue_heading[i, k]) * dt
             bx, by = _resolve_static(bx, by, width, height, boxes, discs)
             dx, dy = x - bx, y - by
             d = math.hypot(dx, dy)
-            if 0.0 < d < 2.0 * BODY_RADIUS:
-                half = (2.0 * BODY_RADIUS - d) / 2.0
+            if 0.0 < d < two_r:
+                half = (two_r - d) / 2.0
                 x, y = x + dx / d * half, y + dy / d * half
                 bx, by = bx - dx / d * half, by - dy / d * half
                 x, y = _resolve_static(x, y, width, height, boxes, discs)
                 bx, by = _resolve_static(bx, by, width, height, boxes, discs)
-            blue[i, 0], blue[i, 1] = bx, by
+            blue[i, k, 0], blue[i, k, 1] = bx, by
+        for k in range(blue.shape[1]):  # blue robots push each other apart as they push the e-puck
+            for m in range(k):
+                dx, dy = blue[i, k, 0] - blue[i, m, 0], blue[i, k, 1] - blue[i, m, 1]
+                d = math.hypot(dx, dy)
+                if 0.0 < d < two_r:
+                    half = (two_r - d) / 2.0
+                    kx, ky = _resolve_static(blue[i, k, 0] + dx / d * half, blue[i, k, 1] + dy / d * half,
+                                             width, height, boxes, discs)
+                    mx, my = _resolve_static(blue[i, m, 0] - dx / d * half, blue[i, m, 1] - dy / d * half,
+                                             width, height, boxes, discs)
+                    blue[i, k, 0], blue[i, k, 1], blue[i, m, 0], blue[i, m, 1] = kx, ky, mx, my
         poses[i, 0], poses[i, 1] = x, y
         poses[i, 2] = math.atan2(math.sin(th + ang * dt), math.cos(th + ang * dt))
         forward[i] = (x - x0) * c + (y - y0) * s

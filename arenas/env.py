@@ -1,7 +1,8 @@
 """Gymnasium environments over :class:`arenas.world.World`: one robot, or a batch stepped in one call.
 
-The world has no reward of its own. A task plugs one in as ``reward_fn``: a pure function of the batched
-:class:`~arenas.world.Readings` returning one float per robot. Without one, every reward is 0.
+The world has no reward of its own. A task plugs one in as ``reward_fn``: a function of the batched
+:class:`~arenas.world.Readings` returning one float per robot. Without one, every reward is 0. A reward with a
+``reset(mask)`` method remembers something per robot; the environments call it with the robots they reset.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from arenas.render import render_top_view
-from arenas.robot import ACTION_NAMES, FEATURES
+from arenas.robot import ACTION_NAMES
 from arenas.spec import ArenaSpec, load_arena
 from arenas.world import Readings, World
 
@@ -26,6 +27,11 @@ RewardFn = Callable[[Readings], np.ndarray]
 
 def _zero_reward(readings: Readings) -> np.ndarray:
     return np.zeros(len(readings.state))
+
+
+def _reset_hook(reward_fn: RewardFn) -> Callable[[np.ndarray], None] | None:
+    reset = getattr(reward_fn, "reset", None)
+    return reset if callable(reset) else None
 
 
 def _info(readings: Readings, i: int) -> dict[str, Any]:
@@ -49,7 +55,8 @@ class EPuckEnv(gym.Env):
     ``Discrete(3)``: 0 turn left in place, 1 step forward (8.2 mm), 2 turn right in place (18 degrees).
 
     ## Observation Space
-    ``MultiBinary(12)``: ``[pFR pRD pR pRR pRL pL pLD pFL gL gC gR c]``. IR bits are raw > 500, ground bits
+    ``MultiBinary(F)``: one bit per feature of every registered sensor, named by ``env.world.features``. The
+    paper's 12 come first, ``[pFR pRD pR pRR pRL pL pLD pFL gL gC gR c]``: IR bits are raw > 500, ground bits
     raw > 300 (black), ``c`` is 1 when at least one blue robot is recognised. Raw readings are in ``info``.
 
     ## Rewards
@@ -75,10 +82,11 @@ class EPuckEnv(gym.Env):
         self.spec_arena = _resolve(arena)
         self.world = World(self.spec_arena, 1, record_trajectories=True)
         self.reward_fn = reward_fn or _zero_reward
+        self._reset_reward = _reset_hook(self.reward_fn)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
         self.action_space = spaces.Discrete(len(ACTION_NAMES))
-        self.observation_space = spaces.MultiBinary(len(FEATURES))
+        self.observation_space = spaces.MultiBinary(len(self.world.features))
         self._steps = 0
         self._last: Readings | None = None
 
@@ -87,6 +95,8 @@ class EPuckEnv(gym.Env):
         if seed is None:
             seed = int(self.np_random.integers(2**31))
         readings = self.world.reset_all([seed])
+        if self._reset_reward is not None:
+            self._reset_reward(np.ones(1, dtype=bool))
         self._steps, self._last = 0, readings
         return readings.state[0].copy(), _info(readings, 0)
 
@@ -121,12 +131,14 @@ class EPuckVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.world = World(self.spec_arena, num_envs)
         self.reward_fn = reward_fn or _zero_reward
+        self._reset_reward = _reset_hook(self.reward_fn)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
+        width = len(self.world.features)
         self.single_action_space = spaces.Discrete(len(ACTION_NAMES))
-        self.single_observation_space = spaces.MultiBinary(len(FEATURES))
+        self.single_observation_space = spaces.MultiBinary(width)
         self.action_space = spaces.MultiDiscrete([len(ACTION_NAMES)] * num_envs)
-        self.observation_space = spaces.MultiBinary((num_envs, len(FEATURES)))
+        self.observation_space = spaces.MultiBinary((num_envs, width))
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self.last_readings: Readings | None = None
 
@@ -136,6 +148,8 @@ class EPuckVectorEnv(VectorEnv):
             seed = int(np.random.default_rng().integers(2**31))
         seeds = list(seed) if isinstance(seed, list) else [seed + i for i in range(self.num_envs)]
         readings = self.world.reset_all(seeds)
+        if self._reset_reward is not None:
+            self._reset_reward(np.ones(self.num_envs, dtype=bool))
         self._steps[:] = 0
         self.last_readings = readings
         return readings.state.copy(), {}
@@ -155,6 +169,8 @@ class EPuckVectorEnv(VectorEnv):
             for i in np.flatnonzero(truncated):
                 self.world.reset(i)
                 self._steps[i] = 0
+            if self._reset_reward is not None:
+                self._reset_reward(truncated.copy())
             obs = self.world.readings(readings.action, readings.forward).state
         return obs, rewards, terminated, truncated, infos
 

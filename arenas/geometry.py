@@ -27,6 +27,8 @@ class Geometry(NamedTuple):
     """(B, 4) xmin ymin xmax ymax."""
     black_discs: np.ndarray
     """(K, 3) cx cy r."""
+    lights: np.ndarray
+    """(L, 3) x y intensity of the light sources."""
 
 
 def _box_edges(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
@@ -46,5 +48,6 @@ def build_geometry(spec: ArenaSpec) -> Geometry:
         return np.array(rows, dtype=np.float64).reshape(-1, width_)
 
     boxes = [list(o.bounds()) for o in spec.obstacles if isinstance(o, Box)]
+    lights = [[*light.center, light.intensity] for light in spec.lights or ()]
     return Geometry(arr(walls + edges, 4), arr(discs, 3), arr(edges, 4), arr(boxes, 4), arr(black_boxes, 4),
-                    arr(black_discs, 3))
+                    arr(black_discs, 3), arr(lights, 3))

@@ -10,13 +10,13 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
-from arenas.spec import ArenaSpec, Box
+from arenas.spec import LIGHT_RADIUS, ArenaSpec, Box
 
 if TYPE_CHECKING:
     from arenas.world import World
 
 PIXELS_PER_METRE = 200
-NAVY, BLUE, EPUCK, GREY = (0, 0, 128), (40, 90, 255), (200, 40, 40), (150, 150, 150)
+NAVY, BLUE, EPUCK, GREY, LIGHT = (0, 0, 128), (40, 90, 255), (200, 40, 40), (150, 150, 150), (255, 200, 0)
 
 
 def _canvas(spec: ArenaSpec) -> tuple[Image.Image, ImageDraw.ImageDraw, callable]:
@@ -36,6 +36,11 @@ def _canvas(spec: ArenaSpec) -> tuple[Image.Image, ImageDraw.ImageDraw, callable
         shape(region, "black")
     for obstacle in spec.obstacles:
         shape(obstacle, GREY)
+    for light in spec.lights or ():
+        cx, cy = px(*light.center)
+        r = LIGHT_RADIUS * PIXELS_PER_METRE
+        draw.ellipse([cx - 2 * r, cy - 2 * r, cx + 2 * r, cy + 2 * r], outline=LIGHT, width=2)
+        draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=LIGHT, outline="black")
     draw.rectangle([px(0, height), px(width, 0)], outline=(60, 60, 60), width=3)
     return img, draw, px
 
@@ -47,9 +52,10 @@ def _disc(draw: ImageDraw.ImageDraw, px, x: float, y: float, fill) -> None:
 
 
 def draw_arena(spec: ArenaSpec, trajectory: list[tuple[float, float]] | None = None,
-               pose: tuple[float, float, float] | None = None, blue: tuple[float, float] | None = None,
+               pose: tuple[float, float, float] | None = None, blue=None,
                ir_raw: np.ndarray | None = None) -> Image.Image:
-    """The arena from above, with an optional navy trajectory, the e-puck at ``pose`` and the blue robot."""
+    """The arena from above, with an optional navy trajectory, the e-puck at ``pose`` and the blue robots
+    (``blue``: one (x, y) or several)."""
     img, draw, px = _canvas(spec)
     if trajectory and len(trajectory) > 1:
         draw.line([px(x, y) for x, y in trajectory], fill=NAVY, width=2)
@@ -57,7 +63,8 @@ def draw_arena(spec: ArenaSpec, trajectory: list[tuple[float, float]] | None = N
         draw.rectangle([sx - 4, sy - 4, sx + 4, sy + 4], outline=NAVY, width=2)
         draw.text((sx + 6, sy - 6), "start", fill=NAVY)
     if blue is not None:
-        _disc(draw, px, blue[0], blue[1], BLUE)
+        for bx, by in np.asarray(blue, dtype=np.float64).reshape(-1, 2):
+            _disc(draw, px, bx, by, BLUE)
     if pose is not None:
         x, y, th = pose
         if ir_raw is not None:
@@ -76,7 +83,7 @@ def render_top_view(world: World, robot: int = 0, show_rays: bool = False) -> np
     """An (H, W, 3) uint8 top view of one robot's copy of the world."""
     readings = world.readings(np.full(world.num_robots, -1), np.zeros(world.num_robots)) if show_rays else None
     img = draw_arena(world.spec, world.trajectories[robot] if world.trajectories else None,
-                     tuple(world.poses[robot]), tuple(world.blue[robot]) if world.has_blue else None,
+                     tuple(world.poses[robot]), world.blue[robot] if world.has_blue else None,
                      readings.ir_raw[robot] if readings is not None else None)
     return np.asarray(img)
 
@@ -95,7 +102,7 @@ def captioned(img: Image.Image, lines: list[str]) -> Image.Image:
 
 
 def save_png(spec: ArenaSpec, path: str | Path, trajectory: list[tuple[float, float]] | None = None,
-             pose: tuple[float, float, float] | None = None, blue: tuple[float, float] | None = None,
+             pose: tuple[float, float, float] | None = None, blue=None,
              caption: list[str] | None = None) -> Path:
     """Write the arena (and a trajectory, like Fig. 10, under ``caption``'s lines) to ``path`` as PNG."""
     path = Path(path)

@@ -120,23 +120,23 @@ def _on_black(x, y, black_boxes, black_discs):
 
 
 @njit(cache=True)
-def sense(poses, blue, has_blue, segments, discs, obstacle_segments, black_boxes, black_discs,
+def sense(poses, blue, segments, discs, obstacle_segments, black_boxes, black_discs,
           ir_raw, ground_raw, camera_count, state):
-    """Fill the raw sensor arrays for every robot.
+    """Fill the paper's raw sensor arrays and its 12 state bits (columns 0-11 of ``state``) for every robot.
 
     Args:
         poses: (N, 3) x, y, heading of each e-puck.
-        blue: (N, 2) position of each robot's own blue robot (ignored when ``has_blue`` is False).
-        ir_raw, ground_raw, camera_count, state: outputs, (N, 8), (N, 3), (N,), (N, 12) binary.
+        blue: (N, K, 2) positions of each robot's own K blue robots (K may be 0).
+        ir_raw, ground_raw, camera_count, state: outputs, (N, 8), (N, 3), (N,), (N, >= 12) binary.
     """
     reach = BODY_RADIUS + IR_RANGE
+    n_blue = blue.shape[1]
     seg_idx = np.empty(segments.shape[0], np.int64)
-    disc_idx = np.empty(discs.shape[0] + 1, np.int64)
-    local_discs = np.empty((discs.shape[0] + 1, 3))
+    disc_idx = np.empty(discs.shape[0] + n_blue, np.int64)
+    local_discs = np.empty((discs.shape[0] + n_blue, 3))
     local_discs[: discs.shape[0]] = discs
     for i in range(poses.shape[0]):
         x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
-        bx, by = blue[i, 0], blue[i, 1]
         # Only shapes within IR reach can be hit: select them once, then cast the 8 rays against those.
         n_seg = 0
         for k in range(segments.shape[0]):
@@ -148,11 +148,13 @@ def sense(poses, blue, has_blue, segments, discs, obstacle_segments, black_boxes
             if math.hypot(x - discs[k, 0], y - discs[k, 1]) < reach + discs[k, 2]:
                 disc_idx[n_disc] = k
                 n_disc += 1
-        if has_blue and math.hypot(x - bx, y - by) < reach + BODY_RADIUS:
-            local_discs[discs.shape[0], 0], local_discs[discs.shape[0], 1] = bx, by
-            local_discs[discs.shape[0], 2] = BODY_RADIUS
-            disc_idx[n_disc] = discs.shape[0]
-            n_disc += 1
+        for k in range(n_blue):
+            bx, by = blue[i, k, 0], blue[i, k, 1]
+            if math.hypot(x - bx, y - by) < reach + BODY_RADIUS:
+                j = discs.shape[0] + k
+                local_discs[j, 0], local_discs[j, 1], local_discs[j, 2] = bx, by, BODY_RADIUS
+                disc_idx[n_disc] = j
+                n_disc += 1
         # IR: rays leave the centre radially, so distance past the body surface is t - radius.
         for s in range(IR_BEARINGS.shape[0]):
             a = th + IR_BEARINGS[s]
@@ -167,11 +169,12 @@ def sense(poses, blue, has_blue, segments, discs, obstacle_segments, black_boxes
             gy = y + sn * GROUND_OFFSETS[g, 0] + c * GROUND_OFFSETS[g, 1]
             ground_raw[i, g] = GROUND_BLACK_RAW if _on_black(gx, gy, black_boxes, black_discs) else GROUND_WHITE_RAW
             state[i, 8 + g] = ground_raw[i, g] > GROUND_THRESHOLD
-        camera_count[i] = 0
-        if has_blue:
-            camera_count[i] = _sees(x + c * BODY_RADIUS, y + sn * BODY_RADIUS, th, bx, by,
-                                    obstacle_segments, discs)
-        state[i, 11] = camera_count[i] > 0
+        count = 0
+        for k in range(n_blue):
+            count += _sees(x + c * BODY_RADIUS, y + sn * BODY_RADIUS, th, blue[i, k, 0], blue[i, k, 1],
+                           obstacle_segments, discs)
+        camera_count[i] = count
+        state[i, 11] = count > 0
 
 
 @njit(cache=True)
@@ -194,12 +197,42 @@ def _sees(cx, cy, th, bx, by, obstacle_segments, discs):
 
 @njit(cache=True)
 def blue_clearance(blue, headings, poses, segments, discs, out):
-    """Free distance ahead of each blue robot's body along its heading (its own e-puck counts as an obstacle)."""
+    """Free distance ahead of each blue robot's body along its heading (its own e-puck counts as an obstacle);
+    ``blue``, ``headings`` and ``out`` are (N, K, ...) per robot and blue robot."""
     reach = BODY_RADIUS + 1.0
     for i in range(blue.shape[0]):
-        t = cast_ray(blue[i, 0], blue[i, 1], math.cos(headings[i]), math.sin(headings[i]), reach,
-                     segments, discs, poses[i, 0], poses[i, 1], BODY_RADIUS)
-        out[i] = t - BODY_RADIUS
+        for k in range(blue.shape[1]):
+            t = cast_ray(blue[i, k, 0], blue[i, k, 1], math.cos(headings[i, k]), math.sin(headings[i, k]), reach,
+                         segments, discs, poses[i, 0], poses[i, 1], BODY_RADIUS)
+            out[i, k] = t - BODY_RADIUS
+
+
+LIGHT_FALLOFF = 0.5
+"""Distance (m) at which a light of intensity 1 reads 0.5: ``intensity / (1 + (d / LIGHT_FALLOFF)^2)``."""
+LIGHT_SECTOR = math.radians(30.0)
+"""Half-width of the light sensor's front sector; left and right sectors cover the rest of each side."""
+
+
+@njit(cache=True)
+def sense_light(poses, lights, obstacle_segments, discs, out):
+    """The light sensor: ``out`` (N, 3) gets the brightest light seen in the left, front and right sectors.
+
+    A light counts when nothing lies on the line from the robot's centre to it (obstacles; walls cannot be in
+    the way inside the arena, blue robots are too low to shade it).
+    """
+    for i in range(poses.shape[0]):
+        x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
+        out[i, 0] = out[i, 1] = out[i, 2] = 0.0
+        for k in range(lights.shape[0]):
+            vx, vy = lights[k, 0] - x, lights[k, 1] - y
+            d = math.hypot(vx, vy)
+            if d > 1e-9 and cast_ray(x, y, vx / d, vy / d, d, obstacle_segments, discs, 0.0, 0.0, 0.0) < d:
+                continue
+            level = lights[k, 2] / (1.0 + (d / LIGHT_FALLOFF) ** 2)
+            bearing = (math.atan2(vy, vx) - th + math.pi) % (2.0 * math.pi) - math.pi if d > 1e-9 else 0.0
+            sector = 1 if abs(bearing) <= LIGHT_SECTOR else (0 if bearing > 0.0 else 2)
+            if level > out[i, sector]:
+                out[i, sector] = level
 
 
 forget_if_changed(sys.modules[__name__], robot)  # kernels above compile robot.py's constants in

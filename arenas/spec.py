@@ -6,6 +6,7 @@ paper ship in ``arenas/data``.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -73,15 +74,40 @@ class BlueRobot(_Strict):
     """m/s; default ``BLUE_SPEED_FACTOR`` times the e-puck's top speed."""
 
 
+class Light(_Strict):
+    """A light source (a beacon) on the floor: seen by the light sensor along a clear line of sight, brighter
+    when closer. It is no obstacle: robots drive over it."""
+
+    center: Point
+    intensity: float = Field(1.0, gt=0.0, le=1.0)
+    """Brightness at the source, in (0, 1]; the light sensor reads ``intensity / (1 + (d / 0.5 m)^2)``."""
+
+
+LIGHT_RADIUS = 0.02
+"""Drawn size of a light, and the least distance between two lights, metres."""
+
+
 class ArenaSpec(_Strict):
-    """A walled rectangular arena with obstacles, black floor regions and optionally a blue robot."""
+    """A walled rectangular arena with obstacles, black floor regions, blue robots and lights.
+
+    ``blue_robot`` is one table (``[blue_robot]``, the paper's arenas) or several (``[[blue_robot]]``); use
+    :attr:`blue_robots` to read them as a tuple either way. Both forms round-trip unchanged through
+    :func:`arena_to_dict`, so arenas stored before several were allowed keep their definitions.
+    """
 
     name: str = Field(min_length=1)
     description: str = ""
     size: tuple[PositiveFloat, PositiveFloat] = (2.0, 2.0)
     obstacles: tuple[Shape, ...] = ()
     black_regions: tuple[Shape, ...] = ()
-    blue_robot: BlueRobot | None = None
+    blue_robot: BlueRobot | tuple[BlueRobot, ...] | None = None
+    lights: tuple[Light, ...] | None = None
+
+    @property
+    def blue_robots(self) -> tuple[BlueRobot, ...]:
+        if self.blue_robot is None:
+            return ()
+        return self.blue_robot if isinstance(self.blue_robot, tuple) else (self.blue_robot,)
 
     @model_validator(mode="after")
     def _check_geometry(self) -> ArenaSpec:
@@ -94,9 +120,27 @@ class ArenaSpec(_Strict):
             for j in range(i + 1, len(self.obstacles)):
                 if _overlap(a, self.obstacles[j]):
                     raise ValueError(f"obstacles[{i}] and obstacles[{j}] overlap")
+        if isinstance(self.blue_robot, tuple) and not self.blue_robot:
+            raise ValueError("blue_robot: an empty list; leave the field out for an arena without blue robots")
+        self._check_lights()
         if not free_start_cells(self).any():
             raise ValueError("no free space for a start: every place is in or near an obstacle or on black")
         return self
+
+    def _check_lights(self) -> None:
+        width, height = self.size
+        lights = self.lights or ()
+        for i, light in enumerate(lights):
+            x, y = light.center
+            if not (LIGHT_RADIUS <= x <= width - LIGHT_RADIUS and LIGHT_RADIUS <= y <= height - LIGHT_RADIUS):
+                raise ValueError(f"lights[{i}] at ({x}, {y}) lies outside the {width} x {height} m walls")
+            for j, shape in enumerate(self.obstacles):
+                if shape.distance(np.array(x), np.array(y)) < LIGHT_RADIUS:
+                    raise ValueError(f"lights[{i}] at ({x}, {y}) overlaps obstacles[{j}]; a light must be "
+                                     "reachable, so move it clear of the obstacle")
+            for j in range(i):
+                if math.dist(light.center, lights[j].center) < 2 * LIGHT_RADIUS:
+                    raise ValueError(f"lights[{i}] and lights[{j}] overlap")
 
 
 def _overlap(a: Shape, b: Shape) -> bool:
@@ -126,22 +170,49 @@ def free_start_cells(spec: ArenaSpec, resolution: float = 0.02) -> np.ndarray:
     return np.stack([x[ok], y[ok]], axis=1)
 
 
+_REGISTERED: dict[str, ArenaSpec] = {}
+
+
+def register_arena(arena: str | Path | ArenaSpec, name: str | None = None) -> ArenaSpec:
+    """Make an arena loadable by name (``--arena NAME``, ``arena = "NAME"`` in a task file), as the built-in ones
+    are: a plugin calls this for the arena files it ships. ``name`` defaults to the arena's own.
+
+    Raises:
+        ArenaError: the file is invalid, or the name is a built-in arena's or another arena's.
+    """
+    spec = arena if isinstance(arena, ArenaSpec) else load_arena(arena)
+    name = name or spec.name
+    if name in builtin_arena_names():
+        raise ArenaError(f"arena name {name!r} is a built-in arena's; give yours another name")
+    if name in _REGISTERED and _REGISTERED[name] != spec:
+        raise ArenaError(f"another arena is already registered as {name!r}; give this one another name")
+    _REGISTERED[name] = spec
+    return spec
+
+
+def arena_names() -> list[str]:
+    """Every arena loadable by name: the built-in ones, then those registered by plugins."""
+    return builtin_arena_names() + sorted(_REGISTERED)
+
+
 def builtin_arena_names() -> list[str]:
     """Names of the arenas shipped with the package."""
     return sorted(p.name[:-5] for p in resources.files("arenas.data").iterdir() if p.name.endswith(".toml"))
 
 
 def load_arena(name_or_path: str | Path) -> ArenaSpec:
-    """Load a built-in arena by name (``Test_Arena_4``) or any arena file by path.
+    """Load an arena by name (built-in, ``Test_Arena_4``, or registered by a plugin) or any arena file by path.
 
     Raises:
         ArenaError: the file is missing, is not TOML, or fails validation (the message names the field).
     """
     path = Path(name_or_path)
+    if str(name_or_path) in _REGISTERED:
+        return _REGISTERED[str(name_or_path)]
     if path.suffix != ".toml" and not path.exists():
         if str(name_or_path) not in builtin_arena_names():
-            raise ArenaError(f"unknown arena {name_or_path!r}: use one of {', '.join(builtin_arena_names())} "
-                             "or the path of an arena .toml file")
+            raise ArenaError(f"unknown arena {name_or_path!r}: use one of {', '.join(arena_names())} "
+                             "or the path of an arena .toml file (a plugin's arenas need its --plugin)")
         return parse_arena(resources.files("arenas.data").joinpath(f"{name_or_path}.toml").read_text(),
                            source=f"built-in arena {name_or_path}")
     if not path.is_file():

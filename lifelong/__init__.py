@@ -22,16 +22,20 @@ _EXPORTS = {
     "FineTuneRun": "lifelong.training", "TrainRun": "lifelong.training",
     "TaskSpec": "lifelong.tasks", "builtin_tasks": "lifelong.tasks", "conjunction": "lifelong.tasks",
     "primitive": "lifelong.tasks", "register_reward": "lifelong.tasks",
+    "StatefulReward": "lifelong.rewards",
+    "Feature": "arenas.features", "Sensor": "arenas.features", "register_sensor": "arenas.features",
+    "Readings": "arenas.world", "Facts": "arenas.world", "register_arena": "arenas.spec",
 }
 _MODULES = ("bench", "experiments")
 _DEPRECATED = {"bench_db": "lifelong.bench", "bench_env": "lifelong.bench", "bench_eval": "lifelong.bench",
                "bench_train": "lifelong.bench"}
 """Once exported here; still importable from their modules."""
 
-__all__ = ["A2C", "OPERATORS", "A2CConfig", "Budget", "Constituent", "FineTuneRun", "InputError", "Interrupted",
-           "Library", "LifelongError", "Operator", "TaskSpec", "TrainResult", "TrainRun", "TrainingFailed",
-           "bench", "builtin_tasks", "compose", "conjunction", "experiments", "method_1", "method_2", "primitive",
-           "register_operator", "register_reward"]
+__all__ = ["A2C", "OPERATORS", "A2CConfig", "Budget", "Constituent", "Facts", "Feature", "FineTuneRun", "InputError",
+           "Interrupted", "Library", "LifelongError", "Operator", "Readings", "Sensor", "StatefulReward", "TaskSpec",
+           "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks", "compose", "conjunction",
+           "experiments", "method_1", "method_2", "primitive", "register_arena", "register_operator",
+           "register_reward", "register_sensor"]
 
 
 def __getattr__(name: str) -> Any:
@@ -53,10 +57,14 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
+    from arenas.features import Feature, Sensor, register_sensor
+    from arenas.spec import register_arena
+    from arenas.world import Facts, Readings
     from lifelong import bench, experiments
     from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
     from lifelong.composition import OPERATORS, Constituent, Operator, compose, method_1, method_2, register_operator
     from lifelong.errors import InputError, Interrupted, LifelongError, TrainingFailed
     from lifelong.library import Library
+    from lifelong.rewards import StatefulReward
     from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, primitive, register_reward
     from lifelong.training import FineTuneRun, TrainRun

@@ -71,11 +71,12 @@ def weighted_average(states: Sequence[dict[str, torch.Tensor]], coefficients: Se
 
 
 def method_1(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
-    """Average actors and critics of skills that share one state vector (representation #1)."""
+    """Average actors and critics of skills that share one state vector (representation #1). Where their
+    vectors differ (a primitive that reads a plugin's sensor has the paper's 12 features and that sensor's),
+    they are first lined up by feature name, as method 2 does."""
     _need_two(parts)
     if len({p.features for p in parts}) != 1:
-        raise InputError("method 1 needs constituents with the same state vector (representation 1); these read "
-                         f"{' / '.join(','.join(p.features) for p in parts)} — use method 2")
+        return _aligned(parts, coefficients, weighted_average)
     coef = _coefficients(len(parts), coefficients)
     return Composed(weighted_average([p.actor for p in parts], coef),
                     weighted_average([p.critic for p in parts], coef), parts[0].features, coef)
@@ -107,12 +108,13 @@ def method_2(parts: Sequence[Constituent], coefficients: Sequence[float] | None 
 
 
 def task_arithmetic(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
-    """θ0 + Σ λi (θi − θ0) for skills of one representation trained from the same initial network θ0."""
+    """θ0 + Σ λi (θi − θ0) for skills trained from the same initial network θ0. Constituents reading different
+    vectors are lined up by feature name first; a feature a constituent does not read moves nothing for it."""
     _need_two(parts)
-    if len({p.features for p in parts}) != 1:
-        raise InputError("task arithmetic needs constituents with the same state vector (representation 1)")
     if any(p.init is None for p in parts):
         raise InputError(_NO_INIT.format("task-arithmetic"))
+    if len({p.features for p in parts}) != 1:
+        parts = _lined_up(parts)
     inits = [p.init for p in parts]
     if not all(_same(i[0], inits[0][0]) and _same(i[1], inits[0][1]) for i in inits):
         raise InputError("task arithmetic needs constituents trained from one shared initialization; these were "
@@ -128,6 +130,33 @@ def task_arithmetic(parts: Sequence[Constituent], coefficients: Sequence[float] 
 
     return Composed(combine([p.actor for p in parts], actor0), combine([p.critic for p in parts], critic0),
                     parts[0].features, lam)
+
+
+def _lined_up(parts: Sequence[Constituent]) -> list[Constituent]:
+    """Constituents widened to their features' union, each initial network's missing columns taken from a
+    constituent that reads that feature (for one shared initialization they agree wherever two read one)."""
+    target = canonical(f for p in parts for f in p.features)
+
+    def init_column(role: int, name: str) -> torch.Tensor:
+        owner = next(p for p in parts if name in p.features)
+        return owner.init[role][FIRST_LAYER][:, owner.features.index(name)]
+
+    out = []
+    for p in parts:
+        inits = []
+        for role in (0, 1):
+            wide = widen(p.init[role], p.features, target)
+            for col, name in enumerate(target):
+                if name not in p.features:
+                    wide[FIRST_LAYER][:, col] = init_column(role, name)
+            inits.append(wide)
+        actor, critic = widen(p.actor, p.features, target), widen(p.critic, p.features, target)
+        for role, state in ((0, actor), (1, critic)):  # an unread feature keeps its initial column: no move
+            for col, name in enumerate(target):
+                if name not in p.features:
+                    state[FIRST_LAYER][:, col] = inits[role][FIRST_LAYER][:, col]
+        out.append(Constituent(actor, critic, target, (inits[0], inits[1])))
+    return out
 
 
 def _same(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> bool:

@@ -18,6 +18,7 @@ import torch
 
 from arenas import ArenaSpec, EPuckVectorEnv, World
 from lifelong.agents.networks import numpy_actor, stacked_policy_sample
+from lifelong.errors import InputError
 from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction
 
@@ -98,12 +99,15 @@ def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena
     env = EPuckVectorEnv(trials, arena, reward_fn=reward_fn)
     obs, _ = env.reset(seed=starts)
     draws = TrialDraws(starts)
-    forward = StackedActors(policies)
+    forward = StackedActors(policies, env.world.features)
     per_trial = np.zeros((trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
             obs, rewards, *_ = env.step(forward.sample(obs, draws))
             per_trial[:, e] += rewards
+    if not np.isfinite(per_trial).all():
+        raise InputError("the task's reward returned NaN or inf during evaluation; nothing was stored. A reward "
+                         "must return finite numbers for every reading (check divisions and logarithms)")
     return EvalResult(per_trial.tolist(), starts)
 
 
@@ -113,7 +117,7 @@ def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: in
     world = World(arena, 1, record_trajectories=True)
     readings = world.reset_all([seed])
     draws = TrialDraws([seed])
-    forward = StackedActors([policy])
+    forward = StackedActors([policy], world.features)
     for _ in range(steps):
         readings = world.step(forward.sample(readings.state, draws))
     return world
@@ -128,11 +132,13 @@ class StackedActors:
     forward pass.
     """
 
-    def __init__(self, policies: Sequence[Policy]) -> None:
+    def __init__(self, policies: Sequence[Policy], available: Sequence[str] | None = None) -> None:
+        """``available``: the columns of the states :meth:`sample` gets (a world's ``features``; default every
+        registered feature)."""
         nets = [p for p in policies if p.actor is not None]
         self.all_random = not nets
         features = canonical(f for p in nets for f in p.features)
-        self.columns = feature_indices(features)
+        self.columns = feature_indices(features, available)
         hidden = max((p.architecture["hidden"] for p in nets), default=1)
         n, outputs = len(policies), max((p.architecture["outputs"] for p in nets), default=3)
         self.w1 = np.zeros((n, hidden, len(features)), np.float32)

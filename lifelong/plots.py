@@ -91,4 +91,4 @@ def trajectory_png(world, path: str | Path, caption: list[str] | None = None) ->
     from arenas import save_png
 
     return save_png(world.spec, path, world.trajectories[0], tuple(world.poses[0]),
-                    tuple(world.blue[0]) if world.has_blue else None, caption)
+                    world.blue[0] if world.has_blue else None, caption)

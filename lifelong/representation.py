@@ -1,7 +1,8 @@
-"""State representations: which named features of the 12-bit state a skill's networks read.
+"""State representations: which named features of the state a skill's networks read.
 
-Representation #1 is the full vector for every task; #2 is task-specific, and a compound's vector is the union
-of its constituents' features in canonical order (paper, Fig. 8). Features are named, so alignment is by name.
+Representation #1 is the shared vector: the paper's 12 features, plus every feature of any other sensor the task
+reads (for the paper's tasks, exactly the paper's vector). #2 is task-specific, and a compound's vector is the
+union of its constituents' features (paper, Fig. 8). Features are named, so alignment is always by name.
 """
 
 from __future__ import annotations
@@ -10,7 +11,8 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from arenas import FEATURES
+from arenas.features import SensorError, columns, feature_names, full_features, unknown_features_message
+from arenas.features import canonical as _canonical
 from lifelong.errors import InputError
 
 FULL = 1
@@ -18,30 +20,33 @@ TASK_SPECIFIC = 2
 
 
 def validate_features(features: Sequence[str]) -> tuple[str, ...]:
-    """Check names and return them in canonical order."""
-    if not features:
-        raise InputError(f"the feature list is empty: name at least one of {', '.join(FEATURES)}")
-    unknown = [f for f in features if f not in FEATURES]
+    """Check names against the registered sensors and return them in canonical order."""
+    if isinstance(features, str) or not features:
+        raise InputError(f"the feature list is empty: name at least one of {', '.join(feature_names())}")
+    unknown = [f for f in features if f not in feature_names()]
     if unknown:
-        raise InputError(f"unknown feature(s) {', '.join(unknown)}: choose from {', '.join(FEATURES)}")
+        raise InputError(unknown_features_message(unknown))
     return canonical(features)
 
 
 def canonical(features: Iterable[str]) -> tuple[str, ...]:
-    """The features' union in the order of the paper's state vector."""
-    wanted = set(features)
-    return tuple(f for f in FEATURES if f in wanted)
+    """The features' union in state-column order (the paper's order first)."""
+    return _canonical(features)
 
 
-def feature_indices(features: Sequence[str]) -> np.ndarray:
-    """Column indices of ``features`` in the full state vector."""
-    return np.array([FEATURES.index(f) for f in features], dtype=np.int64)
+def feature_indices(features: Sequence[str], available: Sequence[str] | None = None) -> np.ndarray:
+    """Column indices of ``features`` in a state whose columns are ``available`` (default: every registered
+    feature, the columns of a world built now)."""
+    try:
+        return columns(features, feature_names() if available is None else available)
+    except SensorError as exc:
+        raise InputError(str(exc)) from None
 
 
 def features_for(representation: int, task_features: Sequence[str]) -> tuple[str, ...]:
     """The input features of a skill of the given representation (1 or 2)."""
     if representation == FULL:
-        return tuple(FEATURES)
+        return full_features(task_features)
     if representation == TASK_SPECIFIC:
         return canonical(task_features)
     raise InputError(f"representation must be 1 (shared state vector) or 2 (task-specific), got {representation}")

@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 from arenas import Readings
-from arenas.robot import IR_MAX_RAW, MAX_STEP
+from arenas.robot import GROUND_THRESHOLD, IR_MAX_RAW, MAX_STEP
+from lifelong.errors import InputError
 
 PROGRESS = 0.25
 """P: reward for a full forward step while the task is satisfied."""
@@ -50,7 +51,7 @@ def lost_failure(readings: Readings) -> np.ndarray:
 
 def black_failure(readings: Readings) -> np.ndarray:
     """p3's x: the share of ground sensors on black."""
-    return readings.state[:, 8:11].mean(axis=1)
+    return (readings.ground_raw > GROUND_THRESHOLD).mean(axis=1)
 
 
 def avoid_obstacles(readings: Readings) -> np.ndarray:
@@ -66,3 +67,50 @@ def follow_blue(readings: Readings) -> np.ndarray:
 def avoid_black(readings: Readings) -> np.ndarray:
     """p3: drive, keeping the ground sensors off black."""
     return shaped(progress(readings), black_failure(readings))
+
+
+class StatefulReward:
+    """Base of rewards that remember something per robot (where it has been, what it has reached).
+
+    Subclass it, keep the memory in numpy arrays with one row per robot, and implement:
+
+    - ``reset(mask)``: forget what robots ``mask`` (a bool array, one per robot) remember. The environment
+      calls it with every robot at the start and with the robots it resets later; the first call tells the
+      reward how many robots there are.
+    - ``__call__(readings)``: the (N,) rewards of a step, updating the memory.
+
+    Every ndarray attribute is the state that checkpoints save and restore (override :meth:`get_state` and
+    :meth:`set_state` to choose otherwise), so a resumed run ends with the uninterrupted run's weights. The
+    library builds one instance per environment from the registered class, so instances never share memory.
+    """
+
+    def reset(self, mask: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def __call__(self, readings: Readings) -> np.ndarray:
+        raise NotImplementedError
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {k: v.copy() for k, v in vars(self).items() if isinstance(v, np.ndarray)}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        mine = self.get_state()
+        for key, value in state.items():
+            if key not in mine or np.shape(value) != mine[key].shape:
+                raise InputError(f"{type(self).__name__}: saved reward state {key!r} of shape {np.shape(value)} does "
+                                 f"not fit this reward (expected {mine.get(key, np.empty(0)).shape}); the checkpoint "
+                                 "belongs to another reward or robot count")
+            setattr(self, key, np.array(value, dtype=mine[key].dtype))
+
+
+def reward_state(reward_fn) -> dict[str, np.ndarray]:
+    """What a reward remembers, for checkpoints (nothing for a plain function)."""
+    get = getattr(reward_fn, "get_state", None)
+    return dict(get()) if callable(get) else {}
+
+
+def load_reward_state(reward_fn, state: dict[str, np.ndarray]) -> None:
+    """Restore what :func:`reward_state` returned; a plain function takes nothing."""
+    put = getattr(reward_fn, "set_state", None)
+    if callable(put) and state:
+        put(state)

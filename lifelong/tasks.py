@@ -22,20 +22,27 @@ from arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_di
 from lifelong import rewards as builtin_rewards
 from lifelong.errors import InputError
 from lifelong.representation import canonical, validate_features
+from lifelong.rewards import StatefulReward
 
 RewardFunction = Callable[[Readings], np.ndarray]
+RewardSource = RewardFunction | type[StatefulReward]
+"""What is registered: a function of the readings, or a :class:`StatefulReward` class (one instance per env)."""
 NON_SCAFFOLDED_ARENA = "Test_Arena_4"
-_REWARDS: dict[str, RewardFunction] = {}
+_REWARDS: dict[str, RewardSource] = {}
 
 
 def reward_ref(fn: Callable) -> str:
-    """The ``module:function`` reference of a function."""
+    """The ``module:function`` (or ``module:Class``) reference of a reward."""
     return f"{fn.__module__}:{fn.__qualname__}"
 
 
-def register_reward(fn: RewardFunction) -> str:
-    """Allow ``fn`` as a task reward and return its reference. It must be a module-level function of
-    batched :class:`arenas.Readings` returning one finite number per robot."""
+def register_reward(fn: RewardSource) -> str:
+    """Allow ``fn`` as a task reward and return its reference. It must be a module-level function of batched
+    :class:`arenas.Readings` returning one finite number per robot, or a subclass of
+    :class:`lifelong.StatefulReward` (the library builds one instance per environment)."""
+    if isinstance(fn, type) and not issubclass(fn, StatefulReward):
+        raise InputError(f"reward class {fn.__qualname__} must subclass lifelong.StatefulReward (reset(mask) and "
+                         "__call__(readings)); a plain reward is a function")
     if not callable(fn):
         raise InputError(f"a reward must be a callable taking arenas.Readings, got {type(fn).__name__}")
     ref = reward_ref(fn)
@@ -48,21 +55,46 @@ def register_reward(fn: RewardFunction) -> str:
     return ref
 
 
-def _check_reward_output(fn: RewardFunction, ref: str) -> None:
-    probe = Readings(np.zeros((2, 12), np.int8), np.zeros((2, 8)), np.full((2, 3), 100.0), np.zeros(2, np.int64),
-                     np.ones(2, np.int64), np.zeros(2))
+def make_reward(source: RewardSource) -> RewardFunction:
+    """The callable an environment uses: the function itself, or a fresh instance of a stateful reward class."""
+    return source() if isinstance(source, type) else source
+
+
+def _check_reward_output(fn: RewardSource, ref: str) -> None:
+    """Run the reward once on plain readings of two robots, so that a broken one fails at registration."""
+    robots = 2
     try:
-        out = np.asarray(fn(probe), dtype=np.float64)
+        reward = make_reward(fn)
+        if isinstance(reward, StatefulReward):
+            reward.reset(np.ones(robots, dtype=bool))
+            _check_state(reward, ref, robots)
+        value = reward(Readings.probe(robots))
+        if isinstance(reward, StatefulReward):
+            _check_state(reward, ref, robots)
+    except InputError:
+        raise
+    except Exception as exc:  # a user's reward can raise anything; say where, in one line
+        raise InputError(f"reward {ref} failed on plain readings of {robots} robots: {type(exc).__name__}: "
+                         f"{exc}") from None
+    try:
+        out = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise InputError(f"reward {ref} must return one number per robot: {exc}") from None
-    if out.shape != (2,):
+    if out.shape != (robots,):
         raise InputError(f"reward {ref} must return an array of shape (robots,), got shape {out.shape}")
     if not np.isfinite(out).all():
         raise InputError(f"reward {ref} returned NaN or inf on a plain reading; rewards must be finite")
 
 
-def resolve_reward(ref: str) -> RewardFunction:
-    """The registered function behind ``ref``; never imports an arbitrary callable."""
+def _check_state(reward: StatefulReward, ref: str, robots: int) -> None:
+    for key, value in reward.get_state().items():
+        if value.ndim == 0 or value.shape[0] != robots:
+            raise InputError(f"reward {ref}: state {key!r} has shape {value.shape} after reset({robots} robots); "
+                             "a stateful reward keeps one row per robot, so give it shape (robots, ...)")
+
+
+def resolve_reward(ref: str) -> RewardSource:
+    """The registered function or class behind ``ref``; never imports an arbitrary callable."""
     if ref in _REWARDS:
         return _REWARDS[ref]
     for ep in entry_points(group="lifelong.rewards"):
@@ -117,15 +149,33 @@ class TaskSpec(BaseModel):
             raise InputError(str(exc)) from None
 
     def reward_function(self) -> RewardFunction:
-        """The batched reward; a compound's is the mean of its constituents' (paper, Section III)."""
+        """The batched reward, fresh for one environment; a compound's is the mean of its constituents' (paper,
+        Section III)."""
         if self.kind == "primitive":
-            return resolve_reward(self.reward)
-        parts = [c.reward_function() for c in self.constituents]
+            return make_reward(resolve_reward(self.reward))
+        return AndReward([c.reward_function() for c in self.constituents])
 
-        def and_reward(readings: Readings) -> np.ndarray:
-            return sum(p(readings) for p in parts) / len(parts)
 
-        return and_reward
+class AndReward:
+    """The mean of the constituents' rewards; it resets, saves and restores the memory of those that have one."""
+
+    def __init__(self, parts: Sequence[RewardFunction]) -> None:
+        self.parts = list(parts)
+        self._stateful = [(i, p) for i, p in enumerate(self.parts) if isinstance(p, StatefulReward)]
+
+    def __call__(self, readings: Readings) -> np.ndarray:
+        return sum(p(readings) for p in self.parts) / len(self.parts)
+
+    def reset(self, mask: np.ndarray) -> None:
+        for _, part in self._stateful:
+            part.reset(mask)
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {f"{i}.{k}": v for i, p in self._stateful for k, v in p.get_state().items()}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        for i, part in self._stateful:
+            part.set_state({k.split(".", 1)[1]: v for k, v in state.items() if k.split(".", 1)[0] == str(i)})
 
 
 def _arena_dict(arena: str | Path | ArenaSpec | dict) -> dict:

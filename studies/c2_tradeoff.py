@@ -62,7 +62,7 @@ def actor(skill: dict) -> NumpyForward:
 def bearing_to_blue(env: EPuckVectorEnv) -> np.ndarray:
     """Each robot's true bearing to the blue robot, radians in [-pi, pi) (privileged)."""
     world = env.world
-    to_blue = world.blue - world.poses[:, :2]
+    to_blue = world.blue[:, 0] - world.poses[:, :2]
     return (np.arctan2(to_blue[:, 1], to_blue[:, 0]) - world.poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
 
 

@@ -30,7 +30,7 @@ def main() -> None:
     total = 0.0
     for _ in range(args.steps):
         world = env.world
-        to_blue = world.blue - world.poses[:, :2]
+        to_blue = world.blue[:, 0] - world.poses[:, :2]
         bearing = np.arctan2(to_blue[:, 1], to_blue[:, 0]) - world.poses[:, 2]
         bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
         turn = np.where(bearing > 0, 0, 2)

@@ -26,6 +26,7 @@ from lifelong.agents.networks import NumpyForward, architecture, copy_into, init
 from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
 from lifelong.errors import InputError, Interrupted, TrainingFailed
 from lifelong.representation import feature_indices
+from lifelong.rewards import load_reward_state, reward_state
 from lifelong.tasks import RewardFunction
 
 
@@ -111,6 +112,8 @@ class _Snapshot(NamedTuple):
     rng: dict
     world: dict
     x: np.ndarray
+    reward: dict[str, np.ndarray]
+    """The reward's per-robot memory (empty for a plain function)."""
 
 
 class A2C:
@@ -131,8 +134,8 @@ class A2C:
         torch.set_num_threads(1)
         torch.manual_seed(seed)
         self.config, self.seed, self.features = config, seed, features
-        self.columns = feature_indices(features)
         self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn)
+        self.columns = feature_indices(features, self.env.world.features)
         self.actor, self.critic = initial_networks(features, config.hidden, seed)
         if init is not None:
             copy_into(self.actor, init[0])
@@ -250,7 +253,7 @@ class A2C:
         opt = self.optimizer
         return _Snapshot(_Checkpoint(state.episode, list(state.rewards), state.elapsed), self.params.data.copy(),
                          (opt.m.copy(), opt.v.copy(), opt.steps), self.rng.bit_generator.state,
-                         self.env.world.get_state(), self._x.copy())
+                         self.env.world.get_state(), self._x.copy(), reward_state(self.env.reward_fn))
 
     def _restore(self, snap: _Snapshot) -> None:
         self.params.data[:] = snap.params  # the networks' parameters are views of this buffer
@@ -259,6 +262,7 @@ class A2C:
         self.rng.bit_generator.state = snap.rng
         self.env.world.set_state(snap.world)
         self._x = snap.x.copy()
+        load_reward_state(self.env.reward_fn, snap.reward)
 
     def _save(self, path: str | Path, state: _Checkpoint) -> None:
         """Networks, optimizer moments, progress, and where the robots and every RNG stand."""
@@ -267,7 +271,9 @@ class A2C:
         tensors |= {f"critic.{k}": v for k, v in self.critic.state_dict().items()}
         tensors |= {"optimizer.m": torch.from_numpy(self.optimizer.m),
                     "optimizer.v": torch.from_numpy(self.optimizer.v), "obs": torch.from_numpy(self._x)}
-        tensors |= {f"world.{k}": torch.from_numpy(world[k]) for k in ("poses", "blue", "blue_heading")}
+        tensors |= {f"world.{k}": torch.from_numpy(world[k]) for k in ("poses", "blue", "blue_heading", "steps")}
+        tensors |= {f"reward.{k}": torch.from_numpy(np.ascontiguousarray(v))
+                    for k, v in reward_state(self.env.reward_fn).items()}
         meta = {"episode": str(state.episode), "rewards": ",".join(map(repr, state.rewards)),
                 "elapsed": repr(state.elapsed),
                 "optimizer_steps": str(self.optimizer.steps), "config": repr(asdict(self.config)),
@@ -287,8 +293,11 @@ class A2C:
             self.optimizer.v[:] = tensors["optimizer.v"].numpy()
             self.optimizer.steps = int(meta["optimizer_steps"])
         if "world.poses" in tensors:  # older checkpoints restart the robots from fresh starts
-            world = {k: tensors[f"world.{k}"].numpy() for k in ("poses", "blue", "blue_heading")}
+            world = {k: tensors[f"world.{k}"].numpy() for k in ("poses", "blue", "blue_heading", "steps")
+                     if f"world.{k}" in tensors}
             self.env.world.set_state(world | {"rngs": json.loads(meta["world.rngs"])})
+            load_reward_state(self.env.reward_fn, {k[7:]: v.numpy() for k, v in tensors.items()
+                                                   if k.startswith("reward.")})
             self.rng.bit_generator.state = json.loads(meta["rng"])
             self._x = tensors["obs"].numpy().copy()
         rewards = [float(r) for r in meta["rewards"].split(",") if r]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import zlib
 from collections.abc import Sequence
 
 import numpy as np
@@ -10,7 +11,7 @@ import torch
 from numba import njit
 from torch import nn
 
-from arenas import FEATURES
+from arenas.features import PAPER_FEATURES
 
 NEGATIVE_SLOPE = 0.01
 HIDDEN_WEIGHT, HIDDEN_BIAS, OUTPUT_WEIGHT, OUTPUT_BIAS = "0.weight", "0.bias", "2.weight", "2.bias"
@@ -27,20 +28,31 @@ def initial_networks(features: Sequence[str], hidden: int, seed: int) -> tuple[n
 
     Both are cut from one full-state network per seed: a task-specific network keeps the first-layer columns
     of its features. So every skill trained with one seed shares its hidden units' starting point, whatever
-    its representation, which is what weight averaging (methods 1 and 2) and task arithmetic rely on.
+    its representation, which is what weight averaging (methods 1 and 2) and task arithmetic rely on. The
+    full network reads the paper's 12 features; a feature of another sensor gets a column drawn from the seed
+    and its name alone, so it is the same whatever else is registered.
     """
     generator_state = torch.random.get_rng_state()
     torch.manual_seed(seed)
-    full = make_network(len(FEATURES), hidden, 3), make_network(len(FEATURES), hidden, 1)
+    full = make_network(len(PAPER_FEATURES), hidden, 3), make_network(len(PAPER_FEATURES), hidden, 1)
     torch.random.set_rng_state(generator_state)
-    columns = [FEATURES.index(f) for f in features]
     nets = make_network(len(features), hidden, 3), make_network(len(features), hidden, 1)
     with torch.no_grad():
-        for net, source in zip(nets, full):
-            net[0].weight.copy_(source[0].weight[:, columns])
+        for role, net, source in zip(("actor", "critic"), nets, full):
+            for col, name in enumerate(features):
+                net[0].weight[:, col] = (source[0].weight[:, PAPER_FEATURES.index(name)] if name in PAPER_FEATURES
+                                         else _extra_column(name, role, hidden, seed))
             net[0].bias.copy_(source[0].bias)
             net[2].load_state_dict(source[2].state_dict())
     return nets
+
+
+def _extra_column(name: str, role: str, hidden: int, seed: int) -> torch.Tensor:
+    """First-layer column of a feature beyond the paper's: uniform in nn.Linear's bound for the full network's
+    fan-in, from a generator seeded by the run's seed and the feature's name."""
+    generator = torch.Generator().manual_seed(zlib.crc32(f"{seed}/{role}/{name}".encode()))
+    bound = 1.0 / math.sqrt(len(PAPER_FEATURES))
+    return (torch.rand(hidden, generator=generator, dtype=torch.float32) * 2.0 - 1.0) * bound
 
 
 def architecture(net: nn.Sequential) -> dict:

@@ -36,10 +36,16 @@ def test_widen_places_columns():
     assert torch.equal(w["0.weight"], torch.tensor([[2.0, 0.0, 1.0]]))
 
 
+def test_method_1_lines_up_different_vectors_by_name():
+    a = Constituent(net(1.0), net(1.0), ("pFR", "c"))
+    out = method_1([a, Constituent(net(3.0, 1), net(3.0, 1), ("c",))])
+    assert out.features == ("pFR", "c")
+    assert torch.equal(out.actor["0.weight"][:, 0], torch.full((3,), 0.5))  # pFR: (1 + 0) / 2
+    assert torch.equal(out.actor["0.weight"][:, 1], torch.full((3,), 2.0))  # c: (1 + 3) / 2
+
+
 def test_bad_composition_input():
     a = Constituent(net(1.0), net(1.0), ("pFR", "c"))
-    with pytest.raises(InputError, match="representation 1"):
-        method_1([a, Constituent(net(1.0, 1), net(1.0, 1), ("c",))])
     with pytest.raises(InputError, match="architectures"):
         method_1([a, Constituent({**net(1.0), "0.bias": torch.zeros(4)}, net(1.0), ("pFR", "c"))])
     with pytest.raises(InputError, match="coefficients"):
@@ -123,3 +129,20 @@ def test_methods_is_deprecated_but_still_answers():
 
     with pytest.warns(DeprecationWarning, match="OPERATORS"):
         assert composition.METHODS == ("1", "2", "task-arithmetic", "ensemble")
+
+
+def test_task_arithmetic_lines_up_vectors_and_an_unread_feature_moves_nothing():
+    from lifelong.agents.networks import initial_networks
+    from lifelong.composition import task_arithmetic
+
+    def skill(features, shift):
+        actor, critic = (n.state_dict() for n in initial_networks(features, 4, seed=7))
+        moved = {k: v + shift for k, v in actor.items()}
+        return Constituent(moved, {k: v + shift for k, v in critic.items()}, features, (actor, critic))
+
+    a, b = skill(("pFR",), 1.0), skill(("pFR", "lF"), 2.0)
+    out = task_arithmetic([a, b])
+    base, _ = (n.state_dict() for n in initial_networks(("pFR", "lF"), 4, seed=7))
+    assert out.features == ("pFR", "lF")
+    torch.testing.assert_close(out.actor["0.weight"][:, 0], base["0.weight"][:, 0] + 3.0)  # both moved pFR
+    torch.testing.assert_close(out.actor["0.weight"][:, 1], base["0.weight"][:, 1] + 2.0)  # only b reads lF
