@@ -79,6 +79,13 @@ class Library:
         self.store.add_task(spec)
         return spec
 
+    def add_task_file(self, path: str | Path, exist_ok: bool = False) -> TaskSpec:
+        """Store the task a task file defines (``lifelong add-task NAME --from-file``); an AND's constituents are
+        looked up in this library."""
+        from lifelong.tasks import task_from_file
+
+        return self.add_task(task_from_file(path, self.task), exist_ok=exist_ok)
+
     def add_builtin_tasks(self) -> list[str]:
         """Add whichever of the paper's p1-p3 and C1-C4 are missing. Coordinators sharing a knowledge base may
         do this at once: a task another one stored meanwhile is taken as it is (if it is the paper's)."""
@@ -233,6 +240,8 @@ class Library:
             raise InputError(f"task {task!r} is a primitive; only an AND task can be composed")
         op = operator(method)
         representation = op.representation if representation is None else representation
+        if fine_tune is not None:
+            spec.reward_function()  # an unresolvable reward stops here, before a composed skill is stored
         missing = self.missing_primitives(task, representation)
         if missing and not train_missing:
             raise InputError(f"{task}: no trained skill (representation {representation}) for "

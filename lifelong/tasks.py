@@ -216,8 +216,9 @@ def primitive(name: str, reward: str | RewardFunction, features: Sequence[str], 
 
 
 def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
-                description: str = "") -> TaskSpec:
-    """Define ``part_1 AND part_2 AND ...``. Nested ANDs flatten; identity is the set of primitives."""
+                description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA) -> TaskSpec:
+    """Define ``part_1 AND part_2 AND ...``, trained in ``arena`` and tested in ``test_arena``. Nested ANDs
+    flatten; identity is the set of primitives."""
     flat: dict[str, TaskSpec] = {}
     for part in parts:
         for p in (part.constituents if part.kind == "and" else (part,)):
@@ -231,7 +232,7 @@ def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaS
     training = _arena_dict(arena if arena is not None else NON_SCAFFOLDED_ARENA)
     return _make(name=name, kind="and", description=description or " AND ".join(flat),
                  features=canonical(f for c in constituents for f in c.features), scaffold_arena=training,
-                 test_arena=_arena_dict(NON_SCAFFOLDED_ARENA), constituents=constituents)
+                 test_arena=_arena_dict(test_arena), constituents=constituents)
 
 
 def _make(**fields) -> TaskSpec:
@@ -282,7 +283,7 @@ def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskS
     try:
         if data.and_:
             return conjunction(data.name, [lookup(n) for n in constituent_names(data.name, data.and_)],
-                               arena(data.arena) if data.arena else None, data.description)
+                               arena(data.arena) if data.arena else None, data.description, arena(data.test_arena))
         if not (data.reward and data.features and data.arena):
             raise InputError("a primitive needs reward, features and arena (or give 'and' for a compound)")
         return primitive(data.name, data.reward, data.features, arena(data.arena), arena(data.test_arena),
