@@ -126,8 +126,29 @@ def register_sensor(sensor: Sensor) -> Sensor:
             raise SensorError(f"sensor {sensor.name!r}: feature {feature.name!r} needs a finite threshold and range")
         if feature.low > feature.high:
             raise SensorError(f"sensor {sensor.name!r}: feature {feature.name!r} has low > high")
+    _probe(sensor)
     _SENSORS[sensor.name] = sensor
     return sensor
+
+
+def _probe(sensor: Sensor) -> None:
+    """Run the sensor once on a world of two robots in an empty arena, so that a broken one fails here, named,
+    and not in the middle of a training run."""
+    from arenas.spec import ArenaSpec
+    from arenas.world import World
+
+    world = World(ArenaSpec(name="probe"), 2)
+    world.reset_all([0, 1])
+    try:
+        raw = np.asarray(sensor.compute(world), dtype=np.float64)
+    except Exception as exc:  # a user's sensor can raise anything; say which and what, in one line
+        raise SensorError(f"sensor {sensor.name!r} failed on a world of 2 robots: {type(exc).__name__}: "
+                          f"{exc}") from None
+    if raw.shape != (2, len(sensor.features)):
+        raise SensorError(f"sensor {sensor.name!r} returned shape {raw.shape} for 2 robots; it must return "
+                          f"(robots, features) = (2, {len(sensor.features)})")
+    if not np.isfinite(raw).all():
+        raise SensorError(f"sensor {sensor.name!r} returned NaN or inf; raw readings must be finite")
 
 
 def _check_name(name: str, what: str) -> None:

@@ -207,6 +207,19 @@ def blue_clearance(blue, headings, poses, segments, discs, out):
             out[i, k] = t - BODY_RADIUS
 
 
+@njit(cache=True)
+def ray_distances(poses, bearings, reach, segments, discs, out):
+    """``out[i, b]``: free distance from robot i's body surface along bearing ``bearings[b]`` (radians from its
+    heading, left positive) to the nearest wall or obstacle, at most ``reach``."""
+    for i in range(poses.shape[0]):
+        x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
+        for b in range(bearings.shape[0]):
+            a = th + bearings[b]
+            dx, dy = math.cos(a), math.sin(a)
+            out[i, b] = cast_ray(x + BODY_RADIUS * dx, y + BODY_RADIUS * dy, dx, dy, reach, segments, discs,
+                                 0.0, 0.0, 0.0)
+
+
 LIGHT_FALLOFF = 0.5
 """Distance (m) at which a light of intensity 1 reads 0.5: ``intensity / (1 + (d / LIGHT_FALLOFF)^2)``."""
 LIGHT_SECTOR = math.radians(30.0)

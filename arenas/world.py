@@ -7,6 +7,7 @@ single-robot environment and the two env forms agree by construction.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +26,7 @@ from arenas.features import (
 )
 from arenas.geometry import Geometry, build_geometry
 from arenas.robot import BLUE_PROBE, BLUE_SPEED_FACTOR, BODY_RADIUS, CONTROL_PERIOD, MAX_SPEED
-from arenas.sensors import blue_clearance, sense
+from arenas.sensors import blue_clearance, ray_distances, sense
 from arenas.spec import ArenaSpec, free_start_cells
 
 _PAPER_WIDTH = len(PAPER_FEATURES)
@@ -226,6 +227,15 @@ class World:
     def features(self) -> tuple[str, ...]:
         """Names of the state's columns."""
         return self.layout.features
+
+    def ray_distances(self, bearings: Sequence[float], reach: float) -> np.ndarray:
+        """(N, len(bearings)) free distance from each robot's body surface along each bearing (radians from its
+        heading, left positive) to the nearest wall or obstacle, capped at ``reach`` metres: batched ray casts
+        for sensors of one's own (a sonar, a laser scanner)."""
+        out = np.empty((self.num_robots, len(bearings)))
+        ray_distances(self.poses, np.asarray(bearings, dtype=np.float64), float(reach), self.geometry.segments,
+                      self.geometry.discs, out)
+        return out
 
     def reset(self, index: int, seed: int | None = None) -> None:
         """Put robot ``index`` at a random free start (its blue robots elsewhere); ``seed`` reseeds its RNG."""

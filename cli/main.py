@@ -159,6 +159,12 @@ def handled(fn: Callable) -> Callable:
         except LifelongError as exc:
             err.print(f"failed: {exc}")
             raise typer.Exit(1) from None
+        except ValueError as exc:
+            arena_errors = sys.modules.get("arenas.errors")  # loaded by then if an arena or sensor raised it
+            if arena_errors is None or not isinstance(exc, arena_errors.ArenaError):
+                raise
+            err.print(f"error: {exc}")
+            raise typer.Exit(2) from None
         except KeyboardInterrupt:
             err.print("interrupted")
             raise typer.Exit(130) from None
@@ -612,12 +618,14 @@ def bench_db(skills: int = typer.Option(1000, min=1, help="Skills in the tempora
 @bench_app.command("env")
 @handled
 def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing round."),
+              arena: str | None = typer.Option(None, "--arena", help="Also time this arena (name or .toml path), "
+                                               "as ratios to Test_Arena_4 in the same run."),
               as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
     """Simulator speed: pymunk floor, single env, batched env at 1/16/64/128 robots.
 
-    Example: lifelong bench env --json
+    Example: lifelong bench env --arena examples/plugins/lifelong-extras/lifelong_extras/arenas/Crowd_Arena.toml
     """
-    result = lifelong.bench.bench_env(steps)
+    result = lifelong.bench.bench_env(steps, arena=arena)
     if as_json:
         print(json.dumps(result))
         return
@@ -627,6 +635,13 @@ def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing ro
     for n, rate in result["batched"].items():
         out.print(f"batched, {n:>3} robots: {rate:>10,.0f} robot-steps/s "
                   f"({result['batched_over_single'][n]:.1f}x the single env)")
+    other = result.get("other")
+    if other:
+        out.print(f"{other['arena']} ({other['blue_robots']} blue robots, {other['lights']} lights): single env "
+                  f"{other['single_us_per_step']:.1f} us/step ({other['single_over_default']:.2f}x Test_Arena_4's)")
+        for n, rate in other["batched"].items():
+            out.print(f"  batched, {n:>3} robots: {rate:>10,.0f} robot-steps/s "
+                      f"({other['batched_over_default'][n]:.2f}x Test_Arena_4's)")
 
 
 @bench_app.command("eval")

@@ -60,10 +60,9 @@ def _stepper(world: World, actions: np.ndarray) -> Callable[[], None]:
     return lambda: world.step(actions[next(counter) % len(actions)])
 
 
-def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128)) -> dict:
-    """Raw pymunk floor vs our single Gymnasium env vs the batched world, all in Test_Arena_4."""
-    floor = _pymunk_floor(steps)
-    env = EPuckEnv(BENCH_ARENA)
+def _env_speed(arena, steps: int, robots: tuple[int, ...]) -> tuple[float, dict[int, float]]:
+    """Seconds per step of a single env, and robot-steps/s of the batched world at each size, in ``arena``."""
+    env = EPuckEnv(arena)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     actions = rng.choice(3, 4096, p=[0.2, 0.6, 0.2]).tolist()
@@ -71,12 +70,20 @@ def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128)) -> 
     single = _timed(lambda: env.step(actions[next(counter) % 4096]), steps)
     batched = {}
     for n in robots:
-        world = World(load_arena(BENCH_ARENA), n)
+        world = World(env.spec_arena, n)
         world.reset_all(list(range(n)))
         batch_actions = rng.choice(3, (64, n), p=[0.2, 0.6, 0.2])
         per_step = _timed(_stepper(world, batch_actions), max(steps // n, 50))
         batched[n] = n / per_step
-    return {
+    return single, batched
+
+
+def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128), arena: str | Path | None = None) -> dict:
+    """Raw pymunk floor vs our single Gymnasium env vs the batched world, all in Test_Arena_4; with ``arena``,
+    the same single and batched figures there too, as ratios to Test_Arena_4's in the same run."""
+    floor = _pymunk_floor(steps)
+    single, batched = _env_speed(BENCH_ARENA, steps, robots)
+    result = {
         "arena": BENCH_ARENA,
         "floor_us_per_step": floor * 1e6,
         "single_us_per_step": single * 1e6,
@@ -84,6 +91,14 @@ def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128)) -> 
         "batched": batched,
         "batched_over_single": {n: v * single for n, v in batched.items()},
     }
+    if arena is not None:
+        spec = load_arena(arena)
+        other_single, other_batched = _env_speed(spec, steps, robots)
+        result["other"] = {"arena": spec.name, "blue_robots": len(spec.blue_robots), "lights": len(spec.lights or ()),
+                           "single_us_per_step": other_single * 1e6, "single_over_default": other_single / single,
+                           "batched": other_batched,
+                           "batched_over_default": {n: other_batched[n] / batched[n] for n in robots}}
+    return result
 
 
 def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000, log_overhead: bool = False) -> dict:

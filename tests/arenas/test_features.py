@@ -55,13 +55,30 @@ def test_bad_sensors_are_refused_with_the_reason(sensor, match):
     assert registry.feature_names() == before
 
 
-def test_a_sensor_returning_the_wrong_shape_is_named(empty):
-    registry.register_sensor(Sensor("broken", (Feature("b1", 0.0),), lambda world: np.zeros(3)))
+@pytest.mark.parametrize("compute,match", [
+    (lambda world: np.zeros(3), "'broken' returned shape \\(3,\\) for 2 robots"),
+    (lambda world: np.full((world.num_robots, 1), np.nan), "NaN"),
+    (lambda world: 1 / 0, "'broken' failed on a world of 2 robots: ZeroDivisionError"),
+])
+def test_a_broken_sensor_is_refused_at_registration(compute, match):
+    with pytest.raises(SensorError, match=match):
+        registry.register_sensor(Sensor("broken", (Feature("b1", 0.0),), compute))
+    assert "broken" not in {s.name for s in registry.sensors()}
+
+
+def test_a_sensor_that_breaks_later_is_named(empty):
+    calls = {"n": 0}
+
+    def flaky(world):
+        calls["n"] += 1
+        return np.zeros((world.num_robots, 1)) if calls["n"] == 1 else np.zeros(3)
+
+    registry.register_sensor(Sensor("flaky", (Feature("f1", 0.0),), flaky))
     try:
-        with pytest.raises(SensorError, match="'broken' returned shape"):
+        with pytest.raises(SensorError, match="'flaky' returned shape"):
             World(empty, 2).reset_all([0, 1])
     finally:
-        registry._SENSORS.pop("broken")
+        registry._SENSORS.pop("flaky")
 
 
 def test_several_blue_robots_from_toml_are_counted_by_the_camera():
