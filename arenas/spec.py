@@ -234,10 +234,15 @@ def arena_from_dict(data: dict, source: str = "<arena>") -> ArenaSpec:
     try:
         return ArenaSpec.model_validate(data)
     except ValidationError as exc:
-        problems = "; ".join(
-            f"{'.'.join(str(p) for p in err['loc'] if str(p) not in ('box', 'circle')) or 'arena'}: {err['msg']}"
-            for err in exc.errors())
+        problems = "; ".join(_problem(err) for err in exc.errors())
         raise ArenaError(f"{source}: {problems}") from None
+
+
+def _problem(err: dict) -> str:
+    """One validation error as ``field: message``; a whole-arena check's message names its field itself."""
+    where = ".".join(str(p) for p in err["loc"] if str(p) not in ("box", "circle"))
+    message = err["msg"].removeprefix("Value error, ")
+    return f"{where}: {message}" if where else message
 
 
 def arena_to_dict(spec: ArenaSpec) -> dict:
