@@ -215,7 +215,8 @@ def add_task(name: str = typer.Argument(..., help="Task name."),
 @app.command()
 @handled
 def train(task: str = typer.Argument(..., help="Task name."),
-          representation: int = typer.Option(1, help="1: shared 12-bit state; 2: task-specific."),
+          representation: int = typer.Option(1, help="1: shared state (the paper's 12 features, plus those of "
+                                             "any other sensor the task reads); 2: task-specific."),
           episodes: int = typer.Option(20, help="Episodes."), steps: int = typer.Option(5000, help="Steps/episode."),
           seed: int = typer.Option(0, help="Seed of the first trial."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
