@@ -19,10 +19,14 @@ def lifelong(tmp_path, *args, **env):
     ("no_such_plugin", "plugin 'no_such_plugin' not found"),
     ("broken", "plugin 'broken' raised ZeroDivisionError at"),
     ("imports_missing", "plugin 'imports_missing' raised ModuleNotFoundError"),
+    ("clashing_sensor", "feature 'gL' is already provided by sensor 'ground'"),
 ])
 def test_a_bad_plugin_is_a_one_line_error(tmp_path, plugin, needle):
     (tmp_path / "broken.py").write_text("x = 1 / 0\n")
     (tmp_path / "imports_missing.py").write_text("import not_installed_anywhere\n")
+    (tmp_path / "clashing_sensor.py").write_text("import numpy as np\nimport lifelong\nlifelong.register_sensor("
+                                                 "lifelong.Sensor('floor', (lifelong.Feature('gL', 0.5),), "
+                                                 "lambda world: np.zeros((world.num_robots, 1))))\n")
     for r in (lifelong(tmp_path, "--plugin", plugin, "report"), lifelong(tmp_path, "report", LIFELONG_PLUGINS=plugin)):
         assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "kb.db").exists()  # nothing was opened
