@@ -53,10 +53,16 @@ def _disc(draw: ImageDraw.ImageDraw, px, x: float, y: float, fill) -> None:
 
 def draw_arena(spec: ArenaSpec, trajectory: list[tuple[float, float]] | None = None,
                pose: tuple[float, float, float] | None = None, blue=None,
-               ir_raw: np.ndarray | None = None) -> Image.Image:
-    """The arena from above, with an optional navy trajectory, the e-puck at ``pose`` and the blue robots
-    (``blue``: one (x, y) or several)."""
+               ir_raw: np.ndarray | None = None, marks: list[tuple[float, float, float]] | None = None) -> Image.Image:
+    """The arena from above, with an optional navy trajectory, the e-puck at ``pose``, the blue robots
+    (``blue``: one (x, y) or several) and ``marks``: red rings at (x, y), sized by their weight."""
     img, draw, px = _canvas(spec)
+    if marks:
+        heaviest = max(w for *_, w in marks)
+        for x, y, weight in marks:
+            cx, cy = px(x, y)
+            r = 4 + 12 * math.sqrt(weight / heaviest)
+            draw.ellipse([cx - r, cy - r, cx + r, cy + r], outline=(220, 0, 0), width=3)
     if trajectory and len(trajectory) > 1:
         draw.line([px(x, y) for x, y in trajectory], fill=NAVY, width=2)
         sx, sy = px(*trajectory[0])
@@ -103,9 +109,9 @@ def captioned(img: Image.Image, lines: list[str]) -> Image.Image:
 
 def save_png(spec: ArenaSpec, path: str | Path, trajectory: list[tuple[float, float]] | None = None,
              pose: tuple[float, float, float] | None = None, blue=None,
-             caption: list[str] | None = None) -> Path:
+             caption: list[str] | None = None, marks: list[tuple[float, float, float]] | None = None) -> Path:
     """Write the arena (and a trajectory, like Fig. 10, under ``caption``'s lines) to ``path`` as PNG."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    captioned(draw_arena(spec, trajectory, pose, blue), caption or []).save(path)
+    captioned(draw_arena(spec, trajectory, pose, blue, marks=marks), caption or []).save(path)
     return path

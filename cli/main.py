@@ -340,6 +340,47 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
                   f"per episode ({plural(trials, 'trial')} × {plural(episodes, 'episode')} × {plural(steps, 'step')})")
 
 
+@app.command()
+@handled
+def diagnose(task: str = typer.Argument(..., help="A compound task."),
+             skill: int | None = typer.Option(None, help="The composed skill to explain (default: the task's "
+                                                         "newest composed skill)."),
+             arena: str | None = typer.Option(None, help="Default: the task's test arena."),
+             trials: int = typer.Option(5, help="Trials the composed robot runs."),
+             steps: int = typer.Option(2000, help="Steps per trial."),
+             figure: Path | None = typer.Option(None, help="Write the dwell spots on a top view to this PNG."),
+             as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+    """Why a composition fails: the constituents' conflicts, each one's failure share, the interpolation barrier
+    between their weights, and where the composed robot gets stuck. Nothing is stored.
+
+    Example: lifelong diagnose C1 --figure out/c1_dwell.png
+    """
+    for name, value in (("trials", trials), ("steps", steps)):
+        if value <= 0:
+            raise InputError(f"--{name} must be > 0, got {value}")
+    result = _library().diagnose(task, skill, arena, trials, steps, figure=figure)
+    if as_json:
+        print(json.dumps(result.to_dict()))
+        return
+    out.print(f"[bold]{result.task}[/bold] skill {result.skill} in {result.arena}, {result.steps:,} robot-steps")
+    out.print(f"conflict rate: {result.conflict_rate:.0%} of visited states, weighted by visits, have the "
+              "constituents wanting different actions")
+    table = Table("features on", "share of steps", *result.failure_share, "composed skill")
+    for c in result.conflicts:
+        table.add_row(" ".join(c.features_on) or "(none)", f"{c.share:.1%}", *c.wanted.values(), c.chosen)
+    out.print(table)
+    out.print("failure share (steps on which the constituent's own reward is negative): "
+              + ", ".join(f"{k} {v:.0%}" for k, v in result.failure_share.items()))
+    for pair, curve in result.barrier.items():
+        a, b = pair.split("|")
+        out.print(f"interpolation {a} -> {b} (reward per step at 0, 1/4, 1/2, 3/4, 1): "
+                  + " ".join(f"{v:.3f}" for v in curve) + f"; barrier {result.barrier_height[pair]:.3f}")
+    spots = ", ".join(f"({d.x:.2f}, {d.y:.2f}) {d.steps} steps" for d in result.dwell[:5]) or "none"
+    out.print(f"dwell spots (>= 100 steps in a 5 cm cell): {spots}")
+    if result.figure:
+        out.print(f"figure: {result.figure}")
+
+
 def _skill_id(lib: lifelong.Library, target: str) -> int | None:
     """The skill a target names: an id, or an experiment's run tag (tags hold a '/', task names cannot);
     None for anything else, which is taken as a task name."""

@@ -21,6 +21,7 @@ nothing else switches on an operator's name. :func:`register_operator` adds one.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -50,14 +51,29 @@ class Composed(NamedTuple):
     critic: dict[str, torch.Tensor]
     features: tuple[str, ...]
     coefficients: tuple[float, ...]
+    fidelity: float | None = None
+    """For an operator distilled into one network: the share of states whose most likely action it keeps."""
 
 
-def _coefficients(n: int, coefficients: Sequence[float] | None) -> tuple[float, ...]:
+def _coefficients(n: int, coefficients: Sequence[float] | None, negative: bool = False) -> tuple[float, ...]:
     if coefficients is None:
         return tuple(1.0 / n for _ in range(n))
     if len(coefficients) != n:
         raise InputError(f"got {len(coefficients)} coefficients for {n} constituents; give one per constituent")
-    return tuple(float(c) for c in coefficients)
+    return checked_coefficients(coefficients, negative)
+
+
+def checked_coefficients(coefficients: Sequence[float], negative: bool = False) -> tuple[float, ...]:
+    """Coefficients as floats, refusing NaN and infinities, and negative ones unless the operator documents
+    them as meaningful (task arithmetic: a negative λ subtracts a skill)."""
+    values = tuple(float(c) for c in coefficients)
+    bad = [c for c in values if not math.isfinite(c) or (c < 0 and not negative)]
+    if bad:
+        allowed = "finite numbers" if negative else "finite numbers >= 0"
+        raise InputError(f"coefficients must be {allowed}; got {', '.join(map(str, bad))}")
+    if not negative and not any(values):
+        raise InputError("coefficients are all zero: give at least one positive coefficient")
+    return values
 
 
 def weighted_average(states: Sequence[dict[str, torch.Tensor]], coefficients: Sequence[float]) -> dict:
@@ -119,7 +135,7 @@ def task_arithmetic(parts: Sequence[Constituent], coefficients: Sequence[float] 
     if not all(_same(i[0], inits[0][0]) and _same(i[1], inits[0][1]) for i in inits):
         raise InputError("task arithmetic needs constituents trained from one shared initialization; these were "
                          "not (train them with the same seed and representation)")
-    lam = tuple(float(c) for c in coefficients) if coefficients is not None else tuple(1.0 for _ in parts)
+    lam = checked_coefficients(coefficients, negative=True) if coefficients is not None else tuple(1.0 for _ in parts)
     if len(lam) != len(parts):
         raise InputError(f"got {len(lam)} coefficients for {len(parts)} constituents; give one per constituent")
     actor0, critic0 = inits[0]
@@ -202,6 +218,10 @@ class Operator:
     """The constituents' hidden layers must have one width."""
     critics: bool = True
     """It composes the critics too, so every constituent must have a stored critic."""
+    check: Callable[[Sequence[Constituent]], None] | None = None
+    """A further check of the constituents (value-based operators: critics on one reward scale)."""
+    calibrated: bool = False
+    """Without coefficients the library calibrates them from the constituents' stored evaluations."""
 
 
 OPERATORS: dict[str, Operator] = {}
@@ -245,6 +265,8 @@ def check_requirements(op: Operator, parts: Sequence[Constituent]) -> None:
     if op.same_architecture and len({p.actor[HIDDEN_WEIGHT].shape[0] for p in parts}) > 1:
         raise InputError(f"method {op.name} merges parameters and needs one hidden width; these skills have "
                          f"{sorted({p.actor[HIDDEN_WEIGHT].shape[0] for p in parts})} (choose --method ensemble)")
+    if op.check is not None:
+        op.check(parts)
 
 
 _NO_INIT = ("method {} needs each constituent's initial network; these skills were stored without one (retrain "
@@ -270,3 +292,6 @@ def __getattr__(name: str):
 def _need_two(parts: Sequence[Constituent]) -> None:
     if len(parts) < 2:
         raise InputError(f"composition needs at least two constituent skills, got {len(parts)}")
+
+
+from lifelong import value_composition  # noqa: E402,F401  (registers the value-based operators)

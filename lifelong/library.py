@@ -14,6 +14,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lifelong import plots
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
@@ -26,6 +27,9 @@ from lifelong.store import Store
 from lifelong.tasks import TaskSpec, builtin_tasks, resolve_reward
 from lifelong.training import FineTuneRun, Trainer, TrainRun
 from lifelong.views import EvaluationSummary, ImportedBundle, SkillInfo, TaskInfo, TaskView
+
+if TYPE_CHECKING:
+    from lifelong.diagnostics import Diagnosis
 
 
 class Library:
@@ -262,6 +266,8 @@ class Library:
         if sorted(sources.tasks) != sorted(spec.constituent_names):
             raise InputError(f"{task} is {' AND '.join(spec.constituent_names)}; got skills of "
                              f"{', '.join(sorted(sources.tasks))}")
+        if op.calibrated and coefficients is None:
+            coefficients = self._calibration(skill_ids, sources.tasks)
         if op.shared_init and not sources.shares_init:
             warnings.warn(f"{task}: the constituent skills do not share an initialization; averaging the weights "
                           "of independently initialised networks is known to fail (train them with one seed)",
@@ -269,6 +275,20 @@ class Library:
         composed = compose(method, sources.parts, coefficients)
         self._stored(spec)
         return self.store.add_composed(task, composed, sources, method, skill_ids, tag)
+
+    def _calibration(self, skill_ids: Sequence[int], tasks: Sequence[str]) -> list[float]:
+        """Each skill's confidence (inverse temperature) from its newest stored evaluation on its own task; a
+        skill never evaluated there is evaluated first (5 trials x 2 x 2,000 steps, stored)."""
+        from lifelong.value_composition import confidence
+
+        scores = []
+        for skill_id in skill_ids:
+            score = self.store.own_task_reward_per_step(skill_id)
+            if score is None:
+                summary = self.evaluate(skill_id, trials=5, episodes=2, steps=2000)
+                score = summary.mean_reward_per_episode / 2000
+            scores.append(score)
+        return [confidence(r) for r in scores]
 
     # --- evaluation -----------------------------------------------------------------------------------------
 
@@ -377,6 +397,53 @@ class Library:
                 raise InputError(f"the {task} skills' training curves have different lengths "
                                  f"({', '.join(str(len(c)) for c in curves)} episodes); plot them apart")
         return plots.curves_png(groups, f"skills {', '.join(map(str, skill_ids))}", path)
+
+    def diagnose(self, task: str, skill_id: int | None = None, arena: str | None = None, trials: int = 5,
+                 steps: int = 2000, seed: int = 10_000, figure: str | Path | None = None) -> Diagnosis:
+        """Why a composition of ``task`` fails (lifelong.diagnostics): its conflicts, each constituent's failure
+        share, the interpolation barrier between each pair of constituents and the dwell spots, for ``skill_id``
+        (default: the task's newest composed skill) and the constituent skills it was built from."""
+        from lifelong.diagnostics import barrier_height, diagnose, interpolation_barrier
+
+        spec = self.task(task)
+        if spec.kind != "and":
+            raise InputError(f"task {task!r} is a primitive; diagnose explains a compound's composition")
+        if skill_id is None:
+            skill_id = self.store.latest_skill_id(task, origin="composed")
+            if skill_id is None:
+                raise InputError(f"task {task} has no composed skill yet: `lifelong compose {task}` first, or name "
+                                 "one with --skill")
+        elif self.store.skill_task(skill_id) != task:
+            raise InputError(f"skill {skill_id} is a skill of {self.store.skill_task(skill_id)}, not of {task}")
+        parts = self._constituent_skills(skill_id, spec)
+        arena_spec = spec.resolve_arena(arena)
+        policies = {name: self.policy(i) for name, i in parts.items()}
+        result = diagnose(spec, self.policy(skill_id), skill_id, policies, arena_spec, trials, steps, seed, figure)
+        names = list(policies)
+        curves = {f"{a}|{b}": interpolation_barrier(spec, policies[a], policies[b], arena_spec, trials, steps, seed)
+                  for i, a in enumerate(names) for b in names[i + 1:]}
+        return replace(result, barrier=curves, barrier_height={k: barrier_height(v) for k, v in curves.items()})
+
+    def _constituent_skills(self, skill_id: int, spec: TaskSpec) -> dict[str, int]:
+        """The constituent skills a skill was composed from (through any fine-tuning); for a skill learned from
+        scratch, each constituent's newest trained skill."""
+        seen = skill_id
+        while True:
+            info = self.store.skill_info(seen)
+            parents = [p for p in info.parents if p.role == "constituent"]
+            if parents:
+                return {p.task: p.skill for p in parents}
+            earlier = [p for p in info.parents if p.role == "fine-tuned-from"]
+            if not earlier:
+                break
+            seen = earlier[0].skill
+        out = {}
+        for name in spec.constituent_names:
+            found = self.store.latest_skill_id(name, origin="trained")
+            if found is None:
+                raise InputError(f"{name} has no trained skill to compare with; train it first")
+            out[name] = found
+        return out
 
     def trajectory_png(self, skill_id: int, arena: str | None, path: str | Path, steps: int = 1500,
                        seed: int = 10_000) -> Path:

@@ -214,6 +214,16 @@ class Store:
             row = repo.find_evaluation(s, skill_id, task, arena, episodes, steps, seeds, DRAWS)
             return None if row is None else row.per_trial
 
+    def own_task_reward_per_step(self, skill_id: int) -> float | None:
+        """Mean reward per step of the skill's newest stored evaluation on its own task (None: never evaluated)."""
+        with self.read() as s:
+            skill = repo.get_skill(s, skill_id)
+            rows = [e for e in skill.evaluations if e.task in (None, skill.task.name)]
+            if not rows:
+                return None
+            newest = max(rows, key=lambda e: e.id)
+            return newest.mean / newest.steps_per_episode
+
     # --- bundles --------------------------------------------------------------------------------------------
 
     def export_bundle(self, skill_ids: Sequence[int], path: str | Path) -> list[int]:

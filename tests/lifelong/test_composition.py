@@ -89,8 +89,10 @@ def test_the_operator_registry_holds_each_operators_facts():
     from lifelong.composition import OPERATORS, Operator, operator, register_operator
     from lifelong.representation import FULL, TASK_SPECIFIC
 
-    assert list(OPERATORS) == ["1", "2", "task-arithmetic", "ensemble"]
-    assert [op.label for op in OPERATORS.values()] == ["m1", "m2", "task-arithmetic", "ensemble"]
+    assert list(OPERATORS) == ["1", "2", "task-arithmetic", "ensemble", "arbitration", "arbitration-hard", "and-min",
+                               "product-of-experts", "weight-matching"]
+    assert [op.label for op in OPERATORS.values()][:4] == ["m1", "m2", "task-arithmetic", "ensemble"]
+    assert operator("product-of-experts").calibrated and operator("arbitration").check is not None
     assert operator("2").representation == TASK_SPECIFIC and operator("ensemble").representation == FULL
     assert operator("1").shared_init and operator("task-arithmetic").initial_networks
     assert not operator("ensemble").same_architecture
@@ -128,7 +130,7 @@ def test_methods_is_deprecated_but_still_answers():
     import lifelong.composition as composition
 
     with pytest.warns(DeprecationWarning, match="OPERATORS"):
-        assert composition.METHODS == ("1", "2", "task-arithmetic", "ensemble")
+        assert composition.METHODS == tuple(composition.OPERATORS)[:9] and composition.METHODS[:2] == ("1", "2")
 
 
 def test_task_arithmetic_lines_up_vectors_and_an_unread_feature_moves_nothing():
