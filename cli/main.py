@@ -595,7 +595,8 @@ def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experi
 
 @app.command()
 @handled
-def experiment(table: str = typer.Argument(..., help="table2 (primitives) | table3 (compound tasks)."),
+def experiment(table: str = typer.Argument(..., help="table2 (primitives) | table3 (compound tasks) | finetune "
+                                                   "(steps each start needs to reach 95 % of scratch)."),
                scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
                executor: str = typer.Option("process", help=EXECUTOR_HELP),
                workers: int | None = typer.Option(None, help="Worker processes."),
@@ -605,16 +606,18 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                gamma: float | None = typer.Option(
                    None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart.")) -> None:
     """Reproduce the paper's Table II (primitives, scaffolded vs non-scaffolded, representations #1 and #2) or
-    Table III (compound tasks composed by every method vs learned from scratch, tested in Test_Arena_4).
+    Table III (compound tasks composed by every method vs learned from scratch, tested in Test_Arena_4), or
+    measure the cost of fine-tuning (finetune: each start fine-tuned with 1-10 % of scratch's steps).
 
     Finished runs in the knowledge base are reused, so an interrupted experiment resumes. Runs are stored in
     out/experiments.db unless --db (or LIFELONG_DB) names another knowledge base, so that yours stays yours.
 
     Example: lifelong experiment table3 --scale quick --markdown out/table3.md
     """
-    runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3}
+    runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3,
+               "finetune": lifelong.experiments.finetune_cost}
     if table not in runners:
-        raise InputError(f"unknown experiment {table!r}: choose table2 or table3")
+        raise InputError(f"unknown experiment {table!r}: choose table2, table3 or finetune")
     db = _state["db"]
     if db is None:
         db = EXPERIMENTS_DB

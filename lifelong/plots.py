@@ -54,9 +54,37 @@ def curves_png(groups: dict[str, Sequence[Sequence[float]]], title: str, path: s
     return _save(fig, path)
 
 
+def finetune_figure(result: dict, out_dir: str | Path) -> list[Path]:
+    """The fine-tuning cost: normalized test reward against the fraction of scratch's steps, a line per start
+    and one for learning from scratch with those steps, a panel per compound."""
+    plt = _pyplot()
+    rows = result["rows"]
+    fig, axes = plt.subplots(1, len(rows), figsize=(16, 3.6), squeeze=False)
+    x = [100 * f for f in result["fractions"]]
+    for ax, r in zip(axes[0], rows):
+        for label, curve in r["curves"].items():
+            ax.plot(x, [float("nan") if v is None else v for v in curve], marker="o",
+                    color="black" if label == "scratch" else None, linestyle="--" if label == "scratch" else "-",
+                    label="from scratch" if label == "scratch" else label)
+        ax.axhline(result["target"], color="grey", linewidth=0.8)
+        ax.set_title(r["task"])
+        ax.set_xlabel("fine-tuning steps, % of scratch's")
+    axes[0][0].set_ylabel("normalized test reward")
+    axes[0][-1].legend(fontsize=7)
+    fig.tight_layout()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"finetune_{result['scale']['name']}.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]
+
+
 def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
     """Table III: test reward per episode of scratch vs method 1 per compound (Fig. 11); Table II: training
-    curves scaffolded vs Test_Arena_4 per primitive, representation #1."""
+    curves scaffolded vs Test_Arena_4 per primitive, representation #1; the fine-tuning cost's curves."""
+    if result["experiment"] == "finetune":
+        return finetune_figure(result, out_dir)
     plt = _pyplot()
     rows = result["rows"]
     table3 = result["experiment"] == "table3"

@@ -46,3 +46,21 @@ def test_trap_spots_example_runs(tmp_path):
     missing = subprocess.run([sys.executable, str(STUDIES / "trap_spots.py"), str(tmp_path / "t.db"),
                               "nope"], capture_output=True, text=True, timeout=300)
     assert missing.returncode != 0 and "no skill tagged nope/t0" in missing.stderr
+
+
+def test_weight_matching_study_runs(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    from lifelong import Library, experiments
+    from lifelong.experiments import Scale
+
+    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 256, 2, 1, 50))
+    experiments.finetune_cost(Library(str(tmp_path / "t.db")), "tiny", executor="inline", starts=("1",),
+                              fractions=(0.5,))
+    spec = importlib.util.spec_from_file_location("weight_matching", STUDIES / "weight_matching.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    monkeypatch.setattr(sys, "argv", ["weight_matching.py", str(tmp_path / "t.db"), "--scale", "tiny"])
+    study.main()
+    out = capsys.readouterr().out
+    assert "weight matching, different seeds" in out and "C4:" in out

@@ -8,7 +8,8 @@ one only re-renders.
 - :mod:`~lifelong.experiments.scales`: the quick and paper scales.
 - :mod:`~lifelong.experiments.keys`: run tags and test-group keys.
 - :mod:`~lifelong.experiments.runner`: training tagged runs and the shared test phase.
-- :mod:`~lifelong.experiments.primitives` (Table II), :mod:`~lifelong.experiments.compounds` (Table III).
+- :mod:`~lifelong.experiments.primitives` (Table II), :mod:`~lifelong.experiments.compounds` (Table III),
+  :mod:`~lifelong.experiments.finetune` (the cost of fine-tuning each start).
 - :mod:`~lifelong.experiments.render`: text, Markdown; figures are in :mod:`lifelong.plots`.
 """
 
@@ -18,6 +19,7 @@ import warnings
 from pathlib import Path
 
 from lifelong.experiments.compounds import FINE_TUNE_SHARES, table3
+from lifelong.experiments.finetune import finetune_cost
 from lifelong.experiments.keys import CompoundKey, Group, PrimitiveKey, RunTag
 from lifelong.experiments.primitives import table2
 from lifelong.experiments.render import markdown, table
@@ -44,5 +46,5 @@ def __getattr__(name: str):
 
 
 __all__ = ["ALPHA", "COMPOUNDS", "EVAL_SEED", "FINE_TUNE_SHARES", "PRIMITIVES", "SCALES", "CompoundKey",
-           "Experiment", "Group", "PrimitiveKey", "RunTag", "Scale", "figures", "markdown", "one_sided_mwu",
-           "over_random", "scale_named", "summary", "table", "table2", "table3"]
+           "Experiment", "Group", "PrimitiveKey", "RunTag", "Scale", "figures", "finetune_cost", "markdown",
+           "one_sided_mwu", "over_random", "scale_named", "summary", "table", "table2", "table3"]

@@ -25,6 +25,19 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     caption = (f"Scale {s['name']}: {s['episodes']} x {s['steps']} training steps, {s['trials']} trials; tests "
                f"{s['test_episodes']} x {s['test_steps']} steps in Test_Arena_4. "
                f"Wall time {result['wall_time_s']:.0f} s.")
+    if result["experiment"] == "finetune":
+        caption = (f"Scale {s['name']}: scratch {s['episodes']} x {s['steps']} steps, {s['trials']} trials; tests "
+                   f"{s['test_episodes']} x {s['test_steps']} steps in Test_Arena_4; normalized (x − random) / "
+                   f"(scratch − random) after fine-tuning with a fraction of scratch's steps. Wall time "
+                   f"{result['wall_time_s']:.0f} s.")
+        header = ["task", "start", *(f"{f:.0%}" for f in result["fractions"]), f"reaches {result['target']:.2f} at"]
+        rows = []
+        for r in result["rows"]:
+            for label, curve in r["curves"].items():
+                at = r["reaches_target_at"][label]
+                rows.append([r["task"], "from scratch" if label == "scratch" else label, *(_num(v) for v in curve),
+                             "not within 10 %" if at is None else f"{at:.0%}"])
+        return caption, header, rows
     if result["experiment"] == "table2":
         header = ["task", "rep", "training, scaffolded", "training, Test_Arena_4",
                   "scaffolded trains better? (one-sided Mann-Whitney)", "test in TA4: scaffolded skill",

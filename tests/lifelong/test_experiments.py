@@ -80,3 +80,20 @@ def test_test_phase_shares_are_equal_ordered_and_by_task():
     assert [[(task, len(part)) for task, part in share] for share in shares] == [
         [("C1", 3)], [("C1", 2), ("C2", 1)], [("C2", 3)]]
     assert [t for share in shares for _, part in share for t in part] == trials
+
+
+def test_the_fine_tuning_cost_runs_resumes_and_renders(tmp_path, tiny):
+    lib = Library(str(tmp_path / "kb.db"))
+    result = experiments.finetune_cost(lib, tiny, executor="inline", starts=("1", "arbitration"),
+                                       fractions=(0.05, 0.5))
+    rows = {r["task"]: r for r in result["rows"]}
+    assert set(rows) == {"C1", "C2", "C3", "C4"} and result["fractions"] == [0.0, 0.05, 0.5]
+    assert set(rows["C1"]["curves"]) == {"m1", "arbitration", "scratch"}
+    assert all(len(curve) == 3 for curve in rows["C3"]["curves"].values())
+    assert rows["C1"]["curves"]["scratch"][0] == 0.0
+    skills = len(lib.report()[3].skills)
+    again = experiments.finetune_cost(lib, tiny, executor="inline", starts=("1", "arbitration"),
+                                      fractions=(0.05, 0.5))
+    assert len(lib.report()[3].skills) == skills and again["rows"][0]["curves"] == result["rows"][0]["curves"]
+    assert "| C1 | m1 |" in experiments.markdown(result) and "reaches 0.95 at" in experiments.markdown(result)
+    assert all(p.exists() for p in experiments.figures(result, tmp_path))

@@ -1,0 +1,95 @@
+"""The cost of fine-tuning: for each compound and each operator used as a start, the test reward after
+fine-tuning with 1 %, 2 %, 4 %, 6 % and 10 % of scratch's steps, beside skills learned from scratch with the
+same steps, all on the same seeds; and the steps each start needs to reach 95 % of what scratch's full budget
+reaches (normalized: (x − random) / (scratch − random) ≥ 0.95).
+
+The primitives, the full scratch runs and the zero-shot compositions are Table III's runs (same tags): one
+knowledge base serves both experiments, and whichever runs second trains only what the first did not.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+
+from lifelong.agents.a2c import Budget
+from lifelong.composition import operator
+from lifelong.experiments.keys import CompoundKey, Group, RunTag
+from lifelong.experiments.runner import COMPOUNDS, PRIMITIVES, Experiment
+from lifelong.experiments.scales import scale_named
+from lifelong.experiments.stats import over_random, summary
+from lifelong.library import Library
+from lifelong.representation import FULL
+from lifelong.training import FineTuneRun, TrainRun
+
+FRACTIONS = (0.01, 0.02, 0.04, 0.06, 0.10)
+"""Fine-tuning budgets as fractions of scratch's steps."""
+TARGET = 0.95
+DEFAULT_STARTS = ("1", "ensemble", "task-arithmetic", "arbitration", "and-min")
+
+
+def _steps(fraction: float, total: int) -> int:
+    return max(1, round(fraction * total))
+
+
+def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
+                  gamma: float | None = None, starts: tuple[str, ...] = DEFAULT_STARTS,
+                  fractions: tuple[float, ...] = FRACTIONS) -> dict:
+    """The experiment of the module docstring; ``starts`` names operators (``lifelong compose --method``)."""
+    exp, start_time = Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
+    s, trials = exp.scale, range(exp.scale.trials)
+    ops = [operator(name) for name in starts]
+    total = s.episodes * s.steps
+    reps = sorted({op.representation for op in ops} | {FULL})
+    prim = exp.train([exp.run(RunTag.primitive(s.name, p, True, rep, i), rep) for rep in reps
+                      for p in PRIMITIVES for i in trials])
+    scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
+    groups: dict[CompoundKey, Group] = {}
+    fine_tunes: list[FineTuneRun] = []
+    for c in COMPOUNDS:
+        parts = lib.task(c).constituent_names
+        groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])
+        groups[CompoundKey(c, "random", "random")] = Group(c, [None] * s.trials)
+        for op in ops:
+            composed = []
+            for i in trials:
+                tag = exp.tag(RunTag.composed(s.name, c, op.label, i))
+                sid = lib.skill_id_by_tag(tag)
+                if sid is None:
+                    sources = [prim[RunTag.primitive(s.name, p, True, op.representation, i)] for p in parts]
+                    sid = lib.compose_skills(c, sources, op.name, tag=tag)
+                composed.append(sid)
+            groups[CompoundKey(c, "variant", f"{op.label} @ 0%")] = Group(c, composed)
+            for f in fractions:
+                for i, base in enumerate(composed):
+                    tag = exp.tag(RunTag(s.name, c, f"fine-tuned-{op.label}-{f:.0%}", i))
+                    if lib.skill_id_by_tag(tag) is None:
+                        fine_tunes.append(FineTuneRun(base, Budget(1, _steps(f, total)), i, tag))
+    lib.fine_tune_many(fine_tunes, executor, workers)
+    for f in fractions:  # learning from scratch with the same steps, on the same seeds
+        runs = [TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i)), c, FULL, True, i)
+                for c in COMPOUNDS for i in trials]
+        lib.train_tagged(runs, Budget(1, _steps(f, total)), executor, workers, s.config)
+    for c in COMPOUNDS:
+        for f in fractions:
+            groups[CompoundKey(c, "scratch", f"scratch @ {f:.0%}")] = Group(
+                c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i))) for i in trials])
+            for op in ops:
+                groups[CompoundKey(c, "variant", f"{op.label} @ {f:.0%}")] = Group(
+                    c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"fine-tuned-{op.label}-{f:.0%}", i)))
+                        for i in trials])
+    tested = {key: summary(rewards) for key, rewards in exp.test(groups).items()}
+    rows = []
+    for c in COMPOUNDS:
+        scr, rand = tested[CompoundKey(c, "scratch", "scratch")], tested[CompoundKey(c, "random", "random")]
+
+        def normalized(label: str, role: str = "variant", c=c, scr=scr, rand=rand) -> float | None:
+            return over_random(tested[CompoundKey(c, role, label)]["mean"], scr["mean"], rand["mean"])
+
+        curves = {op.label: [normalized(f"{op.label} @ {f:.0%}") for f in (0.0, *fractions)] for op in ops}
+        curves["scratch"] = [0.0] + [normalized(f"scratch @ {f:.0%}", "scratch") for f in fractions]
+        reach = {label: next((f for f, v in zip((0.0, *fractions), curve) if v is not None and v >= TARGET), None)
+                 for label, curve in curves.items()}
+        rows.append({"task": c, "scratch": scr, "random": rand, "curves": curves, "reaches_target_at": reach})
+    return {"experiment": "finetune", "scale": asdict(s), "fractions": [0.0, *fractions], "target": TARGET,
+            "starts": [op.label for op in ops], "rows": rows, "wall_time_s": time.perf_counter() - start_time}
