@@ -105,27 +105,37 @@ class Store:
 
     def add_initialization(self, features: Sequence[str], hidden: int, seed: int) -> int:
         """Record the initial networks a run with ``seed`` starts from (once per distinct weights)."""
+        with self.write() as s:
+            return self._initialization(s, features, hidden, seed)
+
+    @staticmethod
+    def _initialization(session, features: Sequence[str], hidden: int, seed: int) -> int:
         actor, critic = initial_networks(features, hidden, seed)
-        try:
-            with self.write() as s:
-                return repo.add_initialization(s, list(features), architecture(actor), seed, actor.state_dict(),
-                                               critic.state_dict()).id
-        except sqlalchemy.exc.IntegrityError:  # another coordinator stored the same weights since we looked
-            with self.write() as s:
-                return repo.add_initialization(s, list(features), architecture(actor), seed, actor.state_dict(),
-                                               critic.state_dict()).id
+        return repo.add_initialization(session, list(features), architecture(actor), seed, actor.state_dict(),
+                                       critic.state_dict()).id
 
     def add_trained(self, job: TrainJob, result: TrainResult, origin: str,
                     parents: Sequence[tuple[int, str]] = ()) -> int:
-        """Store a finished job's skill with its run and lineage, in one transaction."""
-        skill = NewSkill(origin=origin, representation=job.representation, features=list(job.features),
-                         architecture=result.architecture, hyperparameters=asdict(job.config),
-                         arena=job.task.arena(job.scaffolded).name, actor=result.actor, critic=result.critic,
-                         seed=job.seed, init_id=job.init_id, tag=job.tag)
+        """Store a finished job's skill with its run, lineage and (trained from scratch) the initial networks it
+        started from, in one transaction: a run that fails stores nothing at all."""
         run = NewRun(job.budget.episodes, job.budget.steps, result.episode_rewards, result.steps,
                      result.wall_time, package_version("lifelong"), result.machine)
-        with self.write() as s:
-            return repo.add_skill(s, job.task.name, skill, list(parents), run).id
+
+        def write() -> int:
+            with self.write() as s:
+                init_id = job.init_id
+                if init_id is None and job.init is None:
+                    init_id = self._initialization(s, job.features, job.config.hidden, job.seed)
+                skill = NewSkill(origin=origin, representation=job.representation, features=list(job.features),
+                                 architecture=result.architecture, hyperparameters=asdict(job.config),
+                                 arena=job.task.arena(job.scaffolded).name, actor=result.actor,
+                                 critic=result.critic, seed=job.seed, init_id=init_id, tag=job.tag)
+                return repo.add_skill(s, job.task.name, skill, list(parents), run).id
+
+        try:
+            return write()
+        except sqlalchemy.exc.IntegrityError:  # another coordinator stored the same initial network since
+            return write()
 
     def add_composed(self, task: str, composed: Composed, sources: Constituents, method: str,
                      skill_ids: Sequence[int], tag: str | None = None) -> int:

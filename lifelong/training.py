@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
 from lifelong.errors import Interrupted, LifelongError, plural
-from lifelong.representation import FULL, features_for
+from lifelong.representation import FULL
 from lifelong.scheduler import JobOutcome, OnJob, TrainJob, run_jobs
 from lifelong.store import Store
 from lifelong.tasks import TaskSpec
@@ -46,12 +46,11 @@ class Trainer:
 
     def job(self, spec: TaskSpec, representation: int, budget: Budget, seed: int, scaffolded: bool,
             config: A2CConfig, tag: str | None = None) -> TrainJob:
-        """A job from the seed's initial networks, which the knowledge base records (task arithmetic and the
-        shared-initialization check read them). A reward this process cannot resolve is refused here, as
-        bad input, before anything runs."""
+        """A job from the seed's initial networks, which the knowledge base records with the skill, in its
+        transaction (task arithmetic and the shared-initialization check read them). A reward this process
+        cannot resolve is refused here, as bad input, before anything runs."""
         spec.reward_function()
-        init_id = self.store.add_initialization(features_for(representation, spec.features), config.hidden, seed)
-        return TrainJob(spec, representation, budget, seed, scaffolded, config, init_id=init_id, tag=tag)
+        return TrainJob(spec, representation, budget, seed, scaffolded, config, tag=tag)
 
     def fine_tune_job(self, run: FineTuneRun) -> TrainJob:
         start = self.store.starting_point(run.skill)

@@ -59,11 +59,11 @@ def test_a_reward_turning_nan_during_evaluation(folder):
     assert digest(folder / "kb.db") == before
 
 
-def test_a_reward_turning_nan_during_training_is_a_runtime_failure(folder):
+def test_a_reward_turning_nan_during_training_is_a_runtime_failure_that_stores_nothing(folder):
+    before = digest(folder / "kb.db")
     r = run(folder, "train", "pn", "--episodes", "1", "--steps", "500", "--executor", "inline")
     assert r.returncode == 1 and "NaN or inf" in r.stderr and "Traceback" not in r.stderr
-    report = run(folder, "report", "--json")
-    assert '"name": "pn"' in report.stdout and '"skills": []' in report.stdout  # no weights were kept
+    assert digest(folder / "kb.db") == before
 
 
 @pytest.mark.parametrize("args,needle", [
