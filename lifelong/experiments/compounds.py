@@ -44,15 +44,7 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
             groups[CompoundKey(c, "alone", f"{p} alone")] = Group(
                 c, [prim[RunTag.primitive(s.name, p, True, FULL, i)] for i in trials])
         for op in OPERATORS.values():
-            skills = []
-            for i in trials:
-                tag = exp.tag(RunTag.composed(s.name, c, op.label, i))
-                sid = lib.skill_id_by_tag(tag)
-                if sid is None:
-                    sources = [prim[RunTag.primitive(s.name, p, True, op.representation, i)] for p in parts]
-                    sid = lib.compose_skills(c, sources, op.name, tag=tag)
-                skills.append(sid)
-            groups[CompoundKey(c, "variant", op.label)] = Group(c, skills)
+            groups[CompoundKey(c, "variant", op.label)] = Group(c, exp.composed(c, op, prim))
     todo = []
     for c in COMPOUNDS:
         for share in FINE_TUNE_SHARES:

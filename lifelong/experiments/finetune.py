@@ -47,18 +47,10 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     groups: dict[CompoundKey, Group] = {}
     fine_tunes: list[FineTuneRun] = []
     for c in COMPOUNDS:
-        parts = lib.task(c).constituent_names
         groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])
         groups[CompoundKey(c, "random", "random")] = Group(c, [None] * s.trials)
         for op in ops:
-            composed = []
-            for i in trials:
-                tag = exp.tag(RunTag.composed(s.name, c, op.label, i))
-                sid = lib.skill_id_by_tag(tag)
-                if sid is None:
-                    sources = [prim[RunTag.primitive(s.name, p, True, op.representation, i)] for p in parts]
-                    sid = lib.compose_skills(c, sources, op.name, tag=tag)
-                composed.append(sid)
+            composed = exp.composed(c, op, prim)
             groups[CompoundKey(c, "variant", f"{op.label} @ 0%")] = Group(c, composed)
             for f in fractions:
                 for i, base in enumerate(composed):

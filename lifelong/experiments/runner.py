@@ -9,6 +9,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from lifelong.composition import Operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, Policy, evaluate_trials
 from lifelong.experiments.keys import Group, RunTag
@@ -47,6 +48,19 @@ class Experiment:
     def run(self, tag: RunTag, representation: int, scaffolded: bool = True) -> tuple[RunTag, TrainRun]:
         """A run from scratch, seeded by its trial."""
         return tag, TrainRun(self.tag(tag), tag.task, representation, scaffolded, tag.trial)
+
+    def composed(self, task: str, op: Operator, primitives: dict[RunTag, int]) -> list[int]:
+        """Trial i's composition of ``task`` by ``op`` from the primitives trained with seed i (stored under its
+        tag, so a rerun composes nothing)."""
+        s, parts, skills = self.scale, self.lib.task(task).constituent_names, []
+        for i in range(s.trials):
+            tag = self.tag(RunTag.composed(s.name, task, op.label, i))
+            sid = self.lib.skill_id_by_tag(tag)
+            if sid is None:
+                sources = [primitives[RunTag.primitive(s.name, p, True, op.representation, i)] for p in parts]
+                sid = self.lib.compose_skills(task, sources, op.name, tag=tag)
+            skills.append(sid)
+        return skills
 
     def test(self, groups: dict[K, Group], arena: str = NON_SCAFFOLDED_ARENA) -> dict[K, np.ndarray]:
         """Test-phase per-episode rewards (trials x episodes) of every group, in the order of ``groups``.
