@@ -93,6 +93,8 @@ class _Layout:
         if bits_cols:
             self.constant = (np.array(bits_cols, np.int64), np.array(bits, np.int8))
         self.sensors = (*PAPER_SENSORS, *extra_sensors())
+        self.owner = {f: (sensor.name, k) for sensor in self.sensors for k, f in enumerate(sensor.feature_names)}
+        """Feature -> (its sensor, its column in that sensor's raw readings): what ``Readings.raw`` looks up."""
 
 
 _PAPER_INDEX = {f: i for i, f in enumerate(PAPER_FEATURES)}
@@ -165,6 +167,9 @@ class Readings:
 
     def raw(self, name: str) -> np.ndarray:
         """(N,) raw value of feature ``name`` for every robot."""
+        if self._layout is not None and name in self._layout.owner:
+            sensor, column = self._layout.owner[name]
+            return self.sensor(sensor)[:, column]
         self._column(name)
         owner = sensor_of(name)
         return self.sensor(owner.name)[:, owner.feature_names.index(name)]
