@@ -1,6 +1,7 @@
-"""The three rewards, in the shape of the paper's primitives' (lifelong.rewards.shaped): progress ``f`` pays while
-the task is satisfied, failure ``x`` costs, and driving on while failing costs more (except for exploring, see
-:class:`Explore`). All are in [-1, 0.25], the built-in rewards' range, so compounds average like ranges.
+"""The three rewards, built from the paper's primitives' parts (lifelong.rewards): progress ``f`` pays while the
+task is satisfied and failure ``x`` costs. p6 uses the shared shape, where driving on while failing costs more;
+p4 and p5 leave that extra cost out, because for them driving is how the failure is repaired (see each). All lie
+within [-1, 0.25], the built-in rewards' range, so compounds average like ranges.
 """
 
 from __future__ import annotations
