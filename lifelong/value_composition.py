@@ -104,6 +104,7 @@ def _distill(parts: Sequence[Constituent], out: _Outputs, target_logits: torch.T
              target_values: torch.Tensor) -> tuple[dict, dict, float]:
     """One network of the usual family fitted to the target distribution and values on every state; returns
     (actor, critic, share of states whose most likely action the student keeps)."""
+    torch.set_num_threads(1)  # tiny tensors: threads only add overhead, and results depend on their count
     start = _aligned(parts, None, stack)  # the output ensemble: already the mean of the constituents' logits
     generator = torch.Generator().manual_seed(0)
 
