@@ -78,11 +78,8 @@ class Diagnosis(Record):
 
 def _greedy(policy: Policy, states: np.ndarray, features: Sequence[str]) -> np.ndarray:
     """Most likely action of ``policy`` in each state (rows over ``features``)."""
-    f = numpy_actor(policy.architecture, policy.actor)
     x = states[:, [list(features).index(n) for n in policy.features]].astype(np.float32)
-    hidden = x @ f.w1.T + f.b1
-    hidden = np.where(hidden > 0, hidden, 0.01 * hidden)
-    return (hidden @ f.w2.T + f.b2).argmax(axis=1)
+    return numpy_actor(policy.architecture, policy.actor)(x).argmax(axis=1)
 
 
 def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict[str, Policy],
