@@ -11,7 +11,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from functools import wraps
+from functools import partial, wraps
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -296,6 +296,54 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
                                _budget(fine_tune, steps) if fine_tune else None, _budget(episodes, steps), seed)
     err.print(f"composed {task} by method {method}: skill {skill}")
     print(json.dumps({"task": task, "skill": skill}))
+
+
+@app.command()
+@handled
+def solve(task: str = typer.Argument(..., help="A task of the library (a primitive or an AND)."),
+          target: float | None = typer.Option(None, help="Normalized target, (x − random) / (scratch − random) "
+                                              "against the task's best skill learned from scratch (e.g. 0.95)."),
+          target_reward: float | None = typer.Option(None, help="Target as a reward per check episode instead."),
+          cap: int = typer.Option(100_000, help="Most training steps solve may spend on the task."),
+          increment: int = typer.Option(5_000, help="Training steps per fine-tuning or scratch increment."),
+          fine_tune_cap: int | None = typer.Option(None, help="Most of the cap spent fine-tuning a reused or "
+                                                   "composed start before learning from scratch (default: cap / 4)."),
+          check_trials: int = typer.Option(5, help="Trials of each check."),
+          check_episodes: int = typer.Option(2, help="Episodes of each check trial."),
+          check_steps: int = typer.Option(2000, help="Steps per check episode."),
+          arena: str | None = typer.Option(None, help="Check in this arena (default: the task's test arena for a "
+                                           "compound, its scaffold for a primitive)."),
+          seed: int = typer.Option(0, help="Seed of the runs solve trains."),
+          workers: int | None = typer.Option(None, help="Worker processes."),
+          as_json: bool = typer.Option(False, "--json", help="Print the solution as JSON.")) -> None:
+    """Get a skill of TASK that meets a target, as cheaply as the library allows: reuse a stored skill that
+    meets it; else compose the constituents' skills (the operator the stored evaluations favour) or take the
+    best constituent alone; fine-tune in increments; learn from scratch only as a last resort. Every step is
+    stored with its lineage, so a second call spends nothing. Exit code 1 if the cap stops it first.
+
+    Example: lifelong solve C1 --target-reward 150 --cap 50000
+    """
+    from lifelong.solve import Check, Limits
+
+    if target is not None and not target > 0:
+        raise InputError(f"--target must be a positive normalized score (1 = as good as scratch), got {target}")
+    sol = _library().solve(task, target, target_reward,
+                           Check(check_trials, check_episodes, check_steps, arena=arena),
+                           Limits(increment, cap, fine_tune_cap), seed, workers=workers)
+    if as_json:
+        print(json.dumps(sol.to_dict()))
+    else:
+        rich_table = Table("step", "skill", "method / note", "training steps", "total", "check reward",
+                           title=f"solve {sol.task}: target {sol.target:.1f} per check episode")
+        for h in sol.history:
+            rich_table.add_row(h.action, str(h.skill), " ".join(x for x in (h.method and f"m{h.method}"
+                               if h.method in ("1", "2") else h.method, h.note) if x), f"{h.steps:,}",
+                               f"{h.total_steps:,}", f"{h.reward:.1f}")
+        out.print(rich_table)
+    err.print(f"{sol.task}: skill {sol.skill}, {sol.verdict}; {sol.steps:,} training steps, "
+              f"{sol.check_steps:,} check steps")
+    if not sol.met:
+        raise typer.Exit(1)
 
 
 @app.command()
@@ -596,7 +644,10 @@ def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experi
 @app.command()
 @handled
 def experiment(table: str = typer.Argument(..., help="table2 (primitives) | table3 (compound tasks) | finetune "
-                                                   "(steps each start needs to reach 95 % of scratch)."),
+                                                   "(steps each start needs to reach 95 % of scratch) | stream (a "
+                                                   "lifelong task stream, with the library vs from scratch)."),
+               stream_file: Path | None = typer.Option(None, "--stream", help="The stream file (TOML) of "
+                                                      "`experiment stream`, e.g. examples/streams/paper.toml."),
                scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
                executor: str = typer.Option("process", help=EXECUTOR_HELP),
                workers: int | None = typer.Option(None, help="Worker processes."),
@@ -616,8 +667,15 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     """
     runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3,
                "finetune": lifelong.experiments.finetune_cost}
+    if table == "stream":
+        if stream_file is None:
+            raise InputError("experiment stream needs --stream FILE (a TOML list of tasks; see "
+                             "examples/streams/paper.toml)")
+        runners["stream"] = partial(lifelong.experiments.stream, path=stream_file)
+    elif stream_file is not None:
+        raise InputError(f"--stream is an option of experiment stream, not of {table}")
     if table not in runners:
-        raise InputError(f"unknown experiment {table!r}: choose table2, table3 or finetune")
+        raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune or stream")
     db = _state["db"]
     if db is None:
         db = EXPERIMENTS_DB

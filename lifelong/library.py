@@ -16,6 +16,8 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from lifelong import plots
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
 from lifelong.composition import compose, operator
@@ -23,6 +25,7 @@ from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
 from lifelong.representation import FULL
 from lifelong.scheduler import OnJob, TrainJob
+from lifelong.solve import Check, Limits, Solution
 from lifelong.store import Store
 from lifelong.tasks import TaskSpec, builtin_tasks, resolve_reward
 from lifelong.training import FineTuneRun, Trainer, TrainRun
@@ -289,6 +292,39 @@ class Library:
                 score = summary.mean_reward_per_episode / 2000
             scores.append(score)
         return [confidence(r) for r in scores]
+
+    # --- solving --------------------------------------------------------------------------------------------
+
+    def solve(self, task: str, target: float | None = None, target_reward: float | None = None,
+              check: Check = Check(), limits: Limits = Limits(), seed: int = 0, executor: str = "process",
+              workers: int | None = None) -> Solution:
+        """A skill of ``task`` that meets the target, as cheaply as the library allows (lifelong.solve): reuse,
+        compose, fine-tune in increments, and learn from scratch only as a last resort.
+
+        ``target`` is a normalized score, (x − random) / (scratch − random), against the best skill of the task
+        stored as learned from scratch; ``target_reward`` is a reward per check episode instead."""
+        from lifelong.solve import Solver, SolveRequest
+        from lifelong.solve import target_reward as reward_at
+
+        if (target is None) == (target_reward is None):
+            raise InputError("give the target either as a normalized score (--target 0.95) or as a reward per "
+                             "check episode (--target-reward R), not both or neither")
+        for value, what in ((target, "target"), (target_reward, "target reward")):
+            if value is not None and not np.isfinite(value):
+                raise InputError(f"the {what} must be a finite number, got {value}")
+        spec = self.task(task)
+        solver = Solver(self, check, limits, executor, workers)
+        solver.constituents(spec, None)  # a missing constituent skill stops here, before anything is stored
+        if target is not None:
+            scratch = [s for s in self.store.task_skill_ids(spec.name, newest=1_000)
+                       if self.store.skill_info(s).origin == "trained"]
+            if not scratch:
+                raise InputError(f"a normalized target needs a skill of {spec.name} learned from scratch as its "
+                                 f"reference, and there is none; train one (`lifelong train {spec.name}`) or give "
+                                 "the target as a reward per episode with --target-reward")
+            reference = max(solver.rewards(spec, scratch))
+            target_reward = reward_at(target, reference, solver.rewards(spec, [None])[0])
+        return solver.solve([SolveRequest(spec.name, float(target_reward), seed)])[0]
 
     # --- evaluation -----------------------------------------------------------------------------------------
 

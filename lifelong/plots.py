@@ -85,6 +85,8 @@ def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
     curves scaffolded vs Test_Arena_4 per primitive, representation #1; the fine-tuning cost's curves."""
     if result["experiment"] == "finetune":
         return finetune_figure(result, out_dir)
+    if result["experiment"] == "stream":
+        return [stream_figure(result, out_dir)]
     plt = _pyplot()
     rows = result["rows"]
     table3 = result["experiment"] == "table3"
@@ -120,3 +122,28 @@ def trajectory_png(world, path: str | Path, caption: list[str] | None = None) ->
 
     return save_png(world.spec, path, world.trajectories[0], tuple(world.poses[0]),
                     world.blue[0] if world.has_blue else None, caption)
+
+
+def stream_figure(result: dict, out_dir: str | Path) -> Path:
+    """Cumulative training steps against tasks seen: with the library, from scratch to the same target, and
+    scratch's full budget."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    tasks = [r["task"] for r in result["rows"]]
+    x = range(1, len(tasks) + 1)
+    for arm, color, label in (("library", "tab:blue", "with the library (solve)"),
+                              ("scratch", "tab:orange", "from scratch, to the same target"),
+                              ("full", "tab:red", "from scratch, full budget")):
+        ax.plot(x, result["cumulative"][arm], marker="o", color=color, label=label)
+    ax.set_xticks(list(x), [f"{i}. {t}" for i, t in zip(x, tasks)], rotation=30, ha="right")
+    ax.set_yscale("log")
+    ax.set_xlabel("tasks seen")
+    ax.set_ylabel("cumulative training steps (mean over trials)")
+    ax.set_title(f"stream {result['stream']}, scale {result['scale']['name']}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(out_dir) / f"stream_{result['stream']}_{result['scale']['name']}.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

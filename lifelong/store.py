@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import sqlalchemy.exc
 import torch
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 import skills_db
@@ -27,6 +28,7 @@ from lifelong.tasks import TaskSpec
 from lifelong.views import SkillInfo, TaskView, skill_info, task_views
 from skills_db import NewRun, NewSkill
 from skills_db import repository as repo
+from skills_db.models import EvaluationRow, SkillRow, TaskRow
 
 
 class Constituents(NamedTuple):
@@ -41,6 +43,15 @@ class Constituents(NamedTuple):
     """One seed and width: one full initial network (representation 2 cuts columns from it)."""
 
 
+class CompositionScore(NamedTuple):
+    """How one composed skill scored on its own compound (mean reward per step of one stored evaluation)."""
+
+    task: str
+    constituents: int
+    method: str
+    reward_per_step: float
+
+
 class StartingPoint(NamedTuple):
     """A stored skill as the start of a fine-tuning run."""
 
@@ -49,6 +60,9 @@ class StartingPoint(NamedTuple):
     config: A2CConfig
     weights: tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]
     features: tuple[str, ...]
+    init_id: int | None = None
+    """The initial networks the skill descends from (a fine-tuned run keeps them: composing two fine-tuned
+    skills of one seed still averages networks of one initialization)."""
 
 
 class Store:
@@ -165,7 +179,7 @@ class Store:
             skill = repo.get_skill(s, skill_id)
             config = A2CConfig(**{**skill.hyperparameters, "hidden": skill.architecture["hidden"]})
             return StartingPoint(TaskSpec.model_validate(skill.task.spec), skill.representation, config,
-                                 repo.load_weights(skill), tuple(skill.features))
+                                 repo.load_weights(skill), tuple(skill.features), skill.init_id)
 
     def trained_with(self, skill_id: int) -> tuple[dict, Budget]:
         """The hyperparameters and budget a trained skill was stored with."""
@@ -200,6 +214,13 @@ class Store:
             row = repo.latest_skill(s, task, origin, method, representation)
             return None if row is None else row.id
 
+    def task_skill_ids(self, task: str, newest: int = 20) -> list[int]:
+        """The ids of a task's ``newest`` skills, newest first."""
+        query = (select(SkillRow.id).join(TaskRow, SkillRow.task_id == TaskRow.id).where(TaskRow.name == task)
+                 .order_by(SkillRow.id.desc()).limit(newest))
+        with self.read() as s:
+            return list(s.scalars(query))
+
     def training_curve(self, skill_id: int) -> list[float]:
         with self.read() as s:
             skill = repo.get_skill(s, skill_id)
@@ -233,6 +254,19 @@ class Store:
                 return None
             newest = max(rows, key=lambda e: e.id)
             return newest.mean / newest.steps_per_episode
+
+    def composition_scores(self) -> list[CompositionScore]:
+        """Every stored evaluation of a composed skill (before any fine-tuning) on its own task's reward in that
+        task's test arena: the evidence ``solve`` picks an operator by."""
+        query = (select(TaskRow.name, TaskRow.spec, SkillRow.method, EvaluationRow.task, EvaluationRow.arena,
+                        EvaluationRow.mean, EvaluationRow.steps_per_episode)
+                 .join(SkillRow, SkillRow.task_id == TaskRow.id)
+                 .join(EvaluationRow, EvaluationRow.skill_id == SkillRow.id)
+                 .where(SkillRow.origin == "composed"))
+        with self.read() as s:
+            return [CompositionScore(name, len(spec.get("constituents") or ()), method, mean / steps)
+                    for name, spec, method, task, arena, mean, steps in s.execute(query)
+                    if task in (None, name) and arena == spec["test_arena"]["name"]]
 
     # --- bundles --------------------------------------------------------------------------------------------
 

@@ -56,7 +56,7 @@ class Trainer:
         start = self.store.starting_point(run.skill)
         start.task.reward_function()
         return TrainJob(start.task, start.representation, run.budget, run.seed, True, start.config,
-                        init=start.weights, init_features=start.features, tag=run.tag)
+                        init=start.weights, init_features=start.features, init_id=start.init_id, tag=run.tag)
 
     def run(self, jobs: Sequence[TrainJob], executor: str, workers: int | None, origin: str = "trained",
             lineage: Sequence[Sequence[tuple[int, str]]] | None = None, on_job: OnJob | None = None,

@@ -9,7 +9,8 @@ one only re-renders.
 - :mod:`~lifelong.experiments.keys`: run tags and test-group keys.
 - :mod:`~lifelong.experiments.runner`: training tagged runs and the shared test phase.
 - :mod:`~lifelong.experiments.primitives` (Table II), :mod:`~lifelong.experiments.compounds` (Table III),
-  :mod:`~lifelong.experiments.finetune` (the cost of fine-tuning each start).
+  :mod:`~lifelong.experiments.finetune` (the cost of fine-tuning each start),
+  :mod:`~lifelong.experiments.stream` (a lifelong task stream, with the library vs from scratch).
 - :mod:`~lifelong.experiments.render`: text, Markdown; figures are in :mod:`lifelong.plots`.
 """
 
@@ -26,6 +27,7 @@ from lifelong.experiments.render import markdown, table
 from lifelong.experiments.runner import COMPOUNDS, EVAL_SEED, PRIMITIVES, Experiment
 from lifelong.experiments.scales import SCALES, Scale, scale_named
 from lifelong.experiments.stats import ALPHA, one_sided_mwu, over_random, summary
+from lifelong.experiments.stream import read_stream, stream
 
 
 def figures(result: dict, out_dir: str | Path) -> list[Path]:
@@ -47,4 +49,5 @@ def __getattr__(name: str):
 
 __all__ = ["ALPHA", "COMPOUNDS", "EVAL_SEED", "FINE_TUNE_SHARES", "PRIMITIVES", "SCALES", "CompoundKey",
            "Experiment", "Group", "PrimitiveKey", "RunTag", "Scale", "figures", "finetune_cost", "markdown",
-           "one_sided_mwu", "over_random", "scale_named", "summary", "table", "table2", "table3"]
+           "one_sided_mwu", "over_random", "read_stream", "scale_named", "stream", "summary", "table", "table2",
+           "table3"]

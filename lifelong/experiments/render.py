@@ -38,6 +38,8 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                 rows.append([r["task"], "from scratch" if label == "scratch" else label, *(_num(v) for v in curve),
                              "not within 10 %" if at is None else f"{at:.0%}"])
         return caption, header, rows
+    if result["experiment"] == "stream":
+        return _stream_table(result)
     if result["experiment"] == "table2":
         header = ["task", "rep", "training, scaffolded", "training, Test_Arena_4",
                   "scaffolded trains better? (one-sided Mann-Whitney)", "test in TA4: scaffolded skill",
@@ -57,6 +59,30 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
         for p, v in r["alone"].items():
             rows.append([r["task"], p, _pm(v), _num(over_random(v["mean"], r["scratch"]["mean"], rand)), "", ""])
         rows.append([r["task"], "random", _pm(r["random"]), "0.00", "", ""])
+    return caption, header, rows
+
+
+def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
+    s, lim = result["scale"], result["limits"]
+    ft = result["forward_transfer"]
+    caption = (f"Stream {result['stream']} at scale {s['name']}, {s['trials']} trials: target {result['target']:.2f} "
+               f"of scratch's full {lim['cap']:,} steps on each task's check; increments of {lim['increment']:,} "
+               f"steps. Training steps, mean over trials: with the library {result['totals']['library']:,.0f}, "
+               f"from scratch to the same target {result['totals']['scratch']:,.0f} "
+               f"({_num(result['ratio_scratch_to_library'])}x), scratch's full budget "
+               f"{result['totals']['full']:,.0f} ({_num(result['ratio_full_to_library'])}x). Forward transfer "
+               f"{_num(ft)}. Final tests {s['test_episodes']} x {s['test_steps']} steps, normalized (x − random) / "
+               f"(full-budget scratch − random). Wall time {result['wall_time_s']:.0f} s.")
+    header = ["#", "task", "library: how", "library steps", "scratch steps", "cumulative, library / scratch / full",
+              "final, library", "final, scratch", "forward transfer"]
+    rows = []
+    for r, lib_c, scr_c, full_c in zip(result["rows"], *(result["cumulative"][a] for a in ("library", "scratch",
+                                                                                              "full"))):
+        how = ", ".join(f"{k} {v}" for k, v in r["how"].items())
+        rows.append([str(r["position"] + 1), r["task"], how, f"{r['steps']['library']:,.0f}",
+                     f"{r['steps']['scratch']:,.0f}", f"{lib_c:,.0f} / {scr_c:,.0f} / {full_c:,.0f}",
+                     _num(r["normalized"]["library"]), _num(r["normalized"]["scratch"]),
+                     _num(r["forward_transfer"])])
     return caption, header, rows
 
 

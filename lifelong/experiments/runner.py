@@ -9,6 +9,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from arenas import ArenaSpec, load_arena
 from lifelong.composition import Operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, Policy, evaluate_trials
@@ -62,15 +63,16 @@ class Experiment:
             skills.append(sid)
         return skills
 
-    def test(self, groups: dict[K, Group], arena: str = NON_SCAFFOLDED_ARENA) -> dict[K, np.ndarray]:
-        """Test-phase per-episode rewards (trials x episodes) of every group, in the order of ``groups``.
-        Stored evaluations are reused; new ones are stored."""
+    def test(self, groups: dict[K, Group], arena: str | ArenaSpec = NON_SCAFFOLDED_ARENA) -> dict[K, np.ndarray]:
+        """Test-phase per-episode rewards (trials x episodes) of every group, in the order of ``groups``, in
+        ``arena`` (a name, or a task's own arena). Stored evaluations are reused; new ones are stored."""
         s = self.scale
+        name = arena.name if isinstance(arena, ArenaSpec) else arena
         seeds = [EVAL_SEED + i for i in range(s.trials)]
         out: dict[K, np.ndarray] = {}
         pending: dict[str, list[K]] = {}  # reward task -> keys of the groups still to test on it
         for key, group in groups.items():
-            cached = [self.lib.stored_evaluation(k, group.reward, arena, s.test_episodes, s.test_steps, [seed])
+            cached = [self.lib.stored_evaluation(k, group.reward, name, s.test_episodes, s.test_steps, [seed])
                       for k, seed in zip(group.skills, seeds)]
             if all(c is not None for c in cached):
                 out[key] = np.array([c[0] for c in cached])
@@ -89,7 +91,7 @@ class Experiment:
             group = groups[key]
             for k, seed, row in zip(group.skills, seeds, out[key].tolist()):
                 if k is not None:
-                    self.lib.store_evaluation(k, group.reward, arena, [row], [seed], s.test_steps)
+                    self.lib.store_evaluation(k, group.reward, name, [row], [seed], s.test_steps)
         return {key: out[key] for key in groups}
 
 
@@ -108,12 +110,11 @@ def _shares(trials: list[tuple[str, Policy, int]], workers: int) -> list[list[tu
     return shares
 
 
-def _run_tests(job: list[tuple[TaskSpec, list[Policy], list[int], str, int, int]]) -> list[list[float]]:
+def _run_tests(job: list[tuple[TaskSpec, list[Policy], list[int], str | ArenaSpec, int, int]]) -> list[list[float]]:
     """Per-episode rewards of every trial of a share, batch after batch."""
-    from arenas import load_arena
-
     rows = []
     for task, policies, seeds, arena, episodes, steps in job:
-        rows += evaluate_trials(policies, task.reward_function(), load_arena(arena), episodes, steps, EVAL_SEED,
+        world = arena if isinstance(arena, ArenaSpec) else load_arena(arena)
+        rows += evaluate_trials(policies, task.reward_function(), world, episodes, steps, EVAL_SEED,
                                 seeds).per_trial
     return rows

@@ -1,0 +1,228 @@
+"""The lifelong stream: tasks arrive one after another; what does a growing library save?
+
+A stream file (TOML) lists the tasks in the order they arrive. Each trial runs the stream twice on the same
+seeds: once *with the library* (``solve``: reuse, compose, fine-tune in increments, scratch as a last resort,
+seeing only the skills this trial's stream made so far), and once *from scratch* (``solve`` with nothing to
+reuse: learning from scratch in the same increments, stopping at the same target). The target of every task is
+``target`` (default 0.95) of the way from the random policy to a skill learned from scratch with the scale's
+full budget (Table II/III's runs, same tags), on solve's check.
+
+Reported per task and cumulatively: the training steps of each arm and of the full budget, the final test
+reward of each (the scale's test phase, normalized (x − random) / (scratch − random)), and forward transfer as
+Continual World defines it: (AUC − AUC_scratch) / (1 − AUC_scratch), the areas under the normalized check
+curves (clipped to [0, 1], best skill so far, held after solve stops) over the task's cap.
+"""
+
+from __future__ import annotations
+
+import time
+import tomllib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from lifelong.errors import InputError
+from lifelong.experiments.keys import Group, RunTag
+from lifelong.experiments.runner import Experiment
+from lifelong.experiments.scales import Scale, scale_named
+from lifelong.experiments.stats import over_random, summary
+from lifelong.library import Library
+from lifelong.representation import FULL
+from lifelong.solve import Check, Limits, Solution, Solver, SolveRequest, target_reward
+from lifelong.tasks import TaskSpec, builtin_tasks, task_from_file
+
+CHECKS = {"quick": Check(trials=3, episodes=2, steps=1_000), "paper": Check(trials=5, episodes=2, steps=2_000)}
+"""Solve's check at each scale (scales with another gamma use their base scale's)."""
+
+
+class StreamFile(BaseModel):
+    """A stream as written: ``tasks`` are names (the paper's, or stored) or task files (``*.toml``, relative
+    to the stream file), in the order they arrive."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str | None = None
+    description: str = ""
+    target: float = Field(0.95, gt=0, le=2)
+    tasks: list[str] = Field(min_length=1)
+
+
+@dataclass(frozen=True)
+class Stream:
+    name: str
+    target: float
+    tasks: tuple[TaskSpec, ...]
+    """In arrival order; a task may come again (the library then reuses what it made)."""
+
+
+def read_stream(path: str | Path, lib: Library) -> Stream:
+    """Read and check a stream file without storing anything: every task must be known, and every compound's
+    constituents must arrive before it."""
+    path = Path(path)
+    try:
+        data = StreamFile.model_validate(tomllib.loads(path.read_text()))
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such stream file") from None
+    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
+        raise InputError(f"{path}: cannot read this stream file ({type(exc).__name__})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    except ValueError as exc:
+        errors = exc.errors() if hasattr(exc, "errors") else [{"loc": (), "msg": str(exc)}]
+        raise InputError(f"{path}: " + "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'file'}: {e['msg']}"
+                                                 for e in errors)) from None
+    seen: dict[str, TaskSpec] = {}
+    order: list[TaskSpec] = []
+
+    def lookup(name: str) -> TaskSpec:
+        if name in seen:
+            return seen[name]
+        try:
+            return lib.task(name)
+        except InputError:
+            raise InputError(f"{path}: unknown task {name!r}; the stream knows the paper's "
+                             f"({', '.join(builtin_tasks())}), the library's and task files (*.toml)") from None
+
+    for position, entry in enumerate(data.tasks):
+        spec = task_from_file(path.parent / entry, lookup) if entry.endswith(".toml") else lookup(entry)
+        late = [c for c in spec.constituent_names if c not in seen]
+        if late:
+            raise InputError(f"{path}: tasks[{position}] {spec.name} arrives before its constituent "
+                             f"{', '.join(late)}; list {' and '.join(late)} earlier in the stream")
+        if spec.name in seen and seen[spec.name] != spec:
+            raise InputError(f"{path}: tasks[{position}] defines {spec.name} again, differently")
+        seen[spec.name] = spec
+        order.append(spec)
+    return Stream(data.name or path.stem, data.target, tuple(order))
+
+
+def settings(scale: Scale) -> tuple[Check, Limits]:
+    """Solve's check and limits at ``scale``: increments of one training episode, capped at the full budget."""
+    base = scale.name.split("-")[0]
+    check = CHECKS.get(base, CHECKS["quick"])
+    return check, Limits(increment=scale.steps, cap=scale.episodes * scale.steps, config=scale.config)
+
+
+def stream(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
+           gamma: float | None = None, *, path: str | Path) -> dict:
+    """The experiment of the module docstring, on the stream file at ``path``."""
+    started = time.perf_counter()
+    plan = read_stream(path, lib)  # a bad stream stops here, with nothing stored
+    exp = Experiment(lib, scale_named(scale, gamma), executor, workers)
+    s, trials = exp.scale, range(exp.scale.trials)
+    for spec in plan.tasks:  # every check passed: only now is anything stored
+        if spec.name not in builtin_tasks():
+            lib.add_task(spec, exist_ok=True)
+    names = list(dict.fromkeys(t.name for t in plan.tasks))
+    specs = {t.name: t for t in plan.tasks}
+    reference = exp.train([exp.run(_reference_tag(s, specs[n], i), FULL) for n in names for i in trials])
+    ref = {n: [reference[_reference_tag(s, specs[n], i)] for i in trials] for n in names}
+    check, limits = settings(s)
+    solver = Solver(lib, check, limits, executor, workers)
+    baseline = {n: (float(np.mean(solver.rewards(specs[n], ref[n]))), solver.rewards(specs[n], [None])[0])
+                for n in names}
+    goal = {n: target_reward(plan.target, *baseline[n]) for n in names}
+    prefix = f"{s.name}/stream-{plan.name}"
+
+    def request(k: int, spec: TaskSpec, i: int, arm: str, known: dict[str, int] | None) -> SolveRequest:
+        return SolveRequest(spec.name, goal[spec.name], i, known, "library" if arm == "library" else "scratch",
+                            f"{prefix}/{arm}/t{i}/{k}-{spec.name}")
+
+    scratch_arm = solver.solve([request(k, t, i, "scratch", {}) for k, t in enumerate(plan.tasks) for i in trials])
+    known: list[dict[str, int]] = [{} for _ in trials]
+    library_arm: list[list[Solution]] = []
+    for k, spec in enumerate(plan.tasks):
+        solved = solver.solve([request(k, spec, i, "library", known[i]) for i in trials])
+        for i, solution in enumerate(solved):
+            known[i][spec.name] = solution.skill
+        library_arm.append(solved)
+    by_position = [scratch_arm[k * s.trials:(k + 1) * s.trials] for k in range(len(plan.tasks))]
+    tested = _test(exp, plan, ref, library_arm, by_position)
+    rows = []
+    for k, spec in enumerate(plan.tasks):
+        t = tested[k]
+        ref_mean, rand_mean = t["reference"]["mean"], t["random"]["mean"]
+        norm = {arm: over_random(t[arm]["mean"], ref_mean, rand_mean) for arm in ("library", "scratch")}
+        curves = {arm: [_curve(sol, *baseline[spec.name], limits.cap) for sol in sols]
+                  for arm, sols in (("library", library_arm[k]), ("scratch", by_position[k]))}
+        auc = {arm: float(np.mean([c.mean() for c in cs])) for arm, cs in curves.items()}
+        transfer = (auc["library"] - auc["scratch"]) / (1 - auc["scratch"]) if auc["scratch"] < 1 else None
+        rows.append({
+            "position": k, "task": spec.name, "kind": spec.kind, "constituents": list(spec.constituent_names),
+            "target": goal[spec.name], "check_reference": baseline[spec.name][0],
+            "check_random": baseline[spec.name][1],
+            "steps": {"library": _mean_steps(library_arm[k]), "scratch": _mean_steps(by_position[k]),
+                      "full": float(limits.cap)},
+            "met": {"library": sum(x.met for x in library_arm[k]), "scratch": sum(x.met for x in by_position[k])},
+            "how": _how(library_arm[k]),
+            "test": {arm: t[arm] for arm in ("library", "scratch", "reference", "random")},
+            "normalized": norm,
+            "auc": auc,
+            "forward_transfer": transfer,
+        })
+    totals = {arm: float(sum(r["steps"][arm] for r in rows)) for arm in ("library", "scratch", "full")}
+    cumulative = {arm: np.cumsum([r["steps"][arm] for r in rows]).tolist() for arm in totals}
+    fts = [r["forward_transfer"] for r in rows if r["forward_transfer"] is not None]
+    worst = min((r["normalized"]["library"] for r in rows if r["normalized"]["library"] is not None), default=None)
+    return {"experiment": "stream", "stream": plan.name, "path": str(path), "scale": asdict(s),
+            "target": plan.target, "check": asdict(check), "limits": {"increment": limits.increment,
+                                                                      "cap": limits.cap,
+                                                                      "fine_tune_cap": limits.fine_tuning},
+            "rows": rows, "totals": totals, "cumulative": cumulative,
+            "ratio_scratch_to_library": totals["scratch"] / totals["library"] if totals["library"] else None,
+            "ratio_full_to_library": totals["full"] / totals["library"] if totals["library"] else None,
+            "forward_transfer": float(np.mean(fts)) if fts else None,
+            "worst_normalized_library": worst, "wall_time_s": time.perf_counter() - started}
+
+
+def _reference_tag(s: Scale, spec: TaskSpec, trial: int) -> RunTag:
+    """Table II/III's tag of the full-budget run from scratch (a primitive in its scaffold, representation #1)."""
+    if spec.kind == "and":
+        return RunTag.scratch(s.name, spec.name, trial)
+    return RunTag.primitive(s.name, spec.name, True, FULL, trial)
+
+
+def _mean_steps(solutions: list[Solution]) -> float:
+    return float(np.mean([x.steps for x in solutions]))
+
+
+def _how(solutions: list[Solution]) -> dict[str, int]:
+    """How the library arm got each trial's skill: the action of the step that made the skill it kept."""
+    out: dict[str, int] = {}
+    for x in solutions:
+        step = next(h for h in x.history if h.skill == x.skill)
+        out[step.action] = out.get(step.action, 0) + 1
+    return out
+
+
+def _curve(solution: Solution, reference: float, random: float, cap: int, points: int = 200) -> np.ndarray:
+    """The normalized check reward of the best skill so far, clipped to [0, 1], on ``points`` steps of [0, cap]
+    (0 before solve has any skill: the random policy)."""
+    grid = (np.arange(points) + 0.5) * cap / points
+    marks = sorted((h.total_steps, h.reward) for h in solution.history)
+    values = np.zeros(points)
+    best = -np.inf
+    for steps, reward in marks:
+        best = max(best, reward)
+        values[grid >= steps] = np.clip(over_random(best, reference, random) or 0.0, 0, 1)
+    return values
+
+
+def _test(exp: Experiment, plan: Stream, ref: dict[str, list[int]], library: list[list[Solution]],
+          scratch: list[list[Solution]]) -> list[dict[str, dict]]:
+    """The scale's test phase of every position's final skills, beside the reference and random, per arena."""
+    groups: dict[tuple, Group] = {}
+    arenas: dict[str, tuple] = {}
+    for k, spec in enumerate(plan.tasks):
+        arena = spec.resolve_arena(None)
+        for arm, skills in (("library", [x.skill for x in library[k]]), ("scratch", [x.skill for x in scratch[k]]),
+                            ("reference", ref[spec.name]), ("random", [None] * len(ref[spec.name]))):
+            key = (k, arm)
+            groups[key] = Group(spec.name, skills)
+            arenas.setdefault(arena.name, (arena, []))[1].append(key)
+    results = {}
+    for arena, keys in arenas.values():
+        results |= exp.test({key: groups[key] for key in keys}, arena)
+    return [{arm: summary(results[(k, arm)]) for arm in ("library", "scratch", "reference", "random")}
+            for k in range(len(plan.tasks))]

@@ -1,0 +1,377 @@
+"""Solving a task: a skill that meets a target, for as few training steps as the library allows.
+
+Cheapest first: reuse a stored skill that meets the target; for an AND, compose the constituents' skills (with
+the operator the stored evaluations favour for compounds of that size) or take the best constituent as it is;
+fine-tune the best of these in increments; learn from scratch in increments only when that fails or there is
+nothing to start from. Every skill made is stored with its lineage and every check as an evaluation, so a
+second call finds what the first made and spends nothing.
+
+Requests are solved side by side: each round runs one training increment of every unfinished request as one
+parallel batch, then checks the new skills (the stream experiment solves its trials this way). A request with a
+``tag`` names every skill it makes from it, so a rerun replays the stored steps instead of training again.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from lifelong.agents.a2c import A2CConfig, Budget
+from lifelong.composition import OPERATORS
+from lifelong.errors import InputError, plural
+from lifelong.evaluation import RANDOM, evaluate_trials
+from lifelong.representation import FULL
+from lifelong.scheduler import TrainJob
+from lifelong.store import CompositionScore
+from lifelong.tasks import TaskSpec
+from lifelong.training import FineTuneRun
+
+if TYPE_CHECKING:
+    from lifelong.library import Library
+
+Action = Literal["reuse", "compose", "constituent", "fine-tune", "scratch"]
+Strategy = Literal["library", "scratch"]
+
+
+@dataclass(frozen=True)
+class Check:
+    """How a skill is judged: ``trials`` x ``episodes`` x ``steps`` on the task's reward from start seeds
+    ``seed`` + i, in ``arena`` (default: a compound's test arena, a primitive's scaffold)."""
+
+    trials: int = 5
+    episodes: int = 2
+    steps: int = 2000
+    seed: int = 30_000
+    arena: str | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("trials", "episodes", "steps"):
+            if getattr(self, name) < 1:
+                raise InputError(f"the check's {name} must be at least 1, got {getattr(self, name)}")
+
+    @property
+    def seeds(self) -> list[int]:
+        return [self.seed + i for i in range(self.trials)]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What one task may cost: training steps in increments of ``increment``, at most ``cap`` in all, of which
+    at most ``fine_tune_cap`` (default a quarter of ``cap``) go to fine-tuning a reused or composed start before
+    solve gives up on it and learns from scratch. ``config``: the learner of a run from scratch."""
+
+    increment: int = 5_000
+    cap: int = 100_000
+    fine_tune_cap: int | None = None
+    config: A2CConfig = field(default_factory=A2CConfig)
+
+    def __post_init__(self) -> None:
+        if self.increment <= 0 or self.cap <= 0:
+            raise InputError(f"the increment and the cap must be positive numbers of steps, got increment "
+                             f"{self.increment:,} and cap {self.cap:,}")
+        if self.increment > self.cap:
+            raise InputError(f"the increment ({self.increment:,} steps) is larger than the cap ({self.cap:,}); "
+                             "lower --increment or raise --cap")
+        if self.fine_tune_cap is not None and not 0 <= self.fine_tune_cap <= self.cap:
+            raise InputError(f"the fine-tuning cap must be between 0 and the cap ({self.cap:,}), got "
+                             f"{self.fine_tune_cap:,}")
+
+    @property
+    def fine_tuning(self) -> int:
+        return self.cap // 4 if self.fine_tune_cap is None else self.fine_tune_cap
+
+
+@dataclass(frozen=True)
+class SolveRequest:
+    """One task to solve: reach ``target`` (reward per check episode)."""
+
+    task: str
+    target: float
+    seed: int = 0
+    known: Mapping[str, int] | None = None
+    """The skills solve may reuse or compose, by task; None: the library's (each constituent's newest trained
+    or fine-tuned skill, and every skill of the task itself)."""
+    strategy: Strategy = "library"
+    """``scratch``: learn from scratch in increments, reusing nothing (the baseline of the stream experiment)."""
+    tag: str | None = None
+
+
+@dataclass(frozen=True)
+class SolveStep:
+    """One thing solve did: a skill it looked at or made, what that cost and how it scored."""
+
+    action: Action
+    skill: int
+    steps: int
+    """Training steps this step spent."""
+    total_steps: int
+    """Training steps spent on the task up to and including this step."""
+    reward: float
+    """Mean reward per check episode."""
+    method: str | None = None
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The outcome of a request: the skill to use and how it was reached."""
+
+    task: str
+    skill: int
+    met: bool
+    target: float
+    reward: float
+    steps: int
+    """Training steps spent (0: reused or composed)."""
+    check_steps: int
+    """Robot-steps spent evaluating (not training)."""
+    history: tuple[SolveStep, ...]
+    verdict: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def choose_operator(scores: Sequence[CompositionScore], constituents: int) -> tuple[str, str]:
+    """The operator for an AND of ``constituents`` skills and why: the one that scored best on the most stored
+    compounds of that size (m1 on a tie or with no evidence). Only operators of representation #1, which solve
+    trains its primitives in."""
+    per_task: dict[str, dict[str, list[float]]] = {}
+    for s in scores:
+        op = OPERATORS.get(s.method)
+        if s.constituents == constituents and op is not None and op.representation == FULL:
+            per_task.setdefault(s.task, {}).setdefault(s.method, []).append(s.reward_per_step)
+    wins = Counter(max(methods, key=lambda m, ms=methods: np.mean(ms[m])) for methods in per_task.values())
+    if not wins:
+        return "1", f"no stored evaluation of a composed AND of {constituents}: the paper's method #1"
+    best = max(wins, key=lambda m: (wins[m], m == "1"))
+    return best, f"best on {wins[best]} of {plural(len(per_task), 'stored compound')} of {constituents} skills"
+
+
+@dataclass
+class _Attempt:
+    request: SolveRequest
+    spec: TaskSpec
+    history: list[SolveStep] = field(default_factory=list)
+    mode: Literal["fine-tune", "scratch"] = "scratch"
+    current: int | None = None
+    spent: int = 0
+    fine_tuned: int = 0
+    check_steps: int = 0
+    verdict: str | None = None
+
+    @property
+    def best(self) -> SolveStep | None:
+        """The best skill of the task itself so far (a constituent alone is not one until it is stored as one)."""
+        return max((s for s in self.history if s.action != "constituent"), key=lambda s: s.reward, default=None)
+
+    @property
+    def met(self) -> bool:
+        return self.best is not None and self.best.reward >= self.request.target
+
+    def tag(self, action: str) -> str | None:
+        return None if self.request.tag is None else f"{self.request.tag}/{len(self.history)}-{action}"
+
+
+class Solver:
+    """Solves requests side by side on one library (the only writer)."""
+
+    def __init__(self, lib: Library, check: Check = Check(), limits: Limits = Limits(), executor: str = "process",
+                 workers: int | None = None) -> None:
+        self.lib, self.check, self.limits, self.executor, self.workers = lib, check, limits, executor, workers
+
+    # --- judging ------------------------------------------------------------------------------------------
+
+    def rewards(self, task: TaskSpec, skills: Sequence[int | None]) -> list[float]:
+        """Each skill's mean reward per check episode on ``task`` (None: the random policy), reusing stored
+        checks and storing new ones."""
+        return [reward for reward, _ in self._rewards(task, skills)]
+
+    def _rewards(self, task: TaskSpec, skills: Sequence[int | None]) -> list[tuple[float, bool]]:
+        """(reward, whether it was evaluated now rather than found stored) of each skill."""
+        arena = task.resolve_arena(self.check.arena)
+        c, seeds = self.check, self.check.seeds
+        out: dict[int, tuple[float, bool]] = {}
+        todo: list[int] = []
+        for i, skill in enumerate(skills):
+            stored = None if skill is None else self.lib.stored_evaluation(skill, task.name, arena.name, c.episodes,
+                                                                           c.steps, seeds)
+            if stored is None:
+                todo.append(i)
+            else:
+                out[i] = float(np.mean(stored)), False
+        if todo:
+            policies = [RANDOM if skills[i] is None else self.lib.policy(skills[i]) for i in todo]
+            result = evaluate_trials([p for p in policies for _ in seeds], task.reward_function(), arena,
+                                     c.episodes, c.steps, seeds=seeds * len(todo))
+            for n, i in enumerate(todo):
+                rows = result.per_trial[n * c.trials:(n + 1) * c.trials]
+                out[i] = float(np.mean(rows)), True
+                if skills[i] is not None:
+                    self.lib.store_evaluation(skills[i], task.name, arena.name, rows, seeds, c.steps)
+        return [out[i] for i in range(len(skills))]
+
+    def _checked(self, found: Sequence[tuple[_Attempt, int]]) -> list[float]:
+        """Check each (attempt, skill), batched by task; counts the robot-steps of new checks on each attempt."""
+        scores: list[float] = [0.0] * len(found)
+        by_task: dict[str, list[int]] = {}
+        for n, (a, _) in enumerate(found):
+            by_task.setdefault(a.spec.name, []).append(n)
+        c = self.check
+        for indices in by_task.values():
+            task = found[indices[0]][0].spec
+            for n, (reward, fresh) in zip(indices, self._rewards(task, [found[n][1] for n in indices])):
+                scores[n] = reward
+                found[n][0].check_steps += c.trials * c.episodes * c.steps if fresh else 0
+        return scores
+
+    # --- solving ------------------------------------------------------------------------------------------
+
+    def solve(self, requests: Sequence[SolveRequest]) -> list[Solution]:
+        attempts = [_Attempt(r, self.lib.task(r.task)) for r in requests]
+        library = [a for a in attempts if a.request.strategy == "library"]
+        self._reuse(library)
+        self._compose_all([a for a in library if a.verdict is None and a.spec.kind == "and"])
+        for a in library:
+            if a.verdict is None and a.best is not None:
+                a.mode, a.current = "fine-tune", a.best.skill
+        while True:
+            going = [a for a in attempts if a.verdict is None]
+            if not going:
+                break
+            self._round(going)
+        return [self._solution(a) for a in attempts]
+
+    def _reuse(self, attempts: Sequence[_Attempt]) -> None:
+        """The best stored skill of each attempt's task; done if it meets the target."""
+        found = [(a, skill) for a in attempts for skill in self._own_skills(a)]
+        best: dict[int, SolveStep] = {}
+        for (a, skill), reward in zip(found, self._checked(found)):
+            if id(a) not in best or reward > best[id(a)].reward:
+                n = sum(1 for b, _ in found if b is a)
+                best[id(a)] = SolveStep("reuse", skill, 0, 0, reward, note=f"the best of {plural(n, 'stored skill')}")
+        for a in attempts:
+            if id(a) in best:
+                a.history.append(best[id(a)])
+                if a.met:
+                    a.verdict = "met by a stored skill, at no training cost"
+
+    def _compose_all(self, attempts: Sequence[_Attempt]) -> None:
+        """Compose each AND and check the composition and each constituent alone on it; a constituent that
+        beats the composition is stored as a skill of the compound (m1 with a one-hot weight: its own network)."""
+        scores = self.lib.store.composition_scores()
+        found: list[tuple[_Attempt, int, Action, str | None, str]] = []
+        for a in attempts:
+            parts = self._constituents(a)
+            method, why = choose_operator(scores, len(parts))
+            found.append((a, self._compose(a, parts, method), "compose", method, why))
+            found += [(a, skill, "constituent", None, f"{name} alone") for name, skill in parts.items()]
+        for (a, skill, action, method, note), reward in zip(found, self._checked([(a, k) for a, k, *_ in found])):
+            a.history.append(SolveStep(action, skill, 0, 0, reward, method, note))
+        made = []
+        for a in attempts:
+            top = max(a.history, key=lambda s: s.reward)
+            if top.action == "constituent":
+                parts = self._constituents(a)
+                one_hot = [1.0 if skill == top.skill else 0.0 for skill in parts.values()]
+                made.append((a, self._compose(a, parts, "1", one_hot), top.note))
+        for (a, skill, note), reward in zip(made, self._checked([(a, k) for a, k, _ in made])):
+            a.history.append(SolveStep("compose", skill, 0, 0, reward, "1", f"{note}, stored as a skill of "
+                                       f"{a.spec.name}"))
+        for a in attempts:
+            if a.met:
+                a.verdict = f"met by {a.best.action} ({a.best.note or a.best.method}), at no training cost"
+
+    def _own_skills(self, a: _Attempt) -> list[int]:
+        known = a.request.known
+        if known is not None:
+            return [known[a.spec.name]] if a.spec.name in known else []
+        return self.lib.store.task_skill_ids(a.spec.name)
+
+    def _constituents(self, a: _Attempt) -> dict[str, int]:
+        return self.constituents(a.spec, a.request.known)
+
+    def constituents(self, spec: TaskSpec, known: Mapping[str, int] | None) -> dict[str, int]:
+        """The skill of each constituent of an AND that solve composes from (refused, naming the missing)."""
+        out, missing = {}, []
+        for name in spec.constituent_names:
+            skill = (known or {}).get(name) if known is not None else (
+                self.lib.latest_skill_id(name, "fine-tuned", representation=FULL)
+                or self.lib.latest_skill_id(name, "trained", representation=FULL))
+            if skill is None:
+                missing.append(name)
+            else:
+                out[name] = skill
+        if missing:
+            raise InputError(f"{spec.name} needs a skill of {', '.join(missing)} first: `lifelong solve "
+                             f"{missing[0]} ...` (or train it), then solve {spec.name}")
+        return out
+
+    def _compose(self, a: _Attempt, parts: dict[str, int], method: str,
+                 coefficients: Sequence[float] | None = None) -> int:
+        tag = a.tag("compose" if coefficients is None else "constituent")
+        found = None if tag is None else self.lib.skill_id_by_tag(tag)
+        if found is not None:
+            return found
+        try:
+            return self.lib.compose_skills(a.spec.name, list(parts.values()), method, coefficients, tag=tag)
+        except InputError:
+            if method == "1":
+                raise
+            return self.lib.compose_skills(a.spec.name, list(parts.values()), "1", coefficients, tag=tag)
+
+    def _round(self, attempts: Sequence[_Attempt]) -> None:
+        """One increment of every attempt still going, trained in parallel, then checked."""
+        inc, lim = self.limits.increment, self.limits
+        fresh: list[tuple[_Attempt, TrainJob]] = []
+        further: list[tuple[_Attempt, TrainJob]] = []
+        for a in attempts:
+            if a.mode == "fine-tune" and (a.fine_tuned + inc > lim.fine_tuning or a.spent + inc > lim.cap):
+                a.mode, a.current = "scratch", None
+            if a.spent + inc > lim.cap:
+                reached = a.best.reward if a.best else float("nan")
+                a.verdict = (f"stopped at the cap of {lim.cap:,} steps: the best skill reached {reached:.1f} of "
+                             f"the target {a.request.target:.1f}")
+                continue
+            seed = a.request.seed + len(a.history)
+            if a.current is None:
+                job = self.lib._trainer.job(a.spec, FULL, Budget(1, inc), a.request.seed, True, lim.config,
+                                            a.tag("scratch"))
+                fresh.append((a, job))
+            else:
+                run = FineTuneRun(a.current, Budget(1, inc), seed, a.tag(a.mode))
+                further.append((a, self.lib._trainer.fine_tune_job(run)))
+        made: list[tuple[_Attempt, int]] = []
+        for batch, origin in ((fresh, "trained"), (further, "fine-tuned")):
+            todo = [(a, j) for a, j in batch if j.tag is None or self.lib.skill_id_by_tag(j.tag) is None]
+            lineage = [[(a.current, "fine-tuned-from")] for a, _ in todo] if origin == "fine-tuned" else None
+            ids = iter(self.lib._trainer.run([j for _, j in todo], self.executor, self.workers, origin, lineage)
+                       if todo else [])
+            todo_ids = {id(j): next(ids) for _, j in todo}
+            made += [(a, todo_ids[id(j)] if id(j) in todo_ids else self.lib.skill_id_by_tag(j.tag)) for a, j in batch]
+        for (a, skill), reward in zip(made, self._checked(made)):
+            a.spent += inc
+            if a.mode == "fine-tune":
+                a.fine_tuned += inc
+            a.history.append(SolveStep(a.mode, skill, inc, a.spent, reward))
+            a.current = skill
+            if reward >= a.request.target:
+                a.verdict = f"met after {plural(a.spent, 'training step')} ({a.mode})"
+
+    def _solution(self, a: _Attempt) -> Solution:
+        best = a.best
+        return Solution(a.spec.name, best.skill, a.met, a.request.target, best.reward, a.spent, a.check_steps,
+                        tuple(a.history), a.verdict or "")
+
+
+def target_reward(fraction: float, reference: float, random: float) -> float:
+    """The reward ``fraction`` of the way from the random policy's to the reference's."""
+    return random + fraction * (reference - random)
+
+
+__all__ = ["Check", "Limits", "SolveRequest", "SolveStep", "Solution", "Solver", "choose_operator",
+           "target_reward"]
