@@ -1,0 +1,75 @@
+"""`lifelong solve` and `lifelong experiment stream` from the command line: refusals are exit 2 with the
+database byte-identical; a target the cap cannot reach is exit 1 with the verdict."""
+
+import json
+
+import pytest
+
+from lifelong import Budget, Library
+from tests.cli.test_bad_input import invoke, snapshot
+
+CHECK = ["--check-trials", "2", "--check-episodes", "1", "--check-steps", "300"]
+
+
+@pytest.fixture
+def db(tmp_path):
+    path = tmp_path / "kb" / "kb.db"
+    path.parent.mkdir()
+    lib = Library(str(path))
+    lib.train_many(["p1", "p3"], Budget(2, 1_000), executor="inline")
+    lib.engine.dispose()
+    return path
+
+
+@pytest.mark.parametrize("args, message", [
+    (["C1", "--target-reward", "1", "--cap", "0"], "must be positive"),
+    (["C1", "--target-reward", "1", "--increment", "9000", "--cap", "5000"], "larger than the cap"),
+    (["C1", "--target", "0.9", "--target-reward", "1"], "not both or neither"),
+    (["C1"], "not both or neither"),
+    (["C1", "--target", "-1"], "positive normalized score"),
+    (["C1", "--target", "0.95"], "learned from scratch as its reference"),
+    (["C3", "--target-reward", "1"], "needs a skill of p2 first"),
+    (["C9", "--target-reward", "1"], "no task named 'C9'"),
+    (["C1", "--target-reward", "1", "--check-trials", "0"], "at least 1"),
+    (["C1", "--target-reward", "nan"], "finite"),
+])
+def test_solve_refuses_bad_input_byte_identical(db, args, message):
+    before = snapshot(db.parent)
+    r = invoke(db, "solve", *args)
+    assert r.exit_code == 2, r.output
+    assert message in " ".join(r.output.split()) and "Traceback" not in r.output
+    assert snapshot(db.parent) == before
+
+
+def test_solve_stops_at_its_cap_and_says_so_then_reuses(db):
+    r = invoke(db, "solve", "C1", "--target-reward", "1e9", "--cap", "2000", "--increment", "1000", *CHECK)
+    assert r.exit_code == 1 and "stopped at the cap of 2,000 steps" in r.output and "Traceback" not in r.output
+    r = invoke(db, "solve", "C1", "--target-reward", "-1e9", "--json", *CHECK)
+    assert r.exit_code == 0
+    solution = json.loads(r.stdout)
+    assert solution["met"] and solution["steps"] == 0 and solution["history"][0]["action"] == "reuse"
+
+
+@pytest.mark.parametrize("text, message", [
+    ('tasks = ["C1", "p1", "p3"]', "C1 arrives before its constituent p1, p3"),
+    ('tasks = ["p1", "nope"]', "unknown task 'nope'"),
+    ("name = 3", "tasks"),
+])
+def test_experiment_stream_refuses_a_bad_stream_byte_identical(db, text, message):
+    stream = db.parent.parent / "s.toml"
+    stream.write_text(text)
+    before = snapshot(db.parent)
+    r = invoke(db, "experiment", "stream", "--stream", str(stream))
+    assert r.exit_code == 2 and message in " ".join(r.output.split()) and "Traceback" not in r.output
+    assert snapshot(db.parent) == before
+
+
+def test_experiment_stream_needs_its_file_and_no_other_experiment_takes_one(db, tmp_path):
+    before = snapshot(db.parent)
+    r = invoke(db, "experiment", "stream")
+    assert r.exit_code == 2 and "needs --stream FILE" in r.output
+    r = invoke(db, "experiment", "table3", "--stream", str(tmp_path / "s.toml"))
+    assert r.exit_code == 2 and "--stream is an option of experiment stream" in r.output
+    r = invoke(db, "experiment", "stream", "--stream", str(tmp_path / "missing.toml"))
+    assert r.exit_code == 2 and "no such stream file" in r.output
+    assert snapshot(db.parent) == before

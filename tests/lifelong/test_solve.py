@@ -1,0 +1,131 @@
+"""solve: reuse before composition, composition before fine-tuning, scratch last; a cap that stops it says so;
+a second call spends nothing. The stream experiment on top of it: checks first, then a resumable run."""
+
+import json
+import math
+
+import pytest
+
+from lifelong import Budget, Library
+from lifelong.errors import InputError
+from lifelong.experiments import read_stream, stream
+from lifelong.solve import Check, Limits, SolveRequest, Solver, choose_operator
+from lifelong.store import CompositionScore
+
+CHECK = Check(trials=2, episodes=1, steps=300)
+LIMITS = Limits(increment=1_000, cap=4_000, fine_tune_cap=2_000)
+
+
+def skill_count(lib: Library) -> int:
+    return sum(len(t.skills) for t in lib.report())
+
+
+@pytest.fixture
+def lib(tmp_path):
+    lib = Library(str(tmp_path / "kb.db"))
+    lib.train_many(["p1", "p3"], Budget(2, 1_000), executor="inline")
+    return lib
+
+
+@pytest.mark.parametrize("bad", [dict(increment=0), dict(cap=-5), dict(increment=10, cap=5),
+                                 dict(fine_tune_cap=-1), dict(fine_tune_cap=10**9)])
+def test_limits_refuse_what_cannot_be_spent(bad):
+    with pytest.raises(InputError):
+        Limits(**bad)
+
+
+def test_the_operator_is_the_one_that_won_most_compounds_of_that_size():
+    scores = [CompositionScore("C1", 2, "1", 0.1), CompositionScore("C1", 2, "and-min", 0.2),
+              CompositionScore("C3", 2, "and-min", 0.3), CompositionScore("C3", 2, "1", 0.1),
+              CompositionScore("C4", 3, "1", 0.5), CompositionScore("C4", 3, "2", 0.9)]
+    assert choose_operator(scores, 2)[0] == "and-min"
+    assert choose_operator(scores, 3)[0] == "1"  # method #2 reads representation #2, which solve never trains
+    assert choose_operator(scores, 5) == ("1", "no stored evaluation of a composed AND of 5: the paper's method #1")
+
+
+def test_an_easy_target_is_met_by_composition_and_a_second_call_spends_nothing(lib):
+    solver = Solver(lib, CHECK, LIMITS, "inline")
+    random = solver.rewards(lib.task("C1"), [None])[0]
+    first = lib.solve("C1", target_reward=random - 1e6, check=CHECK, limits=LIMITS, executor="inline")
+    assert first.met and first.steps == 0
+    assert {h.action for h in first.history} >= {"compose", "constituent"}
+    assert lib.store.skill_task(first.skill) == "C1"  # never a constituent's own skill
+    count = skill_count(lib)
+    again = lib.solve("C1", target_reward=random - 1e6, check=CHECK, limits=LIMITS, executor="inline")
+    assert again.met and again.steps == 0 and again.check_steps == 0
+    assert [h.action for h in again.history] == ["reuse"] and skill_count(lib) == count
+
+
+def test_an_unreachable_target_stops_at_the_cap_after_fine_tuning_then_scratch(lib):
+    sol = lib.solve("C1", target_reward=1e9, check=CHECK, limits=LIMITS, executor="inline")
+    assert not sol.met and sol.steps == LIMITS.cap and "cap of 4,000 steps" in sol.verdict
+    trained = [h for h in sol.history if h.steps]
+    assert [h.action for h in trained] == ["fine-tune"] * 2 + ["scratch"] * 2
+    assert [h.total_steps for h in trained] == [1_000, 2_000, 3_000, 4_000]
+    fine_tuned = lib.skill_info(trained[1].skill)
+    assert [(p.skill, p.role) for p in fine_tuned.parents] == [(trained[0].skill, "fine-tuned-from")]
+    assert sol.skill == max(sol.history, key=lambda h: h.reward if h.action != "constituent" else -math.inf).skill
+
+
+def test_a_primitive_with_nothing_to_reuse_is_learned_from_scratch_in_increments(tmp_path):
+    lib = Library(str(tmp_path / "kb.db"))
+    sol = Solver(lib, CHECK, LIMITS, "inline").solve([SolveRequest("p1", -1e9, seed=3, known={})])[0]
+    assert sol.met and sol.steps == 1_000 and [h.action for h in sol.history] == ["scratch"]
+    assert lib.skill_info(sol.skill).origin == "trained"
+
+
+def test_refusals_store_nothing(lib, tmp_path):
+    count = skill_count(lib)
+    with pytest.raises(InputError, match="needs a skill of p2 first"):
+        lib.solve("C3", target_reward=0.0, check=CHECK, limits=LIMITS)
+    with pytest.raises(InputError, match="learned from scratch as its reference"):
+        lib.solve("C1", target=0.95, check=CHECK, limits=LIMITS)
+    with pytest.raises(InputError, match="either as a normalized score"):
+        lib.solve("C1", check=CHECK, limits=LIMITS)
+    with pytest.raises(InputError, match="finite"):
+        lib.solve("C1", target_reward=float("nan"), check=CHECK, limits=LIMITS)
+    assert skill_count(lib) == count
+
+
+@pytest.mark.parametrize("text, message", [
+    ('tasks = ["p1", "C1"]', "C1 arrives before its constituent p3; list p3 earlier"),
+    ('tasks = ["p1", "p9"]', "unknown task 'p9'"),
+    ("tasks = []", "tasks"),
+    ('tasks = "p1"', "tasks"),
+    ('tasks = ["p1"]\nspeed = 3', "speed"),
+    ('tasks = ["p1"]\ntarget = 0', "target"),
+    ("tasks = [", "not valid TOML"),
+])
+def test_a_bad_stream_is_refused_naming_the_problem(tmp_path, text, message):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message.replace("(", r"\(").replace("[", r"\[")):
+        read_stream(path, Library(str(tmp_path / "kb.db")))
+
+
+def test_a_stream_task_file_may_build_on_an_earlier_one(tmp_path):
+    (tmp_path / "mine.toml").write_text('name = "p1-open"\nreward = "lifelong.rewards:avoid_obstacles"\n'
+                                        'features = ["pL", "pR"]\narena = "Training_Arena_1"\n')
+    (tmp_path / "both.toml").write_text('name = "C9"\nand = ["p1-open", "p3"]\n')
+    (tmp_path / "s.toml").write_text('tasks = ["p3", "mine.toml", "both.toml"]\n')
+    plan = read_stream(tmp_path / "s.toml", Library(str(tmp_path / "kb.db")))
+    assert [t.name for t in plan.tasks] == ["p3", "p1-open", "C9"] and plan.name == "s"
+
+
+def test_the_stream_runs_both_arms_and_a_rerun_trains_nothing(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('name = "tiny"\ntasks = ["p1", "p3", "C1", "p1"]\n')
+    lib = Library(str(tmp_path / "kb.db"))
+    result = stream(lib, "quick", "process", 2, path=path)
+    json.dumps(result)
+    rows = result["rows"]
+    assert [r["task"] for r in rows] == ["p1", "p3", "C1", "p1"]
+    assert rows[3]["steps"]["library"] == 0 and rows[3]["how"] == {"reuse": 5}  # the library has p1 already
+    assert rows[0]["steps"]["library"] == rows[0]["steps"]["scratch"]  # nothing to reuse: the same runs
+    assert result["totals"]["full"] == 4 * 100_000
+    assert result["cumulative"]["library"][-1] == result["totals"]["library"]
+    assert all(0 <= r["auc"]["library"] <= 1 for r in rows)
+    count = skill_count(lib)
+    again = stream(lib, "quick", "process", 2, path=path)
+    assert skill_count(lib) == count
+    assert again["rows"] == rows
