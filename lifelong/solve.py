@@ -339,6 +339,8 @@ class Solver:
                 continue
             seed = a.request.seed + len(a.history)
             if a.current is None:
+                if self.lib.store.find_task(a.spec.name) is None:  # a paper task used for the first time
+                    self.lib.add_builtin_tasks()
                 job = self.lib._trainer.job(a.spec, FULL, Budget(1, inc), a.request.seed, True, lim.config,
                                             a.tag("scratch"))
                 fresh.append((a, job))
