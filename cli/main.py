@@ -645,9 +645,12 @@ def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experi
 @handled
 def experiment(table: str = typer.Argument(..., help="table2 (primitives) | table3 (compound tasks) | finetune "
                                                    "(steps each start needs to reach 95 % of scratch) | stream (a "
-                                                   "lifelong task stream, with the library vs from scratch)."),
+                                                   "lifelong task stream, with the library vs from scratch) | limit "
+                                                   "(ANDs of n = 2 .. 6 primitives: where averaging stops working)."),
                stream_file: Path | None = typer.Option(None, "--stream", help="The stream file (TOML) of "
                                                       "`experiment stream`, e.g. examples/streams/paper.toml."),
+               limit_file: Path | None = typer.Option(None, "--limit-file", help="The limit file (TOML) of "
+                                                     "`experiment limit`, e.g. examples/limit/p1-p6.toml."),
                scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
                executor: str = typer.Option("process", help=EXECUTOR_HELP),
                workers: int | None = typer.Option(None, help="Worker processes."),
@@ -667,15 +670,17 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     """
     runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3,
                "finetune": lifelong.experiments.finetune_cost}
-    if table == "stream":
-        if stream_file is None:
-            raise InputError("experiment stream needs --stream FILE (a TOML list of tasks; see "
-                             "examples/streams/paper.toml)")
-        runners["stream"] = partial(lifelong.experiments.stream, path=stream_file)
-    elif stream_file is not None:
-        raise InputError(f"--stream is an option of experiment stream, not of {table}")
+    for name, flag, given, run, example in (
+            ("stream", "--stream", stream_file, lifelong.experiments.stream, "examples/streams/paper.toml"),
+            ("limit", "--limit-file", limit_file, lifelong.experiments.limit, "examples/limit/p1-p6.toml")):
+        if table == name and given is None:
+            raise InputError(f"experiment {name} needs {flag} FILE (TOML; see {example})")
+        if table == name:
+            runners[name] = partial(run, path=given)
+        elif given is not None:
+            raise InputError(f"{flag} is an option of experiment {name}, not of {table}")
     if table not in runners:
-        raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune or stream")
+        raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream or limit")
     db = _state["db"]
     if db is None:
         db = EXPERIMENTS_DB

@@ -87,6 +87,8 @@ def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
         return finetune_figure(result, out_dir)
     if result["experiment"] == "stream":
         return [stream_figure(result, out_dir)]
+    if result["experiment"] == "limit":
+        return [limit_figure(result, out_dir)]
     plt = _pyplot()
     rows = result["rows"]
     table3 = result["experiment"] == "table3"
@@ -143,6 +145,38 @@ def stream_figure(result: dict, out_dir: str | Path) -> Path:
     ax.legend(fontsize=8)
     fig.tight_layout()
     path = Path(out_dir) / f"stream_{result['stream']}_{result['scale']['name']}.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def limit_figure(result: dict, out_dir: str | Path) -> Path:
+    """Normalized zero-shot score against the number of constituents: a line per operator (mean over the
+    compounds of each n) with a band from their min to max; the best constituent alone and fine-tuning too."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    sizes = [b["size"] for b in result["by_size"]]
+    labels = [*result["operators"], "best constituent", "fine-tuned"]
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for label, color in zip(labels, colors):
+        pts = [(n, b["lines"][label]) for n, b in zip(sizes, result["by_size"])
+               if b["lines"][label]["mean"] is not None]
+        if not pts:
+            continue
+        xs = [n for n, _ in pts]
+        style = "--" if label in ("best constituent", "fine-tuned") else "-"
+        ax.plot(xs, [p["mean"] for _, p in pts], style, marker="o", color=color, label=label)
+        ax.fill_between(xs, [p["min"] for _, p in pts], [p["max"] for _, p in pts], color=color, alpha=0.12)
+    ax.axhline(1.0, color="grey", lw=0.8)
+    ax.axhline(0.0, color="grey", lw=0.8, ls=":")
+    ax.set_xticks(sizes)
+    ax.set_xlabel("constituents n")
+    ax.set_ylabel("normalized: (x − random) / (scratch − random)")
+    ax.set_title(f"composition limit {result['limit']}, scale {result['scale']['name']}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(out_dir) / f"limit_{result['limit']}_{result['scale']['name']}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -57,6 +57,10 @@ ENTROPY_BETA = 0.03
 SCALE_RATIO = 10.0
 """Critics whose value ranges differ by more than this factor are on different reward scales."""
 DISTILL_STEPS = 400
+DISTILL_BATCH = 4_096
+"""States per distillation step: all of them up to 12 features (the paper's tasks, whose compositions this
+leaves exactly as they were), a seeded minibatch beyond, which keeps an AND of six skills over 15 features to
+seconds rather than a minute."""
 
 
 def binary_states(width: int) -> torch.Tensor:
@@ -116,11 +120,14 @@ def _distill(parts: Sequence[Constituent], out: _Outputs, target_logits: torch.T
     optimizer = torch.optim.Adam([*actor.values(), *critic.values()], lr=0.01)
     target = torch.softmax(target_logits, dim=1)
     scale = target_values.abs().mean().clamp_min(1e-6)
+    states = len(out.states)
     for _ in range(DISTILL_STEPS):
         optimizer.zero_grad()
-        log_p = torch.log_softmax(_mlp(actor, out.states), dim=1)
-        value_error = (_mlp(critic, out.states)[:, 0] - target_values) / scale
-        loss = -(target * log_p).sum(dim=1).mean() + (value_error**2).mean()
+        rows = slice(None) if states <= DISTILL_BATCH else torch.randint(states, (DISTILL_BATCH,), generator=generator)
+        x = out.states[rows]
+        log_p = torch.log_softmax(_mlp(actor, x), dim=1)
+        value_error = (_mlp(critic, x)[:, 0] - target_values[rows]) / scale
+        loss = -(target[rows] * log_p).sum(dim=1).mean() + (value_error**2).mean()
         loss.backward()
         optimizer.step()
     with torch.no_grad():

@@ -10,7 +10,8 @@ one only re-renders.
 - :mod:`~lifelong.experiments.runner`: training tagged runs and the shared test phase.
 - :mod:`~lifelong.experiments.primitives` (Table II), :mod:`~lifelong.experiments.compounds` (Table III),
   :mod:`~lifelong.experiments.finetune` (the cost of fine-tuning each start),
-  :mod:`~lifelong.experiments.stream` (a lifelong task stream, with the library vs from scratch).
+  :mod:`~lifelong.experiments.stream` (a lifelong task stream, with the library vs from scratch),
+  :mod:`~lifelong.experiments.limit` (ANDs of n primitives: where averaging stops working).
 - :mod:`~lifelong.experiments.render`: text, Markdown; figures are in :mod:`lifelong.plots`.
 """
 
@@ -22,6 +23,7 @@ from pathlib import Path
 from lifelong.experiments.compounds import FINE_TUNE_SHARES, table3
 from lifelong.experiments.finetune import finetune_cost
 from lifelong.experiments.keys import CompoundKey, Group, PrimitiveKey, RunTag
+from lifelong.experiments.limit import limit, read_limit
 from lifelong.experiments.primitives import table2
 from lifelong.experiments.render import markdown, table
 from lifelong.experiments.runner import COMPOUNDS, EVAL_SEED, PRIMITIVES, Experiment
@@ -49,5 +51,5 @@ def __getattr__(name: str):
 
 __all__ = ["ALPHA", "COMPOUNDS", "EVAL_SEED", "FINE_TUNE_SHARES", "PRIMITIVES", "SCALES", "CompoundKey",
            "Experiment", "Group", "PrimitiveKey", "RunTag", "Scale", "figures", "finetune_cost", "markdown",
-           "one_sided_mwu", "over_random", "read_stream", "scale_named", "stream", "summary", "table", "table2",
-           "table3"]
+           "limit", "one_sided_mwu", "over_random", "read_limit", "read_stream", "scale_named", "stream",
+           "summary", "table", "table2", "table3"]

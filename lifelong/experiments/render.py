@@ -40,6 +40,8 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
         return caption, header, rows
     if result["experiment"] == "stream":
         return _stream_table(result)
+    if result["experiment"] == "limit":
+        return _limit_table(result)
     if result["experiment"] == "table2":
         header = ["task", "rep", "training, scaffolded", "training, Test_Arena_4",
                   "scaffolded trains better? (one-sided Mann-Whitney)", "test in TA4: scaffolded skill",
@@ -84,6 +86,35 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                      _num(r["normalized"]["library"]), _num(r["normalized"]["scratch"]),
                      _num(r["forward_transfer"])])
     return caption, header, rows
+
+
+def _limit_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
+    s = result["scale"]
+    caption = (f"Composition limit {result['limit']} at scale {s['name']}: scratch {s['episodes']} x {s['steps']} "
+               f"steps, {s['trials']} trials; tests {s['test_episodes']} x {s['test_steps']} steps in each "
+               "compound's test arena; normalized (x − random) / (scratch − random). Fine-tuning: solve's best "
+               f"zero-shot start, in increments of {s['steps']:,} steps, to {result['target']:.2f} of scratch on "
+               f"its check. Wall time {result['wall_time_s']:.0f} s.")
+    ops = result["operators"]
+    header = ["n", "compound", *(f"{op}, zero-shot" for op in ops), "best constituent alone",
+              "fine-tuning to target: share of scratch's steps (trials that met it)", "fine-tuned"]
+    rows = []
+    for n in result["by_size"]:
+        for r in (r for r in result["rows"] if r["size"] == n["size"]):
+            best = r["best_constituent"]
+            ft = r["fine_tune"]
+            rows.append([str(r["size"]), r["task"], *(_num(r["zero_shot"][op]) for op in ops),
+                         f"{best['task']} {_num(best['normalized'])}",
+                         f"{ft['fraction']:.1%} ({ft['met']}/{s['trials']})", _num(ft["normalized"])])
+        lines = n["lines"]
+        rows.append([str(n["size"]), f"mean of {n['compounds']} [min, max]",
+                     *(_band(lines[op]) for op in ops), _band(lines["best constituent"]),
+                     f"{n['fine_tune_fraction']:.1%}", _band(lines["fine-tuned"])])
+    return caption, header, rows
+
+
+def _band(b: dict) -> str:
+    return "" if b["mean"] is None else f"{b['mean']:.2f} [{b['min']:.2f}, {b['max']:.2f}]"
 
 
 def markdown(result: dict) -> str:

@@ -9,7 +9,7 @@ import pytest
 from lifelong import Budget, Library
 from lifelong.errors import InputError
 from lifelong.experiments import read_stream, stream
-from lifelong.solve import Check, Limits, SolveRequest, Solver, choose_operator
+from lifelong.solve import Check, Limits, Solver, SolveRequest, choose_operator
 from lifelong.store import CompositionScore
 
 CHECK = Check(trials=2, episodes=1, steps=300)
