@@ -20,15 +20,15 @@ import numpy as np
 
 from lifelong import plots
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
-from lifelong.composition import compose, operator
+from lifelong.composition import Composed, check_requirements, compose, operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
 from lifelong.representation import FULL
-from lifelong.scheduler import OnJob, TrainJob
+from lifelong.scheduler import OnJob, TrainJob, parallel_map
 from lifelong.solve import Check, Limits, Solution
-from lifelong.store import Store
+from lifelong.store import Constituents, Store
 from lifelong.tasks import TaskSpec, builtin_tasks, resolve_reward
-from lifelong.training import FineTuneRun, Trainer, TrainRun
+from lifelong.training import ComposeRun, FineTuneRun, Trainer, TrainRun
 from lifelong.views import EvaluationSummary, ImportedBundle, SkillInfo, TaskInfo, TaskView
 
 if TYPE_CHECKING:
@@ -264,20 +264,40 @@ class Library:
                        coefficients: Sequence[float] | None = None, tag: str | None = None) -> int:
         """Compose ``task`` from the given constituent skills (one per constituent) and store it with its
         lineage; returns the composed skill's id."""
-        spec, op = self.task(task), operator(method)
-        sources = self.store.constituents(skill_ids)
+        return self.compose_many([ComposeRun(task, tuple(skill_ids), method, coefficients, tag)], "inline")[0]
+
+    def compose_many(self, runs: Sequence[ComposeRun], executor: str = "process",
+                     workers: int | None = None) -> list[int]:
+        """Compose several skills, the operators' work in parallel (distilled operators take seconds each);
+        every check runs first, here, and each result is stored as it comes back. Returns the composed
+        skills' ids in the order of ``runs``."""
+        jobs = [self._composition(run) for run in runs]
+        ids: dict[int, int] = {}
+
+        def store(index: int, composed: Composed) -> None:
+            run, sources = runs[index], jobs[index][3]
+            ids[index] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
+
+        parallel_map(_compose_job, [job[:3] for job in jobs], executor, workers, store)
+        return [ids[i] for i in range(len(runs))]
+
+    def _composition(self, run: ComposeRun) -> tuple[str, list, Sequence[float] | None, Constituents]:
+        """What composing ``run`` needs, checked: (method, constituents, coefficients, their sources)."""
+        spec, op = self.task(run.task), operator(run.method)
+        sources = self.store.constituents(run.skills)
         if sorted(sources.tasks) != sorted(spec.constituent_names):
-            raise InputError(f"{task} is {' AND '.join(spec.constituent_names)}; got skills of "
+            raise InputError(f"{run.task} is {' AND '.join(spec.constituent_names)}; got skills of "
                              f"{', '.join(sorted(sources.tasks))}")
+        coefficients = run.coefficients
         if op.calibrated and coefficients is None:
-            coefficients = self._calibration(skill_ids, sources.tasks)
+            coefficients = self._calibration(run.skills, sources.tasks)
         if op.shared_init and not sources.shares_init:
-            warnings.warn(f"{task}: the constituent skills do not share an initialization; averaging the weights "
+            warnings.warn(f"{run.task}: the constituent skills do not share an initialization; averaging the weights "
                           "of independently initialised networks is known to fail (train them with one seed)",
-                          stacklevel=2)
-        composed = compose(method, sources.parts, coefficients)
+                          stacklevel=3)
+        check_requirements(op, sources.parts)
         self._stored(spec)
-        return self.store.add_composed(task, composed, sources, method, skill_ids, tag)
+        return run.method, sources.parts, coefficients, sources
 
     def _calibration(self, skill_ids: Sequence[int], tasks: Sequence[str]) -> list[float]:
         """Each skill's confidence (inverse temperature) from its newest stored evaluation on its own task; a
@@ -493,6 +513,11 @@ class Library:
         caption = [f"skill {skill_id}: {spec.name} v{info.version}, {origin}",
                    f"{arena_spec.name}, seed {seed}, {steps:,} steps: reward {reward:.1f} on {spec.name}'s reward"]
         return plots.trajectory_png(run_trajectory(policy, arena_spec, steps, seed), path, caption)
+
+
+def _compose_job(job: tuple[str, list, Sequence[float] | None]) -> Composed:
+    """One composition: a pure function of the constituents, run in a worker."""
+    return compose(*job)
 
 
 def _summary(task: str, skill: int | None, arena: str, result: EvalResult, episodes: int) -> EvaluationSummary:

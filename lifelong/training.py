@@ -38,6 +38,17 @@ class FineTuneRun:
     tag: str | None = None
 
 
+@dataclass(frozen=True)
+class ComposeRun:
+    """Compose ``task`` from one stored skill per constituent with the operator ``method``."""
+
+    task: str
+    skills: tuple[int, ...]
+    method: str = "1"
+    coefficients: Sequence[float] | None = None
+    tag: str | None = None
+
+
 class Trainer:
     """Turns run requests into jobs, runs them and stores what they return."""
 

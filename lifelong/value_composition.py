@@ -81,6 +81,9 @@ class _Outputs:
     """Every constituent's logits and values on every state of the compound's features."""
 
     def __init__(self, parts: Sequence[Constituent]) -> None:
+        # one thread, before the first large tensor: tiny networks gain nothing from threads, and a process
+        # whose OpenMP pool has started cannot safely fork the workers that compose in parallel
+        torch.set_num_threads(1)
         self.features = canonical(f for p in parts for f in p.features)
         self.states = binary_states(len(self.features))
         with torch.no_grad():

@@ -35,6 +35,7 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
     prim = exp.train([exp.run(RunTag.primitive(s.name, p, True, rep, i), rep) for rep in (FULL, TASK_SPECIFIC)
                       for p in PRIMITIVES for i in trials])
     scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
+    composed = exp.composed_many([(c, op) for c in COMPOUNDS for op in OPERATORS.values()], prim)
     groups: dict[CompoundKey, Group] = {}
     for c in COMPOUNDS:
         parts = lib.task(c).constituent_names
@@ -44,7 +45,7 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
             groups[CompoundKey(c, "alone", f"{p} alone")] = Group(
                 c, [prim[RunTag.primitive(s.name, p, True, FULL, i)] for i in trials])
         for op in OPERATORS.values():
-            groups[CompoundKey(c, "variant", op.label)] = Group(c, exp.composed(c, op, prim))
+            groups[CompoundKey(c, "variant", op.label)] = Group(c, composed[(c, op.label)])
     todo = []
     for c in COMPOUNDS:
         for share in FINE_TUNE_SHARES:

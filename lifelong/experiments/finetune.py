@@ -44,13 +44,14 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     prim = exp.train([exp.run(RunTag.primitive(s.name, p, True, rep, i), rep) for rep in reps
                       for p in PRIMITIVES for i in trials])
     scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
+    composed_all = exp.composed_many([(c, op) for c in COMPOUNDS for op in ops], prim)
     groups: dict[CompoundKey, Group] = {}
     fine_tunes: list[FineTuneRun] = []
     for c in COMPOUNDS:
         groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])
         groups[CompoundKey(c, "random", "random")] = Group(c, [None] * s.trials)
         for op in ops:
-            composed = exp.composed(c, op, prim)
+            composed = composed_all[(c, op.label)]
             groups[CompoundKey(c, "variant", f"{op.label} @ 0%")] = Group(c, composed)
             for f in fractions:
                 for i, base in enumerate(composed):

@@ -191,7 +191,7 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
     check, limits = settings(s)
     limits = Limits(limits.increment, limits.cap, limits.cap, limits.config)  # fine-tune only: no scratch fallback
     solver = Solver(lib, check, limits, executor, workers)
-    composed = {(c.task.name, op.label): exp.composed(c.task.name, op, prim) for c in plan.compounds for op in ops}
+    composed = exp.composed_many([(c.task.name, op) for c in plan.compounds for op in ops], prim)
     requests = []
     for c in plan.compounds:
         refs = [scratch[RunTag.scratch(s.name, c.task.name, i)] for i in trials]

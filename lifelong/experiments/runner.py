@@ -18,7 +18,7 @@ from lifelong.experiments.scales import Scale
 from lifelong.library import Library
 from lifelong.scheduler import parallel_map
 from lifelong.tasks import NON_SCAFFOLDED_ARENA, TaskSpec
-from lifelong.training import TrainRun
+from lifelong.training import ComposeRun, TrainRun
 
 PRIMITIVES = ("p1", "p2", "p3")
 COMPOUNDS = ("C1", "C2", "C3", "C4")
@@ -53,15 +53,22 @@ class Experiment:
     def composed(self, task: str, op: Operator, primitives: dict[RunTag, int]) -> list[int]:
         """Trial i's composition of ``task`` by ``op`` from the primitives trained with seed i (stored under its
         tag, so a rerun composes nothing)."""
-        s, parts, skills = self.scale, self.lib.task(task).constituent_names, []
-        for i in range(s.trials):
-            tag = self.tag(RunTag.composed(s.name, task, op.label, i))
-            sid = self.lib.skill_id_by_tag(tag)
-            if sid is None:
-                sources = [primitives[RunTag.primitive(s.name, p, True, op.representation, i)] for p in parts]
-                sid = self.lib.compose_skills(task, sources, op.name, tag=tag)
-            skills.append(sid)
-        return skills
+        return self.composed_many([(task, op)], primitives)[(task, op.label)]
+
+    def composed_many(self, wanted: Sequence[tuple[str, Operator]],
+                      primitives: dict[RunTag, int]) -> dict[tuple[str, str], list[int]]:
+        """:meth:`composed` of every (task, operator), the compositions not stored yet made in parallel."""
+        s, runs = self.scale, []
+        for task, op in wanted:
+            for i in range(s.trials):
+                tag = self.tag(RunTag.composed(s.name, task, op.label, i))
+                if self.lib.skill_id_by_tag(tag) is None:
+                    sources = tuple(primitives[RunTag.primitive(s.name, p, True, op.representation, i)]
+                                    for p in self.lib.task(task).constituent_names)
+                    runs.append(ComposeRun(task, sources, op.name, tag=tag))
+        self.lib.compose_many(runs, self.executor, self.workers)
+        return {(task, op.label): [self.lib.skill_id_by_tag(self.tag(RunTag.composed(s.name, task, op.label, i)))
+                                   for i in range(s.trials)] for task, op in wanted}
 
     def test(self, groups: dict[K, Group], arena: str | ArenaSpec = NON_SCAFFOLDED_ARENA) -> dict[K, np.ndarray]:
         """Test-phase per-episode rewards (trials x episodes) of every group, in the order of ``groups``, in

@@ -148,3 +148,19 @@ def test_task_arithmetic_lines_up_vectors_and_an_unread_feature_moves_nothing():
     assert out.features == ("pFR", "lF")
     torch.testing.assert_close(out.actor["0.weight"][:, 0], base["0.weight"][:, 0] + 3.0)  # both moved pFR
     torch.testing.assert_close(out.actor["0.weight"][:, 1], base["0.weight"][:, 1] + 2.0)  # only b reads lF
+
+
+def test_compose_many_in_worker_processes_stores_what_one_at_a_time_would(tmp_path):
+    """The distilled operators run in a process pool after the coordinator's own checks ran torch on every
+    binary state: the workers must neither hang nor compose anything different."""
+    from lifelong import Budget, Library
+    from lifelong.training import ComposeRun
+
+    lib = Library(str(tmp_path / "kb.db"))
+    p1, p3 = lib.train_many(["p1", "p3"], Budget(1, 500), executor="inline")
+    runs = [ComposeRun("C1", (p1, p3), method) for method in ("arbitration", "and-min", "1")]
+    parallel = lib.compose_many(runs, "process", 2)
+    inline = lib.compose_many(runs, "inline")
+    for a, b in zip(parallel, inline):
+        pa, pb = lib.policy(a), lib.policy(b)
+        assert all(torch.equal(pa.actor[k], pb.actor[k]) for k in pa.actor)
