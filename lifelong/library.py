@@ -267,19 +267,29 @@ class Library:
         return self.compose_many([ComposeRun(task, tuple(skill_ids), method, coefficients, tag)], "inline")[0]
 
     def compose_many(self, runs: Sequence[ComposeRun], executor: str = "process",
-                     workers: int | None = None) -> list[int]:
+                     workers: int | None = None, refused: dict[int, str] | None = None) -> list[int | None]:
         """Compose several skills, the operators' work in parallel (distilled operators take seconds each);
         every check runs first, here, and each result is stored as it comes back. Returns the composed
-        skills' ids in the order of ``runs``."""
-        jobs = [self._composition(run) for run in runs]
+        skills' ids in the order of ``runs``. A run its operator refuses raises, before anything is composed;
+        with ``refused`` it is skipped instead (None in the result), its reason kept under its index."""
+        jobs: dict[int, tuple] = {}
+        for i, run in enumerate(runs):
+            try:
+                jobs[i] = self._composition(run)
+            except InputError as exc:
+                if refused is None:
+                    raise
+                refused[i] = str(exc)
+        order = sorted(jobs)
         ids: dict[int, int] = {}
 
         def store(index: int, composed: Composed) -> None:
-            run, sources = runs[index], jobs[index][3]
-            ids[index] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
+            i = order[index]
+            run, sources = runs[i], jobs[i][3]
+            ids[i] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
 
-        parallel_map(_compose_job, [job[:3] for job in jobs], executor, workers, store)
-        return [ids[i] for i in range(len(runs))]
+        parallel_map(_compose_job, [jobs[i][:3] for i in order], executor, workers, store)
+        return [ids.get(i) for i in range(len(runs))]
 
     def _composition(self, run: ComposeRun) -> tuple[str, list, Sequence[float] | None, Constituents]:
         """What composing ``run`` needs, checked: (method, constituents, coefficients, their sources)."""

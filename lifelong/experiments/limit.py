@@ -191,7 +191,8 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
     check, limits = settings(s)
     limits = Limits(limits.increment, limits.cap, limits.cap, limits.config)  # fine-tune only: no scratch fallback
     solver = Solver(lib, check, limits, executor, workers)
-    composed = exp.composed_many([(c.task.name, op) for c in plan.compounds for op in ops], prim)
+    refused: dict[tuple[str, str], str] = {}  # an operator that does not apply to a compound is a finding, not a stop
+    composed = exp.composed_many([(c.task.name, op) for c in plan.compounds for op in ops], prim, refused)
     requests = []
     for c in plan.compounds:
         refs = [scratch[RunTag.scratch(s.name, c.task.name, i)] for i in trials]
@@ -208,7 +209,8 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
         groups[(name, "scratch")] = Group(name, [scratch[RunTag.scratch(s.name, name, i)] for i in trials])
         groups[(name, "random")] = Group(name, [None] * s.trials)
         for op in ops:
-            groups[(name, op.label)] = Group(name, composed[(name, op.label)])
+            if (name, op.label) in composed:
+                groups[(name, op.label)] = Group(name, composed[(name, op.label)])
         for p in c.task.constituent_names:
             groups[(name, f"{p} alone")] = Group(name, [prim[RunTag.primitive(s.name, p, True, FULL, i)]
                                                         for i in trials])
@@ -226,7 +228,8 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
         scr, rand = tested[(name, "scratch")]["mean"], tested[(name, "random")]["mean"]
 
         def norm(label: str, name=name, scr=scr, rand=rand) -> float | None:
-            return over_random(tested[(name, label)]["mean"], scr, rand)
+            found = tested.get((name, label))
+            return None if found is None else over_random(found["mean"], scr, rand)
 
         alone = {p: norm(f"{p} alone") for p in c.task.constituent_names}
         best_p = max(alone, key=lambda p: alone[p] if alone[p] is not None else -np.inf)
@@ -235,6 +238,7 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
                      "arena": c.task.resolve_arena(None).name, "scratch": tested[(name, "scratch")],
                      "random": tested[(name, "random")],
                      "zero_shot": {op.label: norm(op.label) for op in ops},
+                     "refused": {op.label: refused[(name, op.label)] for op in ops if (name, op.label) in refused},
                      "alone": alone, "best_constituent": {"task": best_p, "normalized": alone[best_p]},
                      "fine_tune": {"steps": float(np.mean([x.steps for x in mine])),
                                    "fraction": float(np.mean([x.steps for x in mine])) / limits.cap,

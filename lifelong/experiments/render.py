@@ -103,7 +103,8 @@ def _limit_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
         for r in (r for r in result["rows"] if r["size"] == n["size"]):
             best = r["best_constituent"]
             ft = r["fine_tune"]
-            rows.append([str(r["size"]), r["task"], *(_num(r["zero_shot"][op]) for op in ops),
+            rows.append([str(r["size"]), r["task"],
+                         *("refused" if op in r.get("refused", {}) else _num(r["zero_shot"][op]) for op in ops),
                          f"{best['task']} {_num(best['normalized'])}",
                          f"{ft['fraction']:.1%} ({ft['met']}/{s['trials']})", _num(ft["normalized"])])
         lines = n["lines"]

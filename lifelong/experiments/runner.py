@@ -55,10 +55,12 @@ class Experiment:
         tag, so a rerun composes nothing)."""
         return self.composed_many([(task, op)], primitives)[(task, op.label)]
 
-    def composed_many(self, wanted: Sequence[tuple[str, Operator]],
-                      primitives: dict[RunTag, int]) -> dict[tuple[str, str], list[int]]:
-        """:meth:`composed` of every (task, operator), the compositions not stored yet made in parallel."""
-        s, runs = self.scale, []
+    def composed_many(self, wanted: Sequence[tuple[str, Operator]], primitives: dict[RunTag, int],
+                      refused: dict[tuple[str, str], str] | None = None) -> dict[tuple[str, str], list[int]]:
+        """:meth:`composed` of every (task, operator), the compositions not stored yet made in parallel. With
+        ``refused``, a (task, operator) the operator refuses for some trial is left out of the result and its
+        reason kept there, instead of stopping the experiment."""
+        s, runs, keys = self.scale, [], []
         for task, op in wanted:
             for i in range(s.trials):
                 tag = self.tag(RunTag.composed(s.name, task, op.label, i))
@@ -66,9 +68,21 @@ class Experiment:
                     sources = tuple(primitives[RunTag.primitive(s.name, p, True, op.representation, i)]
                                     for p in self.lib.task(task).constituent_names)
                     runs.append(ComposeRun(task, sources, op.name, tag=tag))
-        self.lib.compose_many(runs, self.executor, self.workers)
-        return {(task, op.label): [self.lib.skill_id_by_tag(self.tag(RunTag.composed(s.name, task, op.label, i)))
-                                   for i in range(s.trials)] for task, op in wanted}
+                    keys.append((task, op.label))
+        reasons: dict[int, str] = {}
+        self.lib.compose_many(runs, self.executor, self.workers, None if refused is None else reasons)
+        for index, reason in reasons.items():
+            refused.setdefault(keys[index], reason)
+        out = {}
+        for task, op in wanted:
+            skills = [self.lib.skill_id_by_tag(self.tag(RunTag.composed(s.name, task, op.label, i)))
+                      for i in range(s.trials)]
+            if None in skills:
+                if refused is None or (task, op.label) not in refused:
+                    raise InputError(f"{task}: no stored composition by {op.label} for every trial")
+                continue
+            out[(task, op.label)] = skills
+        return out
 
     def test(self, groups: dict[K, Group], arena: str | ArenaSpec = NON_SCAFFOLDED_ARENA) -> dict[K, np.ndarray]:
         """Test-phase per-episode rewards (trials x episodes) of every group, in the order of ``groups``, in

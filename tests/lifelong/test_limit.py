@@ -67,6 +67,7 @@ def test_known_ands_are_themselves_and_new_ones_train_in_the_file_arena(tmp_path
 
 def test_a_tiny_limit_run_gives_a_row_per_compound_and_a_band_per_size(tmp_path, monkeypatch):
     monkeypatch.setitem(SCALES, "tiny", Scale("tiny", 2, 1_000, 2, 1, 300))
+    monkeypatch.setattr("lifelong.value_composition.SCALE_RATIO", 1.0)  # every pair of critics "differs": refused
     (tmp_path / "open.toml").write_text('name = "p1-open"\nreward = "lifelong.rewards:avoid_obstacles"\n'
                                         'features = ["pL", "pR"]\narena = "Training_Arena_1"\n')
     path = write(tmp_path, 'name = "tiny"\nprimitives = ["p3", "open.toml", "p2"]\narena = "Everything_Arena.toml"\n'
@@ -76,9 +77,11 @@ def test_a_tiny_limit_run_gives_a_row_per_compound_and_a_band_per_size(tmp_path,
     assert [b["size"] for b in result["by_size"]] == [2, 3] and len(result["rows"]) == 2
     row = result["rows"][0]
     assert set(row["zero_shot"]) == {"m1", "and-min"} and row["best_constituent"]["task"] in row["constituents"]
+    assert row["zero_shot"]["and-min"] is None and "different scales" in row["refused"]["and-min"]
+    assert row["zero_shot"]["m1"] is not None
     assert 0 <= row["fine_tune"]["fraction"] <= 1
     band = result["by_size"][1]["lines"]["m1"]
     assert band["min"] <= band["mean"] <= band["max"]
     from lifelong.experiments import markdown
 
-    assert "mean of 1" in markdown(result)
+    assert "mean of 1" in markdown(result) and "refused" in markdown(result)
