@@ -71,13 +71,7 @@ def finetune_figure(result: dict, out_dir: str | Path) -> list[Path]:
         ax.set_xlabel("fine-tuning steps, % of scratch's")
     axes[0][0].set_ylabel("normalized test reward")
     axes[0][-1].legend(fontsize=7)
-    fig.tight_layout()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f"finetune_{result['scale']['name']}.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    return [_saved(fig, Path(out_dir) / f"finetune_{result['scale']['name']}.png")]
 
 
 def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
@@ -143,12 +137,7 @@ def stream_figure(result: dict, out_dir: str | Path) -> Path:
     ax.set_ylabel("cumulative training steps (mean over trials)")
     ax.set_title(f"stream {result['stream']}, scale {result['scale']['name']}")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(out_dir) / f"stream_{result['stream']}_{result['scale']['name']}.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _saved(fig, Path(out_dir) / f"stream_{result['stream']}_{result['scale']['name']}.png")
 
 
 def limit_figure(result: dict, out_dir: str | Path) -> Path:
@@ -175,9 +164,13 @@ def limit_figure(result: dict, out_dir: str | Path) -> Path:
     ax.set_ylabel("normalized: (x − random) / (scratch − random)")
     ax.set_title(f"composition limit {result['limit']}, scale {result['scale']['name']}")
     ax.legend(fontsize=8)
+    return _saved(fig, Path(out_dir) / f"limit_{result['limit']}_{result['scale']['name']}.png")
+
+
+def _saved(fig, path: Path) -> Path:
+    """Lay ``fig`` out, write it to ``path`` as PNG (making its folder) and free it."""
     fig.tight_layout()
-    path = Path(out_dir) / f"limit_{result['limit']}_{result['scale']['name']}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _pyplot().close(fig)
     return path

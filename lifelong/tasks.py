@@ -13,7 +13,7 @@ import functools
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -257,24 +257,33 @@ class TaskFile(BaseModel):
     and_: list[str] = Field(default=[], alias="and")
 
 
-def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskSpec:
-    """Read a task file; ``lookup`` resolves the names an AND is built on. Every error names the file, and the
-    field where there is one; a file with several schema errors reports them all."""
+M = TypeVar("M", bound=BaseModel)
+
+
+def read_toml(path: Path, model: type[M], what: str) -> M:
+    """A TOML file users write (a task, a stream, a limit), validated by ``model``. Every error names the file,
+    and the field where there is one; several schema errors are reported together."""
     import tomllib
 
-    path = Path(path)
     try:
-        data = TaskFile.model_validate(tomllib.loads(path.read_text()))
+        return model.model_validate(tomllib.loads(path.read_text()))
     except FileNotFoundError:
-        raise InputError(f"{path}: no such task file") from None
+        raise InputError(f"{path}: no such {what}") from None
     except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
-        raise InputError(f"{path}: cannot read this task file ({type(exc).__name__})") from None
+        raise InputError(f"{path}: cannot read this {what} ({type(exc).__name__})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
     except ValueError as exc:
         errors = exc.errors() if hasattr(exc, "errors") else [{"loc": (), "msg": str(exc)}]
         problems = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'file'}: {e['msg']}" for e in errors)
         raise InputError(f"{path}: {problems}") from None
+
+
+def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskSpec:
+    """Read a task file; ``lookup`` resolves the names an AND is built on. Every error names the file, and the
+    field where there is one; a file with several schema errors reports them all."""
+    path = Path(path)
+    data = read_toml(path, TaskFile, "task file")
 
     def arena(ref: str) -> str | Path:
         local = path.parent / ref

@@ -18,7 +18,6 @@ from __future__ import annotations
 import itertools
 import random
 import time
-import tomllib
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -37,7 +36,7 @@ from lifelong.experiments.stream import settings
 from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.solve import Limits, Solver, SolveRequest, target_reward
-from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, task_from_file
+from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, read_toml, task_from_file
 
 TEST_EPISODES = {"paper": 10}
 """The limit's test phase at the paper scale: 10 x 20,000 steps per trial instead of Table III's 50 (about 70
@@ -101,18 +100,7 @@ def arena_lacks(arena: ArenaSpec, features: tuple[str, ...]) -> list[str]:
 def read_limit(path: str | Path, lib: Library) -> LimitPlan:
     """Read and check a limit file, storing nothing."""
     path = Path(path)
-    try:
-        data = LimitFile.model_validate(tomllib.loads(path.read_text()))
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such limit file") from None
-    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
-        raise InputError(f"{path}: cannot read this limit file ({type(exc).__name__})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
-    except ValueError as exc:
-        errors = exc.errors() if hasattr(exc, "errors") else [{"loc": (), "msg": str(exc)}]
-        raise InputError(f"{path}: " + "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'file'}: {e['msg']}"
-                                                 for e in errors)) from None
+    data = read_toml(path, LimitFile, "limit file")
 
     def known(name: str) -> TaskSpec:
         try:

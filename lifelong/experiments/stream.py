@@ -16,7 +16,6 @@ curves (clipped to [0, 1], best skill so far, held after solve stops) over the t
 from __future__ import annotations
 
 import time
-import tomllib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -31,7 +30,7 @@ from lifelong.experiments.stats import over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.solve import Check, Limits, Solution, Solver, SolveRequest, target_reward
-from lifelong.tasks import TaskSpec, builtin_tasks, task_from_file
+from lifelong.tasks import TaskSpec, builtin_tasks, read_toml, task_from_file
 
 CHECKS = {"quick": Check(trials=3, episodes=2, steps=1_000), "paper": Check(trials=5, episodes=2, steps=2_000)}
 """Solve's check at each scale (scales with another gamma use their base scale's)."""
@@ -60,18 +59,7 @@ def read_stream(path: str | Path, lib: Library) -> Stream:
     """Read and check a stream file without storing anything: every task must be known, and every compound's
     constituents must arrive before it."""
     path = Path(path)
-    try:
-        data = StreamFile.model_validate(tomllib.loads(path.read_text()))
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such stream file") from None
-    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
-        raise InputError(f"{path}: cannot read this stream file ({type(exc).__name__})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
-    except ValueError as exc:
-        errors = exc.errors() if hasattr(exc, "errors") else [{"loc": (), "msg": str(exc)}]
-        raise InputError(f"{path}: " + "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'file'}: {e['msg']}"
-                                                 for e in errors)) from None
+    data = read_toml(path, StreamFile, "stream file")
     seen: dict[str, TaskSpec] = {}
     order: list[TaskSpec] = []
 
