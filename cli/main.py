@@ -168,6 +168,9 @@ def handled(fn: Callable) -> Callable:
         except KeyboardInterrupt:
             err.print("interrupted")
             raise typer.Exit(130) from None
+        except OSError as exc:  # the system refused something (disk full, too many open files): a runtime failure
+            err.print(f"failed: {exc}")
+            raise typer.Exit(1) from None
         finally:
             _close_libraries()
 

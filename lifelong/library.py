@@ -17,10 +17,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import torch
 
 from lifelong import plots
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
-from lifelong.composition import Composed, check_requirements, compose, operator
+from lifelong.composition import Composed, Constituent, check_requirements, compose, operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
 from lifelong.representation import FULL
@@ -286,9 +287,13 @@ class Library:
         def store(index: int, composed: Composed) -> None:
             i = order[index]
             run, sources = runs[i], jobs[i][3]
+            composed = composed._replace(actor=_tensors(composed.actor), critic=_tensors(composed.critic))
             ids[i] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
 
-        parallel_map(_compose_job, [jobs[i][:3] for i in order], executor, workers, store)
+        # numpy across processes: a torch tensor pickled to a worker moves to shared memory and holds a file
+        # descriptor open for as long as it lives, and a few hundred compositions run out of them
+        sent = [(jobs[i][0], [_portable(p) for p in jobs[i][1]], jobs[i][2]) for i in order]
+        parallel_map(_compose_job, sent, executor, workers, store)
         return [ids.get(i) for i in range(len(runs))]
 
     def _composition(self, run: ComposeRun) -> tuple[str, list, Sequence[float] | None, Constituents]:
@@ -525,9 +530,25 @@ class Library:
         return plots.trajectory_png(run_trajectory(policy, arena_spec, steps, seed), path, caption)
 
 
-def _compose_job(job: tuple[str, list, Sequence[float] | None]) -> Composed:
-    """One composition: a pure function of the constituents, run in a worker."""
-    return compose(*job)
+def _compose_job(job: tuple[str, list[Constituent], Sequence[float] | None]) -> Composed:
+    """One composition, a pure function of the constituents, run in a worker: numpy in, numpy out."""
+    method, parts, coefficients = job
+    composed = compose(method, [_portable(p, _tensors) for p in parts], coefficients)
+    return composed._replace(actor=_arrays(composed.actor), critic=_arrays(composed.critic))
+
+
+def _arrays(state: dict) -> dict:
+    return {k: v.numpy() for k, v in state.items()}
+
+
+def _tensors(state: dict) -> dict:
+    return {k: torch.from_numpy(v) for k, v in state.items()}
+
+
+def _portable(part: Constituent, convert=_arrays) -> Constituent:
+    """A constituent's networks as numpy arrays (or, with ``convert=_tensors``, back)."""
+    init = None if part.init is None else (convert(part.init[0]), convert(part.init[1]))
+    return part._replace(actor=convert(part.actor), critic=convert(part.critic), init=init)
 
 
 def _summary(task: str, skill: int | None, arena: str, result: EvalResult, episodes: int) -> EvaluationSummary:
