@@ -267,8 +267,11 @@ class Solver:
         found: list[tuple[_Attempt, int, Action, str | None, str]] = []
         for a in attempts:
             parts = self._constituents(a)
-            method, why = choose_operator(scores, len(parts))
-            found.append((a, self._compose(a, parts, method), "compose", method, why))
+            chosen, why = choose_operator(scores, len(parts))
+            skill, method = self._compose(a, parts, chosen)
+            if method != chosen:
+                why = f"{why}; {chosen} refuses these skills, so m1"
+            found.append((a, skill, "compose", method, why))
             found += [(a, skill, "constituent", None, f"{name} alone") for name, skill in parts.items()]
         for (a, skill, action, method, note), reward in zip(found, self._checked([(a, k) for a, k, *_ in found])):
             a.history.append(SolveStep(action, skill, 0, 0, reward, method, note))
@@ -278,7 +281,7 @@ class Solver:
             if top.action == "constituent":
                 parts = self._constituents(a)
                 one_hot = [1.0 if skill == top.skill else 0.0 for skill in parts.values()]
-                made.append((a, self._compose(a, parts, "1", one_hot), top.note))
+                made.append((a, self._compose(a, parts, "1", one_hot)[0], top.note))
         for (a, skill, note), reward in zip(made, self._checked([(a, k) for a, k, _ in made])):
             a.history.append(SolveStep("compose", skill, 0, 0, reward, "1", f"{note}, stored as a skill of "
                                        f"{a.spec.name}"))
@@ -299,7 +302,7 @@ class Solver:
         """The skill of each constituent of an AND that solve composes from (refused, naming the missing)."""
         out, missing = {}, []
         for name in spec.constituent_names:
-            skill = (known or {}).get(name) if known is not None else (
+            skill = known.get(name) if known is not None else (
                 self.lib.latest_skill_id(name, "fine-tuned", representation=FULL)
                 or self.lib.latest_skill_id(name, "trained", representation=FULL))
             if skill is None:
@@ -312,17 +315,19 @@ class Solver:
         return out
 
     def _compose(self, a: _Attempt, parts: dict[str, int], method: str,
-                 coefficients: Sequence[float] | None = None) -> int:
+                 coefficients: Sequence[float] | None = None) -> tuple[int, str]:
+        """The composed skill (stored under the attempt's tag) and the operator that made it: m1 where
+        ``method`` refuses these constituents."""
         tag = a.tag("compose" if coefficients is None else "constituent")
         found = None if tag is None else self.lib.skill_id_by_tag(tag)
         if found is not None:
-            return found
+            return found, self.lib.skill_info(found).method
         try:
-            return self.lib.compose_skills(a.spec.name, list(parts.values()), method, coefficients, tag=tag)
+            return self.lib.compose_skills(a.spec.name, list(parts.values()), method, coefficients, tag=tag), method
         except InputError:
             if method == "1":
                 raise
-            return self.lib.compose_skills(a.spec.name, list(parts.values()), "1", coefficients, tag=tag)
+            return self.lib.compose_skills(a.spec.name, list(parts.values()), "1", coefficients, tag=tag), "1"
 
     def _round(self, attempts: Sequence[_Attempt]) -> None:
         """One increment of every attempt still going, trained in parallel, then checked."""

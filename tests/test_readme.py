@@ -3,6 +3,7 @@
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,7 +19,9 @@ def using_it() -> list[str]:
 
 
 def test_the_readme_block_runs_as_written(tmp_path):
-    """With docs/api.md's plugin module, my_rewards.py, in the folder and on PYTHONPATH, as the block says."""
+    """With docs/api.md's plugin module, my_rewards.py, in the folder and on PYTHONPATH, as the block says, and
+    the clone's examples/streams beside it (the block runs in a clone's root)."""
+    shutil.copytree(ROOT / "examples" / "streams", tmp_path / "examples" / "streams")
     api = (ROOT / "docs" / "api.md").read_text()
     (tmp_path / "my_rewards.py").write_text(re.search(r"```python\n(# file: my_rewards.py\n.*?)```", api, re.S)[1])
     exe = Path(sys.executable).with_name("lifelong")
