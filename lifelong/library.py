@@ -351,8 +351,7 @@ class Library:
         solver = Solver(self, check, limits, executor, workers)
         solver.constituents(spec, None)  # a missing constituent skill stops here, before anything is stored
         if target is not None:
-            scratch = [s for s in self.store.task_skill_ids(spec.name, newest=1_000)
-                       if self.store.skill_info(s).origin == "trained"]
+            scratch = self.store.task_skill_ids(spec.name, newest=1_000, origin="trained")
             if not scratch:
                 raise InputError(f"a normalized target needs a skill of {spec.name} learned from scratch as its "
                                  f"reference, and there is none; train one (`lifelong train {spec.name}`) or give "

@@ -214,10 +214,12 @@ class Store:
             row = repo.latest_skill(s, task, origin, method, representation)
             return None if row is None else row.id
 
-    def task_skill_ids(self, task: str, newest: int = 20) -> list[int]:
-        """The ids of a task's ``newest`` skills, newest first."""
-        query = (select(SkillRow.id).join(TaskRow, SkillRow.task_id == TaskRow.id).where(TaskRow.name == task)
-                 .order_by(SkillRow.id.desc()).limit(newest))
+    def task_skill_ids(self, task: str, newest: int = 20, origin: str | None = None) -> list[int]:
+        """The ids of a task's ``newest`` skills (of ``origin``, if given), newest first."""
+        query = select(SkillRow.id).join(TaskRow, SkillRow.task_id == TaskRow.id).where(TaskRow.name == task)
+        if origin is not None:
+            query = query.where(SkillRow.origin == origin)
+        query = query.order_by(SkillRow.id.desc()).limit(newest)
         with self.read() as s:
             return list(s.scalars(query))
 

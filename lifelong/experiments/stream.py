@@ -29,7 +29,7 @@ from lifelong.experiments.scales import Scale, scale_named
 from lifelong.experiments.stats import over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.solve import Check, Limits, Solution, Solver, SolveRequest, target_reward
+from lifelong.solve import Check, Limits, Solution, Solver, SolveRequest, Strategy, target_reward
 from lifelong.tasks import TaskSpec, builtin_tasks, read_toml, task_from_file
 
 CHECKS = {"quick": Check(trials=3, episodes=2, steps=1_000), "paper": Check(trials=5, episodes=2, steps=2_000)}
@@ -113,9 +113,8 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
     goal = {n: target_reward(plan.target, *baseline[n]) for n in names}
     prefix = f"{s.name}/stream-{plan.name}"
 
-    def request(k: int, spec: TaskSpec, i: int, arm: str, known: dict[str, int] | None) -> SolveRequest:
-        return SolveRequest(spec.name, goal[spec.name], i, known, "library" if arm == "library" else "scratch",
-                            f"{prefix}/{arm}/t{i}/{k}-{spec.name}")
+    def request(k: int, spec: TaskSpec, i: int, arm: Strategy, known: dict[str, int]) -> SolveRequest:
+        return SolveRequest(spec.name, goal[spec.name], i, known, arm, f"{prefix}/{arm}/t{i}/{k}-{spec.name}")
 
     scratch_arm = solver.solve([request(k, t, i, "scratch", {}) for k, t in enumerate(plan.tasks) for i in trials])
     known: list[dict[str, int]] = [{} for _ in trials]
