@@ -307,8 +307,10 @@ class World:
         robot's RNG so that a robot's world does not depend on how many others share the batch."""
         blue_clearance(self.blue, self.blue_heading, self.poses, self.geometry.segments, self.geometry.discs,
                        self._clearance)
-        for i, k in zip(*np.nonzero(self._clearance < BLUE_PROBE)):
-            self.blue_heading[i, k] = self._rngs[i].uniform(-np.pi, np.pi)
+        blocked = self._clearance < BLUE_PROBE
+        if blocked.any():  # rare: skip building the index arrays on the other steps
+            for i, k in zip(*np.nonzero(blocked)):
+                self.blue_heading[i, k] = self._rngs[i].uniform(-np.pi, np.pi)
 
     def readings(self, actions: np.ndarray, forward: np.ndarray) -> Readings:
         """Run every sensor on the current poses."""

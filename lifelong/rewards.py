@@ -11,13 +11,22 @@ Failing costs ``B`` whatever the robot does, and driving on while failing costs 
 ``(n - 1) * P / n`` for driving on, so driving on while one constituent fails always scores below turning away.
 With the paper's symmetric shape (progress minus failure) a compound learner drove straight across black
 floor, since p1's progress reward paid for it; see docs/tasks.md.
+
+The three rewards run as one numba loop each: they are on the hot path of every training and test step, and
+composed of the numpy helpers below (which stay, for rewards users write) they cost as much as the physics at
+32 robots. The loops do the helpers' arithmetic in the helpers' order, so they return the same numbers bit for
+bit (tests/lifelong/test_rewards.py).
 """
 
 from __future__ import annotations
 
-import numpy as np
+import sys
 
-from arenas import Readings
+import numpy as np
+from numba import njit
+
+from arenas import Readings, robot
+from arenas.kernel_cache import forget_if_changed
 from arenas.robot import GROUND_THRESHOLD, IR_MAX_RAW, MAX_STEP
 from lifelong.errors import InputError
 
@@ -54,19 +63,60 @@ def black_failure(readings: Readings) -> np.ndarray:
     return (readings.ground_raw > GROUND_THRESHOLD).mean(axis=1)
 
 
+@njit(cache=True, inline="always")
+def _shaped_one(forward, x):
+    """:func:`shaped` of :func:`progress` for one robot, in their order of operations."""
+    f = min(max(forward * (1.0 / MAX_STEP), 0.0), 1.0)
+    return f * (PROGRESS - (PROGRESS + FAILING_FORWARD) * x) - FAILING * x
+
+
+@njit(cache=True)
+def _obstacle_loop(forward, ir_raw, out):
+    for i in range(out.shape[0]):
+        x = ir_raw[i, 0]
+        for s in range(1, ir_raw.shape[1]):
+            x = max(x, ir_raw[i, s])
+        out[i] = _shaped_one(forward[i], x / IR_MAX_RAW)
+
+
+@njit(cache=True)
+def _lost_loop(forward, camera_count, out):
+    for i in range(out.shape[0]):
+        out[i] = _shaped_one(forward[i], 1.0 if camera_count[i] == 0 else 0.0)
+
+
+@njit(cache=True)
+def _black_loop(forward, ground_raw, out):
+    for i in range(out.shape[0]):
+        on = 0.0
+        for g in range(ground_raw.shape[1]):
+            if ground_raw[i, g] > GROUND_THRESHOLD:
+                on += 1.0
+        out[i] = _shaped_one(forward[i], on / ground_raw.shape[1])
+
+
 def avoid_obstacles(readings: Readings) -> np.ndarray:
-    """p1: drive, keeping every IR sensor quiet."""
-    return shaped(progress(readings), obstacle_failure(readings))
+    """p1: drive, keeping every IR sensor quiet (``shaped(progress, obstacle_failure)``)."""
+    out = np.empty(len(readings.forward))
+    _obstacle_loop(readings.forward, readings.ir_raw, out)
+    return out
 
 
 def follow_blue(readings: Readings) -> np.ndarray:
-    """p2: drive after the blue robot while the camera recognises it."""
-    return shaped(progress(readings), lost_failure(readings))
+    """p2: drive after the blue robot while the camera recognises it (``shaped(progress, lost_failure)``)."""
+    out = np.empty(len(readings.forward))
+    _lost_loop(readings.forward, readings.camera_count, out)
+    return out
 
 
 def avoid_black(readings: Readings) -> np.ndarray:
-    """p3: drive, keeping the ground sensors off black."""
-    return shaped(progress(readings), black_failure(readings))
+    """p3: drive, keeping the ground sensors off black (``shaped(progress, black_failure)``)."""
+    out = np.empty(len(readings.forward))
+    _black_loop(readings.forward, readings.ground_raw, out)
+    return out
+
+
+forget_if_changed(sys.modules[__name__], robot)  # the loops above compile MAX_STEP and the thresholds in
 
 
 class StatefulReward:
