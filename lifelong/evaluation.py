@@ -126,10 +126,10 @@ def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: in
 class StackedActors:
     """One actor per robot, evaluated together in one fused numba kernel.
 
-    Every actor is widened exactly to the union of the features and the widest hidden layer: zero weights
-    for the inputs it does not read, zero units for the hidden width it lacks (LeakyReLU(0) = 0 adds
-    nothing). The random policy is the all-zero actor (uniform logits); a batch of random policies skips the
-    forward pass.
+    Every actor is widened exactly to the union of the features and stored at the widest hidden layer: zero
+    weights for the inputs it does not read, zero units past its own width, which the kernel skips (each row
+    runs its own width). The random policy is the all-zero actor of width 0 (uniform logits); a batch of random
+    policies skips the forward pass.
     """
 
     def __init__(self, policies: Sequence[Policy], available: Sequence[str] | None = None) -> None:
@@ -145,6 +145,7 @@ class StackedActors:
         self.b1 = np.zeros((n, hidden), np.float32)
         self.w2 = np.zeros((n, outputs, hidden), np.float32)
         self.b2 = np.zeros((n, outputs), np.float32)
+        self.widths = np.zeros(n, np.int64)  # the random policy's 0: its logits are its zero biases
         for i, p in enumerate(policies):
             if p.actor is None:
                 continue
@@ -154,6 +155,7 @@ class StackedActors:
             self.b1[i, :h] = f.b1
             self.w2[i, :, :h] = f.w2
             self.b2[i] = f.b2
+            self.widths[i] = h
 
     def sample(self, obs: np.ndarray, rng: np.random.Generator | TrialDraws) -> np.ndarray:
         """One action per robot from its own actor, robot i's drawn with ``rng.random(n)[i]``."""
@@ -162,5 +164,5 @@ class StackedActors:
             return np.minimum((u * 3).astype(np.int64), 2)
         x = obs[:, self.columns].astype(np.float32)
         actions = np.empty(len(x), np.int64)
-        stacked_policy_sample(x, self.w1, self.b1, self.w2, self.b2, u, actions)
+        stacked_policy_sample(x, self.w1, self.b1, self.w2, self.b2, self.widths, u, actions)
         return actions

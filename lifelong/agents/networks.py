@@ -99,9 +99,10 @@ def numpy_actor(arch: dict, state: dict[str, torch.Tensor]) -> NumpyForward:
 
 
 @njit(cache=True, inline="always")
-def _sample_row(x, w1, b1, w2, b2, u, h, logits):
-    """Actor forward pass for one state and a categorical draw from its softmax (u uniform in [0, 1))."""
-    hidden, outputs = w1.shape[0], w2.shape[0]
+def _sample_row(x, w1, b1, w2, b2, u, h, logits, hidden):
+    """Actor forward pass for one state through its first ``hidden`` units and a categorical draw from its
+    softmax (u uniform in [0, 1))."""
+    outputs = w2.shape[0]
     for j in range(hidden):
         acc = b1[j]
         for k in range(x.shape[0]):
@@ -132,16 +133,18 @@ def _policy_sample(x, w1, b1, w2, b2, u, actions):
     h = np.empty(w1.shape[0], np.float32)
     logits = np.empty(w2.shape[0], np.float64)
     for i in range(x.shape[0]):
-        actions[i] = _sample_row(x[i], w1, b1, w2, b2, u[i], h, logits)
+        actions[i] = _sample_row(x[i], w1, b1, w2, b2, u[i], h, logits, w1.shape[0])
 
 
 @njit(cache=True)
-def stacked_policy_sample(x, w1, b1, w2, b2, u, actions):
-    """Row i uses network i: weights stacked as (rows, ...) (evaluating trials of different skills together)."""
+def stacked_policy_sample(x, w1, b1, w2, b2, widths, u, actions):
+    """Row i uses network i: weights stacked as (rows, ...) (evaluating trials of different skills together),
+    zero-padded to the widest; row i computes only its own ``widths[i]`` hidden units (the padding adds exact
+    zeros, so the draw is the same, and a 32-unit skill beside a 96-unit one costs a 32-unit pass)."""
     h = np.empty(w1.shape[1], np.float32)
     logits = np.empty(w2.shape[1], np.float64)
     for i in range(x.shape[0]):
-        actions[i] = _sample_row(x[i], w1[i], b1[i], w2[i], b2[i], u[i], h, logits)
+        actions[i] = _sample_row(x[i], w1[i], b1[i], w2[i], b2[i], u[i], h, logits, widths[i])
 
 
 def sample_policy(forward: NumpyForward, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
