@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from arenas import ArenaSpec, EPuckVectorEnv, World
+from arenas import ArenaSpec, World
 from lifelong.agents.networks import numpy_actor, stacked_policy_sample
 from lifelong.errors import InputError
 from lifelong.representation import canonical, feature_indices
@@ -94,21 +94,34 @@ def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena
     """Trial ``i`` runs ``policies[i]`` (e.g. the skill trained with seed i) from start seed ``seeds[i]``
     (default ``seed + i``); all trials step together in one batched world, so evaluating many policies at once
     costs little more than one. Policies may mix representations, hidden widths and the random policy."""
+    starts = list(seeds) if seeds is not None else [seed + i for i in range(len(policies))]
+    return EvalResult(score_trials(policies, [reward_fn], arena, episodes, steps, starts)[0].tolist(), starts)
+
+
+def score_trials(policies: Sequence[Policy], reward_fns: Sequence[RewardFunction], arena: ArenaSpec,
+                 episodes: int, steps: int, seeds: Sequence[int]) -> np.ndarray:
+    """Per-episode rewards of trial ``i`` (``policies[i]`` from start seed ``seeds[i]``) under every reward,
+    shape (rewards, trials, episodes). A trial's robot moves the same whatever it is scored on, so one run
+    scores it on several tasks' rewards (a primitive alone on each compound it belongs to)."""
     trials = len(policies)
-    starts = list(seeds) if seeds is not None else [seed + i for i in range(trials)]
-    env = EPuckVectorEnv(trials, arena, reward_fn=reward_fn)
-    obs, _ = env.reset(seed=starts)
-    draws = TrialDraws(starts)
-    forward = StackedActors(policies, env.world.features)
-    per_trial = np.zeros((trials, episodes))
+    world = World(arena, trials)
+    readings = world.reset_all(list(seeds))
+    for fn in reward_fns:  # what an environment does for a reward with memory
+        reset = getattr(fn, "reset", None)
+        if callable(reset):
+            reset(np.ones(trials, dtype=bool))
+    draws = TrialDraws(seeds)
+    forward = StackedActors(policies, world.features)
+    per_trial = np.zeros((len(reward_fns), trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
-            obs, rewards, *_ = env.step(forward.sample(obs, draws))
-            per_trial[:, e] += rewards
+            readings = world.step(forward.sample(readings.state, draws))
+            for r, fn in enumerate(reward_fns):
+                per_trial[r, :, e] += np.asarray(fn(readings), dtype=np.float64)
     if not np.isfinite(per_trial).all():
         raise InputError("the task's reward returned NaN or inf during evaluation; nothing was stored. A reward "
                          "must return finite numbers for every reading (check divisions and logarithms)")
-    return EvalResult(per_trial.tolist(), starts)
+    return per_trial
 
 
 def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: int = 10_000) -> World:

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import multiprocessing
 from collections.abc import Hashable, Sequence
-from typing import TypeVar
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 
 from arenas import ArenaSpec, load_arena
 from lifelong.composition import Operator
 from lifelong.errors import InputError
-from lifelong.evaluation import RANDOM, Policy, evaluate_trials
+from lifelong.evaluation import RANDOM, Policy, score_trials
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.scales import Scale
 from lifelong.library import Library
@@ -99,43 +99,54 @@ class Experiment:
                 out[key] = np.array([c[0] for c in cached])
             else:
                 pending.setdefault(group.reward, []).append(key)
-        # a trial depends only on its policy and seed (lifelong.evaluation), so the test phase is cut into equal
-        # shares of trials, one per worker; each runs its part of each task's trials in one batched world
-        trials = [(task, RANDOM if k is None else self.lib.policy(k), seed)
-                  for task, keys in pending.items() for key in keys for k, seed in zip(groups[key].skills, seeds)]
-        shares = _shares(trials, self.workers or multiprocessing.cpu_count())
-        jobs = [[(self.lib.task(task), [p for _, p, _ in part], [seed for *_, seed in part], arena,
-                  s.test_episodes, s.test_steps) for task, part in share] for share in shares]
-        rows = [row for share in parallel_map(_run_tests, jobs, self.executor, self.workers) for row in share]
-        for key in (key for keys in pending.values() for key in keys):
-            out[key], rows = np.array(rows[:s.trials]), rows[s.trials:]
-            group = groups[key]
-            for k, seed, row in zip(group.skills, seeds, out[key].tolist()):
-                if k is not None:
-                    self.lib.store_evaluation(k, group.reward, name, [row], [seed], s.test_steps)
+        # A trial depends only on its policy and seed (lifelong.evaluation), so the test phase runs each distinct
+        # (skill, seed) once, scored on every task's reward it is tested on (a primitive alone on each compound,
+        # the random policy on all), and cuts those robots into equal shares, one batched world per worker.
+        robots: dict[tuple[int | None, int], set[str]] = {}
+        for task, keys in pending.items():
+            for key in keys:
+                for k, seed in zip(groups[key].skills, seeds):
+                    robots.setdefault((k, seed), set()).add(task)
+        shares = _shares(list(robots), self.workers or multiprocessing.cpu_count())
+        jobs = []
+        for share in shares:
+            tasks = [self.lib.task(t) for t in sorted({t for robot in share for t in robots[robot]})]
+            policies = [RANDOM if k is None else self.lib.policy(k) for k, _ in share]
+            jobs.append(TestShare(tasks, policies, [seed for _, seed in share], arena, s.test_episodes, s.test_steps))
+        rows: dict[tuple[str, int | None, int], list[float]] = {}
+        for share, job, scores in zip(shares, jobs, parallel_map(_run_share, jobs, self.executor, self.workers)):
+            for r, task in enumerate(job.tasks):
+                for i, robot in enumerate(share):
+                    rows[(task.name, *robot)] = scores[r][i]
+        for task, keys in pending.items():
+            for key in keys:
+                group = groups[key]
+                out[key] = np.array([rows[(task, k, seed)] for k, seed in zip(group.skills, seeds)])
+                for k, seed, row in zip(group.skills, seeds, out[key].tolist()):
+                    if k is not None:
+                        self.lib.store_evaluation(k, group.reward, name, [row], [seed], s.test_steps)
         return {key: out[key] for key in groups}
 
 
-def _shares(trials: list[tuple[str, Policy, int]], workers: int) -> list[list[tuple[str, list]]]:
-    """``trials`` cut, in order, into at most ``workers`` shares of (nearly) equal length, each a list of
-    (task, its trials in this share)."""
-    size = max(1, -(-len(trials) // workers))  # at least 1: with every evaluation stored there are none
-    shares = []
-    for start in range(0, len(trials), size):
-        share: list[tuple[str, list]] = []
-        for trial in trials[start:start + size]:
-            if not share or share[-1][0] != trial[0]:
-                share.append((trial[0], []))
-            share[-1][1].append(trial)
-        shares.append(share)
-    return shares
+class TestShare(NamedTuple):
+    """One worker's part of a test phase: its robots, and the tasks whose rewards score them."""
+
+    tasks: list[TaskSpec]
+    policies: list[Policy]
+    seeds: list[int]
+    arena: str | ArenaSpec
+    episodes: int
+    steps: int
 
 
-def _run_tests(job: list[tuple[TaskSpec, list[Policy], list[int], str | ArenaSpec, int, int]]) -> list[list[float]]:
-    """Per-episode rewards of every trial of a share, batch after batch."""
-    rows = []
-    for task, policies, seeds, arena, episodes, steps in job:
-        world = arena if isinstance(arena, ArenaSpec) else load_arena(arena)
-        rows += evaluate_trials(policies, task.reward_function(), world, episodes, steps, EVAL_SEED,
-                                seeds).per_trial
-    return rows
+def _shares(items: list[K], workers: int) -> list[list[K]]:
+    """``items`` cut, in order, into at most ``workers`` shares of (nearly) equal length."""
+    size = max(1, -(-len(items) // workers))  # at least 1: with every evaluation stored there are none
+    return [items[start:start + size] for start in range(0, len(items), size)]
+
+
+def _run_share(share: TestShare) -> list[list[list[float]]]:
+    """Per-episode rewards of every robot of a share under every one of its tasks' rewards, in one world."""
+    world = share.arena if isinstance(share.arena, ArenaSpec) else load_arena(share.arena)
+    return score_trials(share.policies, [t.reward_function() for t in share.tasks], world, share.episodes,
+                        share.steps, share.seeds).tolist()

@@ -1,8 +1,10 @@
 import numpy as np
 import pytest
 
+from arenas import load_arena
 from lifelong import InputError, Library, experiments
-from lifelong.experiments import Scale, one_sided_mwu
+from lifelong.evaluation import RANDOM, evaluate_trials
+from lifelong.experiments import Scale, one_sided_mwu, runner
 from lifelong.experiments.runner import _shares
 
 
@@ -72,14 +74,31 @@ def test_another_discount_is_stored_apart(tmp_path, tiny):
     assert None not in (ids := [lib.skill_id_by_tag(t) for t in tags]) and ids[0] != ids[1]
 
 
-def test_test_phase_shares_are_equal_ordered_and_by_task():
-    trials = [("C1", None, i) for i in range(5)] + [("C2", None, i) for i in range(4)]
-    shares = _shares(trials, 2)
-    assert [[(task, len(part)) for task, part in share] for share in shares] == [[("C1", 5)], [("C2", 4)]]
-    shares = _shares(trials, 3)
-    assert [[(task, len(part)) for task, part in share] for share in shares] == [
-        [("C1", 3)], [("C1", 2), ("C2", 1)], [("C2", 3)]]
-    assert [t for share in shares for _, part in share for t in part] == trials
+def test_test_phase_shares_are_equal_and_ordered():
+    assert _shares(list(range(9)), 2) == [[0, 1, 2, 3, 4], [5, 6, 7, 8]]
+    assert _shares(list(range(9)), 3) == [[0, 1, 2], [3, 4, 5], [6, 7, 8]]
+    assert _shares([], 2) == []
+
+
+def test_a_policy_tested_on_several_rewards_runs_once_and_scores_as_alone(tmp_path, tiny, monkeypatch):
+    """p1's skill alone on C1 and on C3, and the random policy on both: two robots per trial, not four, each
+    scored as a separate evaluation on that task's reward scores it."""
+    lib = Library(str(tmp_path / "kb.db"))
+    exp = experiments.Experiment(lib, experiments.scale_named(tiny), "inline", 1)
+    p1 = exp.train([exp.run(experiments.RunTag.primitive(tiny, "p1", True, 1, i), 1) for i in range(2)])
+    skills = list(p1.values())
+    groups = {(c, who): experiments.Group(c, skills if who == "p1" else [None, None])
+              for c in ("C1", "C3") for who in ("p1", "random")}
+    robots = []
+    real = runner.score_trials
+    monkeypatch.setattr(runner, "score_trials", lambda policies, *a: robots.append(len(policies)) or real(policies, *a))
+    tested = exp.test(groups)
+    assert robots == [4]
+    for c in ("C1", "C3"):
+        seeds = [experiments.EVAL_SEED + i for i in (0, 1)] * 2
+        alone = evaluate_trials([lib.policy(k) for k in skills] + [RANDOM] * 2, lib.task(c).reward_function(),
+                                load_arena("Test_Arena_4"), 2, 100, seeds=seeds).per_trial
+        assert tested[(c, "p1")].tolist() == alone[:2] and tested[(c, "random")].tolist() == alone[2:]
 
 
 def test_the_fine_tuning_cost_runs_resumes_and_renders(tmp_path, tiny):
