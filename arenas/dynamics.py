@@ -59,14 +59,19 @@ def _push_out_disc(x, y, r, cx, cy, cr):
 
 @njit(cache=True)
 def _resolve_static(x, y, width, height, boxes, discs):
+    """Up to ``_CONTACT_PASSES`` push-out passes. A pass that moves nothing is a fixed point: the passes left
+    would repeat it exactly, so they are skipped (most steps touch nothing, and take one pass)."""
     r = BODY_RADIUS
     for _ in range(_CONTACT_PASSES):
+        start_x, start_y = x, y
         x = min(max(x, r), width - r)
         y = min(max(y, r), height - r)
         for k in range(boxes.shape[0]):
             x, y = _push_out_box(x, y, r, boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3])
         for k in range(discs.shape[0]):
             x, y = _push_out_disc(x, y, r, discs[k, 0], discs[k, 1], discs[k, 2])
+        if x == start_x and y == start_y:
+            break
     return x, y
 
 

@@ -31,6 +31,9 @@ from arenas.robot import (
 
 CAMERA_RANGE = camera_range()
 NO_HIT = math.inf
+CLEARANCE_REACH = 0.1
+"""How far ahead :func:`blue_clearance` looks (m): the blue robot turns at ``BLUE_PROBE`` (0.03), so only
+distances below it matter, and a short ray lets the cast skip every wall and obstacle out of its reach."""
 
 
 @njit(cache=True, inline="always")
@@ -66,10 +69,16 @@ def _ray_disc(ox, oy, dx, dy, cx, cy, r):
 
 @njit(cache=True)
 def cast_ray(ox, oy, dx, dy, max_t, segments, discs, bx, by, br):
-    """Nearest hit along a ray against segments, disc obstacles and one extra disc (bx, by, br; br <= 0: none)."""
+    """Nearest hit along a ray against segments, disc obstacles and one extra disc (bx, by, br; br <= 0: none).
+    Segments whose bounding box lies farther than ``max_t`` (and a margin over rounding) cannot be hit within
+    it and are skipped."""
     best = max_t
+    cull = max_t + 1e-9
     for k in range(segments.shape[0]):
-        t = _ray_segment(ox, oy, dx, dy, segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3])
+        x0, y0, x1, y1 = segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3]
+        if ox - cull > max(x0, x1) or ox + cull < min(x0, x1) or oy - cull > max(y0, y1) or oy + cull < min(y0, y1):
+            continue
+        t = _ray_segment(ox, oy, dx, dy, x0, y0, x1, y1)
         if t < best:
             best = t
     for k in range(discs.shape[0]):
@@ -130,6 +139,7 @@ def sense(poses, blue, segments, discs, obstacle_segments, black_boxes, black_di
         ir_raw, ground_raw, camera_count, state: outputs, (N, 8), (N, 3), (N,), (N, >= 12) binary.
     """
     reach = BODY_RADIUS + IR_RANGE
+    cull = reach + 1e-9
     n_blue = blue.shape[1]
     seg_idx = np.empty(segments.shape[0], np.int64)
     disc_idx = np.empty(discs.shape[0] + n_blue, np.int64)
@@ -140,7 +150,13 @@ def sense(poses, blue, segments, discs, obstacle_segments, black_boxes, black_di
         # Only shapes within IR reach can be hit: select them once, then cast the 8 rays against those.
         n_seg = 0
         for k in range(segments.shape[0]):
-            if _point_segment_distance(x, y, segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3]) < reach:
+            x0, y0, x1, y1 = segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3]
+            # a segment whose bounding box is farther than reach (and a margin over rounding) cannot be within
+            # reach: skip its distance; the exact test below still decides, so the selection is unchanged
+            if (x - cull > max(x0, x1) or x + cull < min(x0, x1) or y - cull > max(y0, y1)
+                    or y + cull < min(y0, y1)):
+                continue
+            if _point_segment_distance(x, y, x0, y0, x1, y1) < reach:
                 seg_idx[n_seg] = k
                 n_seg += 1
         n_disc = 0
@@ -197,9 +213,9 @@ def _sees(cx, cy, th, bx, by, obstacle_segments, discs):
 
 @njit(cache=True)
 def blue_clearance(blue, headings, poses, segments, discs, out):
-    """Free distance ahead of each blue robot's body along its heading (its own e-puck counts as an obstacle);
-    ``blue``, ``headings`` and ``out`` are (N, K, ...) per robot and blue robot."""
-    reach = BODY_RADIUS + 1.0
+    """Free distance ahead of each blue robot's body along its heading, at most ``CLEARANCE_REACH`` (its own
+    e-puck counts as an obstacle); ``blue``, ``headings`` and ``out`` are (N, K, ...) per robot and blue robot."""
+    reach = BODY_RADIUS + CLEARANCE_REACH
     for i in range(blue.shape[0]):
         for k in range(blue.shape[1]):
             t = cast_ray(blue[i, k, 0], blue[i, k, 1], math.cos(headings[i, k]), math.sin(headings[i, k]), reach,
