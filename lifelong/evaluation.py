@@ -154,7 +154,7 @@ class StackedActors:
         self.columns = feature_indices(features, available)
         hidden = max((p.architecture["hidden"] for p in nets), default=1)
         n, outputs = len(policies), max((p.architecture["outputs"] for p in nets), default=3)
-        self.w1 = np.zeros((n, hidden, len(features)), np.float32)
+        self.w1t = np.zeros((n, len(features), hidden), np.float32)  # transposed: see stacked_policy_sample
         self.b1 = np.zeros((n, hidden), np.float32)
         self.w2 = np.zeros((n, outputs, hidden), np.float32)
         self.b2 = np.zeros((n, outputs), np.float32)
@@ -164,7 +164,7 @@ class StackedActors:
                 continue
             f = numpy_actor(p.architecture, p.actor)
             h = f.w1.shape[0]
-            self.w1[i, :h][:, [features.index(name) for name in p.features]] = f.w1
+            self.w1t[i][[features.index(name) for name in p.features], :h] = f.w1.T
             self.b1[i, :h] = f.b1
             self.w2[i, :, :h] = f.w2
             self.b2[i] = f.b2
@@ -177,5 +177,5 @@ class StackedActors:
             return np.minimum((u * 3).astype(np.int64), 2)
         x = obs[:, self.columns].astype(np.float32)
         actions = np.empty(len(x), np.int64)
-        stacked_policy_sample(x, self.w1, self.b1, self.w2, self.b2, self.widths, u, actions)
+        stacked_policy_sample(x, self.w1t, self.b1, self.w2, self.b2, self.widths, u, actions)
         return actions

@@ -99,15 +99,21 @@ def numpy_actor(arch: dict, state: dict[str, torch.Tensor]) -> NumpyForward:
 
 
 @njit(cache=True, inline="always")
-def _sample_row(x, w1, b1, w2, b2, u, h, logits, hidden):
-    """Actor forward pass for one state through its first ``hidden`` units and a categorical draw from its
-    softmax (u uniform in [0, 1))."""
-    outputs = w2.shape[0]
+def _sample_row(x, w1, b1, w2, b2, u, h, logits):
+    """Actor forward pass for one state and a categorical draw from its softmax (u uniform in [0, 1))."""
+    hidden = w1.shape[0]
     for j in range(hidden):
         acc = b1[j]
         for k in range(x.shape[0]):
             acc += w1[j, k] * x[k]
         h[j] = acc if acc > 0 else NEGATIVE_SLOPE * acc
+    return _draw(h, w2, b2, u, logits, hidden)
+
+
+@njit(cache=True, inline="always")
+def _draw(h, w2, b2, u, logits, hidden):
+    """The output layer over the first ``hidden`` units of ``h`` and a categorical draw from its softmax."""
+    outputs = w2.shape[0]
     top = -np.inf
     for a in range(outputs):
         acc = b2[a]
@@ -133,18 +139,32 @@ def _policy_sample(x, w1, b1, w2, b2, u, actions):
     h = np.empty(w1.shape[0], np.float32)
     logits = np.empty(w2.shape[0], np.float64)
     for i in range(x.shape[0]):
-        actions[i] = _sample_row(x[i], w1, b1, w2, b2, u[i], h, logits, w1.shape[0])
+        actions[i] = _sample_row(x[i], w1, b1, w2, b2, u[i], h, logits)
 
 
 @njit(cache=True)
-def stacked_policy_sample(x, w1, b1, w2, b2, widths, u, actions):
+def stacked_policy_sample(x, w1t, b1, w2, b2, widths, u, actions):
     """Row i uses network i: weights stacked as (rows, ...) (evaluating trials of different skills together),
     zero-padded to the widest; row i computes only its own ``widths[i]`` hidden units (the padding adds exact
-    zeros, so the draw is the same, and a 32-unit skill beside a 96-unit one costs a 32-unit pass)."""
-    h = np.empty(w1.shape[1], np.float32)
+    zeros, so the draw is the same, and a 32-unit skill beside a 96-unit one costs a 32-unit pass).
+
+    The first layer comes transposed, (rows, inputs, hidden): the hidden units then accumulate input by input
+    in one vectorizable loop, each unit adding its inputs in the same order as :func:`_sample_row`, so the
+    result is the same to the bit."""
+    h = np.empty(w1t.shape[2], np.float32)
     logits = np.empty(w2.shape[1], np.float64)
     for i in range(x.shape[0]):
-        actions[i] = _sample_row(x[i], w1[i], b1[i], w2[i], b2[i], u[i], h, logits, widths[i])
+        hidden = widths[i]
+        for j in range(hidden):
+            h[j] = b1[i, j]
+        for k in range(x.shape[1]):
+            xk = x[i, k]
+            for j in range(hidden):
+                h[j] += w1t[i, k, j] * xk
+        for j in range(hidden):
+            v = h[j]
+            h[j] = v if v > 0 else NEGATIVE_SLOPE * v
+        actions[i] = _draw(h, w2[i], b2[i], u[i], logits, hidden)
 
 
 def sample_policy(forward: NumpyForward, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
