@@ -6,8 +6,11 @@ still 2.4x at the twentieth, which is all a 2 % budget has at the paper scale (2
 steps). This study fine-tunes method 1's C1, C3 and C4 skills with several settings for 1 % and 2 % of
 scratch's 1M steps, next to scratch with the same steps, all on the same seeds, tested in Test_Arena_4.
 
-Run (trains its own primitives and scratch skills at the paper scale; ~10 min on 2 cores):
-    python studies/fine_tune_settings.py out/ft_settings.db --trials 5
+Run (trains its own primitives and scratch skills at the paper scale; 2-3 min on 2 cores), as docs/results.md:
+    python studies/fine_tune_settings.py out/ft_settings.db --trials 5 --settings default "rmsprop lr 3e-3" \
+        "rmsprop lr 1e-3" "adam lr 1e-2" "adam lr 3e-3"
+    python studies/fine_tune_settings.py out/ft_settings.db --trials 10 --settings default "lr 2e-2" "lr 3e-2" \
+        "n_steps 8" "n_steps 16" "n_steps 8, lr 2e-2"
 """
 
 from __future__ import annotations
@@ -27,7 +30,9 @@ FRACTIONS = (0.01, 0.02)
 SETTINGS = {  # label -> A2CConfig fields replaced for fine-tuning
     "default": {},
     "rmsprop lr 3e-3": {"learning_rate": 0.003},
+    "rmsprop lr 1e-3": {"learning_rate": 0.001},
     "adam lr 1e-2": {"optimizer": "adam"},
+    "adam lr 3e-3": {"optimizer": "adam", "learning_rate": 0.003},
     "lr 2e-2": {"learning_rate": 0.02},
     "lr 3e-2": {"learning_rate": 0.03},
     "n_steps 8": {"n_steps": 8},
