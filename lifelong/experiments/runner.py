@@ -112,7 +112,7 @@ class Experiment:
         for share in shares:
             tasks = [self.lib.task(t) for t in sorted({t for robot in share for t in robots[robot]})]
             policies = [RANDOM if k is None else self.lib.policy(k) for k, _ in share]
-            jobs.append(TestShare(tasks, policies, [seed for _, seed in share], arena, s.test_episodes, s.test_steps))
+            jobs.append(WorkerShare(tasks, policies, [seed for _, seed in share], arena, s.test_episodes, s.test_steps))
         rows: dict[tuple[str, int | None, int], list[float]] = {}
         for share, job, scores in zip(shares, jobs, parallel_map(_run_share, jobs, self.executor, self.workers)):
             for r, task in enumerate(job.tasks):
@@ -128,7 +128,7 @@ class Experiment:
         return {key: out[key] for key in groups}
 
 
-class TestShare(NamedTuple):
+class WorkerShare(NamedTuple):
     """One worker's part of a test phase: its robots, and the tasks whose rewards score them."""
 
     tasks: list[TaskSpec]
@@ -145,7 +145,7 @@ def _shares(items: list[K], workers: int) -> list[list[K]]:
     return [items[start:start + size] for start in range(0, len(items), size)]
 
 
-def _run_share(share: TestShare) -> list[list[list[float]]]:
+def _run_share(share: WorkerShare) -> list[list[list[float]]]:
     """Per-episode rewards of every robot of a share under every one of its tasks' rewards, in one world."""
     world = share.arena if isinstance(share.arena, ArenaSpec) else load_arena(share.arena)
     return score_trials(share.policies, [t.reward_function() for t in share.tasks], world, share.episodes,
