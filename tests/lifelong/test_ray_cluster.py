@@ -30,6 +30,10 @@ def cluster(tmp_path: Path, body: str, timeout: int = 240) -> subprocess.Complet
         set -u
         ip link set lo up
         export RAY_USAGE_STATS_ENABLED=0 RAY_ADDRESS=127.0.0.1:6379
+        # Ray >= 2.61 requires a token for every cluster; a fresh machine has none in ~/.ray, so the cluster
+        # and its client share one of their own (older Rays ignore both variables)
+        export RAY_AUTH_MODE=token RAY_AUTH_TOKEN_PATH={temp}/auth_token
+        {sys.executable} -c "import secrets; print(secrets.token_hex(32))" > {temp}/auth_token
         {BIN}/ray start --head --node-ip-address 127.0.0.1 --port 6379 --num-cpus 1 --include-dashboard=false \\
             --temp-dir {temp} --disable-usage-stats > {tmp_path}/head.log 2>&1
         {BIN}/ray start --address 127.0.0.1:6379 --node-ip-address 127.0.0.1 --num-cpus 1 \\
