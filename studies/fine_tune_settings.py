@@ -44,12 +44,13 @@ SETTINGS = {  # label -> A2CConfig fields replaced for fine-tuning
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("db")
+    parser.add_argument("--scale", default="paper", help="the experiment scale to train and test at")
     parser.add_argument("--trials", type=int, default=5)
     parser.add_argument("--test-episodes", type=int, default=5)
     parser.add_argument("--settings", nargs="*", default=list(SETTINGS), help="labels of SETTINGS to run")
     args = parser.parse_args()
     lib = Library(args.db)
-    scale = dataclasses.replace(scale_named("paper"), trials=args.trials, test_episodes=args.test_episodes)
+    scale = dataclasses.replace(scale_named(args.scale), trials=args.trials, test_episodes=args.test_episodes)
     exp = Experiment(lib, scale, "process", None)
     s, trials, total = exp.scale, range(exp.scale.trials), exp.scale.episodes * exp.scale.steps
     prim = exp.train([exp.run(RunTag.primitive(s.name, p, True, FULL, i), FULL) for p in ("p1", "p2", "p3")
@@ -63,13 +64,14 @@ def main() -> None:
                 for i, base in enumerate(m1[(c, "m1")]):
                     tag = exp.tag(RunTag(s.name, c, f"ft-{label}-{f:.0%}", i))
                     if lib.skill_id_by_tag(tag) is None:
-                        job = lib._trainer.fine_tune_job(FineTuneRun(base, Budget(1, round(f * total)), i, tag))
+                        job = lib._trainer.fine_tune_job(FineTuneRun(base, Budget(1, max(1, round(f * total))), i, tag))
                         jobs.append(dataclasses.replace(job, config=dataclasses.replace(job.config, **changes)))
                         tags.append(base)
     lib._trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in tags])
     for f in FRACTIONS:
+        budget = Budget(1, max(1, round(f * total)))
         lib.train_tagged([TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i)), c, FULL, True, i)
-                          for c in COMPOUNDS for i in trials], Budget(1, round(f * total)), "process", None, s.config)
+                          for c in COMPOUNDS for i in trials], budget, "process", None, s.config)
     groups: dict[CompoundKey, Group] = {}
     for c in COMPOUNDS:
         groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])

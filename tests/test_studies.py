@@ -48,19 +48,50 @@ def test_trap_spots_example_runs(tmp_path):
     assert missing.returncode != 0 and "no skill tagged nope/t0" in missing.stderr
 
 
-def test_weight_matching_study_runs(tmp_path, monkeypatch, capsys):
+def _study(name: str):
     import importlib.util
 
+    spec = importlib.util.spec_from_file_location(name, STUDIES / f"{name}.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    return study
+
+
+def test_weight_matching_study_runs(tmp_path, monkeypatch, capsys):
     from lifelong import Library, experiments
     from lifelong.experiments import Scale
 
     monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 256, 2, 1, 50))
     experiments.finetune_cost(Library(str(tmp_path / "t.db")), "tiny", executor="inline", starts=("1",),
                               fractions=(0.5,))
-    spec = importlib.util.spec_from_file_location("weight_matching", STUDIES / "weight_matching.py")
-    study = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(study)
     monkeypatch.setattr(sys, "argv", ["weight_matching.py", str(tmp_path / "t.db"), "--scale", "tiny"])
-    study.main()
+    _study("weight_matching").main()
     out = capsys.readouterr().out
     assert "weight matching, different seeds" in out and "C4:" in out
+
+
+def test_soft_m1_study_runs(tmp_path, monkeypatch, capsys):
+    from lifelong import Library, composition, experiments
+    from lifelong.experiments import Scale
+
+    monkeypatch.setattr(composition, "OPERATORS", dict(composition.OPERATORS))  # the study registers operators
+    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 256, 2, 1, 50))
+    experiments.finetune_cost(Library(str(tmp_path / "t.db")), "tiny", executor="inline", starts=("1",),
+                              fractions=(0.5,))
+    monkeypatch.setattr(sys, "argv", ["soft_m1.py", str(tmp_path / "t.db"), "--scale", "tiny", "--temperatures",
+                                      "1", "2"])
+    _study("soft_m1").main()
+    out = capsys.readouterr().out
+    assert "| m1-T1 |" in out and "| m1-T2 |" in out
+
+
+def test_fine_tune_settings_study_runs(tmp_path, monkeypatch, capsys):
+    from lifelong import experiments
+    from lifelong.experiments import Scale
+
+    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 2048, 2, 1, 50))
+    monkeypatch.setattr(sys, "argv", ["fine_tune_settings.py", str(tmp_path / "t.db"), "--scale", "tiny",
+                                      "--trials", "2", "--test-episodes", "1", "--settings", "default", "adam lr 1e-2"])
+    _study("fine_tune_settings").main()
+    out = capsys.readouterr().out
+    assert "| m1, adam lr 1e-2 @ 2% |" in out and "| scratch @ 1% |" in out
