@@ -67,6 +67,14 @@ def _ray_disc(ox, oy, dx, dy, cx, cy, r):
     return t if t >= 0.0 else NO_HIT
 
 
+@njit(cache=True, inline="always")
+def _box_beyond(px, py, cull, x0, y0, x1, y1):
+    """True when the bounding box of segment (x0,y0)-(x1,y1) lies farther than ``cull`` from (px, py) along an
+    axis: no point of the segment is within ``cull``, so a ray or reach that short cannot touch it. Callers
+    pass their length plus a margin over rounding, so skipping never changes what they find."""
+    return px - cull > max(x0, x1) or px + cull < min(x0, x1) or py - cull > max(y0, y1) or py + cull < min(y0, y1)
+
+
 @njit(cache=True)
 def cast_ray(ox, oy, dx, dy, max_t, segments, discs, bx, by, br):
     """Nearest hit along a ray against segments, disc obstacles and one extra disc (bx, by, br; br <= 0: none).
@@ -76,7 +84,7 @@ def cast_ray(ox, oy, dx, dy, max_t, segments, discs, bx, by, br):
     cull = max_t + 1e-9
     for k in range(segments.shape[0]):
         x0, y0, x1, y1 = segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3]
-        if ox - cull > max(x0, x1) or ox + cull < min(x0, x1) or oy - cull > max(y0, y1) or oy + cull < min(y0, y1):
+        if _box_beyond(ox, oy, cull, x0, y0, x1, y1):
             continue
         t = _ray_segment(ox, oy, dx, dy, x0, y0, x1, y1)
         if t < best:
@@ -151,10 +159,7 @@ def sense(poses, blue, segments, discs, obstacle_segments, black_boxes, black_di
         n_seg = 0
         for k in range(segments.shape[0]):
             x0, y0, x1, y1 = segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3]
-            # a segment whose bounding box is farther than reach (and a margin over rounding) cannot be within
-            # reach: skip its distance; the exact test below still decides, so the selection is unchanged
-            if (x - cull > max(x0, x1) or x + cull < min(x0, x1) or y - cull > max(y0, y1)
-                    or y + cull < min(y0, y1)):
+            if _box_beyond(x, y, cull, x0, y0, x1, y1):  # the exact test below still decides
                 continue
             if _point_segment_distance(x, y, x0, y0, x1, y1) < reach:
                 seg_idx[n_seg] = k
