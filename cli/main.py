@@ -295,9 +295,13 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
 
     Example: lifelong compose C1 --method 1 --train-missing --fine-tune 2
     """
-    skill = _library().compose(task, method, weights or None, train_missing,
-                               _budget(fine_tune, steps) if fine_tune else None, _budget(episodes, steps), seed)
-    err.print(f"composed {task} by method {method}: skill {skill}")
+    lib = _library()
+    skill = lib.compose(task, method, weights or None, train_missing,
+                        _budget(fine_tune, steps) if fine_tune else None, _budget(episodes, steps), seed)
+    fidelity = lib.skill_info(skill).fidelity
+    kept = ("" if fidelity is None
+            else f" (distilled into one network: it keeps the most likely action in {fidelity:.0%} of states)")
+    err.print(f"composed {task} by method {method}: skill {skill}{kept}")
     print(json.dumps({"task": task, "skill": skill}))
 
 

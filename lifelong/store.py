@@ -159,7 +159,7 @@ class Store:
                 origin="composed", representation=sources.representation, features=list(composed.features),
                 architecture=state_architecture(composed.actor, sources.architecture),
                 hyperparameters=sources.hyperparameters, arena="-", actor=composed.actor, critic=composed.critic,
-                method=method, coefficients=list(composed.coefficients), tag=tag),
+                method=method, coefficients=list(composed.coefficients), fidelity=composed.fidelity, tag=tag),
                 parents=[(i, "constituent") for i in skill_ids]).id
 
     def constituents(self, skill_ids: Sequence[int]) -> Constituents:

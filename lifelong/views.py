@@ -146,6 +146,8 @@ class SkillInfo(Record):
     origin: str
     method: str | None
     coefficients: list[float] | None
+    fidelity: float | None
+    """For a distilled composition: the share of states whose most likely action its network keeps."""
     representation: int
     features: list[str]
     architecture: dict
@@ -218,7 +220,7 @@ def skill_info(k: SkillRow) -> SkillInfo:
     run = k.run
     return SkillInfo(
         id=k.id, task=k.task.name, version=k.version, origin=k.origin, method=k.method,
-        coefficients=k.coefficients, representation=k.representation, features=k.features,
+        coefficients=k.coefficients, fidelity=k.fidelity, representation=k.representation, features=k.features,
         architecture=k.architecture, hyperparameters=k.hyperparameters, seed=k.seed, arena=k.arena, tag=k.tag,
         actor_sha256=k.actor_sha256, critic_sha256=k.critic_sha256,
         initialization=None if k.init is None else Initialization(k.init.id, k.init.seed),

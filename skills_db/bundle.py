@@ -85,7 +85,8 @@ def export_bundle(session: Session, skill_ids: list[int], path: str | Path) -> l
         run = skill.run
         records.append({
             "ref": skill.id, "task": skill.task.name, "origin": skill.origin, "method": skill.method,
-            "coefficients": skill.coefficients, "representation": skill.representation, "features": skill.features,
+            "coefficients": skill.coefficients, "fidelity": skill.fidelity, "representation": skill.representation,
+            "features": skill.features,
             "architecture": skill.architecture, "hyperparameters": skill.hyperparameters, "seed": skill.seed,
             "arena": skill.arena, "tag": skill.tag, "init": skill.init_id,
             "actor": f"weights/{skill.id}-actor.safetensors", "critic": f"weights/{skill.id}-critic.safetensors",
@@ -214,7 +215,8 @@ def _import_skill(session: Session, skill: dict, files: dict[str, bytes], init_i
     if tag is not None and repo.skill_by_tag(session, tag) is not None:
         tag = None  # tags name runs within one knowledge base; a clash keeps the target's
     row = SkillRow(task_id=task.id, version=version, origin=skill["origin"], method=skill["method"],
-                   coefficients=skill["coefficients"], representation=skill["representation"],
+                   coefficients=skill["coefficients"], fidelity=skill.get("fidelity"),
+                   representation=skill["representation"],
                    features=skill["features"], architecture=skill["architecture"],
                    hyperparameters=skill["hyperparameters"], seed=skill["seed"], arena=skill["arena"],
                    actor_weights=actor, actor_sha256=sha256_of(actor), critic_weights=critic,

@@ -69,6 +69,8 @@ class SkillRow(Base):
     origin: Mapped[str] = mapped_column(String(16))
     method: Mapped[str | None] = mapped_column(String(32))
     coefficients: Mapped[list | None] = mapped_column(JSON)
+    fidelity: Mapped[float | None] = mapped_column(nullable=True)
+    """A distilled composition's share of states whose most likely action it keeps; None for the others."""
     representation: Mapped[int]
     features: Mapped[list] = mapped_column(JSON)
     architecture: Mapped[dict] = mapped_column(JSON)

@@ -74,6 +74,7 @@ class NewSkill:
     seed: int | None = None
     method: str | None = None
     coefficients: list[float] | None = None
+    fidelity: float | None = None
     init_id: int | None = None
     tag: str | None = None
 
@@ -98,7 +99,8 @@ def add_skill(session: Session, task_name: str, skill: NewSkill, parents: list[t
     actor_blob, actor_sha = to_blob(skill.actor)
     critic_blob, critic_sha = to_blob(skill.critic)
     row = SkillRow(task_id=task.id, version=version, origin=skill.origin, method=skill.method,
-                   coefficients=skill.coefficients, representation=skill.representation, features=skill.features,
+                   coefficients=skill.coefficients, fidelity=skill.fidelity, representation=skill.representation,
+                   features=skill.features,
                    architecture=skill.architecture, hyperparameters=skill.hyperparameters, seed=skill.seed,
                    arena=skill.arena, actor_weights=actor_blob, actor_sha256=actor_sha, critic_weights=critic_blob,
                    critic_sha256=critic_sha, init_id=skill.init_id, tag=skill.tag)

@@ -30,6 +30,11 @@ def test_primitive_to_report_end_to_end(run):
     assert run("add-task", "C1", "--and", "p1", "--and", "p3", "--arena", "Test_Arena_1").exit_code == 0
     r = run("compose", "C1", "--train-missing", "--episodes", "1", "--steps", "256")
     assert r.exit_code == 0, r.output
+    assert "distilled" not in r.output  # method 1 averages, nothing to keep
+    r = run("compose", "C1", "--method", "arbitration")
+    assert r.exit_code == 0 and "keeps the most likely action in" in r.output, r.output
+    skill = json.loads(r.stdout.splitlines()[-1])["skill"]
+    assert 0 < json.loads(run("show", str(skill), "--json").stdout)["fidelity"] <= 1
     r = run("evaluate", "C1", "--trials", "2", "--episodes", "1", "--steps", "50", "--json")
     data = json.loads(r.stdout)
     assert {"task", "skill", "arena", "trials", "episodes", "mean_reward_per_episode", "std_reward_per_episode",

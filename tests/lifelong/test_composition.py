@@ -164,3 +164,18 @@ def test_compose_many_in_worker_processes_stores_what_one_at_a_time_would(tmp_pa
     for a, b in zip(parallel, inline):
         pa, pb = lib.policy(a), lib.policy(b)
         assert all(torch.equal(pa.actor[k], pb.actor[k]) for k in pa.actor)
+
+
+def test_a_distilled_composition_stores_its_fidelity_and_a_bundle_keeps_it(tmp_path):
+    from lifelong import Budget, Library
+
+    lib = Library(str(tmp_path / "kb.db"))
+    lib.train_many(["p1", "p3"], Budget(1, 500), executor="inline")
+    distilled, averaged = lib.compose("C1", "arbitration"), lib.compose("C1", "1")
+    fidelity = lib.skill_info(distilled).fidelity
+    assert fidelity is not None and 0.5 < fidelity <= 1.0  # a share of states, most of them kept
+    assert lib.skill_info(averaged).fidelity is None  # an average is the skill itself, nothing to keep
+    lib.export_skills([distilled], tmp_path / "b.zip")
+    other = Library(str(tmp_path / "other.db"))
+    imported = other.import_skills(tmp_path / "b.zip")
+    assert other.skill_info(imported.skills[distilled]).fidelity == fidelity

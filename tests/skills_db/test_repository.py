@@ -182,7 +182,7 @@ def test_migrations_match_the_models(engine):
     assert diff == [], f"models and migrations differ: add a migration for {diff}"
 
 
-REVISIONS = ["0001", "0002", "0003"]
+REVISIONS = ["0001", "0002", "0003", "0004"]
 
 
 @pytest.mark.parametrize("start", [None, *REVISIONS[:-1]], ids=["empty", *REVISIONS[:-1]])
@@ -203,7 +203,7 @@ def test_migrations_apply_from_empty_and_from_every_earlier_revision(database_ur
     old.dispose()
     engine = open_engine(database_url)  # opening migrates to the head
     columns = {c["name"] for c in inspect(engine).get_columns("skills")}
-    assert "tag" in columns and "draws" in {c["name"] for c in inspect(engine).get_columns("evaluations")}
+    assert {"tag", "fidelity"} <= columns and "draws" in {c["name"] for c in inspect(engine).get_columns("evaluations")}
     with engine.connect() as conn:
         assert conn.exec_driver_sql("SELECT version_num FROM alembic_version").scalar() == schema_head()
     engine.dispose()
