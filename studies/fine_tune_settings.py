@@ -1,4 +1,4 @@
-"""Which optimizer settings make fine-tuning a composed start cheap: the first 1-2 % of scratch's steps.
+"""Which fine-tuning settings make a composed start cheap: the first 1-2 % of scratch's steps.
 
 Fine-tuning a composed skill restarts the optimizer. RMSprop's second-moment estimate starts at zero, so its
 first updates are sign-like steps of ``lr / sqrt(1 - alpha^k)``: 10x the learning rate at the first update,
@@ -6,23 +6,45 @@ still 2.4x at the twentieth, which is all a 2 % budget has at the paper scale (2
 steps). This study fine-tunes method 1's C1, C3 and C4 skills with several settings for 1 % and 2 % of
 scratch's 1M steps, next to scratch with the same steps, all on the same seeds, tested in Test_Arena_4.
 
+Besides optimizer settings it tries four changes to the learner or the start (see LEARNERS), run by putting
+a subclass of A2C where the scheduler builds its learner (a study's shortcut: the library has no such option):
+- critic warm-up: on C3 and C4 the composed critic explains 0-20 % of the returns' variance at the first
+  update (0.5-0.7 from the fourth; --explained-variance), so the actor's first steps follow noisy advantages.
+  Extra critic-only gradient steps on each of the first rollouts fit it first, at no cost in robot-steps;
+- advantages standardized per batch, as PPO does (the critic's bias then cancels);
+- the actor's hidden layer frozen (train the output layer only: does fine-tuning wreck the averaged features?);
+- fresh hidden units: the composed network widened by units of a fresh initialization whose output weights
+  are zero (the same policy at the start, with room for features neither constituent has).
+
 Run (trains its own primitives and scratch skills at the paper scale; 2-3 min on 2 cores), as docs/results.md:
     python studies/fine_tune_settings.py out/ft_settings.db --trials 5 --settings default "rmsprop lr 3e-3" \
         "rmsprop lr 1e-3" "adam lr 1e-2" "adam lr 3e-3"
     python studies/fine_tune_settings.py out/ft_settings.db --trials 10 --settings default "lr 2e-2" "lr 3e-2" \
         "n_steps 8" "n_steps 16" "n_steps 8, lr 2e-2"
+and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
+    python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
+        "critic warm-up" "advantages normalized" "hidden layer frozen" "32 fresh units" "entropy 1e-2" "gamma 0.97" \
+        "robots 64, n_steps 16" --per-trial --explained-variance
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 
-from lifelong import Library
-from lifelong.agents.a2c import Budget
+import numpy as np
+import torch
+
+from lifelong import Library, scheduler
+from lifelong.agents.a2c import A2C, Budget
+from lifelong.agents.logger import UpdateRecord
+from lifelong.agents.networks import initial_networks
+from lifelong.agents.update import Losses, a2c_gradients
 from lifelong.composition import operator
 from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_random, scale_named, summary
 from lifelong.representation import FULL
+from lifelong.scheduler import TrainJob
 from lifelong.training import FineTuneRun, TrainRun
 
 COMPOUNDS = ("C1", "C3", "C4")
@@ -38,7 +60,119 @@ SETTINGS = {  # label -> A2CConfig fields replaced for fine-tuning
     "n_steps 8": {"n_steps": 8},
     "n_steps 16": {"n_steps": 16},
     "n_steps 8, lr 2e-2": {"n_steps": 8, "learning_rate": 0.02},
+    "entropy 1e-2": {"entropy_coef": 0.01},
+    "gamma 0.97": {"gamma": 0.97},
+    "robots 64, n_steps 16": {"robots": 64, "n_steps": 16},
 }
+
+
+class CriticWarmUp(A2C):
+    """Before each of the first ``ROLLOUTS`` joint updates, ``STEPS`` critic-only gradient steps on the same
+    rollout (the actor's gradient zeroed, so RMSprop leaves it where it is)."""
+
+    ROLLOUTS, STEPS = 3, 10
+
+    def train(self, rollout: A2C.Rollout) -> Losses:
+        self._rollouts = getattr(self, "_rollouts", 0) + 1
+        if self._rollouts <= self.ROLLOUTS:
+            c, x = self.config, rollout.obs.reshape(-1, rollout.obs.shape[-1])
+            for _ in range(self.STEPS):
+                a2c_gradients(self.params, x, rollout.actions.reshape(-1),
+                              rollout.returns.reshape(-1).astype("float32"), c.entropy_coef, c.value_coef)
+                self.params.grad[:self.params.split] = 0
+                self.optimizer.step()
+        return super().train(rollout)
+
+
+class NormalizedAdvantages(A2C):
+    """The actor's step follows each batch's advantages standardized (as PPO does), so a critic that is off by
+    a constant no longer pushes every action taken one way; the critic still regresses on the returns."""
+
+    def train(self, rollout: A2C.Rollout) -> Losses:
+        c, p = self.config, self.params
+        x, actions = rollout.obs.reshape(-1, rollout.obs.shape[-1]), rollout.actions.reshape(-1)
+        returns = rollout.returns.reshape(-1).astype(np.float32)
+        losses = a2c_gradients(p, x, actions, returns, c.entropy_coef, c.value_coef)
+        critic_grad = p.grad[p.split:].copy()
+        values = self._critic_np(x)[:, 0].astype(np.float32)
+        advantages = returns - values
+        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        a2c_gradients(p, x, actions, values + advantages, c.entropy_coef, c.value_coef)  # the actor's half
+        p.grad[p.split:] = critic_grad
+        self.optimizer.step()
+        return losses
+
+
+class FrozenHidden(A2C):
+    """The actor's first layer never moves: its gradient is zeroed before every optimizer step."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        step, grad = self.optimizer.step, self.params.actor_grad
+
+        def masked() -> None:
+            grad.w1[...] = 0
+            grad.b1[...] = 0
+            step()
+
+        self.optimizer.step = masked
+
+
+def fresh_units(job: TrainJob, units: int, seed: int) -> TrainJob:
+    """``job`` starting from its networks widened by ``units`` hidden units of a fresh initialization (seed
+    ``1000 + seed``), their output weights zero: the same functions at the start."""
+    widened = []
+    for state, net in zip(job.init, initial_networks(job.features, units, 1000 + seed)):
+        new = net.state_dict()
+        widened.append({"0.weight": torch.cat([state["0.weight"], new["0.weight"]]),
+                        "0.bias": torch.cat([state["0.bias"], new["0.bias"]]),
+                        "2.weight": torch.cat([state["2.weight"], torch.zeros_like(new["2.weight"])], 1),
+                        "2.bias": state["2.bias"].clone()})
+    return dataclasses.replace(job, init=tuple(widened),
+                               config=dataclasses.replace(job.config, hidden=job.config.hidden + units))
+
+
+LEARNERS = {  # label -> (learner class, fresh hidden units)
+    "critic warm-up": (CriticWarmUp, 0),
+    "advantages normalized": (NormalizedAdvantages, 0),
+    "hidden layer frozen": (FrozenHidden, 0),
+    "32 fresh units": (A2C, 32),
+}
+
+
+class _ExplainedVariance:
+    """A training logger that keeps each update's explained variance of the critic."""
+
+    def __init__(self) -> None:
+        self.values: list[float] = []
+
+    def resume(self, episode: int) -> None: ...
+
+    def update(self, record: UpdateRecord) -> None:
+        self.values.append(record.explained_variance)
+
+    def episode(self, record: object) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def explained_variance(lib: Library, skill: int, steps: int, seed: int) -> list[float]:
+    """The critic's explained variance of the returns at each update of fine-tuning ``skill`` for ``steps``."""
+    job = lib._trainer.fine_tune_job(FineTuneRun(skill, Budget(1, steps), seed))
+    log = _ExplainedVariance()
+    A2C(job.task.reward_function(), job.task.arena(True), job.features, job.config, job.seed,
+        init=job.init).learn(job.budget, logger=log)
+    return log.values
+
+
+@contextlib.contextmanager
+def learner(cls: type[A2C]):
+    """The scheduler builds ``cls`` instead of A2C (process workers are forked, so they inherit it)."""
+    saved, scheduler.A2C = scheduler.A2C, cls
+    try:
+        yield
+    finally:
+        scheduler.A2C = saved
 
 
 def main() -> None:
@@ -47,8 +181,15 @@ def main() -> None:
     parser.add_argument("--scale", default="paper", help="the experiment scale to train and test at")
     parser.add_argument("--trials", type=int, default=5)
     parser.add_argument("--test-episodes", type=int, default=5)
-    parser.add_argument("--settings", nargs="*", default=list(SETTINGS), help="labels of SETTINGS to run")
+    parser.add_argument("--per-trial", action="store_true", help="also print each trial's normalized score")
+    parser.add_argument("--explained-variance", action="store_true",
+                        help="also print the critic's explained variance at each update of fine-tuning with 2 %%")
+    parser.add_argument("--settings", nargs="*", default=[*SETTINGS, *LEARNERS],
+                        help="labels of SETTINGS or LEARNERS to run")
     args = parser.parse_args()
+    unknown = [label for label in args.settings if label not in SETTINGS and label not in LEARNERS]
+    if unknown:
+        parser.error(f"unknown settings {unknown}: choose from {[*SETTINGS, *LEARNERS]}")
     lib = Library(args.db)
     scale = dataclasses.replace(scale_named(args.scale), trials=args.trials, test_episodes=args.test_episodes)
     exp = Experiment(lib, scale, "process", None)
@@ -57,17 +198,21 @@ def main() -> None:
                       for i in trials])
     scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
     m1 = exp.composed_many([(c, operator("1")) for c in COMPOUNDS], prim)
-    jobs, tags = [], []
-    for c in COMPOUNDS:
-        for label, changes in ((k, SETTINGS[k]) for k in args.settings):
+    for label in args.settings:
+        cls, units = LEARNERS.get(label, (A2C, 0))
+        changes, jobs, bases = SETTINGS.get(label, {}), [], []
+        for c in COMPOUNDS:
             for f in FRACTIONS:
                 for i, base in enumerate(m1[(c, "m1")]):
                     tag = exp.tag(RunTag(s.name, c, f"ft-{label}-{f:.0%}", i))
                     if lib.skill_id_by_tag(tag) is None:
                         job = lib._trainer.fine_tune_job(FineTuneRun(base, Budget(1, max(1, round(f * total))), i, tag))
-                        jobs.append(dataclasses.replace(job, config=dataclasses.replace(job.config, **changes)))
-                        tags.append(base)
-    lib._trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in tags])
+                        job = dataclasses.replace(job, config=dataclasses.replace(job.config, **changes))
+                        jobs.append(fresh_units(job, units, i) if units else job)
+                        bases.append(base)
+        with learner(cls):
+            if jobs:
+                lib._trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in bases])
     for f in FRACTIONS:
         budget = Budget(1, max(1, round(f * total)))
         lib.train_tagged([TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i)), c, FULL, True, i)
@@ -83,18 +228,32 @@ def main() -> None:
             for label in args.settings:
                 groups[CompoundKey(c, "variant", f"m1, {label} @ {f:.0%}")] = Group(
                     c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"ft-{label}-{f:.0%}", i))) for i in trials])
-    tested = {key: summary(rewards) for key, rewards in exp.test(groups).items()}
+    rewards = exp.test(groups)
+    tested = {key: summary(r) for key, r in rewards.items()}
     print(f"normalized (x - random) / (scratch - random), Test_Arena_4, {s.trials} trials x "
           f"{s.test_episodes} x {s.test_steps} steps")
     labels = [k.label for k in groups if k.task == COMPOUNDS[0] and k.role == "variant"]
+
+    def normalized(task: str, value: float) -> float:
+        scr, rand = tested[CompoundKey(task, "scratch", "scratch")], tested[CompoundKey(task, "random", "random")]
+        return over_random(value, scr["mean"], rand["mean"])
+
     print(f"| start | {' | '.join(COMPOUNDS)} |\n| --- |{' --- |' * len(COMPOUNDS)}")
     for label in labels:
-        cells = []
-        for c in COMPOUNDS:
-            scr, rand = tested[CompoundKey(c, "scratch", "scratch")], tested[CompoundKey(c, "random", "random")]
-            value = tested[CompoundKey(c, "variant", label)]["mean"]
-            cells.append(f"{over_random(value, scr['mean'], rand['mean']):.2f}")
+        cells = [f"{normalized(c, tested[CompoundKey(c, 'variant', label)]['mean']):.2f}" for c in COMPOUNDS]
         print(f"| {label} | {' | '.join(cells)} |")
+    if args.explained_variance:
+        print("\nexplained variance of the composed critic, update by update, fine-tuning with 2 %:")
+        for c in COMPOUNDS:
+            for i in range(min(3, s.trials)):
+                values = explained_variance(lib, m1[(c, "m1")][i], max(1, round(0.02 * total)), i)
+                print(f"{c} trial {i}: {' '.join(f'{v:.2f}' for v in values)}")
+    if args.per_trial:
+        print("\nper trial, normalized:")
+        for key, trial_rewards in rewards.items():
+            if key.role == "variant":
+                scores = " ".join(f"{normalized(key.task, r.mean()):.2f}" for r in trial_rewards)
+                print(f"{key.task} {key.label}: {scores}")
 
 
 if __name__ == "__main__":

@@ -91,7 +91,24 @@ def test_fine_tune_settings_study_runs(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 2048, 2, 1, 50))
     monkeypatch.setattr(sys, "argv", ["fine_tune_settings.py", str(tmp_path / "t.db"), "--scale", "tiny",
-                                      "--trials", "2", "--test-episodes", "1", "--settings", "default", "adam lr 1e-2"])
-    _study("fine_tune_settings").main()
+                                      "--trials", "2", "--test-episodes", "1", "--settings", "default", "adam lr 1e-2",
+                                      "critic warm-up", "advantages normalized", "hidden layer frozen",
+                                      "32 fresh units"])
+    study = _study("fine_tune_settings")
+    study.main()
     out = capsys.readouterr().out
-    assert "| m1, adam lr 1e-2 @ 2% |" in out and "| scratch @ 1% |" in out
+    assert "| m1, adam lr 1e-2 @ 2% |" in out and "| scratch @ 1% |" in out and "| m1, 32 fresh units @ 2% |" in out
+    import torch
+
+    from lifelong import Library
+
+    store = Library(str(tmp_path / "t.db")).store
+    start = store.starting_point(store.skill_id_by_tag("tiny/C3/composed-m1/t0")).weights[0]
+    frozen = store.starting_point(store.skill_id_by_tag("tiny/C3/ft-hidden layer frozen-2%/t0")).weights[0]
+    widened = store.starting_point(store.skill_id_by_tag("tiny/C3/ft-32 fresh units-2%/t0"))
+    assert torch.equal(frozen["0.weight"], start["0.weight"]) and torch.equal(frozen["0.bias"], start["0.bias"])
+    assert not torch.equal(frozen["2.weight"], start["2.weight"])
+    assert widened.config.hidden == 64 and widened.weights[0]["0.weight"].shape[0] == 64
+    default, warm = (store.starting_point(store.skill_id_by_tag(f"tiny/C3/ft-{s}-2%/t0")).weights[1]
+                     for s in ("default", "critic warm-up"))
+    assert not torch.equal(default["0.weight"], warm["0.weight"])
