@@ -300,7 +300,7 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
                         _budget(fine_tune, steps) if fine_tune else None, _budget(episodes, steps), seed)
     fidelity = lib.skill_info(skill).fidelity
     kept = ("" if fidelity is None
-            else f" (distilled into one network: it keeps the most likely action in {fidelity:.0%} of states)")
+            else f" (distilled into one network: it keeps the most likely action in {fidelity:.1%} of states)")
     err.print(f"composed {task} by method {method}: skill {skill}{kept}")
     print(json.dumps({"task": task, "skill": skill}))
 
