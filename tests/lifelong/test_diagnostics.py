@@ -26,8 +26,11 @@ def test_dwell_spots_count_only_long_stays():
 
 
 def test_diagnose_explains_a_stored_composition_and_stores_nothing(tmp_path):
+    from lifelong import Library
+
     db = tmp_path / "kb.db"
     shutil.copy(DATABASE, db)
+    Library(str(db)).store.engine.dispose()  # opening migrates an older database to the head, once
     before = hashlib.sha256(db.read_bytes()).hexdigest()
     r = subprocess.run([EXE, "--db", str(db), "diagnose", "C1", "--trials", "2", "--steps", "300", "--figure",
                         str(tmp_path / "d.png"), "--json"], capture_output=True, text=True, timeout=300)
