@@ -177,6 +177,15 @@ def import_bundle(session: Session, path: str | Path) -> Imported:
     return done
 
 
+def _fidelity(value: object) -> float | None:
+    """A bundle's fidelity (absent in bundles written before it was stored): None or a share in [0, 1]."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
+        raise ValueError(f"fidelity must be a share in [0, 1], got {value!r}")
+    return float(value)
+
+
 def _import_task(session: Session, task: dict, done: Imported, path: str | Path) -> None:
     spec = task["spec"]
     existing = repo.find_task(session, task["name"])
@@ -215,7 +224,7 @@ def _import_skill(session: Session, skill: dict, files: dict[str, bytes], init_i
     if tag is not None and repo.skill_by_tag(session, tag) is not None:
         tag = None  # tags name runs within one knowledge base; a clash keeps the target's
     row = SkillRow(task_id=task.id, version=version, origin=skill["origin"], method=skill["method"],
-                   coefficients=skill["coefficients"], fidelity=skill.get("fidelity"),
+                   coefficients=skill["coefficients"], fidelity=_fidelity(skill.get("fidelity")),
                    representation=skill["representation"],
                    features=skill["features"], architecture=skill["architecture"],
                    hyperparameters=skill["hyperparameters"], seed=skill["seed"], arena=skill["arena"],

@@ -79,10 +79,21 @@ def newer_format(parts):
     return manifest | {"format": 99}
 
 
+def bad_fidelity(parts):
+    """A skill record that says its fidelity is 2 (a share must be in [0, 1]), the manifest made to agree."""
+    skills = json.loads(parts["skills.json"])
+    skills[-1]["fidelity"] = 2
+    parts["skills.json"] = json.dumps(skills).encode()
+    manifest = json.loads(parts["manifest.json"])
+    manifest["parts"]["skills.json"] = hashlib.sha256(parts["skills.json"]).hexdigest()
+    return manifest
+
+
 @pytest.mark.parametrize("damage,needle", [
     ("truncated", "not a readable bundle"),
     (tamper_weight, "do not match their sha256"),
     (newer_format, "newer than this lifelong reads"),
+    (bad_fidelity, "fidelity must be a share in [0, 1], got 2"),
     ("conflict", "another definition"),
 ])
 def test_a_bad_bundle_is_refused_and_the_target_left_byte_identical(bundle, tmp_path, damage, needle):
