@@ -78,7 +78,7 @@ class CriticWarmUp(A2C):
             c, x = self.config, rollout.obs.reshape(-1, rollout.obs.shape[-1])
             for _ in range(self.STEPS):
                 a2c_gradients(self.params, x, rollout.actions.reshape(-1),
-                              rollout.returns.reshape(-1).astype("float32"), c.entropy_coef, c.value_coef)
+                              rollout.returns.reshape(-1).astype(np.float32), c.entropy_coef, c.value_coef)
                 self.params.grad[:self.params.split] = 0
                 self.optimizer.step()
         return super().train(rollout)
