@@ -42,7 +42,7 @@ from lifelong.agents.logger import UpdateRecord
 from lifelong.agents.networks import initial_networks
 from lifelong.agents.update import Losses, a2c_gradients
 from lifelong.composition import operator
-from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_random, scale_named, summary
+from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
 from lifelong.representation import FULL
 from lifelong.scheduler import TrainJob
 from lifelong.training import FineTuneRun, TrainRun
@@ -235,8 +235,7 @@ def main() -> None:
     labels = [k.label for k in groups if k.task == COMPOUNDS[0] and k.role == "variant"]
 
     def normalized(task: str, value: float) -> float:
-        scr, rand = tested[CompoundKey(task, "scratch", "scratch")], tested[CompoundKey(task, "random", "random")]
-        return over_random(value, scr["mean"], rand["mean"])
+        return over_scratch(tested, task, value)
 
     print(f"| start | {' | '.join(COMPOUNDS)} |\n| --- |{' --- |' * len(COMPOUNDS)}")
     for label in labels:

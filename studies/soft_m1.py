@@ -18,7 +18,7 @@ import argparse
 from lifelong import Library
 from lifelong.agents.networks import OUTPUT_BIAS, OUTPUT_WEIGHT
 from lifelong.composition import Operator, method_1, register_operator
-from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_random, scale_named, summary
+from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
 from lifelong.representation import FULL
 
 COMPOUNDS = ("C1", "C3", "C4")
@@ -66,11 +66,8 @@ def main() -> None:
     print(f"scale {s.name}: normalized (x - random) / (scratch - random) in Test_Arena_4, {s.trials} trials")
     print(f"| composition | {' | '.join(COMPOUNDS)} |\n| --- |{' --- |' * len(COMPOUNDS)}")
     for op in ops:
-        cells = []
-        for c in COMPOUNDS:
-            scr, rand = tested[CompoundKey(c, "scratch", "scratch")], tested[CompoundKey(c, "random", "random")]
-            value = tested[CompoundKey(c, "variant", op.label)]["mean"]
-            cells.append(f"{over_random(value, scr['mean'], rand['mean']):.2f}")
+        cells = [f"{over_scratch(tested, c, tested[CompoundKey(c, 'variant', op.label)]['mean']):.2f}"
+                 for c in COMPOUNDS]
         print(f"| {op.label} | {' | '.join(cells)} |")
 
 

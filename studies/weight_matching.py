@@ -21,7 +21,7 @@ import argparse
 import warnings
 
 from lifelong import Library
-from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_random, scale_named, summary
+from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
 from lifelong.representation import FULL
 
 COMPOUNDS = ("C1", "C3", "C4")
@@ -66,8 +66,7 @@ def main() -> None:
     tested = {key: summary(rewards) for key, rewards in exp.test(groups).items()}
     print(f"scale {s.name}: normalized (x - random) / (scratch - random) in Test_Arena_4, {s.trials} trials")
     for c in COMPOUNDS:
-        scr, rand = tested[CompoundKey(c, "scratch", "scratch")], tested[CompoundKey(c, "random", "random")]
-        cells = [f"{key.label} {over_random(v['mean'], scr['mean'], rand['mean']):.2f}"
+        cells = [f"{key.label} {over_scratch(tested, c, v['mean']):.2f}"
                  for key, v in tested.items() if key.task == c and key.role == "variant"]
         print(f"  {c}: " + "; ".join(cells))
 

@@ -17,7 +17,7 @@ from lifelong.composition import operator
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
 from lifelong.experiments.runner import COMPOUNDS, PRIMITIVES, Experiment
 from lifelong.experiments.scales import scale_named
-from lifelong.experiments.stats import over_random, summary
+from lifelong.experiments.stats import over_scratch, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.training import FineTuneRun, TrainRun
@@ -76,8 +76,8 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     for c in COMPOUNDS:
         scr, rand = tested[CompoundKey(c, "scratch", "scratch")], tested[CompoundKey(c, "random", "random")]
 
-        def normalized(label: str, role: str = "variant", c=c, scr=scr, rand=rand) -> float | None:
-            return over_random(tested[CompoundKey(c, role, label)]["mean"], scr["mean"], rand["mean"])
+        def normalized(label: str, role: str = "variant", c=c) -> float | None:
+            return over_scratch(tested, c, tested[CompoundKey(c, role, label)]["mean"])
 
         curves = {op.label: [normalized(f"{op.label} @ {f:.0%}") for f in (0.0, *fractions)] for op in ops}
         curves["scratch"] = [0.0] + [normalized(f"scratch @ {f:.0%}", "scratch") for f in fractions]

@@ -3,9 +3,11 @@ the normalized score (x − random) / (reference − random)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
+
+from lifelong.experiments.keys import CompoundKey
 
 ALPHA = 0.05
 
@@ -32,3 +34,9 @@ def summary(per_trial: np.ndarray) -> dict:
 def over_random(value: float, reference: float, random: float) -> float | None:
     """(value - random) / (reference - random): a ratio that stays meaningful when rewards are negative."""
     return (value - random) / (reference - random) if reference != random else None
+
+
+def over_scratch(tested: Mapping[CompoundKey, dict], task: str, value: float) -> float | None:
+    """``value`` normalized against ``task``'s scratch and random groups among ``tested`` (their summaries)."""
+    scratch, random = tested[CompoundKey(task, "scratch", "scratch")], tested[CompoundKey(task, "random", "random")]
+    return over_random(value, scratch["mean"], random["mean"])
