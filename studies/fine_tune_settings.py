@@ -6,7 +6,7 @@ still 2.4x at the twentieth, which is all a 2 % budget has at the paper scale (2
 steps). This study fine-tunes method 1's C1, C3 and C4 skills with several settings for 1 % and 2 % of
 scratch's 1M steps, next to scratch with the same steps, all on the same seeds, tested in Test_Arena_4.
 
-Besides optimizer settings it tries four changes to the learner or the start (see LEARNERS), run by putting
+Besides optimizer settings it tries changes to the learner or the start (see LEARNERS), run by putting
 a subclass of A2C where the scheduler builds its learner (a study's shortcut: the library has no such option):
 - critic warm-up: on C3 and C4 the composed critic explains 0-20 % of the returns' variance at the first
   update (0.5-0.7 from the fourth; --explained-variance), so the actor's first steps follow noisy advantages.
@@ -14,7 +14,9 @@ a subclass of A2C where the scheduler builds its learner (a study's shortcut: th
 - advantages standardized per batch, as PPO does (the critic's bias then cancels);
 - the actor's hidden layer frozen (train the output layer only: does fine-tuning wreck the averaged features?);
 - fresh hidden units: the composed network widened by units of a fresh initialization whose output weights
-  are zero (the same policy at the start, with room for features neither constituent has).
+  are zero (the same policy at the start, with room for features neither constituent has);
+- sample reuse: PPO's clipped surrogate over several epochs of each rollout, so that 20 rollouts give more
+  than 20 optimizer steps (the bar counts robot-steps, not updates); and the critic alone reusing samples.
 
 Run (trains its own primitives and scratch skills at the paper scale; 2-3 min on 2 cores), as docs/results.md:
     python studies/fine_tune_settings.py out/ft_settings.db --trials 5 --settings default "rmsprop lr 3e-3" \
@@ -25,6 +27,9 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
     python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
         "critic warm-up" "advantages normalized" "hidden layer frozen" "32 fresh units" "entropy 1e-2" "gamma 0.97" \
         "robots 64, n_steps 16" --per-trial --explained-variance
+    python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
+        "critic warm-up 5 x 20" "critic 3 extra steps a rollout" "PPO 4 epochs" "PPO 4 epochs x 4 minibatches" \
+        "PPO 4 epochs, lr 3e-3" "PPO 4 epochs x 4 minibatches, lr 1e-3" "critic warm-up, PPO 4 epochs, lr 3e-3"
 """
 
 from __future__ import annotations
@@ -84,6 +89,17 @@ class CriticWarmUp(A2C):
         return super().train(rollout)
 
 
+class LongCriticWarmUp(CriticWarmUp):
+    ROLLOUTS, STEPS = 5, 20
+
+
+class CriticEpochs(CriticWarmUp):
+    """Three critic-only steps on every rollout before the joint one: the critic reuses each sample, the
+    actor does not."""
+
+    ROLLOUTS, STEPS = 10**9, 3
+
+
 class NormalizedAdvantages(A2C):
     """The actor's step follows each batch's advantages standardized (as PPO does), so a critic that is off by
     a constant no longer pushes every action taken one way; the critic still regresses on the returns."""
@@ -118,6 +134,56 @@ class FrozenHidden(A2C):
         self.optimizer.step = masked
 
 
+class SampleReuse(A2C):
+    """PPO's clipped surrogate on A2C's rollouts: ``EPOCHS`` passes over each rollout in ``MINIBATCHES`` shuffled
+    minibatches, so 2 % of scratch's steps (20 rollouts) give 80-320 optimizer steps instead of 20. Advantages
+    are the first pass's ``R - V(s)``, held for the rollout; a sample whose probability ratio has left
+    ``1 +/- CLIP`` in the direction its advantage pushes stops contributing to the actor's step."""
+
+    EPOCHS, MINIBATCHES, CLIP = 4, 1, 0.2
+
+    def train(self, rollout: A2C.Rollout) -> Losses:
+        c, p = self.config, self.params
+        x, actions = rollout.obs.reshape(-1, rollout.obs.shape[-1]), rollout.actions.reshape(-1)
+        returns = rollout.returns.reshape(-1).astype(np.float32)
+        rows = np.arange(len(x))
+        old = _log_probs(self._actor_np(x), actions)
+        advantages = (returns - self._critic_np(x)[:, 0]).astype(np.float32)
+        shuffle = np.random.default_rng(self.seed + 7919 * getattr(self, "_updates", 0))
+        self._updates = getattr(self, "_updates", 0) + 1
+        first = None
+        for _ in range(self.EPOCHS):
+            for batch in np.array_split(shuffle.permutation(rows) if self.MINIBATCHES > 1 else rows,
+                                        self.MINIBATCHES):
+                xb, ab = x[batch], actions[batch]
+                losses = a2c_gradients(p, xb, ab, returns[batch], c.entropy_coef, c.value_coef)
+                critic_grad = p.grad[p.split:].copy()
+                ratio = np.exp(_log_probs(self._actor_np(xb), ab) - old[batch])
+                adv = advantages[batch]
+                live = np.where(adv >= 0, ratio < 1 + self.CLIP, ratio > 1 - self.CLIP)
+                values = self._critic_np(xb)[:, 0].astype(np.float32)
+                # a2c_gradients' actor step follows (R - V); R = V + A r [live] makes it the clipped surrogate's
+                a2c_gradients(p, xb, ab, values + (adv * ratio * live).astype(np.float32), c.entropy_coef,
+                              c.value_coef)
+                p.grad[p.split:] = critic_grad
+                self.optimizer.step()
+                first = first or losses
+        return first
+
+
+class SampleReuseMinibatches(SampleReuse):
+    EPOCHS, MINIBATCHES = 4, 4
+
+
+class WarmUpSampleReuse(CriticWarmUp, SampleReuse):
+    """Critic warm-up, then PPO's epochs (CriticWarmUp.train hands on to SampleReuse.train)."""
+
+
+def _log_probs(logits: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    z = logits - logits.max(axis=1, keepdims=True)
+    return (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(len(actions)), actions]
+
+
 def fresh_units(job: TrainJob, units: int, seed: int) -> TrainJob:
     """``job`` starting from its networks widened by ``units`` hidden units of a fresh initialization (seed
     ``1000 + seed``), their output weights zero: the same functions at the start."""
@@ -132,11 +198,18 @@ def fresh_units(job: TrainJob, units: int, seed: int) -> TrainJob:
                                config=dataclasses.replace(job.config, hidden=job.config.hidden + units))
 
 
-LEARNERS = {  # label -> (learner class, fresh hidden units)
-    "critic warm-up": (CriticWarmUp, 0),
-    "advantages normalized": (NormalizedAdvantages, 0),
-    "hidden layer frozen": (FrozenHidden, 0),
-    "32 fresh units": (A2C, 32),
+LEARNERS = {  # label -> (learner class, fresh hidden units, A2CConfig fields replaced)
+    "critic warm-up": (CriticWarmUp, 0, {}),
+    "critic warm-up 5 x 20": (LongCriticWarmUp, 0, {}),
+    "critic 3 extra steps a rollout": (CriticEpochs, 0, {}),
+    "advantages normalized": (NormalizedAdvantages, 0, {}),
+    "hidden layer frozen": (FrozenHidden, 0, {}),
+    "32 fresh units": (A2C, 32, {}),
+    "PPO 4 epochs": (SampleReuse, 0, {}),
+    "PPO 4 epochs x 4 minibatches": (SampleReuseMinibatches, 0, {}),
+    "PPO 4 epochs, lr 3e-3": (SampleReuse, 0, {"learning_rate": 0.003}),
+    "PPO 4 epochs x 4 minibatches, lr 1e-3": (SampleReuseMinibatches, 0, {"learning_rate": 0.001}),
+    "critic warm-up, PPO 4 epochs, lr 3e-3": (WarmUpSampleReuse, 0, {"learning_rate": 0.003}),
 }
 
 
@@ -199,8 +272,8 @@ def main() -> None:
     scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
     m1 = exp.composed_many([(c, operator("1")) for c in COMPOUNDS], prim)
     for label in args.settings:
-        cls, units = LEARNERS.get(label, (A2C, 0))
-        changes, jobs, bases = SETTINGS.get(label, {}), [], []
+        cls, units, changes = LEARNERS.get(label, (A2C, 0, SETTINGS.get(label, {})))
+        jobs, bases = [], []
         for c in COMPOUNDS:
             for f in FRACTIONS:
                 for i, base in enumerate(m1[(c, "m1")]):

@@ -93,7 +93,7 @@ def test_fine_tune_settings_study_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(sys, "argv", ["fine_tune_settings.py", str(tmp_path / "t.db"), "--scale", "tiny",
                                       "--trials", "2", "--test-episodes", "1", "--settings", "default", "adam lr 1e-2",
                                       "critic warm-up", "advantages normalized", "hidden layer frozen",
-                                      "32 fresh units"])
+                                      "32 fresh units", "PPO 4 epochs x 4 minibatches"])
     study = _study("fine_tune_settings")
     study.main()
     out = capsys.readouterr().out
@@ -112,3 +112,28 @@ def test_fine_tune_settings_study_runs(tmp_path, monkeypatch, capsys):
     default, warm = (store.starting_point(store.skill_id_by_tag(f"tiny/C3/ft-{s}-2%/t0")).weights[1]
                      for s in ("default", "critic warm-up"))
     assert not torch.equal(default["0.weight"], warm["0.weight"])
+    ppo = store.starting_point(store.skill_id_by_tag("tiny/C3/ft-PPO 4 epochs x 4 minibatches-2%/t0")).weights[0]
+    assert not torch.equal(ppo["0.weight"], start["0.weight"])
+
+
+def test_one_pass_of_sample_reuse_is_a2c():
+    """PPO's surrogate at ratio 1 has A2C's gradient: one epoch of one batch gives A2C's weights, to the bit."""
+    import numpy as np
+
+    from lifelong.agents.a2c import A2C, A2CConfig, Budget
+    from lifelong.representation import FULL, features_for
+    from lifelong.tasks import builtin_tasks
+
+    study = _study("fine_tune_settings")
+
+    class OnePass(study.SampleReuse):
+        EPOCHS = 1
+
+    task = builtin_tasks()["C3"]
+    features, config = features_for(FULL, task.features), A2CConfig(robots=4, n_steps=8)
+    weights = []
+    for cls in (A2C, OnePass):
+        learner = cls(task.reward_function(), task.arena(True), features, config, 3)
+        learner.learn(Budget(2, 256))
+        weights.append(learner.params.data.copy())
+    assert np.array_equal(*weights)
