@@ -1,6 +1,14 @@
+import os
+
 import pytest
 
 from tests.postgres import start_or_skip
+
+# pytest-xdist's workers (`make test` runs them) inherit COLUMNS=80 and LINES=24; the CLI honours an explicit
+# COLUMNS, and the tests of what it prints on a pipe (and the subprocesses they start) expect what a pipe
+# without it gets, as in a plain `pytest` run.
+for _name in ("COLUMNS", "LINES"):
+    os.environ.pop(_name, None)
 
 BACKENDS = ["sqlite", "postgresql"]
 
