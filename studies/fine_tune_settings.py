@@ -16,7 +16,8 @@ a subclass of A2C where the scheduler builds its learner (a study's shortcut: th
 - fresh hidden units: the composed network widened by units of a fresh initialization whose output weights
   are zero (the same policy at the start, with room for features neither constituent has);
 - sample reuse: PPO's clipped surrogate over several epochs of each rollout, so that 20 rollouts give more
-  than 20 optimizer steps (the bar counts robot-steps, not updates); and the critic alone reusing samples.
+  than 20 optimizer steps (the bar counts robot-steps, not updates); and the critic alone reusing samples;
+- a more exploring start: method 1's logits divided by a temperature.
 
 Run (trains its own primitives and scratch skills at the paper scale; 2-3 min on 2 cores), as docs/results.md:
     python studies/fine_tune_settings.py out/ft_settings.db --trials 5 --settings default "rmsprop lr 3e-3" \
@@ -29,7 +30,8 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
         "robots 64, n_steps 16" --per-trial --explained-variance
     python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
         "critic warm-up 5 x 20" "critic 3 extra steps a rollout" "PPO 4 epochs" "PPO 4 epochs x 4 minibatches" \
-        "PPO 4 epochs, lr 3e-3" "PPO 4 epochs x 4 minibatches, lr 1e-3" "critic warm-up, PPO 4 epochs, lr 3e-3"
+        "PPO 4 epochs, lr 3e-3" "PPO 4 epochs x 4 minibatches, lr 1e-3" "critic warm-up, PPO 4 epochs, lr 3e-3" \
+        "start at T 1.5" "start at T 2"
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import functools
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -184,7 +188,7 @@ def _log_probs(logits: np.ndarray, actions: np.ndarray) -> np.ndarray:
     return (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(len(actions)), actions]
 
 
-def fresh_units(job: TrainJob, units: int, seed: int) -> TrainJob:
+def fresh_units(job: TrainJob, seed: int, units: int = 32) -> TrainJob:
     """``job`` starting from its networks widened by ``units`` hidden units of a fresh initialization (seed
     ``1000 + seed``), their output weights zero: the same functions at the start."""
     widened = []
@@ -198,18 +202,34 @@ def fresh_units(job: TrainJob, units: int, seed: int) -> TrainJob:
                                config=dataclasses.replace(job.config, hidden=job.config.hidden + units))
 
 
-LEARNERS = {  # label -> (learner class, fresh hidden units, A2CConfig fields replaced)
-    "critic warm-up": (CriticWarmUp, 0, {}),
-    "critic warm-up 5 x 20": (LongCriticWarmUp, 0, {}),
-    "critic 3 extra steps a rollout": (CriticEpochs, 0, {}),
-    "advantages normalized": (NormalizedAdvantages, 0, {}),
-    "hidden layer frozen": (FrozenHidden, 0, {}),
-    "32 fresh units": (A2C, 32, {}),
-    "PPO 4 epochs": (SampleReuse, 0, {}),
-    "PPO 4 epochs x 4 minibatches": (SampleReuseMinibatches, 0, {}),
-    "PPO 4 epochs, lr 3e-3": (SampleReuse, 0, {"learning_rate": 0.003}),
-    "PPO 4 epochs x 4 minibatches, lr 1e-3": (SampleReuseMinibatches, 0, {"learning_rate": 0.001}),
-    "critic warm-up, PPO 4 epochs, lr 3e-3": (WarmUpSampleReuse, 0, {"learning_rate": 0.003}),
+def softened(job: TrainJob, seed: int, temperature: float) -> TrainJob:
+    """``job`` starting from its actor's logits divided by ``temperature`` (> 1: a more exploring start)."""
+    actor, critic = job.init
+    actor = {**actor, "2.weight": actor["2.weight"] / temperature, "2.bias": actor["2.bias"] / temperature}
+    return dataclasses.replace(job, init=(actor, critic))
+
+
+def _unchanged(job: TrainJob, seed: int) -> TrainJob:
+    return job
+
+
+Start = Callable[[TrainJob, int], TrainJob]
+"""A change to the fine-tuning job's start, given the trial's seed."""
+
+LEARNERS: dict[str, tuple[type[A2C], Start, dict]] = {  # label -> (learner, start, A2CConfig fields replaced)
+    "critic warm-up": (CriticWarmUp, _unchanged, {}),
+    "critic warm-up 5 x 20": (LongCriticWarmUp, _unchanged, {}),
+    "critic 3 extra steps a rollout": (CriticEpochs, _unchanged, {}),
+    "advantages normalized": (NormalizedAdvantages, _unchanged, {}),
+    "hidden layer frozen": (FrozenHidden, _unchanged, {}),
+    "32 fresh units": (A2C, fresh_units, {}),
+    "PPO 4 epochs": (SampleReuse, _unchanged, {}),
+    "PPO 4 epochs x 4 minibatches": (SampleReuseMinibatches, _unchanged, {}),
+    "PPO 4 epochs, lr 3e-3": (SampleReuse, _unchanged, {"learning_rate": 0.003}),
+    "PPO 4 epochs x 4 minibatches, lr 1e-3": (SampleReuseMinibatches, _unchanged, {"learning_rate": 0.001}),
+    "critic warm-up, PPO 4 epochs, lr 3e-3": (WarmUpSampleReuse, _unchanged, {"learning_rate": 0.003}),
+    "start at T 1.5": (A2C, functools.partial(softened, temperature=1.5), {}),
+    "start at T 2": (A2C, functools.partial(softened, temperature=2.0), {}),
 }
 
 
@@ -272,7 +292,7 @@ def main() -> None:
     scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
     m1 = exp.composed_many([(c, operator("1")) for c in COMPOUNDS], prim)
     for label in args.settings:
-        cls, units, changes = LEARNERS.get(label, (A2C, 0, SETTINGS.get(label, {})))
+        cls, start, changes = LEARNERS.get(label, (A2C, _unchanged, SETTINGS.get(label, {})))
         jobs, bases = [], []
         for c in COMPOUNDS:
             for f in FRACTIONS:
@@ -281,7 +301,7 @@ def main() -> None:
                     if lib.skill_id_by_tag(tag) is None:
                         job = lib._trainer.fine_tune_job(FineTuneRun(base, Budget(1, max(1, round(f * total))), i, tag))
                         job = dataclasses.replace(job, config=dataclasses.replace(job.config, **changes))
-                        jobs.append(fresh_units(job, units, i) if units else job)
+                        jobs.append(start(job, i))
                         bases.append(base)
         with learner(cls):
             if jobs:

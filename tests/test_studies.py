@@ -93,7 +93,8 @@ def test_fine_tune_settings_study_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(sys, "argv", ["fine_tune_settings.py", str(tmp_path / "t.db"), "--scale", "tiny",
                                       "--trials", "2", "--test-episodes", "1", "--settings", "default", "adam lr 1e-2",
                                       "critic warm-up", "advantages normalized", "hidden layer frozen",
-                                      "32 fresh units", "PPO 4 epochs x 4 minibatches"])
+                                      "32 fresh units", "PPO 4 epochs x 4 minibatches",
+                                      "start at T 2"])
     study = _study("fine_tune_settings")
     study.main()
     out = capsys.readouterr().out
