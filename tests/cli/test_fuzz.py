@@ -7,6 +7,7 @@ every run); the count tried is printed at the end of the session.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import math
@@ -44,8 +45,11 @@ def state(folder: Path) -> dict[str, str]:
 
 
 def check(folder: Path, args: list[str]) -> None:
+    """Run ``lifelong --db folder/kb.db ARGS`` in ``folder``, so that default outputs (``plot``'s out/*.png)
+    land there, not in the clone the tests run from."""
     before = state(folder)
-    r = CliRunner().invoke(app, ["--db", str(folder / "kb.db"), *args])
+    with contextlib.chdir(folder):
+        r = CliRunner().invoke(app, ["--db", str(folder / "kb.db"), *args])
     assert r.exception is None or isinstance(r.exception, SystemExit), (args, r.exception)
     assert r.exit_code in (0, 1, 2), (args, r.exit_code, r.output)
     EXITS[r.exit_code] = EXITS.get(r.exit_code, 0) + 1
