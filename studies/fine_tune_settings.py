@@ -287,9 +287,7 @@ def main() -> None:
     scale = dataclasses.replace(scale_named(args.scale), trials=args.trials, test_episodes=args.test_episodes)
     exp = Experiment(lib, scale, "process", None)
     s, trials, total = exp.scale, range(exp.scale.trials), exp.scale.episodes * exp.scale.steps
-    prim = exp.train([exp.run(RunTag.primitive(s.name, p, True, FULL, i), FULL) for p in ("p1", "p2", "p3")
-                      for i in trials])
-    scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
+    prim, scratch = exp.primitives(), exp.scratch(COMPOUNDS)
     m1 = exp.composed_many([(c, operator("1")) for c in COMPOUNDS], prim)
     for label in args.settings:
         cls, start, changes = LEARNERS.get(label, (A2C, _unchanged, SETTINGS.get(label, {})))

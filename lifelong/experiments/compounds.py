@@ -32,9 +32,8 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
     Mann-Whitney as the paper frames it (H1: the policy scores lower than scratch)."""
     exp, start = Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
     s, trials = exp.scale, range(exp.scale.trials)
-    prim = exp.train([exp.run(RunTag.primitive(s.name, p, True, rep, i), rep) for rep in (FULL, TASK_SPECIFIC)
-                      for p in PRIMITIVES for i in trials])
-    scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
+    prim = exp.primitives(PRIMITIVES, (FULL, TASK_SPECIFIC))
+    scratch = exp.scratch(COMPOUNDS)
     composed = exp.composed_many([(c, op) for c in COMPOUNDS for op in OPERATORS.values()], prim)
     groups: dict[CompoundKey, Group] = {}
     for c in COMPOUNDS:

@@ -41,9 +41,8 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     ops = [operator(name) for name in starts]
     total = s.episodes * s.steps
     reps = sorted({op.representation for op in ops} | {FULL})
-    prim = exp.train([exp.run(RunTag.primitive(s.name, p, True, rep, i), rep) for rep in reps
-                      for p in PRIMITIVES for i in trials])
-    scratch = exp.train([exp.run(RunTag.scratch(s.name, c, i), FULL) for c in COMPOUNDS for i in trials])
+    prim = exp.primitives(PRIMITIVES, reps)
+    scratch = exp.scratch(COMPOUNDS)
     composed_all = exp.composed_many([(c, op) for c in COMPOUNDS for op in ops], prim)
     groups: dict[CompoundKey, Group] = {}
     fine_tunes: list[FineTuneRun] = []

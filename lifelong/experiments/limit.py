@@ -173,9 +173,8 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
             lib.add_task(c.task, exist_ok=True)
     ops = [operator(name) for name in plan.operators]
     reps = sorted({op.representation for op in ops} | {FULL})
-    prim = exp.train([exp.run(RunTag.primitive(s.name, p.name, True, rep, i), rep) for rep in reps
-                      for p in plan.primitives for i in trials])
-    scratch = exp.train([exp.run(RunTag.scratch(s.name, c.task.name, i), FULL) for c in plan.compounds for i in trials])
+    prim = exp.primitives([p.name for p in plan.primitives], reps)
+    scratch = exp.scratch([c.task.name for c in plan.compounds])
     check, limits = settings(s)
     limits = Limits(limits.increment, limits.cap, limits.cap, limits.config)  # fine-tune only: no scratch fallback
     solver = Solver(lib, check, limits, executor, workers)

@@ -16,6 +16,7 @@ from lifelong.evaluation import RANDOM, Policy, score_trials
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.scales import Scale
 from lifelong.library import Library
+from lifelong.representation import FULL
 from lifelong.scheduler import parallel_map
 from lifelong.tasks import NON_SCAFFOLDED_ARENA, TaskSpec
 from lifelong.training import ComposeRun, TrainRun
@@ -49,6 +50,18 @@ class Experiment:
     def run(self, tag: RunTag, representation: int, scaffolded: bool = True) -> tuple[RunTag, TrainRun]:
         """A run from scratch, seeded by its trial."""
         return tag, TrainRun(self.tag(tag), tag.task, representation, scaffolded, tag.trial)
+
+    def primitives(self, names: Sequence[str] = PRIMITIVES, representations: Sequence[int] = (FULL,)
+                   ) -> dict[RunTag, int]:
+        """Each primitive learned in its scaffold in every representation, trial i with seed i (:meth:`train`)."""
+        trials = range(self.scale.trials)
+        return self.train([self.run(RunTag.primitive(self.scale.name, p, True, rep, i), rep)
+                           for rep in representations for p in names for i in trials])
+
+    def scratch(self, compounds: Sequence[str] = COMPOUNDS) -> dict[RunTag, int]:
+        """Each compound learned from scratch in its training arena, trial i with seed i (:meth:`train`)."""
+        trials = range(self.scale.trials)
+        return self.train([self.run(RunTag.scratch(self.scale.name, c, i), FULL) for c in compounds for i in trials])
 
     def composed(self, task: str, op: Operator, primitives: dict[RunTag, int]) -> list[int]:
         """Trial i's composition of ``task`` by ``op`` from the primitives trained with seed i (stored under its
