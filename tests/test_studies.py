@@ -138,3 +138,22 @@ def test_one_pass_of_sample_reuse_is_a2c():
         learner.learn(Budget(2, 256))
         weights.append(learner.params.data.copy())
     assert np.array_equal(*weights)
+
+
+def test_superset_start_study_runs(tmp_path, monkeypatch, capsys):
+    """The C4 routes are fine-tuned on C3's task (stored as C3 skills, with C4's skill as their parent)."""
+    from lifelong import Library, experiments
+    from lifelong.experiments import Scale
+
+    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 2048, 2, 1, 50))
+    monkeypatch.setattr(sys, "argv", ["superset_start.py", str(tmp_path / "t.db"), "--scale", "tiny",
+                                      "--trials", "2", "--test-episodes", "1", "--per-trial"])
+    _study("superset_start").main()
+    out = capsys.readouterr().out
+    assert "C3's reward in Test_Arena_4" in out and "C3's reward in Test_Arena_3" in out
+    assert "m1 + 1% on C4 + 1% on C3" in out
+    lib = Library(str(tmp_path / "t.db"))
+    routed = lib.skill_info(lib.skill_id_by_tag("tiny/C3/super-c4-1%-1%/t0"))
+    via = lib.skill_info(lib.skill_id_by_tag("tiny/C4/ft-default-1%/t0"))
+    assert routed.task == "C3" and via.task == "C4"
+    assert [(q.task, q.role) for q in routed.parents] == [("C4", "fine-tuned-from")]
