@@ -17,7 +17,8 @@ a subclass of A2C where the scheduler builds its learner (a study's shortcut: th
   are zero (the same policy at the start, with room for features neither constituent has);
 - sample reuse: PPO's clipped surrogate over several epochs of each rollout, so that 20 rollouts give more
   than 20 optimizer steps (the bar counts robot-steps, not updates); and the critic alone reusing samples;
-- a more exploring start: method 1's logits divided by a temperature.
+- a more exploring start: method 1's logits divided by a temperature;
+- another composed start (STARTS): method 2's or weight matching's skill instead of method 1's.
 
 Run (trains its own primitives and scratch skills at the paper scale; 2-3 min on 2 cores), as docs/results.md:
     python studies/fine_tune_settings.py out/ft_settings.db --trials 5 --settings default "rmsprop lr 3e-3" \
@@ -32,6 +33,8 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
         "critic warm-up 5 x 20" "critic 3 extra steps a rollout" "PPO 4 epochs" "PPO 4 epochs x 4 minibatches" \
         "PPO 4 epochs, lr 3e-3" "PPO 4 epochs x 4 minibatches, lr 1e-3" "critic warm-up, PPO 4 epochs, lr 3e-3" \
         "start at T 1.5" "start at T 2"
+    python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
+        "m2 as the start" "m1-matched as the start"
 """
 
 from __future__ import annotations
@@ -233,6 +236,16 @@ LEARNERS: dict[str, tuple[type[A2C], Start, dict]] = {  # label -> (learner, sta
 }
 
 
+STARTS = {  # label -> the operator whose composed skill is fine-tuned (with the paper's settings) instead of m1's
+    "m2 as the start": "2",
+    "m1-matched as the start": "weight-matching",
+}
+
+
+def _row(label: str) -> str:
+    return label.removesuffix(" as the start") if label in STARTS else f"m1, {label}"
+
+
 class _ExplainedVariance:
     """A training logger that keeps each update's explained variance of the critic."""
 
@@ -277,24 +290,31 @@ def main() -> None:
     parser.add_argument("--per-trial", action="store_true", help="also print each trial's normalized score")
     parser.add_argument("--explained-variance", action="store_true",
                         help="also print the critic's explained variance at each update of fine-tuning with 2 %%")
-    parser.add_argument("--settings", nargs="*", default=[*SETTINGS, *LEARNERS],
-                        help="labels of SETTINGS or LEARNERS to run")
+    parser.add_argument("--settings", nargs="*", default=[*SETTINGS, *LEARNERS, *STARTS],
+                        help="labels of SETTINGS, LEARNERS or STARTS to run")
     args = parser.parse_args()
-    unknown = [label for label in args.settings if label not in SETTINGS and label not in LEARNERS]
+    unknown = [label for label in args.settings if label not in {**SETTINGS, **LEARNERS, **STARTS}]
     if unknown:
-        parser.error(f"unknown settings {unknown}: choose from {[*SETTINGS, *LEARNERS]}")
+        parser.error(f"unknown settings {unknown}: choose from {[*SETTINGS, *LEARNERS, *STARTS]}")
     lib = Library(args.db)
     scale = dataclasses.replace(scale_named(args.scale), trials=args.trials, test_episodes=args.test_episodes)
     exp = Experiment(lib, scale, "process", None)
     s, trials, total = exp.scale, range(exp.scale.trials), exp.scale.episodes * exp.scale.steps
-    prim, scratch = exp.primitives(), exp.scratch(COMPOUNDS)
-    m1 = exp.composed_many([(c, operator("1")) for c in COMPOUNDS], prim)
+    ops = {name: operator(name) for name in ["1", *(STARTS[label] for label in args.settings if label in STARTS)]}
+    prim = exp.primitives(representations=sorted({op.representation for op in ops.values()}))
+    scratch = exp.scratch(COMPOUNDS)
+    composed = exp.composed_many([(c, op) for c in COMPOUNDS for op in ops.values()], prim)
+    m1 = {c: composed[(c, "m1")] for c in COMPOUNDS}
+
+    def bases_of(label: str, task: str) -> list[int]:
+        return composed[(task, ops[STARTS.get(label, "1")].label)]
+
     for label in args.settings:
         cls, start, changes = LEARNERS.get(label, (A2C, _unchanged, SETTINGS.get(label, {})))
         jobs, bases = [], []
         for c in COMPOUNDS:
             for f in FRACTIONS:
-                for i, base in enumerate(m1[(c, "m1")]):
+                for i, base in enumerate(bases_of(label, c)):
                     tag = exp.tag(RunTag(s.name, c, f"ft-{label}-{f:.0%}", i))
                     if lib.skill_id_by_tag(tag) is None:
                         job = lib._trainer.fine_tune_job(FineTuneRun(base, Budget(1, max(1, round(f * total))), i, tag))
@@ -312,12 +332,13 @@ def main() -> None:
     for c in COMPOUNDS:
         groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])
         groups[CompoundKey(c, "random", "random")] = Group(c, [None] * s.trials)
-        groups[CompoundKey(c, "variant", "m1 @ 0%")] = Group(c, m1[(c, "m1")])
+        for op in ops.values():
+            groups[CompoundKey(c, "variant", f"{op.label} @ 0%")] = Group(c, composed[(c, op.label)])
         for f in FRACTIONS:
             groups[CompoundKey(c, "variant", f"scratch @ {f:.0%}")] = Group(
                 c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i))) for i in trials])
             for label in args.settings:
-                groups[CompoundKey(c, "variant", f"m1, {label} @ {f:.0%}")] = Group(
+                groups[CompoundKey(c, "variant", f"{_row(label)} @ {f:.0%}")] = Group(
                     c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"ft-{label}-{f:.0%}", i))) for i in trials])
     rewards = exp.test(groups)
     tested = {key: summary(r) for key, r in rewards.items()}
@@ -336,7 +357,7 @@ def main() -> None:
         print("\nexplained variance of the composed critic, update by update, fine-tuning with 2 %:")
         for c in COMPOUNDS:
             for i in range(min(3, s.trials)):
-                values = explained_variance(lib, m1[(c, "m1")][i], max(1, round(0.02 * total)), i)
+                values = explained_variance(lib, m1[c][i], max(1, round(0.02 * total)), i)
                 print(f"{c} trial {i}: {' '.join(f'{v:.2f}' for v in values)}")
     if args.per_trial:
         print("\nper trial, normalized:")

@@ -94,11 +94,12 @@ def test_fine_tune_settings_study_runs(tmp_path, monkeypatch, capsys):
                                       "--trials", "2", "--test-episodes", "1", "--settings", "default", "adam lr 1e-2",
                                       "critic warm-up", "advantages normalized", "hidden layer frozen",
                                       "32 fresh units", "PPO 4 epochs x 4 minibatches",
-                                      "start at T 2"])
+                                      "start at T 2", "m2 as the start"])
     study = _study("fine_tune_settings")
     study.main()
     out = capsys.readouterr().out
     assert "| m1, adam lr 1e-2 @ 2% |" in out and "| scratch @ 1% |" in out and "| m1, 32 fresh units @ 2% |" in out
+    assert "| m2 @ 0% |" in out and "| m2 @ 2% |" in out
     import torch
 
     from lifelong import Library
@@ -113,6 +114,8 @@ def test_fine_tune_settings_study_runs(tmp_path, monkeypatch, capsys):
     default, warm = (store.starting_point(store.skill_id_by_tag(f"tiny/C3/ft-{s}-2%/t0")).weights[1]
                      for s in ("default", "critic warm-up"))
     assert not torch.equal(default["0.weight"], warm["0.weight"])
+    m2 = store.starting_point(store.skill_id_by_tag("tiny/C3/ft-m2 as the start-2%/t0"))
+    assert "gL" not in m2.features and "c" in m2.features
     ppo = store.starting_point(store.skill_id_by_tag("tiny/C3/ft-PPO 4 epochs x 4 minibatches-2%/t0")).weights[0]
     assert not torch.equal(ppo["0.weight"], start["0.weight"])
 
