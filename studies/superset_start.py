@@ -22,7 +22,6 @@ from lifelong import Library
 from lifelong.agents.a2c import Budget
 from lifelong.composition import operator
 from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
-from lifelong.tasks import TaskSpec
 from lifelong.training import FineTuneRun
 
 ARENAS = ("Test_Arena_4", "Test_Arena_3")
@@ -43,32 +42,32 @@ def main() -> None:
     prim, scratch = exp.primitives(), exp.scratch(("C3", "C4"))
     m1 = exp.composed_many([(c, operator("1")) for c in ("C3", "C4")], prim)
     one, two = (Budget(1, max(1, round(f * total))) for f in (0.01, 0.02))
-    c3 = lib.task("C3")
 
-    def fine_tune(bases: list[int], label: str, budget: Budget, task: TaskSpec | None = None) -> list[int]:
-        """Each base fine-tuned on ``task`` (None: its own) with the trial's seed; reuses what is stored."""
-        jobs, parents = [], []
-        for i, base in enumerate(bases):
-            tag = exp.tag(RunTag(s.name, "C3" if task else "C4", label, i))
+    def fine_tune(bases: list[int], on: str, label: str, budget: Budget) -> list[int]:
+        """Each base fine-tuned on task ``on`` (in its training arena) with the trial's seed, stored as an
+        ``on`` skill; what is stored already is reused."""
+        tags = [exp.tag(RunTag(s.name, on, label, i)) for i in trials]
+        jobs, parents, task = [], [], lib.task(on)
+        for i, (base, tag) in enumerate(zip(bases, tags)):
             if lib.skill_id_by_tag(tag) is None:
                 job = lib._trainer.fine_tune_job(FineTuneRun(base, budget, i, tag))
-                jobs.append(dataclasses.replace(job, task=task) if task else job)
+                jobs.append(dataclasses.replace(job, task=task))
                 parents.append([(base, "fine-tuned-from")])
         if jobs:
             lib._trainer.run(jobs, "process", None, "fine-tuned", parents)
-        return [lib.skill_id_by_tag(exp.tag(RunTag(s.name, "C3" if task else "C4", label, i))) for i in trials]
+        return [lib.skill_id_by_tag(tag) for tag in tags]
 
-    c3_m1_2 = fine_tune(m1[("C3", "m1")], "ft-default-2%", two, c3)  # the study's tag: reused
-    c4_m1_1 = fine_tune(m1[("C4", "m1")], "ft-default-1%", one)
+    c3_m1_2 = fine_tune(m1[("C3", "m1")], "C3", "ft-default-2%", two)  # fine_tune_settings' tag: reused
+    c4_m1_1 = fine_tune(m1[("C4", "m1")], "C4", "ft-default-1%", one)
     variants = {
         "m1(p1,p2) @ 0%": m1[("C3", "m1")],
         "m1(p1,p2) + 2% on C3": c3_m1_2,
         "m1(p1,p2,p3) @ 0%": m1[("C4", "m1")],
-        "m1(p1,p2,p3) + 1% on C3": fine_tune(m1[("C4", "m1")], "super-m1-1%", one, c3),
-        "m1(p1,p2,p3) + 2% on C3": fine_tune(m1[("C4", "m1")], "super-m1-2%", two, c3),
-        "C4 scratch (1M on C4) @ 0%": [scratch[RunTag.scratch(s.name, "C4", i)] for i in trials],
+        "m1(p1,p2,p3) + 1% on C3": fine_tune(m1[("C4", "m1")], "C3", "super-m1-1%", one),
+        "m1(p1,p2,p3) + 2% on C3": fine_tune(m1[("C4", "m1")], "C3", "super-m1-2%", two),
+        "C4 from scratch, on C4 @ 0%": [scratch[RunTag.scratch(s.name, "C4", i)] for i in trials],
         "m1 + 1% on C4, @ 0%": c4_m1_1,
-        "m1 + 1% on C4 + 1% on C3": fine_tune(c4_m1_1, "super-c4-1%-1%", one, c3),
+        "m1 + 1% on C4 + 1% on C3": fine_tune(c4_m1_1, "C3", "super-c4-1%-1%", one),
     }
     groups = {CompoundKey("C3", "scratch", "scratch"): Group("C3", [scratch[RunTag.scratch(s.name, "C3", i)]
                                                                    for i in trials]),
