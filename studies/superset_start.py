@@ -85,5 +85,6 @@ def main() -> None:
                     line += "  " + " ".join(f"{over_scratch(tested, 'C3', r.mean()):.2f}" for r in rewards[key])
                 print(line)
 
+
 if __name__ == "__main__":
     main()
