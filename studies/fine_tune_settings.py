@@ -18,7 +18,12 @@ a subclass of A2C where the scheduler builds its learner (a study's shortcut: th
 - sample reuse: PPO's clipped surrogate over several epochs of each rollout, so that 20 rollouts give more
   than 20 optimizer steps (the bar counts robot-steps, not updates); and the critic alone reusing samples;
 - a more exploring start: method 1's logits divided by a temperature;
-- another composed start (STARTS): method 2's or weight matching's skill instead of method 1's.
+- another composed start (STARTS): method 2's or weight matching's skill instead of method 1's;
+- the weights stored after fine-tuning: the mean of the last half's iterates (tail averaging), or the start
+  plus 1.5 times the fine-tuning's change (extrapolated), and the learning rate decayed to zero.
+
+``--fine-tune-seeds`` fine-tunes every start again with other seeds (trial i's seed plus each offset), so a
+label's mean can be told from the luck of one fine-tuning per trial.
 
 Run (trains its own primitives and scratch skills at the paper scale; 2-3 min on 2 cores), as docs/results.md:
     python studies/fine_tune_settings.py out/ft_settings.db --trials 5 --settings default "rmsprop lr 3e-3" \
@@ -35,6 +40,8 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
         "start at T 1.5" "start at T 2"
     python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
         "m2 as the start" "m1-matched as the start"
+    python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
+        "tail average" "extrapolated x 1.5" "lr decayed to 0" --fine-tune-seeds 0 100 200 300
 """
 
 from __future__ import annotations
@@ -49,7 +56,7 @@ import numpy as np
 import torch
 
 from lifelong import Library, scheduler
-from lifelong.agents.a2c import A2C, Budget
+from lifelong.agents.a2c import A2C, Budget, TrainResult
 from lifelong.agents.logger import UpdateRecord
 from lifelong.agents.networks import initial_networks
 from lifelong.agents.update import Losses, a2c_gradients
@@ -186,6 +193,56 @@ class WarmUpSampleReuse(CriticWarmUp, SampleReuse):
     """Critic warm-up, then PPO's epochs (CriticWarmUp.train hands on to SampleReuse.train)."""
 
 
+class _FinalWeights(A2C):
+    """Fine-tuning as A2C's, the weights it returns a function of the start and the iterates (``final``)."""
+
+    def learn(self, budget: Budget, *args, **kwargs) -> TrainResult:
+        start, self._iterates = self.params.data.copy(), []
+        result = super().learn(budget, *args, **kwargs)
+        self.params.data[:] = self.final(start, self._iterates)  # the networks' parameters are views of it
+        return result._replace(actor={k: v.clone() for k, v in self.actor.state_dict().items()},
+                               critic={k: v.clone() for k, v in self.critic.state_dict().items()})
+
+    def train(self, rollout: A2C.Rollout) -> Losses:
+        losses = super().train(rollout)
+        self._iterates.append(self.params.data.copy())
+        return losses
+
+    def final(self, start: np.ndarray, iterates: list[np.ndarray]) -> np.ndarray:
+        raise NotImplementedError
+
+
+class TailAverage(_FinalWeights):
+    """The mean of the iterates after each of the last half of the updates (less noise in the final weights)."""
+
+    def final(self, start: np.ndarray, iterates: list[np.ndarray]) -> np.ndarray:
+        return np.mean(iterates[len(iterates) // 2:], axis=0)
+
+
+class Extrapolated(_FinalWeights):
+    """The start plus ``LAMBDA`` times the fine-tuning's change (further along the direction it took)."""
+
+    LAMBDA = 1.5
+
+    def final(self, start: np.ndarray, iterates: list[np.ndarray]) -> np.ndarray:
+        return start + self.LAMBDA * (iterates[-1] - start)
+
+
+class LinearDecay(A2C):
+    """The learning rate falls linearly from the configured one to zero over the budget's updates."""
+
+    def learn(self, budget: Budget, *args, **kwargs) -> TrainResult:
+        c = self.config
+        self._updates = budget.episodes * max(1, round(budget.steps / (c.robots * c.n_steps)))
+        self._done, self._lr = 0, self.optimizer.lr
+        return super().learn(budget, *args, **kwargs)
+
+    def train(self, rollout: A2C.Rollout) -> Losses:
+        self.optimizer.lr = self._lr * (1 - self._done / self._updates)
+        self._done += 1
+        return super().train(rollout)
+
+
 def _log_probs(logits: np.ndarray, actions: np.ndarray) -> np.ndarray:
     z = logits - logits.max(axis=1, keepdims=True)
     return (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(len(actions)), actions]
@@ -233,6 +290,9 @@ LEARNERS: dict[str, tuple[type[A2C], Start, dict]] = {  # label -> (learner, sta
     "critic warm-up, PPO 4 epochs, lr 3e-3": (WarmUpSampleReuse, _unchanged, {"learning_rate": 0.003}),
     "start at T 1.5": (A2C, functools.partial(softened, temperature=1.5), {}),
     "start at T 2": (A2C, functools.partial(softened, temperature=2.0), {}),
+    "tail average": (TailAverage, _unchanged, {}),
+    "extrapolated x 1.5": (Extrapolated, _unchanged, {}),
+    "lr decayed to 0": (LinearDecay, _unchanged, {}),
 }
 
 
@@ -290,6 +350,8 @@ def main() -> None:
     parser.add_argument("--per-trial", action="store_true", help="also print each trial's normalized score")
     parser.add_argument("--explained-variance", action="store_true",
                         help="also print the critic's explained variance at each update of fine-tuning with 2 %%")
+    parser.add_argument("--fine-tune-seeds", nargs="+", type=int, default=[0], metavar="OFFSET",
+                        help="fine-tune each trial's start once per offset, with the trial's seed plus it (default: 0)")
     parser.add_argument("--settings", nargs="*", default=[*SETTINGS, *LEARNERS, *STARTS],
                         help="labels of SETTINGS, LEARNERS or STARTS to run")
     args = parser.parse_args()
@@ -309,18 +371,28 @@ def main() -> None:
     def bases_of(label: str, task: str) -> list[int]:
         return composed[(task, ops[STARTS.get(label, "1")].label)]
 
+    def ft_tag(label: str, task: str, f: float, offset: int, trial: int) -> str:
+        seeds = f"-seed+{offset}" if offset else ""  # offset 0 keeps the tags stored before the option existed
+        return exp.tag(RunTag(s.name, task, f"ft-{label}-{f:.0%}{seeds}", trial))
+
+    def ft_label(label: str, f: float, offset: int) -> str:
+        return f"{_row(label)} @ {f:.0%}" + (f" (seed +{offset})" if offset else "")
+
+    offsets = args.fine_tune_seeds
     for label in args.settings:
         cls, start, changes = LEARNERS.get(label, (A2C, _unchanged, SETTINGS.get(label, {})))
         jobs, bases = [], []
         for c in COMPOUNDS:
             for f in FRACTIONS:
-                for i, base in enumerate(bases_of(label, c)):
-                    tag = exp.tag(RunTag(s.name, c, f"ft-{label}-{f:.0%}", i))
-                    if lib.skill_id_by_tag(tag) is None:
-                        job = lib._trainer.fine_tune_job(FineTuneRun(base, Budget(1, max(1, round(f * total))), i, tag))
-                        job = dataclasses.replace(job, config=dataclasses.replace(job.config, **changes))
-                        jobs.append(start(job, i))
-                        bases.append(base)
+                for offset in offsets:
+                    for i, base in enumerate(bases_of(label, c)):
+                        tag = ft_tag(label, c, f, offset, i)
+                        if lib.skill_id_by_tag(tag) is None:
+                            run = FineTuneRun(base, Budget(1, max(1, round(f * total))), i + offset, tag)
+                            job = lib._trainer.fine_tune_job(run)
+                            job = dataclasses.replace(job, config=dataclasses.replace(job.config, **changes))
+                            jobs.append(start(job, i))
+                            bases.append(base)
         with learner(cls):
             if jobs:
                 lib._trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in bases])
@@ -338,8 +410,9 @@ def main() -> None:
             groups[CompoundKey(c, "variant", f"scratch @ {f:.0%}")] = Group(
                 c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i))) for i in trials])
             for label in args.settings:
-                groups[CompoundKey(c, "variant", f"{_row(label)} @ {f:.0%}")] = Group(
-                    c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"ft-{label}-{f:.0%}", i))) for i in trials])
+                for offset in offsets:
+                    groups[CompoundKey(c, "variant", ft_label(label, f, offset))] = Group(
+                        c, [lib.skill_id_by_tag(ft_tag(label, c, f, offset, i)) for i in trials])
     rewards = exp.test(groups)
     tested = {key: summary(r) for key, r in rewards.items()}
     print(f"normalized (x - random) / (scratch - random), Test_Arena_4, {s.trials} trials x "
@@ -353,6 +426,18 @@ def main() -> None:
     for label in labels:
         cells = [f"{normalized(c, tested[CompoundKey(c, 'variant', label)]['mean']):.2f}" for c in COMPOUNDS]
         print(f"| {label} | {' | '.join(cells)} |")
+    if len(offsets) > 1:
+        print(f"\nover the {len(offsets)} fine-tuning seeds ({len(offsets) * s.trials} fine-tunings a cell): mean ± "
+              "standard error, and the share of fine-tunings reaching 0.95")
+        print(f"| fine-tuning | {' | '.join(COMPOUNDS)} |\n| --- |{' --- |' * len(COMPOUNDS)}")
+        for label in args.settings:
+            for f in FRACTIONS:
+                cells = []
+                for c in COMPOUNDS:
+                    x = np.array([normalized(c, r.mean()) for o in offsets
+                                  for r in rewards[CompoundKey(c, "variant", ft_label(label, f, o))]])
+                    cells.append(f"{x.mean():.2f} ± {x.std(ddof=1) / np.sqrt(len(x)):.2f}, {(x >= 0.95).mean():.0%}")
+                print(f"| {_row(label)} @ {f:.0%} | {' | '.join(cells)} |")
     if args.explained_variance:
         print("\nexplained variance of the composed critic, update by update, fine-tuning with 2 %:")
         for c in COMPOUNDS:

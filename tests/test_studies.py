@@ -143,6 +143,60 @@ def test_one_pass_of_sample_reuse_is_a2c():
     assert np.array_equal(*weights)
 
 
+def test_final_weights_of_tail_average_and_extrapolation():
+    """Tail averaging stores the mean of A2C's last half of iterates; extrapolation by 1 is A2C (to rounding)."""
+    import numpy as np
+
+    from lifelong.agents.a2c import A2C, A2CConfig, Budget
+    from lifelong.representation import FULL, features_for
+    from lifelong.tasks import builtin_tasks
+
+    study = _study("fine_tune_settings")
+
+    class Recorded(A2C):
+        def train(self, rollout):
+            losses = super().train(rollout)
+            self.iterates.append(self.params.data.copy())
+            return losses
+
+    class ByOne(study.Extrapolated):
+        LAMBDA = 1.0
+
+    task = builtin_tasks()["C3"]
+    features, config = features_for(FULL, task.features), A2CConfig(robots=4, n_steps=8)
+
+    def trained(cls):
+        learner = cls(task.reward_function(), task.arena(True), features, config, 3)
+        learner.iterates = []
+        result = learner.learn(Budget(1, 256))
+        return learner, result
+
+    plain, _ = trained(Recorded)
+    tail, result = trained(study.TailAverage)
+    expected = np.mean(plain.iterates[4:], axis=0)  # 8 updates: the last 4
+    assert np.array_equal(tail.params.data, expected) and not np.array_equal(expected, plain.params.data)
+    assert np.array_equal(result.actor["0.weight"].numpy(), tail.actor.state_dict()["0.weight"].numpy())
+    np.testing.assert_allclose(trained(ByOne)[0].params.data, plain.params.data, rtol=0, atol=1e-6)
+
+
+def test_fine_tune_settings_with_other_fine_tuning_seeds(tmp_path, monkeypatch, capsys):
+    """Each offset fine-tunes the same start with other seeds, under its own tag; offset 0 keeps the old tag."""
+    from lifelong import Library, experiments
+    from lifelong.experiments import Scale
+
+    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 2048, 2, 1, 50))
+    monkeypatch.setattr(sys, "argv", ["fine_tune_settings.py", str(tmp_path / "t.db"), "--scale", "tiny",
+                                      "--trials", "2", "--test-episodes", "1", "--settings", "default",
+                                      "tail average", "--fine-tune-seeds", "0", "7"])
+    _study("fine_tune_settings").main()
+    out = capsys.readouterr().out
+    assert "| m1, default @ 2% (seed +7) |" in out and "(4 fine-tunings a cell)" in out
+    assert "| m1, tail average @ 1% | " in out.split("over the 2 fine-tuning seeds")[1]
+    store = Library(str(tmp_path / "t.db")).store
+    same, other = (store.starting_point(store.skill_id_by_tag(f"tiny/C3/ft-default-2%{t}/t0")) for t in ("", "-seed+7"))
+    assert not same.weights[0]["2.weight"].equal(other.weights[0]["2.weight"])
+
+
 def test_superset_start_study_runs(tmp_path, monkeypatch, capsys):
     """The C4 routes are fine-tuned on C3's task (stored as C3 skills, with C4's skill as their parent)."""
     from lifelong import Library, experiments
