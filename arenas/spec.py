@@ -217,7 +217,13 @@ def load_arena(name_or_path: str | Path) -> ArenaSpec:
                            source=f"built-in arena {name_or_path}")
     if not path.is_file():
         raise ArenaError(f"{path}: no such arena file")
-    return parse_arena(path.read_text(), source=str(path))
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise ArenaError(f"{path}: not an arena file (it is not UTF-8 text; an arena is a TOML file)") from None
+    except OSError as exc:
+        raise ArenaError(f"{path}: cannot read this arena file ({exc.strerror or type(exc).__name__})") from None
+    return parse_arena(text, source=str(path))
 
 
 def parse_arena(text: str, source: str = "<arena>") -> ArenaSpec:

@@ -269,8 +269,10 @@ def read_toml(path: Path, model: type[M], what: str) -> M:
         return model.model_validate(tomllib.loads(path.read_text()))
     except FileNotFoundError:
         raise InputError(f"{path}: no such {what}") from None
-    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
-        raise InputError(f"{path}: cannot read this {what} ({type(exc).__name__})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a {what} (it is not UTF-8 text; a {what} is a TOML file)") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read this {what} ({exc.strerror or type(exc).__name__})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
     except ValueError as exc:

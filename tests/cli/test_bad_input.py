@@ -83,6 +83,30 @@ def test_task_file_errors_name_the_file_and_every_problem(tmp_path):
     assert snapshot(tmp_path) == before
 
 
+def test_a_binary_or_unreadable_file_where_a_toml_file_goes(tmp_path):
+    """Arena, task and stream files that are not text, or are folders: refused with the file named, exit 2."""
+    db = tmp_path / "kb.db"
+    assert invoke(db, "report").exit_code == 0
+    files = tmp_path / "files"
+    files.mkdir()
+    (files / "blob.toml").write_bytes(b"\xff\xfe\x00\x00 not text")
+    (files / "folder.toml").mkdir()
+    before = snapshot(tmp_path)
+    for name in ("blob.toml", "folder.toml"):
+        path = str(files / name)
+        for args in (["evaluate", "p1", "--random", "--arena", path],
+                     ["add-task", "p7", "--reward", "lifelong.rewards:avoid_black", "--features", "gL",
+                      "--arena", path],
+                     ["add-task", "p7", "--from-file", path],
+                     ["experiment", "stream", "--stream", path, "--scale", "quick"]):
+            r = invoke(db, *args)
+            text = " ".join(r.output.split())
+            assert r.exit_code == 2 and path in text and "Traceback" not in text, (args, r.output)
+            if name == "blob.toml":
+                assert "not UTF-8 text" in text, (args, text)
+    assert snapshot(tmp_path) == before
+
+
 def test_a_skill_stored_without_a_critic_is_still_evaluated(tmp_path):
     db = tmp_path / "kb.db"
     assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "64", "--executor", "inline").exit_code == 0
