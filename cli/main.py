@@ -22,7 +22,7 @@ from rich.table import Table
 from rich.tree import Tree
 
 import lifelong
-from lifelong.errors import InputError, Interrupted, LifelongError, plural
+from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, plural, raised
 
 if TYPE_CHECKING:
     from lifelong.views import TaskView
@@ -146,6 +146,15 @@ def _close_libraries() -> None:
         _opened.pop().engine.dispose()
 
 
+def _unexpected(exc: Exception) -> None:
+    """User code raised (a plugin's reward or sensor), or a bug: a runtime failure in one line, not a
+    traceback, unless ``$LIFELONG_TRACEBACK`` asks for it."""
+    if os.environ.get(TRACEBACK_ENVIRONMENT):
+        raise exc
+    err.print(f"failed: {raised(exc)} (set {TRACEBACK_ENVIRONMENT}=1 to see the traceback)")
+    raise typer.Exit(1) from None
+
+
 def handled(fn: Callable) -> Callable:
     """Map library errors to messages and exit codes at the edge."""
 
@@ -162,7 +171,7 @@ def handled(fn: Callable) -> Callable:
         except ValueError as exc:
             arena_errors = sys.modules.get("arenas.errors")  # loaded by then if an arena or sensor raised it
             if arena_errors is None or not isinstance(exc, arena_errors.ArenaError):
-                raise
+                _unexpected(exc)
             err.print(f"error: {exc}")
             raise typer.Exit(2) from None
         except KeyboardInterrupt:
@@ -171,6 +180,10 @@ def handled(fn: Callable) -> Callable:
         except OSError as exc:  # the system refused something (disk full, too many open files): a runtime failure
             err.print(f"failed: {exc}")
             raise typer.Exit(1) from None
+        except (typer.Exit, typer.Abort, typer.TyperException):  # the command's own exit, or typer's usage errors
+            raise
+        except Exception as exc:
+            _unexpected(exc)
         finally:
             _close_libraries()
 

@@ -1,5 +1,16 @@
 """One error hierarchy for the library; the CLI maps it to exit codes (2 bad input, 1 runtime failure)."""
 
+import os
+import sys
+import traceback
+from pathlib import Path
+
+TRACEBACK_ENVIRONMENT = "LIFELONG_TRACEBACK"
+"""Set (to anything) to let exceptions from user code propagate with their traceback, in the CLI and in
+training jobs, instead of being summarised in one line."""
+
+_OURS = tuple(str(Path(__file__).resolve().parents[1] / package) + os.sep for package in ("lifelong", "arenas", "cli"))
+
 
 class LifelongError(Exception):
     """Base of every error the library raises on purpose."""
@@ -24,3 +35,18 @@ class Interrupted(LifelongError):
 def plural(count: int, noun: str) -> str:
     """``1 trial``, ``2 trials``: counts in messages read as English."""
     return f"{count} {noun}{'' if count == 1 else 's'}"
+
+
+def raised(exc: BaseException) -> str:
+    """``ValueError at my_rewards.py:12: boom``: an exception from user code (a plugin's reward or sensor) in one
+    line, placed at the deepest frame of the user's own files; failing that (an installed plugin), the deepest
+    frame outside this project; failing that, the deepest frame."""
+    frames = traceback.extract_tb(exc.__traceback__) if exc.__traceback__ else []
+    not_ours = [f for f in frames if not f.filename.startswith(_OURS) and not f.filename.startswith("<frozen")]
+    users = [f for f in not_ours if not f.filename.startswith((sys.prefix, sys.base_prefix))]
+    frame = (users or not_ours or frames or [None])[-1]
+    where = f" at {frame.filename}:{frame.lineno}" if frame else ""
+    message = str(exc).splitlines()[0] if str(exc) else ""
+    if isinstance(exc, SyntaxError) and exc.filename:  # the error is in the file being compiled, not a frame
+        where, message = f" at {exc.filename}:{exc.lineno}", exc.msg
+    return f"{type(exc).__name__}{where}: {message}"

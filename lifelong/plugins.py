@@ -7,10 +7,9 @@ from __future__ import annotations
 
 import importlib
 import os
-import traceback
 from collections.abc import Iterable
 
-from lifelong.errors import InputError
+from lifelong.errors import InputError, raised
 
 ENVIRONMENT = "LIFELONG_PLUGINS"
 
@@ -32,14 +31,9 @@ def load_plugins(names: Iterable[str]) -> list[str]:
             if exc.name is not None and (name == exc.name or name.startswith(exc.name + ".")):
                 raise InputError(f"plugin {name!r} not found: install the package that provides it, or put its "
                                  "folder on PYTHONPATH") from None
-            raise InputError(_summary(name, exc)) from None
+            raise InputError(f"plugin {name!r} raised {raised(exc)}") from None
         except Exception as exc:  # a plugin is user code: whatever it raises is reported, not a traceback
-            raise InputError(_summary(name, exc)) from None
+            raise InputError(f"plugin {name!r} raised {raised(exc)}") from None
         loaded.append(name)
     return loaded
 
-
-def _summary(name: str, exc: BaseException) -> str:
-    frame = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
-    where = f" at {frame.filename}:{frame.lineno}" if frame else ""
-    return f"plugin {name!r} raised {type(exc).__name__}{where}: {str(exc).splitlines()[0] if str(exc) else ''}"

@@ -18,7 +18,7 @@ from typing import TypeVar
 
 from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.logger import run_logger
-from lifelong.errors import InputError, Interrupted, LifelongError
+from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised
 from lifelong.representation import features_for
 from lifelong.tasks import TaskSpec
 
@@ -231,3 +231,7 @@ def _guarded(job: TrainJob, callback: ProgressCallback | None = None) -> JobOutc
         return JobOutcome(job, None, f"{job.task.name}: {exc}", interrupted=True)
     except LifelongError as exc:
         return JobOutcome(job, None, f"{job.task.name}: {exc}")
+    except Exception as exc:  # user code (a plugin's reward or sensor) raised: this job fails, the others go on
+        if os.environ.get(TRACEBACK_ENVIRONMENT):
+            raise
+        return JobOutcome(job, None, f"{job.task.name}: {raised(exc)}; no weights were kept")

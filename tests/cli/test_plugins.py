@@ -19,11 +19,14 @@ def lifelong(tmp_path, *args, **env):
     ("no_such_plugin", "plugin 'no_such_plugin' not found"),
     ("broken", "plugin 'broken' raised ZeroDivisionError at"),
     ("imports_missing", "plugin 'imports_missing' raised ModuleNotFoundError"),
+    ("syntax", "plugin 'syntax' raised SyntaxError at {tmp}/syntax.py:2: invalid syntax"),
     ("clashing_sensor", "feature 'gL' is already provided by sensor 'ground'"),
 ])
 def test_a_bad_plugin_is_a_one_line_error(tmp_path, plugin, needle):
     (tmp_path / "broken.py").write_text("x = 1 / 0\n")
     (tmp_path / "imports_missing.py").write_text("import not_installed_anywhere\n")
+    (tmp_path / "syntax.py").write_text("import numpy\ndef broken(:\n    pass\n")
+    needle = needle.format(tmp=tmp_path)
     (tmp_path / "clashing_sensor.py").write_text("import numpy as np\nimport lifelong\nlifelong.register_sensor("
                                                  "lifelong.Sensor('floor', (lifelong.Feature('gL', 0.5),), "
                                                  "lambda world: np.zeros((world.num_robots, 1))))\n")
@@ -40,3 +43,39 @@ def test_a_reward_defined_in_a_script_is_refused_at_registration(tmp_path):
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "defined in the script being run (__main__)" in r.stderr
     assert "move it into a module of its own" in r.stderr
+
+
+RAISES_LATE = """import numpy as np
+import lifelong
+
+calls = 0
+
+
+def flaky(readings):
+    global calls
+    calls += 1
+    if calls > 100:  # after the probe at registration and some steps
+        raise KeyError("no such reading")
+    return np.zeros(len(readings.forward))
+
+
+lifelong.register_reward(flaky)
+"""
+
+
+@pytest.mark.parametrize("command", [["train", "q", "--episodes", "2", "--steps", "2000", "--executor", "inline"],
+                                     ["train", "q", "--episodes", "2", "--steps", "2000", "--executor", "process"],
+                                     ["evaluate", "q", "--random", "--trials", "2"]])
+def test_a_reward_that_raises_mid_run_is_a_runtime_failure_in_one_line(tmp_path, command):
+    """User code raising while training or evaluating: exit 1, where it raised and what, nothing stored; the
+    traceback only on request."""
+    (tmp_path / "flaky_rewards.py").write_text(RAISES_LATE)
+    assert lifelong(tmp_path, "--plugin", "flaky_rewards", "add-task", "q", "--reward", "flaky_rewards:flaky",
+                    "--features", "pR", "--arena", "Training_Arena_1").returncode == 0
+    before = (tmp_path / "kb.db").read_bytes()
+    r = lifelong(tmp_path, "--plugin", "flaky_rewards", *command)
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    assert f"KeyError at {tmp_path / 'flaky_rewards.py'}:11: 'no such reading'" in " ".join(r.stderr.split())
+    assert (tmp_path / "kb.db").read_bytes() == before
+    r = lifelong(tmp_path, "--plugin", "flaky_rewards", *command, LIFELONG_TRACEBACK="1")
+    assert r.returncode == 1 and "Traceback" in r.stderr and 'raise KeyError("no such reading")' in r.stderr
