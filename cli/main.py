@@ -705,7 +705,10 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     if db is None:
         db = EXPERIMENTS_DB
         Path(db).parent.mkdir(parents=True, exist_ok=True)
-    err.print(f"running {table} at scale {scale} in {db} (finished runs there are reused)...")
+    from skills_db import shown_url
+
+    err.print(f"running {table} at scale {scale} in {shown_url(db) if '://' in str(db) else db} "
+              "(finished runs there are reused)...")
     result = runners[table](_library(db), scale, executor, workers, gamma)
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)

@@ -75,7 +75,7 @@ class Store:
             raise InputError(str(exc)) from None
         except sqlalchemy.exc.DatabaseError as exc:
             if "not a database" in str(exc):
-                raise InputError(f"{skills_db.database_url(db)!r} is not a lifelong knowledge base (not an SQLite "
+                raise InputError(f"{skills_db.shown_url(db)!r} is not a lifelong knowledge base (not an SQLite "
                                  "database); give --db a new path or an existing knowledge base") from None
             raise _cannot_open(db, exc.orig) from None
         except (sqlalchemy.exc.ArgumentError, ModuleNotFoundError) as exc:
@@ -293,7 +293,7 @@ class Store:
 
 
 def _cannot_open(db: str | None, exc: BaseException) -> InputError:
-    return InputError(f"cannot open the knowledge base {skills_db.database_url(db)!r}: {str(exc).splitlines()[0]}; "
+    return InputError(f"cannot open the knowledge base {skills_db.shown_url(db)!r}: {str(exc).splitlines()[0]}; "
                       "give --db a writable path or a SQLAlchemy URL")
 
 

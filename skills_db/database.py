@@ -15,6 +15,8 @@ from alembic.config import Config
 from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
 from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.engine import make_url
+from sqlalchemy.exc import ArgumentError
 
 from skills_db.errors import SchemaTooNew
 
@@ -28,6 +30,15 @@ def database_url(target: str | Path | None = None) -> str:
     """Turn a path, a URL or nothing (``$LIFELONG_DB``, then ``./skills.db``) into a SQLAlchemy URL."""
     target = str(target or os.environ.get("LIFELONG_DB") or DEFAULT_PATH)
     return target if "://" in target else f"sqlite:///{Path(target).expanduser()}"
+
+
+def shown_url(target: str | Path | None = None) -> str:
+    """:func:`database_url` as messages show it: a password in it replaced by ``***`` (it would end up in logs)."""
+    url = database_url(target)
+    try:
+        return make_url(url).render_as_string(hide_password=True)
+    except ArgumentError:  # not a URL SQLAlchemy can parse: the message says so
+        return url
 
 
 def _alembic_config() -> Config:

@@ -107,6 +107,15 @@ def test_a_binary_or_unreadable_file_where_a_toml_file_goes(tmp_path):
     assert snapshot(tmp_path) == before
 
 
+def test_a_database_password_is_never_printed(tmp_path):
+    """A URL's password stays out of messages (they end up in logs): no server listens on port 1."""
+    url = "postgresql+psycopg://lab:s3cret@127.0.0.1:1/skills"
+    for args in (["report"], ["experiment", "table3", "--scale", "quick"]):
+        r = CliRunner().invoke(app, ["--db", url, *args])
+        assert r.exit_code == 2 and "cannot open the knowledge base" in r.output, r.output
+        assert "s3cret" not in r.output and "lab:***@127.0.0.1:1" in r.output
+
+
 def test_a_skill_stored_without_a_critic_is_still_evaluated(tmp_path):
     db = tmp_path / "kb.db"
     assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "64", "--executor", "inline").exit_code == 0
