@@ -21,6 +21,9 @@ from arenas.robot import BODY_RADIUS, GROUND_OFFSETS
 Point = tuple[float, float]
 START_CLEARANCE = 0.02
 """Free gap between the e-puck's body and any wall or obstacle at a start position, metres."""
+MAX_SIDE = 20.0
+"""The longest side an arena may have, metres: ten times the paper's 2 m arenas (an e-puck is 7 cm across, and
+the start grid and overlap checks sample the floor at 2 cm and 5 mm)."""
 
 
 class _Strict(BaseModel):
@@ -97,7 +100,7 @@ class ArenaSpec(_Strict):
 
     name: str = Field(min_length=1)
     description: str = ""
-    size: tuple[PositiveFloat, PositiveFloat] = (2.0, 2.0)
+    size: tuple[Annotated[float, Field(gt=0, le=MAX_SIDE)], Annotated[float, Field(gt=0, le=MAX_SIDE)]] = (2.0, 2.0)
     obstacles: tuple[Shape, ...] = ()
     black_regions: tuple[Shape, ...] = ()
     blue_robot: BlueRobot | tuple[BlueRobot, ...] | None = None
@@ -144,12 +147,15 @@ class ArenaSpec(_Strict):
 
 
 def _overlap(a: Shape, b: Shape) -> bool:
-    """Whether two obstacle shapes intersect (sampled on a's boundary box at 5 mm)."""
+    """Whether two obstacle shapes intersect (sampled where their boundary boxes meet, at 5 mm, or coarser
+    where that would take more than a million points)."""
     ax0, ay0, ax1, ay1 = a.bounds()
     bx0, by0, bx1, by1 = b.bounds()
     if ax1 <= bx0 or bx1 <= ax0 or ay1 <= by0 or by1 <= ay0:
         return False
-    xs, ys = np.meshgrid(np.arange(ax0, ax1, 0.005), np.arange(ay0, ay1, 0.005))
+    x0, y0, x1, y1 = max(ax0, bx0), max(ay0, by0), min(ax1, bx1), min(ay1, by1)
+    step = max(0.005, math.sqrt((x1 - x0) * (y1 - y0) / 1e6))
+    xs, ys = np.meshgrid(np.arange(x0, x1, step), np.arange(y0, y1, step))
     return bool(((a.distance(xs, ys) == 0) & (b.distance(xs, ys) == 0)).any())
 
 

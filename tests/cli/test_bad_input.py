@@ -107,6 +107,15 @@ def test_a_binary_or_unreadable_file_where_a_toml_file_goes(tmp_path):
     assert snapshot(tmp_path) == before
 
 
+def test_an_arena_too_large_to_sample_is_refused(tmp_path):
+    """A 1e9 m arena would need a start grid of 10^21 cells: refused by its size, not by a MemoryError."""
+    arena = tmp_path / "files" / "huge.toml"
+    arena.parent.mkdir()
+    arena.write_text('name = "Huge"\nsize = [1e9, 2.0]\n')
+    r = invoke(tmp_path / "kb.db", "evaluate", "p1", "--random", "--arena", str(arena))
+    assert r.exit_code == 2 and "size.0: Input should be less than or equal to 20" in " ".join(r.output.split())
+
+
 def test_a_database_password_is_never_printed(tmp_path):
     """A URL's password stays out of messages (they end up in logs): no server listens on port 1."""
     url = "postgresql+psycopg://lab:s3cret@127.0.0.1:1/skills"
