@@ -119,8 +119,11 @@ class ArenaSpec(_Strict):
             x0, y0, x1, y1 = shape.bounds()
             if x0 < 0 or y0 < 0 or x1 > width or y1 > height:
                 raise ValueError(f"obstacles[{i}] lies outside the {width} x {height} m walls")
-        for i, a in enumerate(self.obstacles):
-            for j in range(i + 1, len(self.obstacles)):
+        bounds = np.array([shape.bounds() for shape in self.obstacles]).reshape(-1, 4)
+        for i, a in enumerate(self.obstacles):  # only pairs whose boxes meet can overlap
+            (x0, y0, x1, y1), later = bounds[i], bounds[i + 1:]
+            meet = (later[:, 0] < x1) & (x0 < later[:, 2]) & (later[:, 1] < y1) & (y0 < later[:, 3])
+            for j in i + 1 + np.flatnonzero(meet):
                 if _overlap(a, self.obstacles[j]):
                     raise ValueError(f"obstacles[{i}] and obstacles[{j}] overlap")
         if isinstance(self.blue_robot, tuple) and not self.blue_robot:
@@ -164,16 +167,19 @@ def free_start_cells(spec: ArenaSpec, resolution: float = 0.02) -> np.ndarray:
     neither its centre nor any ground sensor on black."""
     width, height = spec.size
     margin = BODY_RADIUS + START_CLEARANCE
-    xs, ys = np.meshgrid(np.arange(margin, width - margin + 1e-9, resolution),
-                         np.arange(margin, height - margin + 1e-9, resolution))
-    x, y = xs.ravel(), ys.ravel()
-    ok = np.ones_like(x, dtype=bool)
-    for shape in spec.obstacles:
-        ok &= shape.distance(x, y) > margin
+    gx = np.arange(margin, width - margin + 1e-9, resolution)
+    gy = np.arange(margin, height - margin + 1e-9, resolution)
+    ok = np.ones((len(gy), len(gx)), dtype=bool)
     reach = float(np.hypot(*GROUND_OFFSETS[0]))  # any heading: keep the sensor circle off black
-    for region in spec.black_regions:
-        ok &= region.distance(x, y) > reach
-    return np.stack([x[ok], y[ok]], axis=1)
+    for shapes, clearance in ((spec.obstacles, margin), (spec.black_regions, reach)):
+        for shape in shapes:  # only the cells near a shape can be too near it: its box widened by the clearance
+            x0, y0, x1, y1 = shape.bounds()
+            i0, i1 = np.searchsorted(gx, x0 - clearance, "left"), np.searchsorted(gx, x1 + clearance, "right")
+            j0, j1 = np.searchsorted(gy, y0 - clearance, "left"), np.searchsorted(gy, y1 + clearance, "right")
+            xs, ys = np.meshgrid(gx[i0:i1], gy[j0:j1])
+            ok[j0:j1, i0:i1] &= shape.distance(xs, ys) > clearance
+    xs, ys = np.meshgrid(gx, gy)
+    return np.stack([xs[ok], ys[ok]], axis=1)
 
 
 _REGISTERED: dict[str, ArenaSpec] = {}

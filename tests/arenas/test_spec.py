@@ -50,3 +50,40 @@ def test_bad_arena_file_names_file_field_and_problem(tmp_path, case):
 def test_unknown_arena_name_lists_the_choices():
     with pytest.raises(ArenaError, match="Test_Arena_4"):
         load_arena("Test_Arena_9")
+
+
+def test_free_start_cells_are_the_cells_clear_of_every_shape():
+    """Checking each shape only near itself finds exactly the cells a check of every cell against every shape
+    finds, in the same order (starts are drawn from them by index)."""
+    from arenas.robot import BODY_RADIUS, GROUND_OFFSETS
+    from arenas.spec import START_CLEARANCE, free_start_cells, parse_arena
+
+    text = 'name = "a"\nsize = [3.0, 2.0]\n'
+    for k in range(12):
+        text += f'[[obstacles]]\nkind = "circle"\ncenter = [{0.2 + 0.23 * k:.2f}, 0.6]\nradius = 0.06\n'
+    text += '[[obstacles]]\nkind = "box"\ncenter = [1.5, 1.5]\nsize = [0.7, 0.05]\n'
+    text += '[[black_regions]]\nkind = "box"\ncenter = [0.3, 1.7]\nsize = [0.6, 0.6]\n'
+    text += '[[black_regions]]\nkind = "circle"\ncenter = [2.9, 1.9]\nradius = 0.3\n'
+    spec = parse_arena(text)
+    margin, reach = BODY_RADIUS + START_CLEARANCE, float(np.hypot(*GROUND_OFFSETS[0]))
+    xs, ys = np.meshgrid(np.arange(margin, 3.0 - margin + 1e-9, 0.02), np.arange(margin, 2.0 - margin + 1e-9, 0.02))
+    x, y = xs.ravel(), ys.ravel()
+    ok = np.ones_like(x, dtype=bool)
+    for shape in spec.obstacles:
+        ok &= shape.distance(x, y) > margin
+    for region in spec.black_regions:
+        ok &= region.distance(x, y) > reach
+    assert np.array_equal(free_start_cells(spec), np.stack([x[ok], y[ok]], axis=1))
+
+
+def test_an_arena_of_thousands_of_obstacles_loads():
+    """Only obstacles whose boxes meet are compared (pairs of 2,000 would be two million shape checks)."""
+    text = 'name = "a"\nsize = [20.0, 20.0]\n' + "".join(
+        f'[[obstacles]]\nkind = "circle"\ncenter = [{0.5 + 0.4 * (i % 45):.1f}, {0.5 + 0.4 * (i // 45):.1f}]\n'
+        'radius = 0.05\n' for i in range(2000))
+    from arenas.spec import parse_arena
+
+    assert len(parse_arena(text).obstacles) == 2000
+    clash = text + '[[obstacles]]\nkind = "box"\ncenter = [0.55, 0.5]\nsize = [0.1, 0.1]\n'
+    with pytest.raises(ArenaError, match=r"obstacles\[0\] and obstacles\[2000\] overlap"):
+        parse_arena(clash)
