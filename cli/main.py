@@ -234,7 +234,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
           representation: int = typer.Option(1, help="1: shared state (the paper's 12 features, plus those of "
                                              "any other sensor the task reads); 2: task-specific."),
           episodes: int = typer.Option(20, help="Episodes."), steps: int = typer.Option(5000, help="Steps/episode."),
-          seed: int = typer.Option(0, help="Seed of the first trial."),
+          seed: int = typer.Option(0, min=0, help="Seed of the first trial."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
           arena: str | None = typer.Option(None, help="Train here instead (built-in name or .toml path)."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
@@ -242,7 +242,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
                                       "budgets of 1M steps; 8 suits the quick 100k)."),
           gamma: float = typer.Option(0.9, "--gamma", help="A2C: discount (docs/tasks.md)."),
           executor: str = typer.Option("process", help=EXECUTOR_HELP),
-          workers: int | None = typer.Option(None, help="Worker processes."),
+          workers: int | None = typer.Option(None, min=1, help="Worker processes."),
           log_dir: Path | None = typer.Option(None, "--log-dir", help="Write training logs here, a folder per run: "
                                               "CSV, and TensorBoard events with the 'tensorboard' extra."),
           reuse: bool = typer.Option(False, "--reuse", help="Return the stored skill of a seed already trained "
@@ -303,7 +303,8 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
             fine_tune: int | None = typer.Option(None, "--fine-tune", help="Fine-tune for this many episodes."),
             episodes: int = typer.Option(20, help="Episodes for missing constituents."),
             steps: int = typer.Option(5000, help="Steps per episode (training and fine-tuning)."),
-            seed: int = typer.Option(0, help="Seed of the missing constituents' training and of fine-tuning.")) -> None:
+            seed: int = typer.Option(0, min=0,
+                                     help="Seed of the missing constituents' training and of fine-tuning.")) -> None:
     """Compose an AND task's skill from its constituents' skills.
 
     Example: lifelong compose C1 --method 1 --train-missing --fine-tune 2
@@ -333,8 +334,8 @@ def solve(task: str = typer.Argument(..., help="A task of the library (a primiti
           check_steps: int = typer.Option(2000, help="Steps per check episode."),
           arena: str | None = typer.Option(None, help="Check in this arena (default: the task's test arena for a "
                                            "compound, its scaffold for a primitive)."),
-          seed: int = typer.Option(0, help="Seed of the runs solve trains."),
-          workers: int | None = typer.Option(None, help="Worker processes."),
+          seed: int = typer.Option(0, min=0, help="Seed of the runs solve trains."),
+          workers: int | None = typer.Option(None, min=1, help="Worker processes."),
           as_json: bool = typer.Option(False, "--json", help="Print the solution as JSON.")) -> None:
     """Get a skill of TASK that meets a target, as cheaply as the library allows: reuse a stored skill that
     meets it; else compose the constituents' skills (the operator the stored evaluations favour) or take the
@@ -375,7 +376,7 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
              trials: int = typer.Option(10, help="Trials: independent runs from their own random starts."),
              episodes: int = typer.Option(5, help="Episodes per trial (the reward is summed per episode)."),
              steps: int = typer.Option(2000, help="Steps per episode."),
-             seed: int = typer.Option(10_000, help="Seed of the first trial (trial i uses seed + i)."),
+             seed: int = typer.Option(10_000, min=0, help="Seed of the first trial (trial i uses seed + i)."),
              random: bool = typer.Option(False, "--random", help="Evaluate the uniform random policy on the task "
                                                                 "instead (a baseline on the same seeds; not stored)."),
              as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
@@ -647,7 +648,7 @@ def plot_curves(skills: list[int] = typer.Argument(..., help="Skill ids: their t
 def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experiment's run tag."),
                     arena: str = typer.Option("Test_Arena_4", help="Arena name or .toml path."),
                     steps: int = typer.Option(1500, min=1, help="Steps to run."),
-                    seed: int = typer.Option(10_000, help="Start seed."),
+                    seed: int = typer.Option(10_000, min=0, help="Start seed."),
                     output: Path = typer.Option(Path("out/trajectory.png"), "--out", help="PNG to write.")) -> None:
     """The skill's path over the arena from a random start, seen from above (like Fig. 10).
 
@@ -673,7 +674,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                                                      "`experiment limit`, e.g. examples/limit/p1-p6.toml."),
                scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
                executor: str = typer.Option("process", help=EXECUTOR_HELP),
-               workers: int | None = typer.Option(None, help="Worker processes."),
+               workers: int | None = typer.Option(None, min=1, help="Worker processes."),
                as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
                markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
                figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go."),

@@ -47,6 +47,11 @@ class TrainJob:
     log_dir: str | None = None
     """Training logs go to ``log_dir/<name>/`` (CSV, and TensorBoard events with the extra installed)."""
 
+    def __post_init__(self) -> None:  # refused where the job is made, not in a worker after others started
+        if self.seed < 0:
+            raise InputError(f"a seed must be a non-negative integer, got {self.seed}")
+        features_for(self.representation, self.task.features)  # an unknown representation raises
+
     @property
     def features(self) -> tuple[str, ...]:
         return self.init_features or features_for(self.representation, self.task.features)
@@ -145,6 +150,8 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "proc
     more often than Ray retries); without it the error is raised."""
     if executor not in EXECUTORS:
         raise InputError(f"unknown executor {executor!r}: choose one of {', '.join(EXECUTORS)}")
+    if workers is not None and workers < 1:
+        raise InputError(f"workers must be at least 1 (or None: one per core), got {workers}")
     results: list = [None] * len(items)
     if executor == "ray":
         return _ray_map(fn, items, workers, on_result, lost)

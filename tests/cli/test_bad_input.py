@@ -116,6 +116,25 @@ def test_an_arena_too_large_to_sample_is_refused(tmp_path):
     assert r.exit_code == 2 and "size.0: Input should be less than or equal to 20" in " ".join(r.output.split())
 
 
+@pytest.mark.parametrize("args,needle", [
+    (["train", "p1", "--seed", "-1"], "Invalid value for '--seed'"),
+    (["evaluate", "p1", "--random", "--seed", "-5"], "Invalid value for '--seed'"),
+    (["compose", "C1", "--fine-tune", "1", "--seed", "-2"], "Invalid value for '--seed'"),
+    (["train", "p1", "--trials", "2", "--workers", "0"], "Invalid value for '--workers'"),
+    (["experiment", "table3", "--scale", "quick", "--workers", "-1"], "Invalid value for '--workers'"),
+    (["train", "p1", "--representation", "7"], "representation must be 1 (shared state vector) or 2"),
+])
+def test_seeds_workers_and_representations_out_of_range(tmp_path, args, needle):
+    """Refused before anything runs (they failed in a worker, exit 1, after a composed skill was stored)."""
+    db = tmp_path / "kb.db"
+    assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "200").exit_code == 0
+    assert invoke(db, "train", "p3", "--episodes", "1", "--steps", "200").exit_code == 0
+    before = snapshot(tmp_path)
+    r = invoke(db, *args)
+    assert r.exit_code == 2 and needle in " ".join(r.output.split()), r.output
+    assert snapshot(tmp_path) == before
+
+
 def test_a_database_password_is_never_printed(tmp_path):
     """A URL's password stays out of messages (they end up in logs): no server listens on port 1."""
     url = "postgresql+psycopg://lab:s3cret@127.0.0.1:1/skills"
