@@ -298,7 +298,8 @@ def train(task: str = typer.Argument(..., help="Task name."),
 @handled
 def compose(task: str = typer.Argument(..., help="An AND task."),
             method: str = typer.Option("1", help="A composition operator (the list is filled in as compose starts)."),
-            weights: list[float] = typer.Option([], "--weights", help="One coefficient per constituent."),
+            weights: list[float] = typer.Option([], "--weights", help="One coefficient per constituent (method 1: "
+                                                 "the composed parameters are Σ c_i θ_i; default 1/n each)."),
             train_missing: bool = typer.Option(False, "--train-missing", help="Train absent constituents first."),
             fine_tune: int | None = typer.Option(None, "--fine-tune", help="Fine-tune for this many episodes."),
             episodes: int = typer.Option(20, help="Episodes for missing constituents."),

@@ -287,6 +287,10 @@ class Library:
         def store(index: int, composed: Composed) -> None:
             i = order[index]
             run, sources = runs[i], jobs[i][3]
+            if not all(np.isfinite(v).all() for net in (composed.actor, composed.critic) for v in net.values()):
+                raise InputError(f"{run.task}: composing with coefficients {list(composed.coefficients)} gives "
+                                 "weights that are not finite (they overflow); a composed parameter is Σ c_i θ_i, "
+                                 "so give coefficients of a usual size (summing to 1 for a weighted average)")
             composed = composed._replace(actor=_tensors(composed.actor), critic=_tensors(composed.critic))
             ids[i] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
 

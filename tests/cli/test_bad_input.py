@@ -123,9 +123,11 @@ def test_an_arena_too_large_to_sample_is_refused(tmp_path):
     (["train", "p1", "--trials", "2", "--workers", "0"], "Invalid value for '--workers'"),
     (["experiment", "table3", "--scale", "quick", "--workers", "-1"], "Invalid value for '--workers'"),
     (["train", "p1", "--representation", "7"], "representation must be 1 (shared state vector) or 2"),
+    (["compose", "C1", "--weights", "1e308", "--weights", "1e308"], "weights that are not finite (they overflow)"),
 ])
-def test_seeds_workers_and_representations_out_of_range(tmp_path, args, needle):
-    """Refused before anything runs (they failed in a worker, exit 1, after a composed skill was stored)."""
+def test_arguments_out_of_range(tmp_path, args, needle):
+    """Refused with nothing stored: seeds, workers and representations failed in a worker (exit 1, after
+    compose --fine-tune had stored its composed skill), and huge coefficients stored infinite weights."""
     db = tmp_path / "kb.db"
     assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "200").exit_code == 0
     assert invoke(db, "train", "p3", "--episodes", "1", "--steps", "200").exit_code == 0
