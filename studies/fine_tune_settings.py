@@ -42,6 +42,9 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
         "m2 as the start" "m1-matched as the start"
     python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
         "tail average" "extrapolated x 1.5" "lr decayed to 0" --fine-tune-seeds 0 100 200 300
+    python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
+        "robots 16, n_steps 64" "robots 8, n_steps 128" "robots 16, n_steps 64, gamma 0.95" "entropy 6e-2" \
+        "entropy 1e-1" --fine-tune-seeds 0 100 200 300
 """
 
 from __future__ import annotations
@@ -82,6 +85,11 @@ SETTINGS = {  # label -> A2CConfig fields replaced for fine-tuning
     "entropy 1e-2": {"entropy_coef": 0.01},
     "gamma 0.97": {"gamma": 0.97},
     "robots 64, n_steps 16": {"robots": 64, "n_steps": 16},
+    "robots 16, n_steps 64": {"robots": 16, "n_steps": 64},
+    "robots 8, n_steps 128": {"robots": 8, "n_steps": 128},
+    "robots 16, n_steps 64, gamma 0.95": {"robots": 16, "n_steps": 64, "gamma": 0.95},
+    "entropy 6e-2": {"entropy_coef": 0.06},
+    "entropy 1e-1": {"entropy_coef": 0.1},
 }
 
 
