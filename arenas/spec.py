@@ -27,7 +27,7 @@ the start grid and overlap checks sample the floor at 2 cm and 5 mm)."""
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Box(_Strict):

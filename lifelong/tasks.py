@@ -116,7 +116,7 @@ for _fn in (builtin_rewards.avoid_obstacles, builtin_rewards.follow_blue, builti
 class TaskSpec(BaseModel):
     """A primitive task or an AND of primitives, validated and self-contained."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
     kind: Literal["primitive", "and"]
@@ -245,7 +245,7 @@ def _make(**fields) -> TaskSpec:
 class TaskFile(BaseModel):
     """A task written as TOML: a primitive (``reward``, ``features``, ``arena``) or an AND (``and``)."""
 
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
 
     name: str
     description: str = ""

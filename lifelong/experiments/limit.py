@@ -46,7 +46,7 @@ tested policies per size, 10 trials each); the quick scale keeps its own."""
 class LimitFile(BaseModel):
     """A limit experiment as written."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: str | None = None
     description: str = ""
     primitives: list[str] = Field(min_length=2)

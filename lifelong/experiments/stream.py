@@ -40,7 +40,7 @@ class StreamFile(BaseModel):
     """A stream as written: ``tasks`` are names (the paper's, or stored) or task files (``*.toml``, relative
     to the stream file), in the order they arrive."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: str | None = None
     description: str = ""
     target: float = Field(0.95, gt=0, le=2)

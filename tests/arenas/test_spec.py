@@ -12,6 +12,11 @@ BAD = {
                 '[[obstacles]]\nkind = "circle"\ncenter = [1.1, 1.0]\nradius = 0.1\n', "overlap"),
     "no free space": ('name = "a"\n[[black_regions]]\nkind = "box"\ncenter = [1.0, 1.0]\nsize = [2.0, 2.0]\n',
                       "no free space"),
+    "NaN obstacle": ('name = "a"\n[[obstacles]]\nkind = "circle"\ncenter = [nan, 1.0]\nradius = 0.1\n',
+                     "obstacles.0.center.0: Input should be a finite number"),
+    "NaN black floor": ('name = "a"\n[[black_regions]]\nkind = "box"\ncenter = [1.0, nan]\nsize = [0.2, 0.2]\n',
+                        "black_regions.0.center.1: Input should be a finite number"),
+    "infinite blue robot": ('name = "a"\n[blue_robot]\nspeed = inf\n', "speed: Input should be a finite number"),
 }
 
 

@@ -94,6 +94,7 @@ def test_refusals_store_nothing(lib, tmp_path):
     ('tasks = "p1"', "tasks"),
     ('tasks = ["p1"]\nspeed = 3', "speed"),
     ('tasks = ["p1"]\ntarget = 0', "target"),
+    ('tasks = ["p1"]\ntarget = nan', "target: Input should be a finite number"),
     ("tasks = [", "not valid TOML"),
 ])
 def test_a_bad_stream_is_refused_naming_the_problem(tmp_path, text, message):
