@@ -1,5 +1,6 @@
 """One error hierarchy for the library; the CLI maps it to exit codes (2 bad input, 1 runtime failure)."""
 
+import numbers
 import os
 import sys
 import traceback
@@ -30,6 +31,13 @@ class Interrupted(LifelongError):
     def __init__(self, message: str, checkpoint: str | None = None) -> None:
         super().__init__(message)
         self.checkpoint = checkpoint
+
+
+def positive_integer(name: str, value: object) -> int:
+    """``value`` if it is a whole number >= 1 (a count of trials, episodes, steps), else bad input naming it."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise InputError(f"{name} must be a whole number >= 1, got {value!r}")
+    return value
 
 
 def plural(count: int, noun: str) -> str:

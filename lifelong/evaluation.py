@@ -18,7 +18,7 @@ import torch
 
 from arenas import ArenaSpec, World
 from lifelong.agents.networks import numpy_actor, stacked_policy_sample
-from lifelong.errors import InputError
+from lifelong.errors import InputError, positive_integer
 from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction
 
@@ -86,6 +86,10 @@ class EvalResult(NamedTuple):
 def evaluate_policy(policy: Policy, reward_fn: RewardFunction, arena: ArenaSpec, trials: int = 10,
                     episodes: int = 5, steps: int = 2000, seed: int = 10_000) -> EvalResult:
     """Run ``trials`` independent robots for ``episodes`` x ``steps`` steps, sampling from the policy."""
+    for name, value in (("trials", trials), ("episodes", episodes), ("steps", steps)):
+        positive_integer(name, value)
+    if seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed}")
     return evaluate_trials([policy] * trials, reward_fn, arena, episodes, steps, seed)
 
 

@@ -48,6 +48,8 @@ class TrainJob:
     """Training logs go to ``log_dir/<name>/`` (CSV, and TensorBoard events with the extra installed)."""
 
     def __post_init__(self) -> None:  # refused where the job is made, not in a worker after others started
+        if not isinstance(self.budget, Budget):
+            raise InputError(f"a budget must be a lifelong.Budget(episodes, steps), got {self.budget!r}")
         if self.seed < 0:
             raise InputError(f"a seed must be a non-negative integer, got {self.seed}")
         features_for(self.representation, self.task.features)  # an unknown representation raises

@@ -10,6 +10,7 @@ same sample count and the same scale as the paper's cumulative reward over one r
 from __future__ import annotations
 
 import json
+import numbers
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -74,8 +75,10 @@ class Budget:
     steps: int
 
     def __post_init__(self) -> None:
-        if self.episodes <= 0 or self.steps <= 0:
-            raise InputError(f"budget must have episodes > 0 and steps > 0, got {self.episodes} x {self.steps}")
+        counts = (self.episodes, self.steps)
+        if any(isinstance(v, bool) or not isinstance(v, numbers.Integral) or v <= 0 for v in counts):
+            raise InputError(f"budget must have whole numbers of episodes > 0 and steps > 0, got {self.episodes!r} x "
+                             f"{self.steps!r}")
 
 
 class TrainResult(NamedTuple):

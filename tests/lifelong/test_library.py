@@ -3,6 +3,7 @@ import json
 import pytest
 
 from lifelong import Budget, FineTuneRun, Library, TrainRun
+from lifelong.errors import InputError
 from lifelong.scheduler import TrainJob
 from lifelong.tasks import builtin_tasks
 from lifelong.views import EvaluationSummary, SkillInfo, TaskView
@@ -58,3 +59,20 @@ def test_bench_functions_left_the_public_api_with_a_warning():
     assert "bench_env" not in lifelong.__all__
     with pytest.warns(DeprecationWarning, match="lifelong.bench"):
         assert lifelong.bench_env is bench_env
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda lib: Budget(1.5, 100), "whole numbers of episodes"),
+    (lambda lib: Budget("20", 100), "whole numbers of episodes"),
+    (lambda lib: lib.train("p1", budget=(1, 100)), r"a budget must be a lifelong.Budget\(episodes, steps\)"),
+    (lambda lib: lib.train("p1", budget=Budget(1, 100), seed=-1), "non-negative integer"),
+    (lambda lib: lib.train("p1", budget=Budget(1, 100), representation=9), "representation must be 1"),
+    (lambda lib: lib.train("p1", budget=Budget(1, 100), trials=2, workers=0), "workers must be at least 1"),
+    (lambda lib: lib.evaluate_random("p1", trials=-1), "trials must be a whole number >= 1, got -1"),
+    (lambda lib: lib.evaluate_random("p1", steps=2.5), "steps must be a whole number >= 1, got 2.5"),
+    (lambda lib: lib.evaluate_random("p1", seed=-3), "seed must be a non-negative integer"),
+])
+def test_the_python_api_refuses_what_the_cli_refuses(tmp_path, call, message):
+    """An API caller gets the InputError a CLI user gets, not numpy's or a worker's error."""
+    with pytest.raises(InputError, match=message):
+        call(Library(str(tmp_path / "kb.db")))
