@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable
 from functools import partial, wraps
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 import typer
 from rich.console import Console
@@ -146,7 +146,7 @@ def _close_libraries() -> None:
         _opened.pop().engine.dispose()
 
 
-def _unexpected(exc: Exception) -> None:
+def _unexpected(exc: Exception) -> NoReturn:
     """User code raised (a plugin's reward or sensor), or a bug: a runtime failure in one line, not a
     traceback, unless ``$LIFELONG_TRACEBACK`` asks for it."""
     if os.environ.get(TRACEBACK_ENVIRONMENT):
