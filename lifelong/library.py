@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
 from lifelong import plots
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
+from lifelong.agents.networks import state_arrays, state_tensors
 from lifelong.composition import Composed, Constituent, check_requirements, compose, operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
@@ -291,11 +291,10 @@ class Library:
                 raise InputError(f"{run.task}: composing with coefficients {list(composed.coefficients)} gives "
                                  "weights that are not finite (they overflow); a composed parameter is Σ c_i θ_i, "
                                  "so give coefficients of a usual size (summing to 1 for a weighted average)")
-            composed = composed._replace(actor=_tensors(composed.actor), critic=_tensors(composed.critic))
+            composed = composed._replace(actor=state_tensors(composed.actor), critic=state_tensors(composed.critic))
             ids[i] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
 
-        # numpy across processes: a torch tensor pickled to a worker moves to shared memory and holds a file
-        # descriptor open for as long as it lives, and a few hundred compositions run out of them
+        # numpy across processes (networks.state_arrays says why)
         sent = [(jobs[i][0], [_portable(p) for p in jobs[i][1]], jobs[i][2]) for i in order]
         parallel_map(_compose_job, sent, executor, workers, store)
         return [ids.get(i) for i in range(len(runs))]
@@ -536,20 +535,12 @@ class Library:
 def _compose_job(job: tuple[str, list[Constituent], Sequence[float] | None]) -> Composed:
     """One composition, a pure function of the constituents, run in a worker: numpy in, numpy out."""
     method, parts, coefficients = job
-    composed = compose(method, [_portable(p, _tensors) for p in parts], coefficients)
-    return composed._replace(actor=_arrays(composed.actor), critic=_arrays(composed.critic))
+    composed = compose(method, [_portable(p, state_tensors) for p in parts], coefficients)
+    return composed._replace(actor=state_arrays(composed.actor), critic=state_arrays(composed.critic))
 
 
-def _arrays(state: dict) -> dict:
-    return {k: v.numpy() for k, v in state.items()}
-
-
-def _tensors(state: dict) -> dict:
-    return {k: torch.from_numpy(v) for k, v in state.items()}
-
-
-def _portable(part: Constituent, convert=_arrays) -> Constituent:
-    """A constituent's networks as numpy arrays (or, with ``convert=_tensors``, back)."""
+def _portable(part: Constituent, convert=state_arrays) -> Constituent:
+    """A constituent's networks as numpy arrays (or, with ``convert=state_tensors``, back)."""
     init = None if part.init is None else (convert(part.init[0]), convert(part.init[1]))
     return part._replace(actor=convert(part.actor), critic=convert(part.critic), init=init)
 

@@ -18,6 +18,7 @@ from typing import TypeVar
 
 from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.logger import run_logger
+from lifelong.agents.networks import state_arrays
 from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised
 from lifelong.representation import features_for
 from lifelong.tasks import TaskSpec
@@ -130,6 +131,9 @@ def run_jobs(jobs: Sequence[TrainJob], executor: str = "process", workers: int |
              on_job: OnJob | None = None, on_episode: ProgressCallback | None = None) -> list[JobOutcome]:
     """Run training jobs; one failing job does not lose the others' results. ``on_episode`` reports every
     episode of inline jobs (a process pool reports per finished job through ``on_job``)."""
+    if executor != "inline":  # a fine-tuning job's start goes to its worker as numpy (networks.state_arrays)
+        jobs = [j if j.init is None else replace(j, init=(state_arrays(j.init[0]), state_arrays(j.init[1])))
+                for j in jobs]
     if executor == "inline" and on_episode is not None:
         return parallel_map(partial(_guarded, callback=on_episode), jobs, "inline", workers, on_job)
     return parallel_map(_guarded, jobs, executor, workers, on_job, stoppable=True, lost=_lost)

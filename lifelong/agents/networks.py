@@ -184,7 +184,18 @@ def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 @torch.no_grad()
-def copy_into(net: nn.Sequential, state: dict[str, torch.Tensor]) -> None:
-    """Load ``state`` into ``net`` in place (so existing numpy views stay valid)."""
+def copy_into(net: nn.Sequential, state: dict[str, torch.Tensor | np.ndarray]) -> None:
+    """Load ``state`` (tensors or arrays) into ``net`` in place (so existing numpy views stay valid)."""
     for name, p in net.state_dict().items():
-        p.copy_(state[name])
+        p.copy_(torch.as_tensor(state[name]))
+
+
+def state_arrays(state: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
+    """A state dict as numpy arrays, to send to another process: a torch tensor pickled to a worker moves to
+    shared memory and holds a file descriptor open while it lives, and a few hundred jobs run out of them."""
+    return {k: np.asarray(v) for k, v in state.items()}
+
+
+def state_tensors(state: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+    """The inverse of :func:`state_arrays`."""
+    return {k: torch.from_numpy(v) for k, v in state.items()}

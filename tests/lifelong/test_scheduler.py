@@ -53,3 +53,21 @@ def test_ray_executor_on_a_real_local_cluster(tmp_path):
         assert len(ids) == 2 and ray.cluster_resources().get("CPU") == 2
     finally:
         ray.shutdown()
+
+
+def test_fine_tuning_starts_reach_process_workers_as_numpy(tmp_path, monkeypatch):
+    """A start's tensors pickled to a worker would each hold a file descriptor (960 fine-tunings ran out of
+    them); as numpy they hold none, and the fine-tuned weights are the same to the bit as inline."""
+    import numpy as np
+
+    from lifelong import FineTuneRun, scheduler
+
+    lib = Library(str(tmp_path / "kb.db"))
+    start = lib.train("p1", budget=Budget(1, 256), executor="inline")[0]
+    runs = [FineTuneRun(start, Budget(1, 256), seed) for seed in (3, 4)]
+    inline, pooled = lib.fine_tune_many(runs, "inline"), lib.fine_tune_many(runs, "process", workers=2)
+    for a, b in zip(inline, pooled):
+        assert lib.store.skill_info(a).actor_sha256 == lib.store.skill_info(b).actor_sha256
+    jobs = [lib._trainer.fine_tune_job(r) for r in runs]
+    monkeypatch.setattr(scheduler, "run_job", lambda job, callback=None: type(job.init[0]["0.weight"]))
+    assert [o.result for o in run_jobs(jobs, "process", 2)] == [np.ndarray, np.ndarray]
