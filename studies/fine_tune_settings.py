@@ -45,6 +45,10 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
     python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
         "robots 16, n_steps 64" "robots 8, n_steps 128" "robots 16, n_steps 64, gamma 0.95" "entropy 6e-2" \
         "entropy 1e-1" --fine-tune-seeds 0 100 200 300
+and on 20 new trials (trains trials 20-39's primitives and scratch skills; 7.5 min):
+    cp out/ft_settings20.db out/ft_settings40.db
+    python studies/fine_tune_settings.py out/ft_settings40.db --trials 40 --test-episodes 10 --settings default \
+        "robots 16, n_steps 64" --fine-tune-seeds 0 100 200 300 --per-trial
 """
 
 from __future__ import annotations
