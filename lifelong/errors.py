@@ -40,6 +40,13 @@ def positive_integer(name: str, value: object) -> int:
     return value
 
 
+def seed_checked(seed: int) -> int:
+    """``seed`` if numpy can seed with it (a whole number >= 0), else bad input."""
+    if seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed}")
+    return seed
+
+
 def plural(count: int, noun: str) -> str:
     """``1 trial``, ``2 trials``: counts in messages read as English."""
     return f"{count} {noun}{'' if count == 1 else 's'}"

@@ -18,7 +18,7 @@ import torch
 
 from arenas import ArenaSpec, World
 from lifelong.agents.networks import numpy_actor, stacked_policy_sample
-from lifelong.errors import InputError, positive_integer
+from lifelong.errors import InputError, positive_integer, seed_checked
 from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction
 
@@ -88,9 +88,7 @@ def evaluate_policy(policy: Policy, reward_fn: RewardFunction, arena: ArenaSpec,
     """Run ``trials`` independent robots for ``episodes`` x ``steps`` steps, sampling from the policy."""
     for name, value in (("trials", trials), ("episodes", episodes), ("steps", steps)):
         positive_integer(name, value)
-    if seed < 0:
-        raise InputError(f"seed must be a non-negative integer, got {seed}")
-    return evaluate_trials([policy] * trials, reward_fn, arena, episodes, steps, seed)
+    return evaluate_trials([policy] * trials, reward_fn, arena, episodes, steps, seed_checked(seed))
 
 
 def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena: ArenaSpec, episodes: int = 5,

@@ -19,7 +19,7 @@ from typing import TypeVar
 from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.logger import run_logger
 from lifelong.agents.networks import state_arrays
-from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised
+from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised, seed_checked
 from lifelong.representation import features_for
 from lifelong.tasks import TaskSpec
 
@@ -51,8 +51,7 @@ class TrainJob:
     def __post_init__(self) -> None:  # refused where the job is made, not in a worker after others started
         if not isinstance(self.budget, Budget):
             raise InputError(f"a budget must be a lifelong.Budget(episodes, steps), got {self.budget!r}")
-        if self.seed < 0:
-            raise InputError(f"a seed must be a non-negative integer, got {self.seed}")
+        seed_checked(self.seed)
         features_for(self.representation, self.task.features)  # an unknown representation raises
 
     @property
