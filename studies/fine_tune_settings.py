@@ -20,7 +20,8 @@ a subclass of A2C where the scheduler builds its learner (a study's shortcut: th
 - a more exploring start: method 1's logits divided by a temperature;
 - another composed start (STARTS): method 2's or weight matching's skill instead of method 1's;
 - the weights stored after fine-tuning: the mean of the last half's iterates (tail averaging), or the start
-  plus 1.5 times the fine-tuning's change (extrapolated), and the learning rate decayed to zero.
+  plus 1.5 times the fine-tuning's change (extrapolated), and the learning rate decayed to zero;
+- the best iterate: the weights whose own rollout earned the most reward (of all, or of the last half).
 
 ``--fine-tune-seeds`` fine-tunes every start again with other seeds (trial i's seed plus each offset), so a
 label's mean can be told from the luck of one fine-tuning per trial.
@@ -45,6 +46,8 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
     python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
         "robots 16, n_steps 64" "robots 8, n_steps 128" "robots 16, n_steps 64, gamma 0.95" "entropy 6e-2" \
         "entropy 1e-1" --fine-tune-seeds 0 100 200 300
+    python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
+        "best iterate" "best iterate of the last half" --fine-tune-seeds 0 100 200 300
 and on 20 new trials (trains trials 20-39's primitives and scratch skills; 7.5 min):
     cp out/ft_settings20.db out/ft_settings40.db
     python studies/fine_tune_settings.py out/ft_settings40.db --trials 40 --test-episodes 10 --settings default \
@@ -240,6 +243,32 @@ class Extrapolated(_FinalWeights):
         return start + self.LAMBDA * (iterates[-1] - start)
 
 
+class BestIterate(A2C):
+    """Keep the weights whose own rollout earned the most reward (free: the rollouts are collected anyway).
+
+    The weights before update k collected rollout k; the last weights collected none, so they are never kept
+    unless no rollout was collected. ``FROM`` skips the first share of updates (the start's own rollouts)."""
+
+    FROM = 0.0
+
+    def learn(self, budget: Budget, *args, **kwargs) -> TrainResult:
+        self._scored: list[tuple[float, np.ndarray]] = []
+        result = super().learn(budget, *args, **kwargs)
+        candidates = self._scored[int(self.FROM * len(self._scored)):]
+        if candidates:
+            self.params.data[:] = max(candidates, key=lambda scored: scored[0])[1]
+        return result._replace(actor={k: v.clone() for k, v in self.actor.state_dict().items()},
+                               critic={k: v.clone() for k, v in self.critic.state_dict().items()})
+
+    def train(self, rollout: A2C.Rollout) -> Losses:
+        self._scored.append((float(rollout.rewards.mean()), self.params.data.copy()))
+        return super().train(rollout)
+
+
+class BestIterateLastHalf(BestIterate):
+    FROM = 0.5
+
+
 class LinearDecay(A2C):
     """The learning rate falls linearly from the configured one to zero over the budget's updates."""
 
@@ -305,6 +334,8 @@ LEARNERS: dict[str, tuple[type[A2C], Start, dict]] = {  # label -> (learner, sta
     "tail average": (TailAverage, _unchanged, {}),
     "extrapolated x 1.5": (Extrapolated, _unchanged, {}),
     "lr decayed to 0": (LinearDecay, _unchanged, {}),
+    "best iterate": (BestIterate, _unchanged, {}),
+    "best iterate of the last half": (BestIterateLastHalf, _unchanged, {}),
 }
 
 

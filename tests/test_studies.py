@@ -144,7 +144,8 @@ def test_one_pass_of_sample_reuse_is_a2c():
 
 
 def test_final_weights_of_tail_average_and_extrapolation():
-    """Tail averaging stores the mean of A2C's last half of iterates; extrapolation by 1 is A2C (to rounding)."""
+    """Tail averaging stores the mean of A2C's last half of iterates; extrapolation by 1 is A2C (to rounding); the
+    best iterate is the weights that collected the best rollout."""
     import numpy as np
 
     from lifelong.agents.a2c import A2C, A2CConfig, Budget
@@ -177,6 +178,19 @@ def test_final_weights_of_tail_average_and_extrapolation():
     assert np.array_equal(tail.params.data, expected) and not np.array_equal(expected, plain.params.data)
     assert np.array_equal(result.actor["0.weight"].numpy(), tail.actor.state_dict()["0.weight"].numpy())
     np.testing.assert_allclose(trained(ByOne)[0].params.data, plain.params.data, rtol=0, atol=1e-6)
+
+    class RecordedRewards(Recorded):
+        def train(self, rollout):
+            self.scores.append((float(rollout.rewards.mean()), self.params.data.copy()))
+            return super().train(rollout)
+
+    recorded = RecordedRewards(task.reward_function(), task.arena(True), features, config, 3)
+    recorded.iterates, recorded.scores = [], []
+    recorded.learn(Budget(1, 256))  # the rewards and weights the best-iterate learners see, update by update
+    for cls, first in ((study.BestIterate, 0), (study.BestIterateLastHalf, 4)):
+        learner = cls(task.reward_function(), task.arena(True), features, config, 3)
+        learner.learn(Budget(1, 256))
+        assert np.array_equal(learner.params.data, max(recorded.scores[first:], key=lambda s: s[0])[1])
 
 
 def test_fine_tune_settings_with_other_fine_tuning_seeds(tmp_path, monkeypatch, capsys):
