@@ -10,6 +10,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable
 from functools import partial, wraps
 from pathlib import Path
@@ -86,11 +87,18 @@ def main(ctx: typer.Context,
         except InputError as exc:
             err.print(f"error: {exc}")
             raise typer.Exit(2) from None
+    if not os.environ.get(TRACEBACK_ENVIRONMENT):
+        warnings.showwarning = _show_warning
     if threading.current_thread() is threading.main_thread():  # signal handlers can only be set there
         signal.signal(signal.SIGTERM, _terminated)
     _state["db"] = db
     if ctx.invoked_subcommand == "compose":
         _describe_operators(ctx.command.get_command(ctx, "compose"))
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning is one line on stderr, ``warning: ...``, not Python's file, line number and source line."""
+    err.print(f"warning: {message}")
 
 
 def _terminated(*_) -> None:
@@ -301,7 +309,8 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
             weights: list[float] = typer.Option([], "--weights", help="One coefficient per constituent (method 1: "
                                                  "the composed parameters are Σ c_i θ_i; default 1/n each)."),
             train_missing: bool = typer.Option(False, "--train-missing", help="Train absent constituents first."),
-            fine_tune: int | None = typer.Option(None, "--fine-tune", help="Fine-tune for this many episodes."),
+            fine_tune: int | None = typer.Option(None, "--fine-tune", min=1,
+                                                 help="Fine-tune for this many episodes (default: not at all)."),
             episodes: int = typer.Option(20, help="Episodes for missing constituents."),
             steps: int = typer.Option(5000, help="Steps per episode (training and fine-tuning)."),
             seed: int = typer.Option(0, min=0,
@@ -312,7 +321,7 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
     """
     lib = _library()
     skill = lib.compose(task, method, weights or None, train_missing,
-                        _budget(fine_tune, steps) if fine_tune else None, _budget(episodes, steps), seed)
+                        _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps), seed)
     fidelity = lib.skill_info(skill).fidelity
     kept = ("" if fidelity is None
             else f" (distilled into one network: it keeps the most likely action in {fidelity:.1%} of states)")

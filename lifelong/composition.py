@@ -222,6 +222,8 @@ class Operator:
     """A further check of the constituents (value-based operators: critics on one reward scale)."""
     calibrated: bool = False
     """Without coefficients the library calibrates them from the constituents' stored evaluations."""
+    averages: bool = False
+    """Its coefficients weight an average (Σ c_i θ_i): the library warns when given ones do not sum to 1."""
 
 
 OPERATORS: dict[str, Operator] = {}
@@ -237,13 +239,13 @@ def register_operator(operator: Operator) -> Operator:
 
 for _op in (
     Operator("1", "m1", method_1, FULL, "the paper's method #1: average actors and critics over one shared state",
-             shared_init=True),
+             shared_init=True, averages=True),
     Operator("2", "m2", method_2, TASK_SPECIFIC, "the paper's method #2: task-specific states aligned by feature "
-             "name, then averaged", shared_init=True),
+             "name, then averaged", shared_init=True, averages=True),
     Operator("task-arithmetic", "task-arithmetic", task_arithmetic, FULL,
              "θ0 + Σ λi (θi − θ0) from the constituents' shared initial network", initial_networks=True),
     Operator("ensemble", "ensemble", ensemble, FULL, "no merge: the mean of the constituents' logits and values, "
-             "as one wide network", same_architecture=False),
+             "as one wide network", same_architecture=False, averages=True),
 ):
     register_operator(_op)
 

@@ -10,6 +10,7 @@ done by the rooms behind it: :mod:`lifelong.store` (sessions, weights, tags, eva
 from __future__ import annotations
 
 import hashlib
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, replace
@@ -313,6 +314,11 @@ class Library:
             warnings.warn(f"{run.task}: the constituent skills do not share an initialization; averaging the weights "
                           "of independently initialised networks is known to fail (train them with one seed)",
                           stacklevel=3)
+        if op.averages and _unnormalized(coefficients, len(sources.parts)):
+            total = sum(coefficients)
+            warnings.warn(f"{run.task}: the coefficients sum to {total:g}, so the composed parameters, Σ c_i θ_i, "
+                          f"are {total:g} × a weighted average; divide the coefficients by their sum for one",
+                          stacklevel=3)
         check_requirements(op, sources.parts)
         self._stored(spec)
         return run.method, sources.parts, coefficients, sources
@@ -537,6 +543,13 @@ def _compose_job(job: tuple[str, list[Constituent], Sequence[float] | None]) -> 
     method, parts, coefficients = job
     composed = compose(method, [_portable(p, state_tensors) for p in parts], coefficients)
     return composed._replace(actor=state_arrays(composed.actor), critic=state_arrays(composed.critic))
+
+
+def _unnormalized(coefficients: Sequence[float] | None, n: int) -> bool:
+    """Valid coefficients (one per constituent, finite, >= 0; the operator refuses others) not summing to 1."""
+    if coefficients is None or len(coefficients) != n or not all(math.isfinite(c) and c >= 0 for c in coefficients):
+        return False
+    return not math.isclose(sum(coefficients), 1.0, abs_tol=1e-6)
 
 
 def _portable(part: Constituent, convert=state_arrays) -> Constituent:

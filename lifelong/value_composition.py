@@ -251,7 +251,7 @@ for _op in (
              "weighted by its confidence from its stored evaluation", same_architecture=False,
              calibrated=True),
     Operator("weight-matching", "m1-matched", weight_matching, FULL, "method #1 after permuting each skill's "
-             "hidden units to match the first's, for skills not trained from one initialization"),
+             "hidden units to match the first's, for skills not trained from one initialization", averages=True),
 ):
     register_operator(_op)
 

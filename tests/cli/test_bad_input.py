@@ -124,6 +124,7 @@ def test_an_arena_too_large_to_sample_is_refused(tmp_path):
     (["experiment", "table3", "--scale", "quick", "--workers", "-1"], "Invalid value for '--workers'"),
     (["train", "p1", "--representation", "7"], "representation must be 1 (shared state vector) or 2"),
     (["compose", "C1", "--weights", "1e308", "--weights", "1e308"], "weights that are not finite (they overflow)"),
+    (["compose", "C1", "--fine-tune", "0"], "Invalid value for '--fine-tune'"),
 ])
 def test_arguments_out_of_range(tmp_path, args, needle):
     """Refused with nothing stored: seeds, workers and representations failed in a worker (exit 1, after
@@ -135,6 +136,22 @@ def test_arguments_out_of_range(tmp_path, args, needle):
     r = invoke(db, *args)
     assert r.exit_code == 2 and needle in " ".join(r.output.split()), r.output
     assert snapshot(tmp_path) == before
+
+
+def test_warnings_are_one_line_each(tmp_path):
+    """A warning reads ``warning: ...``: not Python's file name, line number and source line. Coefficients that
+    do not sum to 1 still compose (Σ c_i θ_i is documented), with a warning saying what they make."""
+    db = tmp_path / "kb.db"
+    assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "200").exit_code == 0
+    assert invoke(db, "train", "p3", "--episodes", "1", "--steps", "200", "--seed", "1").exit_code == 0
+    r = invoke(db, "compose", "C1", "--weights", "1", "--weights", "1")
+    assert r.exit_code == 0, r.output
+    lines = [line for line in r.output.splitlines() if line.startswith("warning: ")]
+    assert len(lines) == 2 and "do not share an initialization" in lines[0], r.output
+    assert "the coefficients sum to 2, so the composed parameters, Σ c_i θ_i, are 2 × a weighted average" in lines[1]
+    assert "UserWarning" not in r.output and ".py:" not in r.output
+    r = invoke(db, "compose", "C1", "--weights", "0.25", "--weights", "0.75")
+    assert r.exit_code == 0 and "sum to" not in r.output, r.output
 
 
 def test_a_database_password_is_never_printed(tmp_path):
