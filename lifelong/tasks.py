@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
 from lifelong import rewards as builtin_rewards
-from lifelong.errors import InputError
+from lifelong.errors import InputError, raised
 from lifelong.representation import canonical, validate_features
 from lifelong.rewards import StatefulReward
 
@@ -64,18 +64,22 @@ def _check_reward_output(fn: RewardSource, ref: str) -> None:
     """Run the reward once on plain readings of two robots, so that a broken one fails at registration."""
     robots = 2
     try:
+        readings = Readings.probe(robots)
+    except Exception as exc:  # the world runs every registered sensor: one of them, not the reward, failed
+        raise InputError(f"a registered sensor failed on a world of {robots} robots (while checking reward {ref} "
+                         f"on its readings): {raised(exc)}") from None
+    try:
         reward = make_reward(fn)
         if isinstance(reward, StatefulReward):
             reward.reset(np.ones(robots, dtype=bool))
             _check_state(reward, ref, robots)
-        value = reward(Readings.probe(robots))
+        value = reward(readings)
         if isinstance(reward, StatefulReward):
             _check_state(reward, ref, robots)
     except InputError:
         raise
     except Exception as exc:  # a user's reward can raise anything; say where, in one line
-        raise InputError(f"reward {ref} failed on plain readings of {robots} robots: {type(exc).__name__}: "
-                         f"{exc}") from None
+        raise InputError(f"reward {ref} failed on plain readings of {robots} robots: {raised(exc)}") from None
     try:
         out = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:

@@ -79,3 +79,33 @@ def test_a_reward_that_raises_mid_run_is_a_runtime_failure_in_one_line(tmp_path,
     assert (tmp_path / "kb.db").read_bytes() == before
     r = lifelong(tmp_path, "--plugin", "flaky_rewards", *command, LIFELONG_TRACEBACK="1")
     assert r.returncode == 1 and "Traceback" in r.stderr and 'raise KeyError("no such reading")' in r.stderr
+
+
+FLAKY_SENSOR = """\
+import numpy as np
+import lifelong
+
+calls = []
+
+
+def compute(world):
+    calls.append(1)
+    if len(calls) > 1:  # passes register_sensor's own probe, fails on the next world
+        raise RuntimeError("the sensor broke")
+    return np.zeros((world.num_robots, 1))
+
+
+lifelong.register_sensor(lifelong.Sensor("flaky", (lifelong.Feature("fl", 0.5, 0.0, 1.0),), compute))
+"""
+
+
+def test_a_sensor_that_breaks_later_is_blamed_not_the_reward(tmp_path):
+    """The library checks its built-in rewards on a world that runs every registered sensor: a sensor that
+    fails there is named, with its file and line, and no built-in reward is blamed."""
+    (tmp_path / "flaky_sensor.py").write_text(FLAKY_SENSOR)
+    r = lifelong(tmp_path, "--plugin", "flaky_sensor", "train", "p1", "--episodes", "1", "--steps", "200")
+    text = " ".join(r.stderr.split())
+    assert r.returncode == 2 and "Traceback" not in text, r.stderr
+    assert "a registered sensor failed on a world of 2 robots" in text
+    assert f"RuntimeError at {tmp_path / 'flaky_sensor.py'}:10: the sensor broke" in text
+    assert not (tmp_path / "kb.db").exists()
