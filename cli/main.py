@@ -712,6 +712,11 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
             raise InputError(f"{flag} is an option of experiment {name}, not of {table}")
     if table not in runners:
         raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream or limit")
+    from lifelong.paths import output_file, output_folder
+
+    output_folder(figures, "figures")
+    if markdown is not None:
+        output_file(markdown, "table")
     db = _state["db"]
     if db is None:
         db = EXPERIMENTS_DB

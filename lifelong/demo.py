@@ -17,6 +17,7 @@ from lifelong.agents.a2c import Budget
 from lifelong.errors import InputError
 from lifelong.experiments import COMPOUNDS, PRIMITIVES, SCALES, Scale
 from lifelong.library import Library
+from lifelong.paths import output_folder
 from lifelong.training import FineTuneRun, TrainRun
 from lifelong.views import EvaluationSummary
 
@@ -94,6 +95,7 @@ def run_demo(lib: Library, scale: str = "standard", out_dir: str | Path = "out/d
     if scale not in DEMO_SCALES:
         raise InputError(f"unknown scale {scale!r}: choose one of {', '.join(DEMO_SCALES)}")
     s = DEMO_SCALES[scale]
+    output_folder(out_dir, "demo's figure")
     start = time.perf_counter()
     tag = f"demo/{s.name}"
     trained = lib.train_tagged([TrainRun(f"{tag}/{t}", t) for t in (*PRIMITIVES, *COMPOUNDS)], s.budget,

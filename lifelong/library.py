@@ -25,6 +25,7 @@ from lifelong.agents.networks import state_arrays, state_tensors
 from lifelong.composition import Composed, Constituent, check_requirements, compose, operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
+from lifelong.paths import png_file
 from lifelong.representation import FULL
 from lifelong.scheduler import OnJob, TrainJob, parallel_map
 from lifelong.solve import Check, Limits, Solution
@@ -465,6 +466,7 @@ class Library:
     def plot_curves(self, skill_ids: Sequence[int], path: str | Path) -> Path:
         """The skills' training curves as PNG: one mean ± std band per task (skills of different tasks are
         never averaged together)."""
+        path = png_file(path)
         groups: dict[str, list[list[float]]] = {}
         for skill in skill_ids:
             curve = self.training_curve(skill)
@@ -484,6 +486,7 @@ class Library:
         (default: the task's newest composed skill) and the constituent skills it was built from."""
         from lifelong.diagnostics import barrier_height, diagnose, interpolation_barrier
 
+        figure = png_file(figure) if figure is not None else None
         spec = self.task(task)
         if spec.kind != "and":
             raise InputError(f"task {task!r} is a primitive; diagnose explains a compound's composition")
@@ -527,6 +530,7 @@ class Library:
     def trajectory_png(self, skill_id: int, arena: str | None, path: str | Path, steps: int = 1500,
                        seed: int = 10_000) -> Path:
         """Run a skill once from a random start and save its trajectory over the arena (like Fig. 10)."""
+        path = png_file(path)
         spec = self.task(self.store.skill_task(skill_id))
         arena_spec, policy = spec.resolve_arena(arena), self.policy(skill_id)
         # the same start and draws as a one-trial evaluation from this seed, so its reward is this path's

@@ -138,6 +138,35 @@ def test_arguments_out_of_range(tmp_path, args, needle):
     assert snapshot(tmp_path) == before
 
 
+@pytest.mark.parametrize("args,needle", [
+    (["plot", "curves", "1", "--out", "{out}"], "{out} is a folder: give the figure's file name, e.g. "
+                                                "{out}/figure.png"),
+    (["plot", "curves", "1", "--out", "{file}/x.png"], "cannot write {file}/x.png: {file} is a file, not a folder"),
+    (["plot", "curves", "1", "--out", "{out}/x.pdf"], "the figure is written as PNG; give a file name ending in .png"),
+    (["plot", "trajectory", "1", "--out", "{out}/x.jpg"], "give a file name ending in .png"),
+    (["diagnose", "C1", "--steps", "100", "--figure", "{file}/d.png"], "{file} is a file, not a folder"),
+    (["experiment", "table3", "--scale", "quick", "--figures", "{file}"],
+     "{file} is a file: give a folder for the figures"),
+    (["experiment", "table3", "--scale", "quick", "--markdown", "{out}"],
+     "{out} is a folder: give the table's file name"),
+    (["demo", "--out-dir", "{file}/demo"], "cannot make the folder {file}/demo: {file} is a file"),
+])
+def test_a_path_that_cannot_be_written_is_refused_before_any_work(tmp_path, args, needle):
+    """Figures and tables: a folder where a file goes, a file where a folder goes, or another format than the
+    PNG a figure is; refused up front (an experiment used to run for minutes, then fail writing), nothing made."""
+    db = tmp_path / "kb.db"
+    assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "200").exit_code == 0
+    assert invoke(db, "train", "p3", "--episodes", "1", "--steps", "200").exit_code == 0
+    assert invoke(db, "compose", "C1").exit_code == 0
+    (tmp_path / "out").mkdir()
+    (tmp_path / "a-file").write_text("")
+    before = snapshot(tmp_path)
+    paths = {"out": tmp_path / "out", "file": tmp_path / "a-file"}
+    r = invoke(db, *(a.format(**paths) for a in args))
+    assert r.exit_code == 2 and needle.format(**paths) in " ".join(r.output.split()), r.output
+    assert snapshot(tmp_path) == before and not any((tmp_path / "out").iterdir())
+
+
 def test_warnings_are_one_line_each(tmp_path):
     """A warning reads ``warning: ...``: not Python's file name, line number and source line. Coefficients that
     do not sum to 1 still compose (Σ c_i θ_i is documented), with a warning saying what they make."""
