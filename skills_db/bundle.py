@@ -14,7 +14,9 @@ down to the trained ones), their tasks and their initial networks, with runs and
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -104,11 +106,21 @@ def export_bundle(session: Session, skill_ids: list[int], path: str | Path) -> l
     parts["skills.json"] = _json(records)
     manifest = {"format": FORMAT, "parts": {name: sha256_of(blob) for name, blob in sorted(parts.items())}}
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("manifest.json", _json(manifest))
-        for name, blob in sorted(parts.items()):
-            zf.writestr(name, blob)
+    if path.is_dir():
+        raise BundleError(f"{path} is a folder: give the bundle's file name, e.g. {path / 'skills.lifelong.zip'}")
+    partial = path.with_name(f".{path.name}.partial")  # renamed into place once whole: no half-written bundle
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("manifest.json", _json(manifest))
+            for name, blob in sorted(parts.items()):
+                zf.writestr(name, blob)
+        os.replace(partial, path)
+    except OSError as exc:  # the system refused (no such folder, read-only, disk full): say which file
+        raise OSError(f"cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        with contextlib.suppress(OSError):  # nothing to remove where the folder could not be made
+            partial.unlink(missing_ok=True)
     return sorted(skills)
 
 

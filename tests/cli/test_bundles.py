@@ -135,3 +135,20 @@ def test_a_reward_the_importer_lacks_is_named_not_imported(bundle, tmp_path):
     assert json.loads(r.stdout)["missing_rewards"] == ["mypkg.rewards:seek"]
     assert "mypkg.rewards:seek is not registered" in " ".join(r.output.split())
     assert invoke(tmp_path / "kb.db", "train", "p3", "--episodes", "1", "--steps", "16").exit_code == 2
+
+
+def test_export_to_a_folder_or_an_unwritable_place(bundle, tmp_path):
+    """A folder is bad input (exit 2, the fix named); a place the system refuses is a runtime failure (exit 1)
+    naming the file; neither leaves a file behind, and a bundle is written whole or not at all."""
+    db = bundle.parent / "kb.db"
+    out = tmp_path / "out"
+    out.mkdir()
+    r = invoke(db, "export", "1", "--to", str(out))
+    assert r.exit_code == 2 and f"{out} is a folder: give the bundle's file name" in " ".join(r.output.split())
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    r = invoke(db, "export", "1", "--to", str(blocker / "x.zip"))  # its folder would have to be a file
+    assert r.exit_code == 1 and f"cannot write {blocker / 'x.zip'}" in " ".join(r.output.split()), r.output
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["a-file", "out"]
+    r = invoke(db, "export", "1", "--to", str(out / "deeper" / "p1.zip"))
+    assert r.exit_code == 0 and [p.name for p in (out / "deeper").iterdir()] == ["p1.zip"], r.output
