@@ -145,6 +145,7 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
         out |= {"logged_steps_per_s": float(np.median(logged)), "log_overhead": 1 - float(np.median(ratios))}
     try:
         from stable_baselines3 import A2C as SB3A2C
+        from stable_baselines3.common.logger import Logger
         from stable_baselines3.common.vec_env import DummyVecEnv
     except ImportError:
         return out
@@ -154,6 +155,7 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
                    ent_coef=config.entropy_coef, gamma=config.gamma, device="cpu", seed=0,
                    policy_kwargs={"net_arch": {"pi": [config.hidden], "vf": [config.hidden]},
                                   "activation_fn": torch.nn.LeakyReLU})
+    model.set_logger(Logger(None, []))  # SB3's default logger leaves an empty SB3-<date> folder in /tmp per run
     start = time.perf_counter()
     model.learn(total_timesteps=sb3_steps)
     sb3 = sb3_steps / (time.perf_counter() - start)

@@ -103,7 +103,10 @@ def test_stable_baselines3_a2c_trains_on_the_single_env():
     from arenas import EPuckEnv
 
     env = EPuckEnv("Training_Arena_1", reward_fn=builtin_tasks()["p1"].reward_function(), max_episode_steps=100)
+    from stable_baselines3.common.logger import Logger
+
     model = sb3.A2C("MlpPolicy", env, n_steps=5, seed=0, device="cpu")
+    model.set_logger(Logger(None, []))  # the default one leaves an SB3-<date> folder in the temp directory
     model.learn(total_timesteps=200)
     action, _ = model.predict(env.reset(seed=0)[0])
     assert 0 <= int(action) < 3
