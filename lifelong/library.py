@@ -25,7 +25,7 @@ from lifelong.agents.networks import state_arrays, state_tensors
 from lifelong.composition import Composed, Constituent, check_requirements, compose, operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
-from lifelong.paths import png_file
+from lifelong.paths import output_folder, png_file
 from lifelong.representation import FULL
 from lifelong.scheduler import OnJob, TrainJob, parallel_map
 from lifelong.solve import Check, Limits, Solution
@@ -155,7 +155,7 @@ class Library:
             Path(checkpoint_dir).mkdir(parents=True, exist_ok=True)
             jobs = [replace(j, checkpoint=str(Path(checkpoint_dir) / f"{j.name}.safetensors")) for j in jobs]
         if log_dir is not None:
-            jobs = [replace(j, log_dir=str(log_dir)) for j in jobs]
+            jobs = [replace(j, log_dir=str(output_folder(log_dir, "training logs"))) for j in jobs]
         trained = iter(self._trainer.run(jobs, executor, workers, on_job=on_job, on_episode=on_episode) if jobs else [])
         return [done[i] if i in done else next(trained) for i in range(trials)]
 

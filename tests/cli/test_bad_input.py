@@ -150,6 +150,8 @@ def test_arguments_out_of_range(tmp_path, args, needle):
     (["experiment", "table3", "--scale", "quick", "--markdown", "{out}"],
      "{out} is a folder: give the table's file name"),
     (["demo", "--out-dir", "{file}/demo"], "cannot make the folder {file}/demo: {file} is a file"),
+    (["train", "p1", "--episodes", "1", "--steps", "100", "--log-dir", "{file}"],
+     "{file} is a file: give a folder for the training logs"),
 ])
 def test_a_path_that_cannot_be_written_is_refused_before_any_work(tmp_path, args, needle):
     """Figures and tables: a folder where a file goes, a file where a folder goes, or another format than the
