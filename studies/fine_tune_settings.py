@@ -21,7 +21,8 @@ a subclass of A2C where the scheduler builds its learner (a study's shortcut: th
 - another composed start (STARTS): method 2's or weight matching's skill instead of method 1's;
 - the weights stored after fine-tuning: the mean of the last half's iterates (tail averaging), or the start
   plus 1.5 times the fine-tuning's change (extrapolated), and the learning rate decayed to zero;
-- the best iterate: the weights whose own rollout earned the most reward (of all, or of the last half).
+- the best iterate: the weights whose own rollout earned the most reward (of all, or of the last half);
+- restarts: every robot starts afresh every 128 or 320 steps (more varied situations, no robot stuck for long).
 
 ``--fine-tune-seeds`` fine-tunes every start again with other seeds (trial i's seed plus each offset), so a
 label's mean can be told from the luck of one fine-tuning per trial.
@@ -48,6 +49,8 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
         "entropy 1e-1" --fine-tune-seeds 0 100 200 300
     python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
         "best iterate" "best iterate of the last half" --fine-tune-seeds 0 100 200 300
+    python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
+        "restarts every 128 steps" "restarts every 320 steps" --fine-tune-seeds 0 100 200 300
 and on 20 new trials (trains trials 20-39's primitives and scratch skills; 7.5 min):
     cp out/ft_settings20.db out/ft_settings40.db
     python studies/fine_tune_settings.py out/ft_settings40.db --trials 40 --test-episodes 10 --settings default \
@@ -269,6 +272,22 @@ class BestIterateLastHalf(BestIterate):
     FROM = 0.5
 
 
+class Restarts(A2C):
+    """Every robot starts afresh (a random start) every ``EVERY`` steps: more varied situations in 20 updates,
+    and no robot spends the fine-tuning stuck where it got stuck. A multiple of n_steps, so a restart falls on
+    a rollout's last step, whose return then bootstraps from the fresh start's value (a small bias)."""
+
+    EVERY = 128
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.env.max_episode_steps = self.EVERY
+
+
+class RestartsRarely(Restarts):
+    EVERY = 320
+
+
 class LinearDecay(A2C):
     """The learning rate falls linearly from the configured one to zero over the budget's updates."""
 
@@ -336,6 +355,8 @@ LEARNERS: dict[str, tuple[type[A2C], Start, dict]] = {  # label -> (learner, sta
     "lr decayed to 0": (LinearDecay, _unchanged, {}),
     "best iterate": (BestIterate, _unchanged, {}),
     "best iterate of the last half": (BestIterateLastHalf, _unchanged, {}),
+    "restarts every 128 steps": (Restarts, _unchanged, {}),
+    "restarts every 320 steps": (RestartsRarely, _unchanged, {}),
 }
 
 
