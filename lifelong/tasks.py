@@ -10,13 +10,14 @@ elsewhere cannot make the library call an arbitrary callable.
 from __future__ import annotations
 
 import functools
+import re
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Literal, TypeVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
 from lifelong import rewards as builtin_rewards
@@ -117,12 +118,15 @@ for _fn in (builtin_rewards.avoid_obstacles, builtin_rewards.follow_blue, builti
     register_reward(_fn)
 
 
+_TASK_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
+
+
 class TaskSpec(BaseModel):
     """A primitive task or an AND of primitives, validated and self-contained."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
+    name: str
     kind: Literal["primitive", "and"]
     description: str = ""
     reward: str | None = None
@@ -134,6 +138,14 @@ class TaskSpec(BaseModel):
     test_arena: dict
     """Full definition of the non-scaffolded arena."""
     constituents: tuple[TaskSpec, ...] = ()
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, name: str) -> str:
+        if not _TASK_NAME.fullmatch(name):
+            raise ValueError("a task name starts with a letter and holds only letters, digits, '_', '.' and '-' "
+                             "(at most 64 characters)")
+        return name
 
     @property
     def constituent_names(self) -> tuple[str, ...]:
@@ -243,7 +255,14 @@ def _make(**fields) -> TaskSpec:
     try:
         return TaskSpec(**fields)
     except ValueError as exc:
-        raise InputError(f"task {fields.get('name')!r}: {exc}") from None
+        raise InputError(f"task {fields.get('name')!r}: {_problems(exc)}") from None
+
+
+def _problems(exc: ValueError) -> str:
+    """A validation error in one line, ``field: message; ...`` (pydantic's own form spans several lines)."""
+    errors = exc.errors() if hasattr(exc, "errors") else [{"loc": (), "msg": str(exc)}]
+    return "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'file'}: {e['msg'].removeprefix('Value error, ')}"
+                     for e in errors)
 
 
 class TaskFile(BaseModel):
@@ -280,9 +299,7 @@ def read_toml(path: Path, model: type[M], what: str) -> M:
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
     except ValueError as exc:
-        errors = exc.errors() if hasattr(exc, "errors") else [{"loc": (), "msg": str(exc)}]
-        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'file'}: {e['msg']}" for e in errors)
-        raise InputError(f"{path}: {problems}") from None
+        raise InputError(f"{path}: {_problems(exc)}") from None
 
 
 def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskSpec:

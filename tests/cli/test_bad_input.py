@@ -65,6 +65,19 @@ def test_an_and_that_repeats_a_task_or_names_itself(tmp_path):
     assert snapshot(tmp_path) == before
 
 
+@pytest.mark.parametrize("name", ["Ç9", "a b", "", "9lives", "x" * 65, "p1\n"])
+def test_a_bad_task_name_is_one_line_that_says_the_rule(tmp_path, name):
+    """Not pydantic's three lines and a link to its docs."""
+    db = tmp_path / "kb.db"
+    assert invoke(db, "report").exit_code == 0
+    before = snapshot(tmp_path)
+    r = invoke(db, "add-task", name, "--and", "p1", "--and", "p2")
+    assert r.exit_code == 2 and len(r.output.strip().splitlines()) == 1, r.output
+    assert "a task name starts with a letter and holds only letters, digits" in r.output
+    assert "pydantic" not in r.output
+    assert snapshot(tmp_path) == before
+
+
 def test_task_file_errors_name_the_file_and_every_problem(tmp_path):
     db = tmp_path / "kb.db"
     assert invoke(db, "report").exit_code == 0
