@@ -66,7 +66,10 @@ def _coefficients(n: int, coefficients: Sequence[float] | None, negative: bool =
 def checked_coefficients(coefficients: Sequence[float], negative: bool = False) -> tuple[float, ...]:
     """Coefficients as floats, refusing NaN and infinities, and negative ones unless the operator documents
     them as meaningful (task arithmetic: a negative λ subtracts a skill)."""
-    values = tuple(float(c) for c in coefficients)
+    try:
+        values = tuple(float(c) for c in coefficients)
+    except (TypeError, ValueError):
+        raise InputError(f"coefficients must be numbers, one per constituent; got {list(coefficients)!r}") from None
     bad = [c for c in values if not math.isfinite(c) or (c < 0 and not negative)]
     if bad:
         allowed = "finite numbers" if negative else "finite numbers >= 0"

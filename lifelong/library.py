@@ -22,7 +22,7 @@ import numpy as np
 from lifelong import plots
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
 from lifelong.agents.networks import state_arrays, state_tensors
-from lifelong.composition import Composed, Constituent, check_requirements, compose, operator
+from lifelong.composition import Composed, Constituent, check_requirements, checked_coefficients, compose, operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, EvalResult, Policy, evaluate_policy, run_trajectory
 from lifelong.paths import output_folder, png_file
@@ -309,6 +309,8 @@ class Library:
             raise InputError(f"{run.task} is {' AND '.join(spec.constituent_names)}; got skills of "
                              f"{', '.join(sorted(sources.tasks))}")
         coefficients = run.coefficients
+        if coefficients is not None:  # numbers and finite, before any warning; the operator checks the rest
+            coefficients = checked_coefficients(coefficients, negative=True)
         if op.calibrated and coefficients is None:
             coefficients = self._calibration(run.skills, sources.tasks)
         if op.shared_init and not sources.shares_init:
@@ -467,6 +469,8 @@ class Library:
         """The skills' training curves as PNG: one mean ± std band per task (skills of different tasks are
         never averaged together)."""
         path = png_file(path)
+        if not skill_ids:
+            raise InputError("name at least one trained skill whose curve to plot")
         groups: dict[str, list[list[float]]] = {}
         for skill in skill_ids:
             curve = self.training_curve(skill)
@@ -550,8 +554,9 @@ def _compose_job(job: tuple[str, list[Constituent], Sequence[float] | None]) -> 
 
 
 def _unnormalized(coefficients: Sequence[float] | None, n: int) -> bool:
-    """Valid coefficients (one per constituent, finite, >= 0; the operator refuses others) not summing to 1."""
-    if coefficients is None or len(coefficients) != n or not all(math.isfinite(c) and c >= 0 for c in coefficients):
+    """Checked coefficients, one per constituent and none negative (the operator refuses others), whose sum is
+    not 1."""
+    if coefficients is None or len(coefficients) != n or min(coefficients) < 0:
         return False
     return not math.isclose(sum(coefficients), 1.0, abs_tol=1e-6)
 

@@ -71,6 +71,8 @@ def test_bench_functions_left_the_public_api_with_a_warning():
     (lambda lib: lib.evaluate_random("p1", trials=-1), "trials must be a whole number >= 1, got -1"),
     (lambda lib: lib.evaluate_random("p1", steps=2.5), "steps must be a whole number >= 1, got 2.5"),
     (lambda lib: lib.evaluate_random("p1", seed=-3), "seed must be a non-negative integer"),
+    (lambda lib: lib.compose("C1", "1", ["a", "b"], True, None, Budget(1, 50)), "coefficients must be numbers"),
+    (lambda lib: lib.plot_curves([], "x.png"), "name at least one trained skill"),
 ])
 def test_the_python_api_refuses_what_the_cli_refuses(tmp_path, call, message):
     """An API caller gets the InputError a CLI user gets, not numpy's or a worker's error."""
