@@ -24,9 +24,10 @@ from lifelong.tasks import RewardFunction
 
 
 class Policy(NamedTuple):
-    """An actor network and the features it reads; ``actor=None`` is the uniform random policy."""
+    """An actor network and the features it reads; ``actor=None`` is the uniform random policy. The actor's
+    weights are torch tensors, or numpy arrays where a policy travels to a worker process."""
 
-    actor: dict[str, torch.Tensor] | None
+    actor: dict[str, torch.Tensor | np.ndarray] | None
     architecture: dict | None
     features: tuple[str, ...]
 

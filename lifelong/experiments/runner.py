@@ -10,6 +10,7 @@ from typing import NamedTuple, TypeVar
 import numpy as np
 
 from arenas import ArenaSpec, load_arena
+from lifelong.agents.networks import state_arrays
 from lifelong.composition import Operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, Policy, score_trials
@@ -124,7 +125,7 @@ class Experiment:
         jobs = []
         for share in shares:
             tasks = [self.lib.task(t) for t in sorted({t for robot in share for t in robots[robot]})]
-            policies = [RANDOM if k is None else self.lib.policy(k) for k, _ in share]
+            policies = [RANDOM if k is None else _numpy_weights(self.lib.policy(k)) for k, _ in share]
             jobs.append(WorkerShare(tasks, policies, [seed for _, seed in share], arena, s.test_episodes, s.test_steps))
         rows: dict[tuple[str, int | None, int], list[float]] = {}
         for share, job, scores in zip(shares, jobs, parallel_map(_run_share, jobs, self.executor, self.workers)):
@@ -156,6 +157,11 @@ def _shares(items: list[K], workers: int) -> list[list[K]]:
     """``items`` cut, in order, into at most ``workers`` shares of (nearly) equal length."""
     size = max(1, -(-len(items) // workers))  # at least 1: with every evaluation stored there are none
     return [items[start:start + size] for start in range(0, len(items), size)]
+
+
+def _numpy_weights(policy: Policy) -> Policy:
+    """``policy`` with numpy weights, to send to a worker process (networks.state_arrays says why)."""
+    return policy._replace(actor=state_arrays(policy.actor))
 
 
 def _run_share(share: WorkerShare) -> list[list[list[float]]]:

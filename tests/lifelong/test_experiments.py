@@ -101,6 +101,18 @@ def test_a_policy_tested_on_several_rewards_runs_once_and_scores_as_alone(tmp_pa
         assert tested[(c, "p1")].tolist() == alone[:2] and tested[(c, "random")].tolist() == alone[2:]
 
 
+def test_test_phase_policies_reach_workers_as_numpy(tmp_path, tiny, monkeypatch):
+    """Torch tensors pickled to a worker each hold a file descriptor: a 60-trial test phase ran out of them."""
+    lib = Library(str(tmp_path / "kb.db"))
+    exp = experiments.Experiment(lib, experiments.scale_named(tiny), "process", 2)
+    p1 = exp.train([exp.run(experiments.RunTag.primitive(tiny, "p1", True, 1, i), 1) for i in range(2)])
+    sent, real = [], runner.parallel_map
+    monkeypatch.setattr(runner, "parallel_map", lambda fn, jobs, *a: sent.extend(jobs) or real(fn, jobs, *a))
+    exp.test({("C1", "p1"): experiments.Group("C1", list(p1.values()))})
+    actors = [p.actor for share in sent for p in share.policies]
+    assert len(actors) == 2 and all(isinstance(v, np.ndarray) for a in actors for v in a.values())
+
+
 def test_the_fine_tuning_cost_runs_resumes_and_renders(tmp_path, tiny):
     lib = Library(str(tmp_path / "kb.db"))
     result = experiments.finetune_cost(lib, tiny, executor="inline", starts=("1", "arbitration"),
