@@ -311,6 +311,12 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
             train_missing: bool = typer.Option(False, "--train-missing", help="Train absent constituents first."),
             fine_tune: int | None = typer.Option(None, "--fine-tune", min=1,
                                                  help="Fine-tune for this many episodes (default: not at all)."),
+            fine_tune_robots: int | None = typer.Option(None, "--fine-tune-robots", min=1, help="Robots per update "
+                                                        "while fine-tuning (default: the skill's own; 4, with "
+                                                        "--fine-tune-lr 0.005, fine-tunes C1 and C3 better with few "
+                                                        "steps: docs/results.md)."),
+            fine_tune_lr: float | None = typer.Option(None, "--fine-tune-lr", help="Learning rate while "
+                                                      "fine-tuning (default: the skill's own)."),
             episodes: int = typer.Option(20, help="Episodes for missing constituents."),
             steps: int = typer.Option(5000, help="Steps per episode (training and fine-tuning)."),
             seed: int = typer.Option(0, min=0,
@@ -319,9 +325,13 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
 
     Example: lifelong compose C1 --method 1 --train-missing --fine-tune 2
     """
+    if fine_tune is None and (fine_tune_robots is not None or fine_tune_lr is not None):
+        raise InputError("--fine-tune-robots and --fine-tune-lr change a fine-tuning: give --fine-tune EPISODES too")
+    settings = lifelong.FineTuning(fine_tune_robots, fine_tune_lr)
     lib = _library()
     skill = lib.compose(task, method, weights or None, train_missing,
-                        _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps), seed)
+                        _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps), seed,
+                        fine_tuning=settings)
     fidelity = lib.skill_info(skill).fidelity
     kept = ("" if fidelity is None
             else f" (distilled into one network: it keeps the most likely action in {fidelity:.1%} of states)")

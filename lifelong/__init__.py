@@ -19,7 +19,8 @@ _EXPORTS = {
     "InputError": "lifelong.errors", "Interrupted": "lifelong.errors", "LifelongError": "lifelong.errors",
     "TrainingFailed": "lifelong.errors",
     "Library": "lifelong.library",
-    "FineTuneRun": "lifelong.training", "TrainRun": "lifelong.training",
+    "FineTuneRun": "lifelong.training", "TrainRun": "lifelong.training", "FineTuning": "lifelong.training",
+    "FEW_ROBOTS": "lifelong.training",
     "TaskSpec": "lifelong.tasks", "builtin_tasks": "lifelong.tasks", "conjunction": "lifelong.tasks",
     "primitive": "lifelong.tasks", "register_reward": "lifelong.tasks",
     "StatefulReward": "lifelong.rewards",
@@ -31,7 +32,8 @@ _DEPRECATED = {"bench_db": "lifelong.bench", "bench_env": "lifelong.bench", "ben
                "bench_train": "lifelong.bench"}
 """Once exported here; still importable from their modules."""
 
-__all__ = ["A2C", "OPERATORS", "A2CConfig", "Budget", "Constituent", "Facts", "Feature", "FineTuneRun", "InputError",
+__all__ = ["A2C", "FEW_ROBOTS", "OPERATORS", "A2CConfig", "Budget", "Constituent", "Facts", "Feature", "FineTuneRun",
+           "FineTuning", "InputError",
            "Interrupted", "Library", "LifelongError", "Operator", "Readings", "Sensor", "StatefulReward", "TaskSpec",
            "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks", "compose", "conjunction",
            "experiments", "method_1", "method_2", "primitive", "register_arena", "register_operator",
@@ -67,4 +69,4 @@ if TYPE_CHECKING:
     from lifelong.library import Library
     from lifelong.rewards import StatefulReward
     from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, primitive, register_reward
-    from lifelong.training import FineTuneRun, TrainRun
+    from lifelong.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun

@@ -31,7 +31,7 @@ from lifelong.scheduler import OnJob, TrainJob, parallel_map
 from lifelong.solve import Check, Limits, Solution
 from lifelong.store import Constituents, Store
 from lifelong.tasks import TaskSpec, builtin_tasks, resolve_reward
-from lifelong.training import ComposeRun, FineTuneRun, Trainer, TrainRun
+from lifelong.training import ComposeRun, FineTuneRun, FineTuning, Trainer, TrainRun
 from lifelong.views import EvaluationSummary, ImportedBundle, SkillInfo, TaskInfo, TaskView
 
 if TYPE_CHECKING:
@@ -221,9 +221,11 @@ class Library:
         return [c for c in self.task(task).constituent_names
                 if self.store.latest_skill_id(c, origin="trained", representation=representation) is None]
 
-    def fine_tune(self, skill_id: int, budget: Budget, seed: int = 0, tag: str | None = None) -> int:
-        """Continue training a (composed) skill in its task's training arena; the result's parent is it."""
-        return self.fine_tune_many([FineTuneRun(skill_id, budget, seed, tag)], "inline")[0]
+    def fine_tune(self, skill_id: int, budget: Budget, seed: int = 0, tag: str | None = None,
+                  settings: FineTuning = FineTuning()) -> int:
+        """Continue training a (composed) skill in its task's training arena; the result's parent is it.
+        ``settings`` changes its robots or learning rate (``lifelong.FEW_ROBOTS``: fewer robots, more updates)."""
+        return self.fine_tune_many([FineTuneRun(skill_id, budget, seed, tag, settings)], "inline")[0]
 
     def fine_tune_many(self, runs: Sequence[FineTuneRun], executor: str = "process",
                        workers: int | None = None) -> list[int]:
@@ -237,10 +239,10 @@ class Library:
     def compose(self, task: str, method: str = "1", coefficients: Sequence[float] | None = None,
                 train_missing: bool = False, fine_tune: Budget | None = None, budget: Budget = Budget(20, 5000),
                 seed: int = 0, executor: str = "process", workers: int | None = None,
-                representation: int | None = None) -> int:
+                representation: int | None = None, fine_tuning: FineTuning = FineTuning()) -> int:
         """Compose ``task`` from its constituents' latest trained skills (training the missing ones first if
-        allowed, in parallel), store it with its lineage, optionally fine-tune it; returns the final skill id.
-        A second call trains nothing.
+        allowed, in parallel), store it with its lineage, optionally fine-tune it (with ``fine_tuning``'s
+        changes to the skill's hyperparameters); returns the final skill id. A second call trains nothing.
 
         ``method`` names an operator of ``lifelong.composition.OPERATORS``; ``representation`` defaults to the
         operator's own (2 for method 2, 1 for the others).
@@ -261,7 +263,7 @@ class Library:
         skills = [self.store.latest_skill_id(c, origin="trained", representation=representation)
                   for c in spec.constituent_names]
         composed = self.compose_skills(task, skills, method, coefficients)
-        return composed if fine_tune is None else self.fine_tune(composed, fine_tune, seed)
+        return composed if fine_tune is None else self.fine_tune(composed, fine_tune, seed, settings=fine_tuning)
 
     def compose_skills(self, task: str, skill_ids: Sequence[int], method: str = "1",
                        coefficients: Sequence[float] | None = None, tag: str | None = None) -> int:

@@ -6,11 +6,13 @@ only one that writes, which is what keeps SQLite safe under parallel training.
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
-from lifelong.errors import Interrupted, LifelongError, plural
+from lifelong.errors import InputError, Interrupted, LifelongError, plural, positive_integer
 from lifelong.representation import FULL
 from lifelong.scheduler import JobOutcome, OnJob, TrainJob, run_jobs
 from lifelong.store import Store
@@ -29,13 +31,43 @@ class TrainRun:
 
 
 @dataclass(frozen=True)
+class FineTuning:
+    """What a fine-tuning changes from its start's own hyperparameters (None keeps the start's).
+
+    Fewer robots per update turn the same robot-steps into more updates and longer runs per robot: at the
+    paper scale, 4 robots at lr 0.005 fine-tune method 1's C1 and C3 skills better with 1-2 % of scratch's
+    steps than the paper's 32 robots at lr 0.01 (docs/results.md, "Fewer robots, more updates");
+    :data:`FEW_ROBOTS` is that setting."""
+
+    robots: int | None = None
+    learning_rate: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.robots is not None:
+            positive_integer("fine-tuning robots", self.robots)
+        lr = self.learning_rate
+        if lr is not None and (isinstance(lr, bool) or not isinstance(lr, numbers.Real) or not 0 < lr < math.inf):
+            raise InputError(f"fine-tuning learning rate must be a finite number > 0, got {lr!r}")
+
+    def applied(self, config: A2CConfig) -> A2CConfig:
+        """``config`` with this fine-tuning's changes."""
+        changes = {k: v for k, v in (("robots", self.robots), ("learning_rate", self.learning_rate)) if v is not None}
+        return replace(config, **changes)
+
+
+FEW_ROBOTS = FineTuning(robots=4, learning_rate=0.005)
+
+
+@dataclass(frozen=True)
 class FineTuneRun:
-    """Continue training a stored skill for ``budget`` in its task's training arena."""
+    """Continue training a stored skill for ``budget`` in its task's training arena (``settings``: what the
+    fine-tuning changes from the skill's own hyperparameters)."""
 
     skill: int
     budget: Budget
     seed: int = 0
     tag: str | None = None
+    settings: FineTuning = FineTuning()
 
 
 @dataclass(frozen=True)
@@ -66,7 +98,8 @@ class Trainer:
     def fine_tune_job(self, run: FineTuneRun) -> TrainJob:
         start = self.store.starting_point(run.skill)
         start.task.reward_function()
-        return TrainJob(start.task, start.representation, run.budget, run.seed, True, start.config,
+        config = run.settings.applied(start.config)
+        return TrainJob(start.task, start.representation, run.budget, run.seed, True, config,
                         init=start.weights, init_features=start.features, init_id=start.init_id, tag=run.tag)
 
     def run(self, jobs: Sequence[TrainJob], executor: str, workers: int | None, origin: str = "trained",

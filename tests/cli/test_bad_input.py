@@ -138,6 +138,9 @@ def test_an_arena_too_large_to_sample_is_refused(tmp_path):
     (["train", "p1", "--representation", "7"], "representation must be 1 (shared state vector) or 2"),
     (["compose", "C1", "--weights", "1e308", "--weights", "1e308"], "weights that are not finite (they overflow)"),
     (["compose", "C1", "--fine-tune", "0"], "Invalid value for '--fine-tune'"),
+    (["compose", "C1", "--fine-tune-robots", "4"], "give --fine-tune EPISODES too"),
+    (["compose", "C1", "--fine-tune", "1", "--fine-tune-lr", "nan"], "learning rate must be a finite number > 0"),
+    (["compose", "C1", "--fine-tune", "1", "--fine-tune-robots", "0"], "Invalid value for '--fine-tune-robots'"),
 ])
 def test_arguments_out_of_range(tmp_path, args, needle):
     """Refused with nothing stored: seeds, workers and representations failed in a worker (exit 1, after

@@ -78,3 +78,23 @@ def test_the_python_api_refuses_what_the_cli_refuses(tmp_path, call, message):
     """An API caller gets the InputError a CLI user gets, not numpy's or a worker's error."""
     with pytest.raises(InputError, match=message):
         call(Library(str(tmp_path / "kb.db")))
+
+
+def test_a_fine_tuning_can_change_its_robots_and_learning_rate(tmp_path):
+    """FineTuning overrides the start's robots and learning rate, and the stored skill records what it ran
+    with; everything else stays the start's."""
+    from lifelong import FEW_ROBOTS, FineTuning
+
+    lib = Library(str(tmp_path / "kb.db"))
+    start = lib.train("p1", budget=Budget(1, 128), executor="inline")[0]
+    tuned = lib.fine_tune(start, Budget(1, 128), settings=FEW_ROBOTS)
+    before, after = (lib.store.skill_info(k).hyperparameters for k in (start, tuned))
+    assert (after["robots"], after["learning_rate"]) == (4, 0.005) and before["robots"] == 32
+    assert {k: v for k, v in after.items() if k not in ("robots", "learning_rate")} == \
+        {k: v for k, v in before.items() if k not in ("robots", "learning_rate")}
+    plain = lib.fine_tune(start, Budget(1, 128), settings=FineTuning())
+    assert lib.store.skill_info(plain).hyperparameters == before
+    for bad in ({"robots": 0}, {"robots": 2.5}, {"learning_rate": float("nan")}, {"learning_rate": float("inf")},
+                {"learning_rate": -0.1}, {"learning_rate": "fast"}):
+        with pytest.raises(InputError, match="fine-tuning"):
+            FineTuning(**bad)
