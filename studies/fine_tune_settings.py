@@ -51,10 +51,20 @@ and, with 20 trials and 10 test episodes (about 10 min from a fresh database):
         "best iterate" "best iterate of the last half" --fine-tune-seeds 0 100 200 300
     python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
         "restarts every 128 steps" "restarts every 320 steps" --fine-tune-seeds 0 100 200 300
+    python studies/fine_tune_settings.py out/ft_settings20.db --trials 20 --test-episodes 10 --settings default \
+        "robots 16" "robots 8" --fine-tune-seeds 0 100 200 300
 and on 20 new trials (trains trials 20-39's primitives and scratch skills; 7.5 min):
     cp out/ft_settings20.db out/ft_settings40.db
     python studies/fine_tune_settings.py out/ft_settings40.db --trials 40 --test-episodes 10 --settings default \
         "robots 16, n_steps 64" --fine-tune-seeds 0 100 200 300 --per-trial
+and fewer robots per update (more updates, longer runs; 3-3.5 min a setting on that database):
+    python studies/fine_tune_settings.py out/ft_settings40.db --trials 40 --test-episodes 10 --settings default \
+        "robots 8" "robots 4" "robots 8, n_steps 16" "robots 8, lr 5e-3" "robots 8, lr 3e-3" "robots 4, lr 3e-3" \
+        "robots 4, lr 5e-3" --fine-tune-seeds 0 100 200 300
+and the best of them on 20 more new trials (trains trials 40-59's skills):
+    cp out/ft_settings40.db out/ft_settings60.db
+    python studies/fine_tune_settings.py out/ft_settings60.db --trials 60 --test-episodes 10 --settings default \
+        "robots 4, lr 5e-3" --fine-tune-seeds 0 100 200 300 --per-trial
 """
 
 from __future__ import annotations
@@ -100,6 +110,14 @@ SETTINGS = {  # label -> A2CConfig fields replaced for fine-tuning
     "robots 16, n_steps 64, gamma 0.95": {"robots": 16, "n_steps": 64, "gamma": 0.95},
     "entropy 6e-2": {"entropy_coef": 0.06},
     "entropy 1e-1": {"entropy_coef": 0.1},
+    "robots 16": {"robots": 16},
+    "robots 8": {"robots": 8},
+    "robots 4": {"robots": 4},
+    "robots 8, n_steps 16": {"robots": 8, "n_steps": 16},
+    "robots 8, lr 5e-3": {"robots": 8, "learning_rate": 0.005},
+    "robots 8, lr 3e-3": {"robots": 8, "learning_rate": 0.003},
+    "robots 4, lr 3e-3": {"robots": 4, "learning_rate": 0.003},
+    "robots 4, lr 5e-3": {"robots": 4, "learning_rate": 0.005},
 }
 
 
@@ -500,7 +518,7 @@ def main() -> None:
                 for c in COMPOUNDS:
                     x = np.array([normalized(c, r.mean()) for o in offsets
                                   for r in rewards[CompoundKey(c, "variant", ft_label(label, f, o))]])
-                    cells.append(f"{x.mean():.2f} ± {x.std(ddof=1) / np.sqrt(len(x)):.2f}, {(x >= 0.95).mean():.0%}")
+                    cells.append(f"{x.mean():.3f} ± {x.std(ddof=1) / np.sqrt(len(x)):.3f}, {(x >= 0.95).mean():.0%}")
                 print(f"| {_row(label)} @ {f:.0%} | {' | '.join(cells)} |")
     if args.explained_variance:
         print("\nexplained variance of the composed critic, update by update, fine-tuning with 2 %:")
