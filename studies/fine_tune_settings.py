@@ -65,6 +65,8 @@ and the best of them on 20 more new trials (trains trials 40-59's skills):
     cp out/ft_settings40.db out/ft_settings60.db
     python studies/fine_tune_settings.py out/ft_settings60.db --trials 60 --test-episodes 10 --settings default \
         "robots 4, lr 5e-3" --fine-tune-seeds 0 100 200 300 --per-trial
+    python studies/fine_tune_settings.py out/ft_settings60.db --trials 60 --test-episodes 10 --settings default \
+        "robots 4, lr 5e-3" "robots 4, lr 7e-3" "robots 2, lr 3.5e-3" --fine-tune-seeds 0 100 200 300
 """
 
 from __future__ import annotations
@@ -118,6 +120,8 @@ SETTINGS = {  # label -> A2CConfig fields replaced for fine-tuning
     "robots 8, lr 3e-3": {"robots": 8, "learning_rate": 0.003},
     "robots 4, lr 3e-3": {"robots": 4, "learning_rate": 0.003},
     "robots 4, lr 5e-3": {"robots": 4, "learning_rate": 0.005},
+    "robots 4, lr 7e-3": {"robots": 4, "learning_rate": 0.007},
+    "robots 2, lr 3.5e-3": {"robots": 2, "learning_rate": 0.0035},
 }
 
 
