@@ -699,7 +699,12 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
                figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go."),
                gamma: float | None = typer.Option(
-                   None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart.")) -> None:
+                   None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart."),
+               fine_tune_robots: int | None = typer.Option(None, "--fine-tune-robots", min=1, help="finetune: "
+                                                           "robots per update while fine-tuning (default: the "
+                                                           "skills' own); runs are stored apart."),
+               fine_tune_lr: float | None = typer.Option(None, "--fine-tune-lr", help="finetune: learning rate "
+                                                         "while fine-tuning (default: the skills' own).")) -> None:
     """Reproduce the paper's Table II (primitives, scaffolded vs non-scaffolded, representations #1 and #2) or
     Table III (compound tasks composed by every method vs learned from scratch, tested in Test_Arena_4), or
     measure the cost of fine-tuning (finetune: each start fine-tuned with 1-10 % of scratch's steps).
@@ -722,6 +727,12 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
             raise InputError(f"{flag} is an option of experiment {name}, not of {table}")
     if table not in runners:
         raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream or limit")
+    if fine_tune_robots is not None or fine_tune_lr is not None:
+        if table != "finetune":
+            raise InputError("--fine-tune-robots and --fine-tune-lr are options of experiment finetune, "
+                             f"not of {table}")
+        runners["finetune"] = partial(lifelong.experiments.finetune_cost,
+                                      settings=lifelong.FineTuning(fine_tune_robots, fine_tune_lr))
     from lifelong.paths import output_file, output_folder
 
     output_folder(figures, "figures")

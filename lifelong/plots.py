@@ -71,7 +71,7 @@ def finetune_figure(result: dict, out_dir: str | Path) -> list[Path]:
         ax.set_xlabel("fine-tuning steps, % of scratch's")
     axes[0][0].set_ylabel("normalized test reward")
     axes[0][-1].legend(fontsize=7)
-    return [_saved(fig, Path(out_dir) / f"finetune_{result['scale']['name']}.png")]
+    return [_saved(fig, Path(out_dir) / f"finetune_{result['scale']['name']}{result.get('variant', '')}.png")]
 
 
 def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:

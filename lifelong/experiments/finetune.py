@@ -20,7 +20,7 @@ from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import over_scratch, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.training import FineTuneRun, TrainRun
+from lifelong.training import FineTuneRun, FineTuning, TrainRun
 
 FRACTIONS = (0.01, 0.02, 0.04, 0.06, 0.10)
 """Fine-tuning budgets as fractions of scratch's steps."""
@@ -34,8 +34,9 @@ def _steps(fraction: float, total: int) -> int:
 
 def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
                   gamma: float | None = None, starts: tuple[str, ...] = DEFAULT_STARTS,
-                  fractions: tuple[float, ...] = FRACTIONS) -> dict:
-    """The experiment of the module docstring; ``starts`` names operators (``lifelong compose --method``)."""
+                  fractions: tuple[float, ...] = FRACTIONS, settings: FineTuning = FineTuning()) -> dict:
+    """The experiment of the module docstring; ``starts`` names operators (``lifelong compose --method``).
+    ``settings`` changes the fine-tunings' robots or learning rate (stored under tags of their own)."""
     exp, start_time = Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
     s, trials = exp.scale, range(exp.scale.trials)
     ops = [operator(name) for name in starts]
@@ -46,6 +47,11 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     composed_all = exp.composed_many([(c, op) for c in COMPOUNDS for op in ops], prim)
     groups: dict[CompoundKey, Group] = {}
     fine_tunes: list[FineTuneRun] = []
+    variant = _variant(settings)
+
+    def tuned(c: str, op_label: str, f: float, i: int) -> str:
+        return exp.tag(RunTag(s.name, c, f"fine-tuned-{op_label}{variant}-{f:.0%}", i))
+
     for c in COMPOUNDS:
         groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])
         groups[CompoundKey(c, "random", "random")] = Group(c, [None] * s.trials)
@@ -54,9 +60,9 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
             groups[CompoundKey(c, "variant", f"{op.label} @ 0%")] = Group(c, composed)
             for f in fractions:
                 for i, base in enumerate(composed):
-                    tag = exp.tag(RunTag(s.name, c, f"fine-tuned-{op.label}-{f:.0%}", i))
+                    tag = tuned(c, op.label, f, i)
                     if lib.skill_id_by_tag(tag) is None:
-                        fine_tunes.append(FineTuneRun(base, Budget(1, _steps(f, total)), i, tag))
+                        fine_tunes.append(FineTuneRun(base, Budget(1, _steps(f, total)), i, tag, settings))
     lib.fine_tune_many(fine_tunes, executor, workers)
     for f in fractions:  # learning from scratch with the same steps, on the same seeds
         runs = [TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i)), c, FULL, True, i)
@@ -68,8 +74,7 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
                 c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i))) for i in trials])
             for op in ops:
                 groups[CompoundKey(c, "variant", f"{op.label} @ {f:.0%}")] = Group(
-                    c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"fine-tuned-{op.label}-{f:.0%}", i)))
-                        for i in trials])
+                    c, [lib.skill_id_by_tag(tuned(c, op.label, f, i)) for i in trials])
     tested = {key: summary(rewards) for key, rewards in exp.test(groups).items()}
     rows = []
     for c in COMPOUNDS:
@@ -84,4 +89,13 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
                  for label, curve in curves.items()}
         rows.append({"task": c, "scratch": scr, "random": rand, "curves": curves, "reaches_target_at": reach})
     return {"experiment": "finetune", "scale": asdict(s), "fractions": [0.0, *fractions], "target": TARGET,
-            "starts": [op.label for op in ops], "rows": rows, "wall_time_s": time.perf_counter() - start_time}
+            "starts": [op.label for op in ops], "fine_tuning": asdict(settings), "variant": variant, "rows": rows,
+            "wall_time_s": time.perf_counter() - start_time}
+
+
+def _variant(settings: FineTuning) -> str:
+    """The run-tag suffix of fine-tunings with ``settings`` (none for the skills' own settings, so the tags
+    stored before the option existed are reused)."""
+    parts = [f"-robots{settings.robots}" if settings.robots is not None else "",
+             f"-lr{settings.learning_rate:g}" if settings.learning_rate is not None else ""]
+    return "".join(parts)

@@ -28,8 +28,8 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     if result["experiment"] == "finetune":
         caption = (f"Scale {s['name']}: scratch {s['episodes']} x {s['steps']} steps, {s['trials']} trials; tests "
                    f"{s['test_episodes']} x {s['test_steps']} steps in Test_Arena_4; normalized (x − random) / "
-                   f"(scratch − random) after fine-tuning with a fraction of scratch's steps. Wall time "
-                   f"{result['wall_time_s']:.0f} s.")
+                   f"(scratch − random) after fine-tuning with a fraction of scratch's steps"
+                   f"{_fine_tuning(result.get('fine_tuning') or {})}. Wall time {result['wall_time_s']:.0f} s.")
         header = ["task", "start", *(f"{f:.0%}" for f in result["fractions"]), f"reaches {result['target']:.2f} at"]
         rows = []
         for r in result["rows"]:
@@ -124,3 +124,11 @@ def markdown(result: dict) -> str:
     lines = [f"| {' | '.join(header)} |", f"|{' --- |' * len(header)}"]
     lines += [f"| {' | '.join(row)} |" for row in rows]
     return caption + "\n\n" + "\n".join(lines) + "\n"
+
+
+def _fine_tuning(settings: dict) -> str:
+    """`` (fine-tuning with 4 robots, lr 0.005)`` where a fine-tuning changed the skills' own settings."""
+    changes = [f"{settings['robots']} robots" if settings.get("robots") is not None else "",
+               f"lr {settings['learning_rate']:g}" if settings.get("learning_rate") is not None else ""]
+    changes = [c for c in changes if c]
+    return f" (fine-tuning with {', '.join(changes)})" if changes else ""
