@@ -49,10 +49,14 @@ class FineTuning:
         if lr is not None and (isinstance(lr, bool) or not isinstance(lr, numbers.Real) or not 0 < lr < math.inf):
             raise InputError(f"fine-tuning learning rate must be a finite number > 0, got {lr!r}")
 
+    @property
+    def changes(self) -> dict[str, int | float]:
+        """The A2CConfig fields this fine-tuning replaces, with their values."""
+        return {k: v for k, v in (("robots", self.robots), ("learning_rate", self.learning_rate)) if v is not None}
+
     def applied(self, config: A2CConfig) -> A2CConfig:
         """``config`` with this fine-tuning's changes."""
-        changes = {k: v for k, v in (("robots", self.robots), ("learning_rate", self.learning_rate)) if v is not None}
-        return replace(config, **changes)
+        return replace(config, **self.changes)
 
 
 FEW_ROBOTS = FineTuning(robots=4, learning_rate=0.005)

@@ -96,6 +96,5 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
 def _variant(settings: FineTuning) -> str:
     """The run-tag suffix of fine-tunings with ``settings`` (none for the skills' own settings, so the tags
     stored before the option existed are reused)."""
-    parts = [f"-robots{settings.robots}" if settings.robots is not None else "",
-             f"-lr{settings.learning_rate:g}" if settings.learning_rate is not None else ""]
-    return "".join(parts)
+    short = {"robots": "robots", "learning_rate": "lr"}
+    return "".join(f"-{short[k]}{v:g}" for k, v in settings.changes.items())

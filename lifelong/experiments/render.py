@@ -128,7 +128,6 @@ def markdown(result: dict) -> str:
 
 def _fine_tuning(settings: dict) -> str:
     """`` (fine-tuning with 4 robots, lr 0.005)`` where a fine-tuning changed the skills' own settings."""
-    changes = [f"{settings['robots']} robots" if settings.get("robots") is not None else "",
-               f"lr {settings['learning_rate']:g}" if settings.get("learning_rate") is not None else ""]
-    changes = [c for c in changes if c]
+    shown = {"robots": "{:g} robots", "learning_rate": "lr {:g}"}
+    changes = [shown[k].format(v) for k, v in settings.items() if v is not None]
     return f" (fine-tuning with {', '.join(changes)})" if changes else ""
