@@ -122,6 +122,8 @@ SETTINGS = {  # label -> A2CConfig fields replaced for fine-tuning
     "robots 4, lr 5e-3": {"robots": 4, "learning_rate": 0.005},
     "robots 4, lr 7e-3": {"robots": 4, "learning_rate": 0.007},
     "robots 2, lr 3.5e-3": {"robots": 2, "learning_rate": 0.0035},
+    "robots 4, n_steps 64, lr 5e-3": {"robots": 4, "n_steps": 64, "learning_rate": 0.005},
+    "robots 4, lr 5e-3, entropy 1e-2": {"robots": 4, "learning_rate": 0.005, "entropy_coef": 0.01},
 }
 
 
@@ -379,6 +381,9 @@ LEARNERS: dict[str, tuple[type[A2C], Start, dict]] = {  # label -> (learner, sta
     "best iterate of the last half": (BestIterateLastHalf, _unchanged, {}),
     "restarts every 128 steps": (Restarts, _unchanged, {}),
     "restarts every 320 steps": (RestartsRarely, _unchanged, {}),
+    "robots 4, lr 5e-3, critic warm-up": (CriticWarmUp, _unchanged, {"robots": 4, "learning_rate": 0.005}),
+    "robots 4, lr 7e-3 decayed to 0": (LinearDecay, _unchanged, {"robots": 4, "learning_rate": 0.007}),
+    "robots 4, lr 5e-3, tail average": (TailAverage, _unchanged, {"robots": 4, "learning_rate": 0.005}),
 }
 
 
@@ -386,6 +391,11 @@ STARTS = {  # label -> the operator whose composed skill is fine-tuned (with the
     "m2 as the start": "2",
     "m1-matched as the start": "weight-matching",
 }
+
+
+def _share(f: float) -> str:
+    """A budget share as tags and rows name it: whole percents as before (``2%``), others to a tenth (``1.5%``)."""
+    return f"{f:.0%}" if abs(100 * f - round(100 * f)) < 1e-9 else f"{f:.1%}"
 
 
 def _row(label: str) -> str:
@@ -438,6 +448,8 @@ def main() -> None:
                         help="also print the critic's explained variance at each update of fine-tuning with 2 %%")
     parser.add_argument("--fine-tune-seeds", nargs="+", type=int, default=[0], metavar="OFFSET",
                         help="fine-tune each trial's start once per offset, with the trial's seed plus it (default: 0)")
+    parser.add_argument("--fractions", nargs="+", type=float, default=list(FRACTIONS), metavar="SHARE",
+                        help="fine-tuning budgets as shares of scratch's steps (default: 0.01 0.02)")
     parser.add_argument("--settings", nargs="*", default=[*SETTINGS, *LEARNERS, *STARTS],
                         help="labels of SETTINGS, LEARNERS or STARTS to run")
     args = parser.parse_args()
@@ -459,17 +471,17 @@ def main() -> None:
 
     def ft_tag(label: str, task: str, f: float, offset: int, trial: int) -> str:
         seeds = f"-seed+{offset}" if offset else ""  # offset 0 keeps the tags stored before the option existed
-        return exp.tag(RunTag(s.name, task, f"ft-{label}-{f:.0%}{seeds}", trial))
+        return exp.tag(RunTag(s.name, task, f"ft-{label}-{_share(f)}{seeds}", trial))
 
     def ft_label(label: str, f: float, offset: int) -> str:
-        return f"{_row(label)} @ {f:.0%}" + (f" (seed +{offset})" if offset else "")
+        return f"{_row(label)} @ {_share(f)}" + (f" (seed +{offset})" if offset else "")
 
-    offsets = args.fine_tune_seeds
+    offsets, fractions = args.fine_tune_seeds, args.fractions
     for label in args.settings:
         cls, start, changes = LEARNERS.get(label, (A2C, _unchanged, SETTINGS.get(label, {})))
         jobs, bases = [], []
         for c in COMPOUNDS:
-            for f in FRACTIONS:
+            for f in fractions:
                 for offset in offsets:
                     for i, base in enumerate(bases_of(label, c)):
                         tag = ft_tag(label, c, f, offset, i)
@@ -482,9 +494,9 @@ def main() -> None:
         with learner(cls):
             if jobs:
                 lib._trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in bases])
-    for f in FRACTIONS:
+    for f in fractions:
         budget = Budget(1, max(1, round(f * total)))
-        lib.train_tagged([TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i)), c, FULL, True, i)
+        lib.train_tagged([TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{_share(f)}", i)), c, FULL, True, i)
                           for c in COMPOUNDS for i in trials], budget, "process", None, s.config)
     groups: dict[CompoundKey, Group] = {}
     for c in COMPOUNDS:
@@ -492,9 +504,9 @@ def main() -> None:
         groups[CompoundKey(c, "random", "random")] = Group(c, [None] * s.trials)
         for op in ops.values():
             groups[CompoundKey(c, "variant", f"{op.label} @ 0%")] = Group(c, composed[(c, op.label)])
-        for f in FRACTIONS:
-            groups[CompoundKey(c, "variant", f"scratch @ {f:.0%}")] = Group(
-                c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i))) for i in trials])
+        for f in fractions:
+            groups[CompoundKey(c, "variant", f"scratch @ {_share(f)}")] = Group(
+                c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"scratch-{_share(f)}", i))) for i in trials])
             for label in args.settings:
                 for offset in offsets:
                     groups[CompoundKey(c, "variant", ft_label(label, f, offset))] = Group(
@@ -517,13 +529,13 @@ def main() -> None:
               "standard error, and the share of fine-tunings reaching 0.95")
         print(f"| fine-tuning | {' | '.join(COMPOUNDS)} |\n| --- |{' --- |' * len(COMPOUNDS)}")
         for label in args.settings:
-            for f in FRACTIONS:
+            for f in fractions:
                 cells = []
                 for c in COMPOUNDS:
                     x = np.array([normalized(c, r.mean()) for o in offsets
                                   for r in rewards[CompoundKey(c, "variant", ft_label(label, f, o))]])
                     cells.append(f"{x.mean():.3f} ± {x.std(ddof=1) / np.sqrt(len(x)):.3f}, {(x >= 0.95).mean():.0%}")
-                print(f"| {_row(label)} @ {f:.0%} | {' | '.join(cells)} |")
+                print(f"| {_row(label)} @ {_share(f)} | {' | '.join(cells)} |")
     if args.explained_variance:
         print("\nexplained variance of the composed critic, update by update, fine-tuning with 2 %:")
         for c in COMPOUNDS:
