@@ -198,6 +198,13 @@ def handled(fn: Callable) -> Callable:
     return wrapper
 
 
+def _fine_tuning(robots: int | None, learning_rate: float | None) -> lifelong.FineTuning:
+    """The default fine-tuning (``lifelong.FEW_ROBOTS``) with the options given replacing its fields."""
+    default = lifelong.FEW_ROBOTS
+    return lifelong.FineTuning(default.robots if robots is None else robots,
+                               default.learning_rate if learning_rate is None else learning_rate)
+
+
 def _budget(episodes: int, steps: int) -> lifelong.Budget:
     return lifelong.Budget(episodes, steps)
 
@@ -312,11 +319,10 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
             fine_tune: int | None = typer.Option(None, "--fine-tune", min=1,
                                                  help="Fine-tune for this many episodes (default: not at all)."),
             fine_tune_robots: int | None = typer.Option(None, "--fine-tune-robots", min=1, help="Robots per update "
-                                                        "while fine-tuning (default: the skill's own; 4, with "
-                                                        "--fine-tune-lr 0.005, fine-tunes C1 and C3 better with few "
-                                                        "steps: docs/results.md)."),
+                                                        "while fine-tuning (default 4: fewer robots, more updates "
+                                                        "fine-tune better with few steps, docs/results.md)."),
             fine_tune_lr: float | None = typer.Option(None, "--fine-tune-lr", help="Learning rate while "
-                                                      "fine-tuning (default: the skill's own)."),
+                                                      "fine-tuning (default 0.005)."),
             episodes: int = typer.Option(20, help="Episodes for missing constituents."),
             steps: int = typer.Option(5000, help="Steps per episode (training and fine-tuning)."),
             seed: int = typer.Option(0, min=0,
@@ -327,7 +333,7 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
     """
     if fine_tune is None and (fine_tune_robots is not None or fine_tune_lr is not None):
         raise InputError("--fine-tune-robots and --fine-tune-lr change a fine-tuning: give --fine-tune EPISODES too")
-    settings = lifelong.FineTuning(fine_tune_robots, fine_tune_lr)
+    settings = _fine_tuning(fine_tune_robots, fine_tune_lr)
     lib = _library()
     skill = lib.compose(task, method, weights or None, train_missing,
                         _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps), seed,
@@ -701,10 +707,11 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                gamma: float | None = typer.Option(
                    None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart."),
                fine_tune_robots: int | None = typer.Option(None, "--fine-tune-robots", min=1, help="finetune: "
-                                                           "robots per update while fine-tuning (default: the "
-                                                           "skills' own); runs are stored apart."),
+                                                           "robots per update while fine-tuning (default 4; the "
+                                                           "paper's training uses 32); runs are stored apart."),
                fine_tune_lr: float | None = typer.Option(None, "--fine-tune-lr", help="finetune: learning rate "
-                                                         "while fine-tuning (default: the skills' own).")) -> None:
+                                                         "while fine-tuning (default 0.005; the paper's: 0.01)."),
+               ) -> None:
     """Reproduce the paper's Table II (primitives, scaffolded vs non-scaffolded, representations #1 and #2) or
     Table III (compound tasks composed by every method vs learned from scratch, tested in Test_Arena_4), or
     measure the cost of fine-tuning (finetune: each start fine-tuned with 1-10 % of scratch's steps).
@@ -732,7 +739,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
             raise InputError("--fine-tune-robots and --fine-tune-lr are options of experiment finetune, "
                              f"not of {table}")
         runners["finetune"] = partial(lifelong.experiments.finetune_cost,
-                                      settings=lifelong.FineTuning(fine_tune_robots, fine_tune_lr))
+                                      settings=_fine_tuning(fine_tune_robots, fine_tune_lr))
     from lifelong.paths import output_file, output_folder
 
     output_folder(figures, "figures")

@@ -31,7 +31,7 @@ from lifelong.scheduler import OnJob, TrainJob, parallel_map
 from lifelong.solve import Check, Limits, Solution
 from lifelong.store import Constituents, Store
 from lifelong.tasks import TaskSpec, builtin_tasks, resolve_reward
-from lifelong.training import ComposeRun, FineTuneRun, FineTuning, Trainer, TrainRun
+from lifelong.training import FEW_ROBOTS, ComposeRun, FineTuneRun, FineTuning, Trainer, TrainRun
 from lifelong.views import EvaluationSummary, ImportedBundle, SkillInfo, TaskInfo, TaskView
 
 if TYPE_CHECKING:
@@ -222,9 +222,10 @@ class Library:
                 if self.store.latest_skill_id(c, origin="trained", representation=representation) is None]
 
     def fine_tune(self, skill_id: int, budget: Budget, seed: int = 0, tag: str | None = None,
-                  settings: FineTuning = FineTuning()) -> int:
+                  settings: FineTuning = FEW_ROBOTS) -> int:
         """Continue training a (composed) skill in its task's training arena; the result's parent is it.
-        ``settings`` changes its robots or learning rate (``lifelong.FEW_ROBOTS``: fewer robots, more updates)."""
+        ``settings`` sets its robots and learning rate (default ``lifelong.FEW_ROBOTS``: 4 robots at lr 0.005;
+        ``FineTuning()`` keeps the skill's own)."""
         return self.fine_tune_many([FineTuneRun(skill_id, budget, seed, tag, settings)], "inline")[0]
 
     def fine_tune_many(self, runs: Sequence[FineTuneRun], executor: str = "process",
@@ -239,7 +240,7 @@ class Library:
     def compose(self, task: str, method: str = "1", coefficients: Sequence[float] | None = None,
                 train_missing: bool = False, fine_tune: Budget | None = None, budget: Budget = Budget(20, 5000),
                 seed: int = 0, executor: str = "process", workers: int | None = None,
-                representation: int | None = None, fine_tuning: FineTuning = FineTuning()) -> int:
+                representation: int | None = None, fine_tuning: FineTuning = FEW_ROBOTS) -> int:
         """Compose ``task`` from its constituents' latest trained skills (training the missing ones first if
         allowed, in parallel), store it with its lineage, optionally fine-tune it (with ``fine_tuning``'s
         changes to the skill's hyperparameters); returns the final skill id. A second call trains nothing.

@@ -32,12 +32,13 @@ class TrainRun:
 
 @dataclass(frozen=True)
 class FineTuning:
-    """What a fine-tuning changes from its start's own hyperparameters (None keeps the start's).
+    """What a fine-tuning changes from its start's own hyperparameters (None keeps the start's, so
+    ``FineTuning()`` fine-tunes with the settings the skill was trained with).
 
     Fewer robots per update turn the same robot-steps into more updates and longer runs per robot: at the
-    paper scale, 4 robots at lr 0.005 fine-tune method 1's C1 and C3 skills better with 1-2 % of scratch's
-    steps than the paper's 32 robots at lr 0.01 (docs/results.md, "Fewer robots, more updates");
-    :data:`FEW_ROBOTS` is that setting."""
+    paper scale, 4 robots at lr 0.005 fine-tune method 1's C1 and C3 skills better with 1-4 % of scratch's
+    steps than the paper's 32 robots at lr 0.01, and as well with 10 % (docs/results.md, "Fewer robots, more
+    updates"). :data:`FEW_ROBOTS` is that setting, and every fine-tuning's default."""
 
     robots: int | None = None
     learning_rate: float | None = None
@@ -58,20 +59,29 @@ class FineTuning:
         """``config`` with this fine-tuning's changes."""
         return replace(config, **self.changes)
 
+    @property
+    def suffix(self) -> str:
+        """What experiments append to a fine-tuning's run tag (``-robots4-lr0.005``; none for ``FineTuning()``,
+        whose tags are the ones stored before fine-tunings had settings), so that runs of other settings are
+        never reused for these."""
+        short = {"robots": "robots", "learning_rate": "lr"}
+        return "".join(f"-{short[k]}{v:g}" for k, v in self.changes.items())
+
 
 FEW_ROBOTS = FineTuning(robots=4, learning_rate=0.005)
+"""The default fine-tuning: 4 robots per update at lr 0.005, whatever the start was trained with."""
 
 
 @dataclass(frozen=True)
 class FineTuneRun:
     """Continue training a stored skill for ``budget`` in its task's training arena (``settings``: what the
-    fine-tuning changes from the skill's own hyperparameters)."""
+    fine-tuning changes from the skill's own hyperparameters; ``FineTuning()`` changes nothing)."""
 
     skill: int
     budget: Budget
     seed: int = 0
     tag: str | None = None
-    settings: FineTuning = FineTuning()
+    settings: FineTuning = FEW_ROBOTS
 
 
 @dataclass(frozen=True)

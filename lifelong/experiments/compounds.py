@@ -16,7 +16,7 @@ from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import one_sided_mwu, over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL, TASK_SPECIFIC
-from lifelong.training import FineTuneRun
+from lifelong.training import FEW_ROBOTS, FineTuneRun
 
 FINE_TUNE_SHARES = (0.1, 0.2)
 """Fine-tuning budgets of the method-1 skill, as shares of the scratch budget's episodes."""
@@ -50,13 +50,13 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
         for share in FINE_TUNE_SHARES:
             episodes = max(1, round(share * s.episodes))
             for i, base in enumerate(groups[CompoundKey(c, "variant", FINE_TUNED)].skills):
-                tag = exp.tag(RunTag.fine_tuned(s.name, c, share, i))
+                tag = exp.tag(RunTag.fine_tuned(s.name, c, share, i, FEW_ROBOTS.suffix))
                 if lib.skill_id_by_tag(tag) is None:
-                    todo.append(FineTuneRun(base, Budget(episodes, s.steps), i, tag))
+                    todo.append(FineTuneRun(base, Budget(episodes, s.steps), i, tag, FEW_ROBOTS))
     lib.fine_tune_many(todo, executor, workers)
     for c in COMPOUNDS:
         for share in FINE_TUNE_SHARES:
-            tags = [exp.tag(RunTag.fine_tuned(s.name, c, share, i)) for i in trials]
+            tags = [exp.tag(RunTag.fine_tuned(s.name, c, share, i, FEW_ROBOTS.suffix)) for i in trials]
             groups[CompoundKey(c, "variant", f"{FINE_TUNED} + fine-tune {share:.0%}")] = Group(
                 c, [lib.skill_id_by_tag(t) for t in tags])
     tested = {key: summary(rewards) for key, rewards in exp.test(groups).items()}

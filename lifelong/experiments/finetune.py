@@ -20,7 +20,7 @@ from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import over_scratch, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.training import FineTuneRun, FineTuning, TrainRun
+from lifelong.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun
 
 FRACTIONS = (0.01, 0.02, 0.04, 0.06, 0.10)
 """Fine-tuning budgets as fractions of scratch's steps."""
@@ -34,9 +34,10 @@ def _steps(fraction: float, total: int) -> int:
 
 def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
                   gamma: float | None = None, starts: tuple[str, ...] = DEFAULT_STARTS,
-                  fractions: tuple[float, ...] = FRACTIONS, settings: FineTuning = FineTuning()) -> dict:
+                  fractions: tuple[float, ...] = FRACTIONS, settings: FineTuning = FEW_ROBOTS) -> dict:
     """The experiment of the module docstring; ``starts`` names operators (``lifelong compose --method``).
-    ``settings`` changes the fine-tunings' robots or learning rate (stored under tags of their own)."""
+    ``settings`` sets the fine-tunings' robots and learning rate (``FineTuning()``: the skills' own); each
+    setting's runs are stored under tags of their own."""
     exp, start_time = Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
     s, trials = exp.scale, range(exp.scale.trials)
     ops = [operator(name) for name in starts]
@@ -47,10 +48,8 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     composed_all = exp.composed_many([(c, op) for c in COMPOUNDS for op in ops], prim)
     groups: dict[CompoundKey, Group] = {}
     fine_tunes: list[FineTuneRun] = []
-    variant = _variant(settings)
-
     def tuned(c: str, op_label: str, f: float, i: int) -> str:
-        return exp.tag(RunTag(s.name, c, f"fine-tuned-{op_label}{variant}-{f:.0%}", i))
+        return exp.tag(RunTag(s.name, c, f"fine-tuned-{op_label}{settings.suffix}-{f:.0%}", i))
 
     for c in COMPOUNDS:
         groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])
@@ -89,12 +88,12 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
                  for label, curve in curves.items()}
         rows.append({"task": c, "scratch": scr, "random": rand, "curves": curves, "reaches_target_at": reach})
     return {"experiment": "finetune", "scale": asdict(s), "fractions": [0.0, *fractions], "target": TARGET,
-            "starts": [op.label for op in ops], "fine_tuning": asdict(settings), "variant": variant, "rows": rows,
+            "starts": [op.label for op in ops], "fine_tuning": asdict(settings), "variant": _variant(settings),
+            "rows": rows,
             "wall_time_s": time.perf_counter() - start_time}
 
 
 def _variant(settings: FineTuning) -> str:
-    """The run-tag suffix of fine-tunings with ``settings`` (none for the skills' own settings, so the tags
-    stored before the option existed are reused)."""
-    short = {"robots": "robots", "learning_rate": "lr"}
-    return "".join(f"-{short[k]}{v:g}" for k, v in settings.changes.items())
+    """What the figure's name adds for settings other than the default: ``-robots32-lr0.01``, or ``-own`` for
+    the skills' own (``FineTuning()``)."""
+    return "" if settings == FEW_ROBOTS else settings.suffix or "-own"

@@ -35,8 +35,9 @@ class RunTag:
         return cls(scale, task, f"composed-{label}", trial)
 
     @classmethod
-    def fine_tuned(cls, scale: str, task: str, share: float, trial: int) -> RunTag:
-        return cls(scale, task, f"fine-tuned-{share:.0%}", trial)
+    def fine_tuned(cls, scale: str, task: str, share: float, trial: int, settings: str = "") -> RunTag:
+        """``settings``: the fine-tuning's :attr:`~lifelong.training.FineTuning.suffix`."""
+        return cls(scale, task, f"fine-tuned{settings}-{share:.0%}", trial)
 
 
 def where(scaffolded: bool) -> str:

@@ -127,7 +127,8 @@ def markdown(result: dict) -> str:
 
 
 def _fine_tuning(settings: dict) -> str:
-    """`` (fine-tuning with 4 robots, lr 0.005)`` where a fine-tuning changed the skills' own settings."""
+    """`` (fine-tuning with 4 robots, lr 0.005)``: what the fine-tunings changed from the skills' own settings."""
     shown = {"robots": "{:g} robots", "learning_rate": "lr {:g}"}
     changes = [shown[k].format(v) for k, v in settings.items() if v is not None]
-    return f" (fine-tuning with {', '.join(changes)})" if changes else ""
+    own = "the skills' own settings"
+    return f" (fine-tuning with {', '.join(changes) or own})"

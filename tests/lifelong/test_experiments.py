@@ -131,18 +131,20 @@ def test_the_fine_tuning_cost_runs_resumes_and_renders(tmp_path, tiny):
 
 
 def test_the_fine_tuning_cost_with_other_fine_tuning_settings(tmp_path, tiny):
-    """Fine-tunings with other robots and learning rate are stored apart, reuse the rest, record what they ran
-    with, and say so in the table's caption."""
-    from lifelong import FEW_ROBOTS
+    """Fine-tunings with other robots and learning rate (here the skills' own) are stored apart from the
+    default's (FEW_ROBOTS), reuse the rest, record what they ran with, and say so in the table's caption."""
+    from lifelong import FineTuning
 
     lib = Library(str(tmp_path / "kb.db"))
-    plain = experiments.finetune_cost(lib, tiny, executor="inline", starts=("1",), fractions=(0.5,))
+    few = experiments.finetune_cost(lib, tiny, executor="inline", starts=("1",), fractions=(0.5,))
     before = {s.id for t in lib.report() for s in t.skills}
-    few = experiments.finetune_cost(lib, tiny, executor="inline", starts=("1",), fractions=(0.5,), settings=FEW_ROBOTS)
+    own = experiments.finetune_cost(lib, tiny, executor="inline", starts=("1",), fractions=(0.5,),
+                                    settings=FineTuning())
     added = {s.id for t in lib.report() for s in t.skills} - before
     assert len(added) == 4 * 2  # one new fine-tuning per compound and trial; primitives, scratch, starts reused
-    assert {lib.store.skill_info(k).hyperparameters["robots"] for k in added} == {4}
-    assert few["fine_tuning"] == {"robots": 4, "learning_rate": 0.005} and plain["fine_tuning"]["robots"] is None
+    assert {lib.store.skill_info(k).hyperparameters["robots"] for k in added} == {experiments.SCALES[tiny].config.robots}
+    assert few["fine_tuning"] == {"robots": 4, "learning_rate": 0.005} and own["fine_tuning"]["robots"] is None
     assert "(fine-tuning with 4 robots, lr 0.005)" in experiments.markdown(few)
-    assert "robots" not in experiments.markdown(plain)
-    assert [p.name for p in experiments.figures(few, tmp_path)] == ["finetune_tiny-robots4-lr0.005.png"]
+    assert "(fine-tuning with the skills' own settings)" in experiments.markdown(own)
+    assert [p.name for p in experiments.figures(few, tmp_path)] == ["finetune_tiny.png"]
+    assert [p.name for p in experiments.figures(own, tmp_path)] == ["finetune_tiny-own.png"]

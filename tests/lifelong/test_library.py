@@ -81,15 +81,16 @@ def test_the_python_api_refuses_what_the_cli_refuses(tmp_path, call, message):
 
 
 def test_a_fine_tuning_can_change_its_robots_and_learning_rate(tmp_path):
-    """FineTuning overrides the start's robots and learning rate, and the stored skill records what it ran
-    with; everything else stays the start's."""
+    """FineTuning overrides the start's robots and learning rate (by default FEW_ROBOTS's), and the stored
+    skill records what it ran with; everything else stays the start's. FineTuning() keeps the start's."""
     from lifelong import FEW_ROBOTS, FineTuning
 
     lib = Library(str(tmp_path / "kb.db"))
     start = lib.train("p1", budget=Budget(1, 128), executor="inline")[0]
-    tuned = lib.fine_tune(start, Budget(1, 128), settings=FEW_ROBOTS)
+    tuned = lib.fine_tune(start, Budget(1, 128))
     before, after = (lib.store.skill_info(k).hyperparameters for k in (start, tuned))
     assert (after["robots"], after["learning_rate"]) == (4, 0.005) and before["robots"] == 32
+    assert lib.store.skill_info(lib.fine_tune(start, Budget(1, 128), settings=FEW_ROBOTS)).hyperparameters == after
     assert {k: v for k, v in after.items() if k not in ("robots", "learning_rate")} == \
         {k: v for k, v in before.items() if k not in ("robots", "learning_rate")}
     plain = lib.fine_tune(start, Budget(1, 128), settings=FineTuning())
