@@ -142,7 +142,8 @@ def test_the_fine_tuning_cost_with_other_fine_tuning_settings(tmp_path, tiny):
                                     settings=FineTuning())
     added = {s.id for t in lib.report() for s in t.skills} - before
     assert len(added) == 4 * 2  # one new fine-tuning per compound and trial; primitives, scratch, starts reused
-    assert {lib.store.skill_info(k).hyperparameters["robots"] for k in added} == {experiments.SCALES[tiny].config.robots}
+    own_robots = experiments.SCALES[tiny].config.robots
+    assert {lib.store.skill_info(k).hyperparameters["robots"] for k in added} == {own_robots}
     assert few["fine_tuning"] == {"robots": 4, "learning_rate": 0.005} and own["fine_tuning"]["robots"] is None
     assert "(fine-tuning with 4 robots, lr 0.005)" in experiments.markdown(few)
     assert "(fine-tuning with the skills' own settings)" in experiments.markdown(own)
