@@ -89,8 +89,12 @@ from lifelong.composition import operator
 from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
 from lifelong.representation import FULL
 from lifelong.scheduler import TrainJob
-from lifelong.training import FineTuneRun, TrainRun
+from lifelong.training import FineTuneRun, FineTuning, TrainRun
 
+OWN = FineTuning()
+"""Every setting is a change to the skills' own settings (the paper's: 32 robots, lr 0.01), not to the library's
+default fine-tuning (``lifelong.FEW_ROBOTS``, itself the setting "robots 4, lr 5e-3"), so that "default" keeps
+meaning the paper's settings and the stored runs keep their meaning."""
 COMPOUNDS = ("C1", "C3", "C4")
 FRACTIONS = (0.01, 0.02)
 SETTINGS = {  # label -> A2CConfig fields replaced for fine-tuning
@@ -420,7 +424,7 @@ class _ExplainedVariance:
 
 def explained_variance(lib: Library, skill: int, steps: int, seed: int) -> list[float]:
     """The critic's explained variance of the returns at each update of fine-tuning ``skill`` for ``steps``."""
-    job = lib._trainer.fine_tune_job(FineTuneRun(skill, Budget(1, steps), seed))
+    job = lib._trainer.fine_tune_job(FineTuneRun(skill, Budget(1, steps), seed, settings=OWN))
     log = _ExplainedVariance()
     A2C(job.task.reward_function(), job.task.arena(True), job.features, job.config, job.seed,
         init=job.init).learn(job.budget, logger=log)
@@ -486,7 +490,7 @@ def main() -> None:
                     for i, base in enumerate(bases_of(label, c)):
                         tag = ft_tag(label, c, f, offset, i)
                         if lib.skill_id_by_tag(tag) is None:
-                            run = FineTuneRun(base, Budget(1, max(1, round(f * total))), i + offset, tag)
+                            run = FineTuneRun(base, Budget(1, max(1, round(f * total))), i + offset, tag, OWN)
                             job = lib._trainer.fine_tune_job(run)
                             job = dataclasses.replace(job, config=dataclasses.replace(job.config, **changes))
                             jobs.append(start(job, i))

@@ -22,7 +22,7 @@ from lifelong import Library
 from lifelong.agents.a2c import Budget
 from lifelong.composition import operator
 from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
-from lifelong.training import FineTuneRun
+from lifelong.training import FineTuneRun, FineTuning
 
 ARENAS = ("Test_Arena_4", "Test_Arena_3")
 
@@ -50,7 +50,8 @@ def main() -> None:
         jobs, parents, task = [], [], lib.task(on)
         for i, (base, tag) in enumerate(zip(bases, tags)):
             if lib.skill_id_by_tag(tag) is None:
-                job = lib._trainer.fine_tune_job(FineTuneRun(base, budget, i, tag))
+                # the skills' own settings, as fine_tune_settings' "default" (whose tags it reuses)
+                job = lib._trainer.fine_tune_job(FineTuneRun(base, budget, i, tag, FineTuning()))
                 jobs.append(dataclasses.replace(job, task=task))
                 parents.append([(base, "fine-tuned-from")])
         if jobs:
