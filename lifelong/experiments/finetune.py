@@ -48,6 +48,7 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     composed_all = exp.composed_many([(c, op) for c in COMPOUNDS for op in ops], prim)
     groups: dict[CompoundKey, Group] = {}
     fine_tunes: list[FineTuneRun] = []
+
     def tuned(c: str, op_label: str, f: float, i: int) -> str:
         return exp.tag(RunTag(s.name, c, f"fine-tuned-{op_label}{settings.suffix}-{f:.0%}", i))
 
