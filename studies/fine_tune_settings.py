@@ -67,6 +67,13 @@ and the best of them on 20 more new trials (trains trials 40-59's skills):
         "robots 4, lr 5e-3" --fine-tune-seeds 0 100 200 300 --per-trial
     python studies/fine_tune_settings.py out/ft_settings60.db --trials 60 --test-episodes 10 --settings default \
         "robots 4, lr 5e-3" "robots 4, lr 7e-3" "robots 2, lr 3.5e-3" --fine-tune-seeds 0 100 200 300
+and changes on top of 4 robots at lr 5e-3 (22 min), and larger budgets (--fractions; 8 min), on the same trials:
+    python studies/fine_tune_settings.py out/ft_settings60.db --trials 60 --test-episodes 10 --settings default \
+        "robots 4, lr 5e-3" "robots 4, lr 5e-3, critic warm-up" "robots 4, lr 7e-3 decayed to 0" \
+        "robots 4, n_steps 64, lr 5e-3" "robots 4, lr 5e-3, entropy 1e-2" "robots 4, lr 5e-3, tail average" \
+        --fine-tune-seeds 0 100 200 300
+    python studies/fine_tune_settings.py out/ft_settings60.db --trials 60 --test-episodes 10 --fractions 0.04 0.1 \
+        --settings default "robots 4, lr 5e-3"
 """
 
 from __future__ import annotations
