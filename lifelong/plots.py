@@ -108,7 +108,8 @@ def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
     axes[0][0].set_ylabel("reward per episode")
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
-    return [_save(fig, Path(out_dir) / ("table3_fig11.png" if table3 else "table2_training.png"))]
+    name = "table3_fig11" if table3 else "table2_training"  # the scale in the name, as the other experiments'
+    return [_save(fig, Path(out_dir) / f"{name}_{result['scale']['name']}.png")]
 
 
 def trajectory_png(world, path: str | Path, caption: list[str] | None = None) -> Path:

@@ -33,7 +33,8 @@ def test_table3_runs_resumes_and_renders(tmp_path, tiny):
     assert len(lib.report()[0].skills) == skills
     assert again["rows"][0]["scratch"] == result["rows"][0]["scratch"]
     assert "| C1 | m1 |" in experiments.markdown(result)
-    assert all(p.exists() for p in experiments.figures(result, tmp_path))
+    paths = experiments.figures(result, tmp_path)  # named for the scale: a quick run leaves a paper run's alone
+    assert [p.name for p in paths] == ["table3_fig11_tiny.png"] and all(p.exists() for p in paths)
 
 
 def test_table2_rows_and_a_rerun_that_only_re_renders(tmp_path, tiny):
