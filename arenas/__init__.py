@@ -3,10 +3,10 @@
 Knows nothing about tasks, rewards or learning (docs/architecture.md).
 """
 
-from arenas import light  # noqa: E402,F401  (registers the built-in light sensor)
-from arenas.env import EPuckEnv, EPuckVectorEnv, RewardFn
-from arenas.errors import ArenaError
-from arenas.features import (
+from lifelong.arenas import light  # noqa: E402,F401  (registers the built-in light sensor)
+from lifelong.arenas.env import EPuckEnv, EPuckVectorEnv, RewardFn
+from lifelong.arenas.errors import ArenaError
+from lifelong.arenas.features import (
     PAPER_FEATURES,
     Feature,
     Sensor,
@@ -15,10 +15,10 @@ from arenas.features import (
     register_sensor,
     sensors,
 )
-from arenas.registry import env_id, register_arenas
-from arenas.render import draw_arena, save_png
-from arenas.robot import FEATURES
-from arenas.spec import (
+from lifelong.arenas.registry import env_id, register_arenas
+from lifelong.arenas.render import draw_arena, save_png
+from lifelong.arenas.robot import FEATURES
+from lifelong.arenas.spec import (
     ArenaSpec,
     arena_from_dict,
     arena_names,
@@ -28,7 +28,7 @@ from arenas.spec import (
     parse_arena,
     register_arena,
 )
-from arenas.world import Facts, Readings, World
+from lifelong.arenas.world import Facts, Readings, World
 
 register_arenas()
 

@@ -12,11 +12,10 @@ from __future__ import annotations
 import math
 import sys
 
+from lifelong.arenas import robot
+from lifelong.arenas.kernel_cache import forget_if_changed
+from lifelong.arenas.robot import ACTION_VELOCITIES, BODY_RADIUS
 from numba import njit
-
-from arenas import robot
-from arenas.kernel_cache import forget_if_changed
-from arenas.robot import ACTION_VELOCITIES, BODY_RADIUS
 
 _CONTACT_PASSES = 3
 """Push-out passes per step: enough for a disc wedged between a wall and an obstacle to settle."""

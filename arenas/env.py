@@ -1,7 +1,7 @@
-"""Gymnasium environments over :class:`arenas.world.World`: one robot, or a batch stepped in one call.
+"""Gymnasium environments over :class:`lifelong.arenas.world.World`: one robot, or a batch stepped in one call.
 
 The world has no reward of its own. A task plugs one in as ``reward_fn``: a function of the batched
-:class:`~arenas.world.Readings` returning one float per robot. Without one, every reward is 0. A reward with a
+:class:`~lifelong.arenas.world.Readings` returning one float per robot. Without one, every reward is 0. A reward with a
 ``reset(mask)`` method remembers something per robot; the environments call it with the robots they reset.
 """
 
@@ -15,11 +15,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
-
-from arenas.render import render_top_view
-from arenas.robot import ACTION_NAMES
-from arenas.spec import ArenaSpec, load_arena
-from arenas.world import Readings, World
+from lifelong.arenas.render import render_top_view
+from lifelong.arenas.robot import ACTION_NAMES
+from lifelong.arenas.spec import ArenaSpec, load_arena
+from lifelong.arenas.world import Readings, World
 
 RewardFn = Callable[[Readings], np.ndarray]
 """Batched reward: readings of N robots in, (N,) float rewards out."""

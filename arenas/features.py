@@ -18,9 +18,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-
-from arenas.errors import ArenaError
-from arenas.robot import (
+from lifelong.arenas.errors import ArenaError
+from lifelong.arenas.robot import (
     CAMERA_NAME,
     GROUND_BLACK_RAW,
     GROUND_NAMES,
@@ -32,8 +31,8 @@ from arenas.robot import (
 )
 
 if TYPE_CHECKING:
-    from arenas.spec import ArenaSpec
-    from arenas.world import World
+    from lifelong.arenas.spec import ArenaSpec
+    from lifelong.arenas.world import World
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
 
@@ -67,7 +66,7 @@ class Sensor:
     name: str
     features: tuple[Feature, ...]
     compute: SensorFunction | None = None
-    """None only for the paper's three sensors, which the fused kernel in :mod:`arenas.sensors` computes."""
+    """None only for the paper's three sensors, which the fused kernel in :mod:`lifelong.arenas.sensors` computes."""
     description: str = ""
     present: Callable[[ArenaSpec], bool] | None = None
     """Whether an arena gives the sensor anything to read (a light sensor needs lights). Where it returns False
@@ -134,8 +133,8 @@ def register_sensor(sensor: Sensor) -> Sensor:
 def _probe(sensor: Sensor) -> None:
     """Run the sensor once on a world of two robots in an empty arena, so that a broken one fails here, named,
     and not in the middle of a training run."""
-    from arenas.spec import ArenaSpec
-    from arenas.world import World
+    from lifelong.arenas.spec import ArenaSpec
+    from lifelong.arenas.world import World
 
     world = World(ArenaSpec(name="probe"), 2)
     world.reset_all([0, 1])

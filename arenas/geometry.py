@@ -8,8 +8,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-
-from arenas.spec import ArenaSpec, Box
+from lifelong.arenas.spec import ArenaSpec, Box
 
 
 class Geometry(NamedTuple):

@@ -1,16 +1,15 @@
 """The light sensor: three sectors (left, front, right) that read the arena's lights along a clear line of sight.
 
-A built-in sensor registered like any plugin's, through :func:`arenas.features.register_sensor`. Its kernel,
-:func:`arenas.sensors.sense_light`, is batched over robots and lights.
+A built-in sensor registered like any plugin's, through :func:`lifelong.arenas.features.register_sensor`. Its kernel,
+:func:`lifelong.arenas.sensors.sense_light`, is batched over robots and lights.
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from arenas.features import Feature, Sensor, register_sensor
-from arenas.sensors import sense_light
-from arenas.spec import ArenaSpec
+from lifelong.arenas.features import Feature, Sensor, register_sensor
+from lifelong.arenas.sensors import sense_light
+from lifelong.arenas.spec import ArenaSpec
 
 
 def _read_lights(world) -> np.ndarray:

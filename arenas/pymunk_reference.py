@@ -4,8 +4,7 @@ benchmark floor."""
 from __future__ import annotations
 
 import pymunk
-
-from arenas.spec import ArenaSpec, Box
+from lifelong.arenas.spec import ArenaSpec, Box
 
 
 def build_space(spec: ArenaSpec) -> pymunk.Space:

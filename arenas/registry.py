@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import gymnasium as gym
-
-from arenas.spec import builtin_arena_names
+from lifelong.arenas.spec import builtin_arena_names
 
 NAMESPACE = "lifelong"
 VERSION = 0
@@ -21,8 +20,8 @@ def register_arenas() -> list[str]:
     for name in builtin_arena_names():
         ident = env_id(name)
         if ident not in gym.registry:
-            gym.register(id=ident, entry_point="arenas.env:EPuckEnv", kwargs={"arena": name},
-                         vector_entry_point="arenas.env:EPuckVectorEnv")
+            gym.register(id=ident, entry_point="lifelong.arenas.env:EPuckEnv", kwargs={"arena": name},
+                         vector_entry_point="lifelong.arenas.env:EPuckVectorEnv")
         ids.append(ident)
     return ids
 

@@ -7,13 +7,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from lifelong.arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
+from lifelong.arenas.spec import LIGHT_RADIUS, ArenaSpec, Box
 from PIL import Image, ImageDraw
 
-from arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
-from arenas.spec import LIGHT_RADIUS, ArenaSpec, Box
-
 if TYPE_CHECKING:
-    from arenas.world import World
+    from lifelong.arenas.world import World
 
 PIXELS_PER_METRE = 200
 NAVY, BLUE, EPUCK, GREY, LIGHT = (0, 0, 128), (40, 90, 255), (200, 40, 40), (150, 150, 150), (255, 200, 0)

@@ -1,6 +1,6 @@
 """Sensor models compiled with numba: the simulator's hot path.
 
-These kernels read the poses that :mod:`arenas.dynamics` produced and cast the e-puck's IR rays, sample its
+These kernels read the poses that :mod:`lifelong.arenas.dynamics` produced and cast the e-puck's IR rays, sample its
 ground sensors and decide what its camera recognises. ``tests/arenas/test_sensors.py`` holds them against
 pymunk's ``segment_query_first`` on the same geometry (pymunk is the reference, not the engine).
 """
@@ -11,11 +11,9 @@ import math
 import sys
 
 import numpy as np
-from numba import njit
-
-from arenas import robot
-from arenas.kernel_cache import forget_if_changed
-from arenas.robot import (
+from lifelong.arenas import robot
+from lifelong.arenas.kernel_cache import forget_if_changed
+from lifelong.arenas.robot import (
     BODY_RADIUS,
     CAMERA_FOV,
     GROUND_BLACK_RAW,
@@ -28,6 +26,7 @@ from arenas.robot import (
     IR_THRESHOLD,
     camera_range,
 )
+from numba import njit
 
 CAMERA_RANGE = camera_range()
 NO_HIT = math.inf

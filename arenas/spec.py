@@ -13,10 +13,9 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import numpy as np
+from lifelong.arenas.errors import ArenaError
+from lifelong.arenas.robot import BODY_RADIUS, GROUND_OFFSETS
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, model_validator
-
-from arenas.errors import ArenaError
-from arenas.robot import BODY_RADIUS, GROUND_OFFSETS
 
 Point = tuple[float, float]
 START_CLEARANCE = 0.02
@@ -209,7 +208,7 @@ def arena_names() -> list[str]:
 
 def builtin_arena_names() -> list[str]:
     """Names of the arenas shipped with the package."""
-    return sorted(p.name[:-5] for p in resources.files("arenas.data").iterdir() if p.name.endswith(".toml"))
+    return sorted(p.name[:-5] for p in resources.files("lifelong.arenas.data").iterdir() if p.name.endswith(".toml"))
 
 
 def load_arena(name_or_path: str | Path) -> ArenaSpec:
@@ -225,7 +224,7 @@ def load_arena(name_or_path: str | Path) -> ArenaSpec:
         if str(name_or_path) not in builtin_arena_names():
             raise ArenaError(f"unknown arena {name_or_path!r}: use one of {', '.join(arena_names())} "
                              "or the path of an arena .toml file (a plugin's arenas need its --plugin)")
-        return parse_arena(resources.files("arenas.data").joinpath(f"{name_or_path}.toml").read_text(),
+        return parse_arena(resources.files("lifelong.arenas.data").joinpath(f"{name_or_path}.toml").read_text(),
                            source=f"built-in arena {name_or_path}")
     if not path.is_file():
         raise ArenaError(f"{path}: no such arena file")

@@ -1,7 +1,7 @@
 """Many e-pucks, each in its own copy of one arena, stepped with one call: the simulator's hot path.
 
-Robots of different copies never meet. Motion comes from :mod:`arenas.dynamics`, readings from
-:mod:`arenas.sensors`; both loop over robots independently, so a world of one robot is exactly the
+Robots of different copies never meet. Motion comes from :mod:`lifelong.arenas.dynamics`, readings from
+:mod:`lifelong.arenas.sensors`; both loop over robots independently, so a world of one robot is exactly the
 single-robot environment and the two env forms agree by construction.
 """
 
@@ -11,9 +11,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-from arenas.dynamics import step_bodies
-from arenas.features import (
+from lifelong.arenas.dynamics import step_bodies
+from lifelong.arenas.features import (
     PAPER_FEATURES,
     PAPER_SENSORS,
     Sensor,
@@ -24,10 +23,10 @@ from arenas.features import (
     sensor_of,
     unknown_features_message,
 )
-from arenas.geometry import Geometry, build_geometry
-from arenas.robot import BLUE_PROBE, BLUE_SPEED_FACTOR, BODY_RADIUS, CONTROL_PERIOD, MAX_SPEED
-from arenas.sensors import blue_clearance, ray_distances, sense
-from arenas.spec import ArenaSpec, free_start_cells
+from lifelong.arenas.geometry import Geometry, build_geometry
+from lifelong.arenas.robot import BLUE_PROBE, BLUE_SPEED_FACTOR, BODY_RADIUS, CONTROL_PERIOD, MAX_SPEED
+from lifelong.arenas.sensors import blue_clearance, ray_distances, sense
+from lifelong.arenas.spec import ArenaSpec, free_start_cells
 
 _PAPER_WIDTH = len(PAPER_FEATURES)
 
@@ -125,7 +124,7 @@ class Readings:
     @classmethod
     def probe(cls, robots: int = 2) -> Readings:
         """Plain readings of ``robots`` robots in an empty arena, at rest: what a reward is checked on."""
-        from arenas.spec import ArenaSpec
+        from lifelong.arenas.spec import ArenaSpec
 
         world = World(ArenaSpec(name="probe"), robots)
         return world.reset_all(list(range(robots)))

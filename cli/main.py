@@ -55,8 +55,9 @@ app.add_typer(plot_app, name="plot")
 _no_color = bool(os.environ.get("NO_COLOR"))
 def _console(stderr: bool = False) -> Console:
     """Messages print as one line each (soft wrap), and on a pipe or in a file, where rich would assume 80
-    columns, tables get room to stay whole instead of wrapping and truncating their cells."""
-    console = Console(stderr=stderr, no_color=_no_color, highlight=False, soft_wrap=True)
+    columns, tables get room to stay whole instead of wrapping and truncating their cells. Messages on stderr
+    are plain text: rich markup would eat their brackets (``pip install 'lifelong[ray]'``, a user's path)."""
+    console = Console(stderr=stderr, no_color=_no_color, highlight=False, soft_wrap=True, markup=not stderr)
     if not console.is_terminal and "COLUMNS" not in os.environ:
         console.width = 240
     return console
@@ -71,14 +72,21 @@ so that the user's library (./skills.db) and its report stay theirs."""
 EXECUTOR_HELP = "inline | process (local pool) | ray ($RAY_ADDRESS, else a local Ray)."
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        out.print(f"lifelong {lifelong.__version__}")
+        raise typer.Exit()
+
+
 @app.callback()
 def main(ctx: typer.Context,
          db: str | None = typer.Option(None, "--db", envvar="LIFELONG_DB",
                                        help="Knowledge base: a SQLite path or SQLAlchemy URL (default ./skills.db)."),
          plugin: list[str] = typer.Option([], "--plugin", help="A module to import first, which registers rewards "
-                                          "(repeat; also $LIFELONG_PLUGINS, comma-separated).")) -> None:
+                                          "(repeat; also $LIFELONG_PLUGINS, comma-separated)."),
+         version: bool = typer.Option(False, "--version", is_eager=True, callback=_print_version,
+                                      help="Print the version and exit.")) -> None:
     """Train primitive skills once, keep them, compose them for compound tasks."""
-    _check_not_shadowed()
     if ctx.invoked_subcommand is not None:
         from lifelong.plugins import load_plugins, plugin_names
 
@@ -105,27 +113,6 @@ def _terminated(*_) -> None:
     """SIGTERM (what a job scheduler sends before it preempts) stops a command the way Ctrl-C does, so that
     training checkpoints every run."""
     raise KeyboardInterrupt
-
-
-def _check_not_shadowed() -> None:
-    """lifelong's packages are generic names (``arenas``, ``skills_db``): a folder of the same name on the Python
-    path, such as a user's ``arenas/`` of TOML files in the working directory, would be imported instead."""
-    import importlib.util
-
-    home = Path(__file__).resolve().parent.parent
-    for name in ("arenas", "skills_db", "lifelong"):
-        spec = importlib.util.find_spec(name)
-        if spec is None:
-            where = None
-        elif spec.origin:
-            where = Path(spec.origin).resolve()
-        else:  # a namespace package: a folder without __init__.py
-            where = Path(next(iter(spec.submodule_search_locations), "?"))
-        if where != home / name / "__init__.py":
-            err.print(f"error: Python finds the package {name!r} at {where}, not lifelong's ({home / name}): a "
-                      f"folder named {name!r} on the Python path (often the working directory) shadows it; rename "
-                      "that folder or run lifelong from another directory")
-            raise typer.Exit(2)
 
 
 def _describe_operators(command) -> None:
@@ -177,7 +164,7 @@ def handled(fn: Callable) -> Callable:
             err.print(f"failed: {exc}")
             raise typer.Exit(1) from None
         except ValueError as exc:
-            arena_errors = sys.modules.get("arenas.errors")  # loaded by then if an arena or sensor raised it
+            arena_errors = sys.modules.get("lifelong.arenas.errors")  # loaded by then if an arena or sensor raised it
             if arena_errors is None or not isinstance(exc, arena_errors.ArenaError):
                 _unexpected(exc)
             err.print(f"error: {exc}")
@@ -749,7 +736,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     if db is None:
         db = EXPERIMENTS_DB
         Path(db).parent.mkdir(parents=True, exist_ok=True)
-    from skills_db import shown_url
+    from lifelong.skills_db import shown_url
 
     err.print(f"running {table} at scale {scale} in {shown_url(db) if '://' in str(db) else db} "
               "(finished runs there are reused)...")
@@ -859,7 +846,7 @@ def bench_train(robots: int = typer.Option(64, min=1, help="Parallel robots."),
     if result["sb3_steps_per_s"]:
         out.print(f"Stable-Baselines3 A2C: {result['sb3_steps_per_s']:,.0f} steps/s ({result['speedup']:.1f}x)")
     else:
-        out.print("Stable-Baselines3 not installed: pip install 'lifelong[bench]'")
+        out.print("Stable-Baselines3 not installed: pip install 'lifelong[bench]'", markup=False)
 
 
 if __name__ == "__main__":

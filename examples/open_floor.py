@@ -5,9 +5,9 @@ is refused: its reference (``__main__:...``) would resolve in no other process."
 from __future__ import annotations
 
 import numpy as np
+from lifelong.arenas import Readings
 
 import lifelong
-from arenas import Readings
 
 
 def seek_open_floor(readings: Readings) -> np.ndarray:

@@ -7,8 +7,15 @@ numba and SQLAlchemy load when something needs them.
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 import warnings
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+try:
+    __version__ = importlib.metadata.version("lifelong")
+except importlib.metadata.PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0+unknown"
 
 _EXPORTS = {
     "A2C": "lifelong.agents.a2c", "A2CConfig": "lifelong.agents.a2c", "Budget": "lifelong.agents.a2c",
@@ -24,8 +31,9 @@ _EXPORTS = {
     "TaskSpec": "lifelong.tasks", "builtin_tasks": "lifelong.tasks", "conjunction": "lifelong.tasks",
     "primitive": "lifelong.tasks", "register_reward": "lifelong.tasks",
     "StatefulReward": "lifelong.rewards",
-    "Feature": "arenas.features", "Sensor": "arenas.features", "register_sensor": "arenas.features",
-    "Readings": "arenas.world", "Facts": "arenas.world", "register_arena": "arenas.spec",
+    "Feature": "lifelong.arenas.features", "Sensor": "lifelong.arenas.features",
+    "register_sensor": "lifelong.arenas.features",
+    "Readings": "lifelong.arenas.world", "Facts": "lifelong.arenas.world", "register_arena": "lifelong.arenas.spec",
 }
 _MODULES = ("bench", "experiments")
 _DEPRECATED = {"bench_db": "lifelong.bench", "bench_env": "lifelong.bench", "bench_eval": "lifelong.bench",
@@ -36,7 +44,7 @@ __all__ = ["A2C", "FEW_ROBOTS", "OPERATORS", "A2CConfig", "Budget", "Constituent
            "FineTuning", "InputError",
            "Interrupted", "Library", "LifelongError", "Operator", "Readings", "Sensor", "StatefulReward", "TaskSpec",
            "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks", "compose", "conjunction",
-           "experiments", "method_1", "method_2", "primitive", "register_arena", "register_operator",
+           "experiments", "__version__", "method_1", "method_2", "primitive", "register_arena", "register_operator",
            "register_reward", "register_sensor"]
 
 
@@ -58,12 +66,29 @@ def __dir__() -> list[str]:
     return __all__
 
 
+def _register_environments() -> None:
+    """``gym.make("lifelong/<Arena>-v0")`` works after ``import lifelong``. The ids point at entry-point strings
+    and the arena names are the built-in TOML files, so registering loads neither the simulator nor numba."""
+    import gymnasium as gym
+
+    spec = importlib.util.find_spec("lifelong.arenas")
+    folder = Path(next(iter(spec.submodule_search_locations))) / "data"
+    for arena in sorted(p.stem for p in folder.glob("*.toml")):
+        ident = f"lifelong/{arena}-v0"
+        if ident not in gym.registry:
+            gym.register(id=ident, entry_point="lifelong.arenas.env:EPuckEnv", kwargs={"arena": arena},
+                         vector_entry_point="lifelong.arenas.env:EPuckVectorEnv")
+
+
+_register_environments()
+
+
 if TYPE_CHECKING:
-    from arenas.features import Feature, Sensor, register_sensor
-    from arenas.spec import register_arena
-    from arenas.world import Facts, Readings
     from lifelong import bench, experiments
     from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
+    from lifelong.arenas.features import Feature, Sensor, register_sensor
+    from lifelong.arenas.spec import register_arena
+    from lifelong.arenas.world import Facts, Readings
     from lifelong.composition import OPERATORS, Constituent, Operator, compose, method_1, method_2, register_operator
     from lifelong.errors import InputError, Interrupted, LifelongError, TrainingFailed
     from lifelong.library import Library

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from arenas import EPuckEnv, World, load_arena
-from arenas.pymunk_reference import build_space
-from arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
+from lifelong.arenas import EPuckEnv, World, load_arena
+from lifelong.arenas.pymunk_reference import build_space
+from lifelong.arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
 
 BENCH_ARENA = "Test_Arena_4"
 
@@ -165,8 +165,8 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
 def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000) -> dict:
     """The experiments' test phase: ``groups`` policies x ``trials`` robots on C4's reward in Test_Arena_4,
     each group in its own world vs all of them in one batched world (what ``lifelong experiment`` does)."""
-    from arenas import FEATURES
     from lifelong.agents.networks import architecture, initial_networks
+    from lifelong.arenas import FEATURES
     from lifelong.evaluation import Policy, evaluate_trials
     from lifelong.tasks import builtin_tasks
 

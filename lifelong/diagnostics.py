@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from arenas import EPuckVectorEnv, save_png
 from lifelong.agents.networks import HIDDEN_WEIGHT
+from lifelong.arenas import EPuckVectorEnv, save_png
 from lifelong.composition import widen
 from lifelong.evaluation import Policy, StackedActors, TrialDraws, evaluate_trials, numpy_actor
 from lifelong.representation import canonical

@@ -16,8 +16,8 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from arenas import ArenaSpec, World
 from lifelong.agents.networks import numpy_actor, stacked_policy_sample
+from lifelong.arenas import ArenaSpec, World
 from lifelong.errors import InputError, positive_integer, seed_checked
 from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction

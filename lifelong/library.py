@@ -174,7 +174,7 @@ class Library:
         if record:
             self._stored(spec)
         if arena is not None:
-            from arenas import arena_to_dict
+            from lifelong.arenas import arena_to_dict
 
             spec = spec.model_copy(update={"scaffold_arena": arena_to_dict(spec.resolve_arena(arena))})
             scaffolded = True

@@ -115,7 +115,7 @@ def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
 def trajectory_png(world, path: str | Path, caption: list[str] | None = None) -> Path:
     """Robot 0's path over the arena of a world that has run (``lifelong.evaluation.run_trajectory``), under
     ``caption``'s lines."""
-    from arenas import save_png
+    from lifelong.arenas import save_png
 
     return save_png(world.spec, path, world.trajectories[0], tuple(world.poses[0]),
                     world.blue[0] if world.has_blue else None, caption)

@@ -11,8 +11,8 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from arenas.features import SensorError, columns, feature_names, full_features, unknown_features_message
-from arenas.features import canonical as _canonical
+from lifelong.arenas.features import SensorError, columns, feature_names, full_features, unknown_features_message
+from lifelong.arenas.features import canonical as _canonical
 from lifelong.errors import InputError
 
 FULL = 1

@@ -25,9 +25,9 @@ import sys
 import numpy as np
 from numba import njit
 
-from arenas import Readings, robot
-from arenas.kernel_cache import forget_if_changed
-from arenas.robot import GROUND_THRESHOLD, IR_MAX_RAW, MAX_STEP
+from lifelong.arenas import Readings, robot
+from lifelong.arenas.kernel_cache import forget_if_changed
+from lifelong.arenas.robot import GROUND_THRESHOLD, IR_MAX_RAW, MAX_STEP
 from lifelong.errors import InputError
 
 PROGRESS = 0.25

@@ -17,18 +17,18 @@ import torch
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-import skills_db
+from lifelong import skills_db
 from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
 from lifelong.agents.networks import architecture, initial_networks, state_architecture
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
 from lifelong.evaluation import DRAWS, Policy
 from lifelong.scheduler import TrainJob
+from lifelong.skills_db import NewRun, NewSkill
+from lifelong.skills_db import repository as repo
+from lifelong.skills_db.models import EvaluationRow, SkillRow, TaskRow
 from lifelong.tasks import TaskSpec
 from lifelong.views import SkillInfo, TaskView, skill_info, task_views
-from skills_db import NewRun, NewSkill
-from skills_db import repository as repo
-from skills_db.models import EvaluationRow, SkillRow, TaskRow
 
 
 class Constituents(NamedTuple):

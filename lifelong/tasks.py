@@ -19,8 +19,8 @@ from typing import Literal, TypeVar
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
 from lifelong import rewards as builtin_rewards
+from lifelong.arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
 from lifelong.errors import InputError, raised
 from lifelong.representation import canonical, validate_features
 from lifelong.rewards import StatefulReward
@@ -39,7 +39,7 @@ def reward_ref(fn: Callable) -> str:
 
 def register_reward(fn: RewardSource) -> str:
     """Allow ``fn`` as a task reward and return its reference. It must be a module-level function of batched
-    :class:`arenas.Readings` returning one finite number per robot, or a subclass of
+    :class:`lifelong.arenas.Readings` returning one finite number per robot, or a subclass of
     :class:`lifelong.StatefulReward` (the library builds one instance per environment)."""
     if isinstance(fn, type) and not issubclass(fn, StatefulReward):
         raise InputError(f"reward class {fn.__qualname__} must subclass lifelong.StatefulReward (reset(mask) and "

@@ -12,7 +12,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from skills_db.models import EvaluationRow, SkillRow, TaskRow
+from lifelong.skills_db.models import EvaluationRow, SkillRow, TaskRow
 
 
 class Record(Mapping):

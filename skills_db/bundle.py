@@ -22,13 +22,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lifelong.skills_db import repository as repo
+from lifelong.skills_db.errors import KnowledgeBaseError
+from lifelong.skills_db.models import EvaluationRow, InitRow, RunRow, SkillParent, SkillRow, TaskConstituent, TaskRow
+from lifelong.skills_db.weights import sha256_of
 from sqlalchemy import select
 from sqlalchemy.orm import Session
-
-from skills_db import repository as repo
-from skills_db.errors import KnowledgeBaseError
-from skills_db.models import EvaluationRow, InitRow, RunRow, SkillParent, SkillRow, TaskConstituent, TaskRow
-from skills_db.weights import sha256_of
 
 FORMAT = 1
 

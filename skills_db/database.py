@@ -14,11 +14,10 @@ from alembic import command
 from alembic.config import Config
 from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
+from lifelong.skills_db.errors import SchemaTooNew
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
 from sqlalchemy.exc import ArgumentError
-
-from skills_db.errors import SchemaTooNew
 
 DEFAULT_PATH = "skills.db"
 _MIGRATIONS = Path(__file__).with_name("migrations")

@@ -10,12 +10,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import torch
+from lifelong.skills_db.errors import Conflict, CorruptWeights, NotFound
+from lifelong.skills_db.models import EvaluationRow, InitRow, RunRow, SkillParent, SkillRow, TaskConstituent, TaskRow
+from lifelong.skills_db.weights import from_blob, sha256_of, to_blob
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
-
-from skills_db.errors import Conflict, CorruptWeights, NotFound
-from skills_db.models import EvaluationRow, InitRow, RunRow, SkillParent, SkillRow, TaskConstituent, TaskRow
-from skills_db.weights import from_blob, sha256_of, to_blob
 
 
 def add_task(session: Session, spec: dict[str, Any], constituents: list[str] = ()) -> TaskRow:

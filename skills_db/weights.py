@@ -5,9 +5,8 @@ from __future__ import annotations
 import hashlib
 
 import torch
+from lifelong.skills_db.errors import CorruptWeights
 from safetensors.torch import load, save
-
-from skills_db.errors import CorruptWeights
 
 
 def sha256_of(blob: bytes) -> str:

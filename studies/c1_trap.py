@@ -34,9 +34,9 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
 import numpy as np
+from lifelong.arenas import Readings, load_arena
+from lifelong.arenas.robot import GROUND_NAMES
 
-from arenas import Readings, load_arena
-from arenas.robot import GROUND_NAMES
 from lifelong import A2C, Budget, builtin_tasks
 from lifelong.agents.networks import numpy_actor
 from lifelong.evaluation import RANDOM, Policy, evaluate_trials

@@ -28,8 +28,8 @@ import argparse
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from lifelong.arenas import EPuckVectorEnv
 
-from arenas import EPuckVectorEnv
 from lifelong import A2C, Budget, builtin_tasks
 from lifelong.agents.networks import NumpyForward, numpy_actor, sample_policy
 from lifelong.experiments import SCALES

@@ -14,8 +14,8 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from lifelong.arenas import EPuckVectorEnv
 
-from arenas import EPuckVectorEnv
 from lifelong import builtin_tasks
 
 

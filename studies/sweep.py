@@ -18,8 +18,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import fields
 
 import numpy as np
+from lifelong.arenas import load_arena
 
-from arenas import load_arena
 from lifelong import A2C, A2CConfig, Budget, builtin_tasks
 from lifelong.evaluation import Policy, evaluate_policy
 from lifelong.representation import FULL, features_for

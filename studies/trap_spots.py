@@ -19,9 +19,9 @@ import argparse
 from collections import Counter
 
 import numpy as np
+from lifelong.arenas import load_arena
+from lifelong.arenas.world import World
 
-from arenas import load_arena
-from arenas.world import World
 from lifelong import Library
 from lifelong.evaluation import StackedActors
 

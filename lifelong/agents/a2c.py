@@ -21,10 +21,10 @@ import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 
-from arenas import ArenaSpec, EPuckVectorEnv
 from lifelong.agents.logger import EpisodeRecord, TrainingLogger, UpdateRecord
 from lifelong.agents.networks import NumpyForward, architecture, copy_into, initial_networks, sample_policy
 from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
+from lifelong.arenas import ArenaSpec, EPuckVectorEnv
 from lifelong.errors import InputError, Interrupted, TrainingFailed
 from lifelong.representation import feature_indices
 from lifelong.rewards import load_reward_state, reward_state

@@ -11,7 +11,7 @@ import torch
 from numba import njit
 from torch import nn
 
-from arenas.features import PAPER_FEATURES
+from lifelong.arenas.features import PAPER_FEATURES
 
 NEGATIVE_SLOPE = 0.01
 HIDDEN_WEIGHT, HIDDEN_BIAS, OUTPUT_WEIGHT, OUTPUT_BIAS = "0.weight", "0.bias", "2.weight", "2.bias"

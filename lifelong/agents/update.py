@@ -20,9 +20,9 @@ import torch
 from numba import njit
 from torch import nn
 
-from arenas.kernel_cache import forget_if_changed
 from lifelong.agents import networks
 from lifelong.agents.networks import NEGATIVE_SLOPE
+from lifelong.arenas.kernel_cache import forget_if_changed
 
 ADAM_BETAS = (0.9, 0.999)
 ADAM_EPS = 1e-8

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from arenas import ArenaError, ArenaSpec, load_arena
-from arenas.features import sensor_of
+from lifelong.arenas import ArenaError, ArenaSpec, load_arena
+from lifelong.arenas.features import sensor_of
 from lifelong.composition import OPERATORS, operator
 from lifelong.errors import InputError
 from lifelong.experiments.keys import Group, RunTag

@@ -9,8 +9,8 @@ from typing import NamedTuple, TypeVar
 
 import numpy as np
 
-from arenas import ArenaSpec, load_arena
 from lifelong.agents.networks import state_arrays
+from lifelong.arenas import ArenaSpec, load_arena
 from lifelong.composition import Operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, Policy, score_trials

@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
-
-from arenas import ArenaSpec, World
-from arenas.spec import Box, Circle
+from lifelong.arenas import ArenaSpec, World
+from lifelong.arenas.spec import Box, Circle
 
 
 def readings_at(spec: ArenaSpec, x: float, y: float, heading: float, blue: tuple[float, float] | None = None):

@@ -2,9 +2,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-
-from arenas import EPuckEnv, EPuckVectorEnv, builtin_arena_names, save_png
-from arenas.registry import registered_ids
+from lifelong.arenas import EPuckEnv, EPuckVectorEnv, builtin_arena_names, save_png
+from lifelong.arenas.registry import registered_ids
 
 
 @pytest.mark.parametrize("env_id", registered_ids())

@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from lifelong.arenas import ArenaError, Feature, Sensor, SensorError, World, arena_from_dict, arena_to_dict, parse_arena
+from lifelong.arenas import features as registry
+from lifelong.arenas.spec import ArenaSpec, BlueRobot, Box, Light
 
-from arenas import ArenaError, Feature, Sensor, SensorError, World, arena_from_dict, arena_to_dict, parse_arena
-from arenas import features as registry
-from arenas.spec import ArenaSpec, BlueRobot, Box, Light
 from tests.arenas.conftest import readings_at
 
 

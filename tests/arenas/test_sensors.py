@@ -3,11 +3,11 @@ import math
 import numpy as np
 import pymunk
 import pytest
+from lifelong.arenas import World, load_arena
+from lifelong.arenas.pymunk_reference import build_space
+from lifelong.arenas.robot import BODY_RADIUS, FEATURES, IR_BEARINGS, IR_RANGE
+from lifelong.arenas.spec import BlueRobot, Box, Circle
 
-from arenas import World, load_arena
-from arenas.pymunk_reference import build_space
-from arenas.robot import BODY_RADIUS, FEATURES, IR_BEARINGS, IR_RANGE
-from arenas.spec import BlueRobot, Box, Circle
 from tests.arenas.conftest import readings_at
 
 
@@ -78,6 +78,7 @@ def test_disc_obstacle_is_seen_by_ir(make_spec, x):
     assert {"pFR", "pFL"} <= fired(r.state[0])
 
 
+@pytest.mark.slow
 def test_editing_a_robot_constant_recompiles_the_kernels(tmp_path):
     """numba freezes robot.py's constants into the cached sensor kernels; arenas.kernel_cache must notice an edit."""
     import os
@@ -86,19 +87,21 @@ def test_editing_a_robot_constant_recompiles_the_kernels(tmp_path):
     import sys
     from pathlib import Path
 
-    shutil.copytree(Path(__file__).resolve().parents[2] / "arenas", tmp_path / "arenas",
-                    ignore=shutil.ignore_patterns("__pycache__"))
-    probe = ("import numpy as np\nfrom arenas import World, load_arena\nw = World(load_arena('Test_Arena_2'))\n"
+    root, skip = Path(__file__).resolve().parents[2], shutil.ignore_patterns("__pycache__")
+    shutil.copytree(root / "lifelong", tmp_path / "lifelong", ignore=skip)  # a copy of the import root, on
+    shutil.copytree(root / "arenas", tmp_path / "lifelong" / "arenas", ignore=skip)  # PYTHONPATH before ours
+    probe = ("import numpy as np\nfrom lifelong.arenas import World, load_arena\n"
+             "w = World(load_arena('Test_Arena_2'))\n"
              "w.poses[0] = (0.3, 1.0, 0.0)\nw.blue[0] = (1.8, 1.0)\n"  # the blue robot 1.5 m straight ahead
              "print(int(w.readings(np.zeros(1, np.int64), np.zeros(1)).camera_count[0] > 0))")
 
     def sees() -> str:
-        r = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+        r = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True,
                            env={**os.environ, "PYTHONPATH": str(tmp_path)})
         assert r.returncode == 0, r.stderr
         return r.stdout.strip()
 
     assert sees() == "0"  # beyond the 5-pixel recognition range (0.92 m); this run fills the kernel cache
-    robot = tmp_path / "arenas" / "robot.py"
+    robot = tmp_path / "lifelong" / "arenas" / "robot.py"
     robot.write_text(robot.read_text().replace("CAMERA_MIN_PIXELS = 5", "CAMERA_MIN_PIXELS = 2"))
     assert sees() == "1"  # 2.29 m: the cached kernels were dropped and compiled with the new range

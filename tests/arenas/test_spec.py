@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
-
-from arenas import ArenaError, builtin_arena_names, load_arena
+from lifelong.arenas import ArenaError, builtin_arena_names, load_arena
 
 BAD = {
     "unknown key": ('name = "a"\ncolour = "red"\n', "colour"),
@@ -60,8 +59,8 @@ def test_unknown_arena_name_lists_the_choices():
 def test_free_start_cells_are_the_cells_clear_of_every_shape():
     """Checking each shape only near itself finds exactly the cells a check of every cell against every shape
     finds, in the same order (starts are drawn from them by index)."""
-    from arenas.robot import BODY_RADIUS, GROUND_OFFSETS
-    from arenas.spec import START_CLEARANCE, free_start_cells, parse_arena
+    from lifelong.arenas.robot import BODY_RADIUS, GROUND_OFFSETS
+    from lifelong.arenas.spec import START_CLEARANCE, free_start_cells, parse_arena
 
     text = 'name = "a"\nsize = [3.0, 2.0]\n'
     for k in range(12):
@@ -86,7 +85,7 @@ def test_an_arena_of_thousands_of_obstacles_loads():
     text = 'name = "a"\nsize = [20.0, 20.0]\n' + "".join(
         f'[[obstacles]]\nkind = "circle"\ncenter = [{0.5 + 0.4 * (i % 45):.1f}, {0.5 + 0.4 * (i // 45):.1f}]\n'
         'radius = 0.05\n' for i in range(2000))
-    from arenas.spec import parse_arena
+    from lifelong.arenas.spec import parse_arena
 
     assert len(parse_arena(text).obstacles) == 2000
     clash = text + '[[obstacles]]\nkind = "box"\ncenter = [0.55, 0.5]\nsize = [0.1, 0.1]\n'

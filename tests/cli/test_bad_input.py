@@ -2,14 +2,12 @@
 
 import hashlib
 import sqlite3
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from lifelong.cli.main import app
 from typer.testing import CliRunner
 
-from cli.main import app
 from lifelong import Library
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -224,16 +222,6 @@ def test_a_skill_stored_without_a_critic_is_still_evaluated(tmp_path):
     assert r.exit_code == 0, r.output
     r = invoke(db, "compose", "C1")
     assert r.exit_code == 2 and "no stored critic" in r.output
-
-
-def test_a_folder_named_like_a_package_is_named_as_the_cause(tmp_path):
-    (tmp_path / "arenas").mkdir()
-    (tmp_path / "arenas" / "mine.toml").write_text("size = [2.0, 2.0]\n")
-    r = subprocess.run([str(Path(sys.executable).with_name("lifelong")), "--db", str(tmp_path / "kb.db"), "report"],
-                       cwd=tmp_path, env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(tmp_path)},
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2 and "shadows it" in r.stderr and str(tmp_path / "arenas") in " ".join(r.stderr.split())
-    assert "Traceback" not in r.stderr
 
 
 def test_help_shows_no_value_for_flags_and_describes_every_option():

@@ -6,9 +6,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from lifelong.cli.main import app
 from typer.testing import CliRunner
 
-from cli.main import app
 from lifelong import Budget, Library, TrainRun
 
 

@@ -5,9 +5,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from lifelong.cli.main import app
 from typer.testing import CliRunner
-
-from cli.main import app
 
 ROOT = Path(__file__).resolve().parents[2]
 

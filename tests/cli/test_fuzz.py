@@ -17,9 +17,9 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from lifelong.cli.main import app
 from typer.testing import CliRunner
 
-from cli.main import app
 from lifelong import Budget, Library, TrainRun
 
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "1000"))

@@ -100,7 +100,7 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_one(tmp_path, monk
 
 def test_stable_baselines3_a2c_trains_on_the_single_env():
     sb3 = pytest.importorskip("stable_baselines3")
-    from arenas import EPuckEnv
+    from lifelong.arenas import EPuckEnv
 
     env = EPuckEnv("Training_Arena_1", reward_fn=builtin_tasks()["p1"].reward_function(), max_episode_steps=100)
     from stable_baselines3.common.logger import Logger

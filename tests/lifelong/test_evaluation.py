@@ -1,8 +1,8 @@
 """Evaluating many policies in one batched world: each acts exactly as it would alone."""
 
 import numpy as np
+from lifelong.arenas import FEATURES
 
-from arenas import FEATURES
 from lifelong.agents.networks import architecture, initial_networks
 from lifelong.evaluation import RANDOM, Policy, StackedActors, TrialDraws, evaluate_trials
 from lifelong.tasks import builtin_tasks

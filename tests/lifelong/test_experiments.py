@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
+from lifelong.arenas import load_arena
 
-from arenas import load_arena
 from lifelong import InputError, Library, experiments
 from lifelong.evaluation import RANDOM, evaluate_trials
 from lifelong.experiments import Scale, one_sided_mwu, runner

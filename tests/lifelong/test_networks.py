@@ -1,7 +1,7 @@
 import numpy as np
 import torch
+from lifelong.arenas import FEATURES
 
-from arenas import FEATURES
 from lifelong.agents.networks import NumpyForward, initial_networks, sample_actions
 
 

@@ -3,8 +3,8 @@ that stored evaluations and experiments stay comparable across the change."""
 
 import numpy as np
 import pytest
+from lifelong.arenas import World, load_arena
 
-from arenas import World, load_arena
 from lifelong import rewards
 
 

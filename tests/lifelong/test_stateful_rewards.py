@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 import torch
+from lifelong.arenas import EPuckVectorEnv
 
-from arenas import EPuckVectorEnv
 from lifelong import InputError, StatefulReward, primitive
 from lifelong.agents.a2c import A2C, A2CConfig, Budget
 from lifelong.evaluation import RANDOM, evaluate_trials
@@ -91,7 +91,7 @@ def test_a_class_that_is_not_a_stateful_reward_is_refused():
 
 
 def test_a_reward_turning_nan_during_evaluation_is_a_clear_error():
-    from arenas import load_arena
+    from lifelong.arenas import load_arena
 
     with pytest.raises(InputError, match="NaN or inf during evaluation"):
         evaluate_trials([RANDOM], nan_later, load_arena("Training_Arena_1"), episodes=1, steps=20)

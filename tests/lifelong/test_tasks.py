@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
+from lifelong.arenas import Readings
 
-from arenas import Readings
 from lifelong.errors import InputError
 from lifelong.representation import features_for, validate_features
 from lifelong.tasks import builtin_tasks, conjunction, primitive, resolve_reward

@@ -5,9 +5,9 @@ import copy
 import numpy as np
 import pytest
 import torch
+from lifelong.arenas import FEATURES
 from torch import nn
 
-from arenas import FEATURES
 from lifelong.agents.networks import initial_networks
 from lifelong.agents.update import FlatParameters, Optimizer, a2c_gradients
 

@@ -5,12 +5,20 @@ import time
 
 import pytest
 import torch
+from lifelong.skills_db import (
+    Conflict,
+    CorruptWeights,
+    NewRun,
+    NewSkill,
+    NotFound,
+    SchemaTooNew,
+    open_engine,
+    schema_head,
+)
+from lifelong.skills_db import repository as repo
+from lifelong.skills_db.models import SkillRow
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
-
-from skills_db import Conflict, CorruptWeights, NewRun, NewSkill, NotFound, SchemaTooNew, open_engine, schema_head
-from skills_db import repository as repo
-from skills_db.models import SkillRow
 
 
 def task(name, constituents=()):
@@ -174,8 +182,7 @@ def test_an_evaluation_is_found_only_with_its_draws(engine):
 def test_migrations_match_the_models(engine):
     from alembic.autogenerate import compare_metadata
     from alembic.runtime.migration import MigrationContext
-
-    from skills_db.models import Base
+    from lifelong.skills_db.models import Base
 
     with engine.connect() as conn:
         diff = compare_metadata(MigrationContext.configure(conn), Base.metadata)
@@ -188,9 +195,8 @@ REVISIONS = ["0001", "0002", "0003", "0004"]
 @pytest.mark.parametrize("start", [None, *REVISIONS[:-1]], ids=["empty", *REVISIONS[:-1]])
 def test_migrations_apply_from_empty_and_from_every_earlier_revision(database_url, start):
     from alembic import command
+    from lifelong.skills_db.database import _alembic_config
     from sqlalchemy import create_engine, inspect
-
-    from skills_db.database import _alembic_config
 
     assert REVISIONS[-1] == schema_head(), "add the new revision to REVISIONS"
     old = create_engine(database_url)

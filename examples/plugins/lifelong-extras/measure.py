@@ -23,9 +23,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run from a checkout without installing the plugin
 
 import lifelong_extras  # noqa: E402  (registers the rewards and arenas)
+from lifelong.arenas import EPuckVectorEnv  # noqa: E402
 from lifelong_extras.experts import EXPERTS  # noqa: E402
 
-from arenas import EPuckVectorEnv  # noqa: E402
 from lifelong import Budget, Library  # noqa: E402
 
 TEST = {"episodes": 5, "steps": 2000, "seed": 10_000}
