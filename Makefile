@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint bench
+.PHONY: install demo test test-fast lint bench
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -18,10 +18,19 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/lifelong demo
 
+# Hypothesis draws from a seed printed first, so that a failure reproduces: HYPOTHESIS_SEED=N make test
+HYPOTHESIS_SEED ?= $(shell date +%s)
+
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
+	@echo "hypothesis seed $(HYPOTHESIS_SEED) (rerun with HYPOTHESIS_SEED=$(HYPOTHESIS_SEED) make test)"
 	# one worker a core, a test file to a worker (module fixtures are built once): about 0.6x the serial time
-	$(PY) -m pytest -q -n auto --dist loadfile
+	$(PY) -m pytest -q -n auto --dist loadfile --hypothesis-seed=$(HYPOTHESIS_SEED)
+
+# the fast lane for a developer's loop: everything but fuzzing, signals, Ray, wheels, the README and studies
+test-fast: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(PY) -m pytest -q -n auto --dist load -m "not slow"
 
 bench: $(STAMP)
 	$(VENV)/bin/lifelong bench env

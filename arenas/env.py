@@ -117,8 +117,9 @@ class EPuckVectorEnv(VectorEnv):
     """``num_envs`` e-pucks, each in its own copy of the arena, stepped in one call (what the trainer uses).
 
     Robot ``i`` after ``reset(seed=s)`` behaves exactly like ``EPuckEnv`` after ``reset(seed=s + i)`` under
-    the same actions. Truncated robots are reset in the same step (``AutoresetMode.SAME_STEP``); their last
-    observation is in ``infos["final_obs"]``.
+    the same actions. Truncated robots are reset in the same step (``AutoresetMode.SAME_STEP``), with
+    gymnasium's infos for that mode: ``infos["final_obs"]`` holds each reset robot's last observation (None for
+    the others) and ``infos["_final_obs"]`` says which; ``final_info`` / ``_final_info`` likewise.
     """
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.SAME_STEP}
@@ -164,7 +165,11 @@ class EPuckVectorEnv(VectorEnv):
                      else np.zeros(self.num_envs, dtype=bool))
         infos: dict[str, Any] = {}
         if truncated.any():
-            infos["final_obs"] = obs.copy()
+            final = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(truncated):
+                final[i] = obs[i].copy()
+            infos = {"final_obs": final, "_final_obs": truncated.copy(), "final_info": {},
+                     "_final_info": truncated.copy()}
             for i in np.flatnonzero(truncated):
                 self.world.reset(i)
                 self._steps[i] = 0

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 import typer
+from lifelong.cli.options import EvalSeed, Executor, FineTuneLr, FineTuneRobots, Json, Trials, Workers
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -69,7 +70,6 @@ _state: dict[str, str | None] = {"db": None}
 EXPERIMENTS_DB = "out/experiments.db"
 """Experiments store hundreds of skills: without --db (or LIFELONG_DB) they get a knowledge base of their own,
 so that the user's library (./skills.db) and its report stay theirs."""
-EXECUTOR_HELP = "inline | process (local pool) | ray ($RAY_ADDRESS, else a local Ray)."
 
 
 def _print_version(value: bool) -> None:
@@ -88,10 +88,8 @@ def main(ctx: typer.Context,
                                       help="Print the version and exit.")) -> None:
     """Train primitive skills once, keep them, compose them for compound tasks."""
     if ctx.invoked_subcommand is not None:
-        from lifelong.plugins import load_plugins, plugin_names
-
         try:
-            load_plugins(plugin_names(plugin))
+            lifelong.load_plugins(lifelong.plugin_names(plugin))
         except InputError as exc:
             err.print(f"error: {exc}")
             raise typer.Exit(2) from None
@@ -118,10 +116,8 @@ def _terminated(*_) -> None:
 def _describe_operators(command) -> None:
     """Fill ``compose --method``'s help from the operator registry. Done here, as compose starts (and before
     its --help is printed), because the registry imports torch, which ``lifelong --help`` should not wait for."""
-    from lifelong.composition import OPERATORS
-
     method = next(p for p in command.params if p.name == "method")
-    method.help = "; ".join(f"{op.name}: {op.description}" for op in OPERATORS.values()) + "."
+    method.help = "; ".join(f"{op.name}: {op.description}" for op in lifelong.OPERATORS.values()) + "."
 
 
 _opened: list[lifelong.Library] = []
@@ -138,7 +134,7 @@ def _close_libraries() -> None:
     """Close every connection a command opened (SQLite checkpoints its WAL then), as a process exit would:
     in-process callers (tests, notebooks) see the database as a finished command leaves it."""
     while _opened:
-        _opened.pop().engine.dispose()
+        _opened.pop().close()
 
 
 def _unexpected(exc: Exception) -> NoReturn:
@@ -210,23 +206,7 @@ def add_task(name: str = typer.Argument(..., help="Task name."),
 
     Example: lifelong add-task C5 --and p1 --and p2 --arena Test_Arena_3
     """
-    from lifelong.tasks import task_from_file
-
-    lib = _library()
-    if from_file is not None:
-        spec = task_from_file(from_file, lib.task)
-        if spec.name != name:
-            raise InputError(f"{from_file}: name is {spec.name!r} but the command names {name!r}")
-    elif and_:
-        from lifelong.tasks import constituent_names
-
-        spec = lifelong.conjunction(name, [lib.task(t) for t in constituent_names(name, and_)], arena, description)
-    else:
-        if not (reward and features and arena):
-            raise InputError("a primitive needs --reward module:function, --features and --arena "
-                             "(or give --and twice for an AND task)")
-        spec = lifelong.primitive(name, reward, features, arena, description=description)
-    lib.add_task(spec)
+    spec = _library().define_task(name, and_, reward, features, arena, description, from_file)
     err.print(f"added {spec.kind} task {spec.name}")
 
 
@@ -243,8 +223,8 @@ def train(task: str = typer.Argument(..., help="Task name."),
           n_steps: int = typer.Option(8, "--n-steps", help="A2C: steps per robot between updates (32 suits "
                                       "budgets of 1M steps; 8 suits the quick 100k)."),
           gamma: float = typer.Option(0.9, "--gamma", help="A2C: discount (docs/tasks.md)."),
-          executor: str = typer.Option("process", help=EXECUTOR_HELP),
-          workers: int | None = typer.Option(None, min=1, help="Worker processes."),
+          executor: Executor = "process",
+          workers: Workers = None,
           log_dir: Path | None = typer.Option(None, "--log-dir", help="Write training logs here, a folder per run: "
                                               "CSV, and TensorBoard events with the 'tensorboard' extra."),
           reuse: bool = typer.Option(False, "--reuse", help="Return the stored skill of a seed already trained "
@@ -305,11 +285,8 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
             train_missing: bool = typer.Option(False, "--train-missing", help="Train absent constituents first."),
             fine_tune: int | None = typer.Option(None, "--fine-tune", min=1,
                                                  help="Fine-tune for this many episodes (default: not at all)."),
-            fine_tune_robots: int | None = typer.Option(None, "--fine-tune-robots", min=1, help="Robots per update "
-                                                        "while fine-tuning (default 4: fewer robots, more updates "
-                                                        "fine-tune better with few steps, docs/results.md)."),
-            fine_tune_lr: float | None = typer.Option(None, "--fine-tune-lr", help="Learning rate while "
-                                                      "fine-tuning (default 0.005)."),
+            fine_tune_robots: FineTuneRobots = None,
+            fine_tune_lr: FineTuneLr = None,
             episodes: int = typer.Option(20, help="Episodes for missing constituents."),
             steps: int = typer.Option(5000, help="Steps per episode (training and fine-tuning)."),
             seed: int = typer.Option(0, min=0,
@@ -348,22 +325,25 @@ def solve(task: str = typer.Argument(..., help="A task of the library (a primiti
           arena: str | None = typer.Option(None, help="Check in this arena (default: the task's test arena for a "
                                            "compound, its scaffold for a primitive)."),
           seed: int = typer.Option(0, min=0, help="Seed of the runs solve trains."),
-          workers: int | None = typer.Option(None, min=1, help="Worker processes."),
-          as_json: bool = typer.Option(False, "--json", help="Print the solution as JSON.")) -> None:
+          constituent_episodes: int = typer.Option(20, help="Episodes of each constituent with no skill yet, "
+                                                   "trained first (as compose --train-missing does)."),
+          constituent_steps: int = typer.Option(5000, help="Steps per episode of those constituents."),
+          workers: Workers = None,
+          as_json: Json = False) -> None:
     """Get a skill of TASK that meets a target, as cheaply as the library allows: reuse a stored skill that
     meets it; else compose the constituents' skills (the operator the stored evaluations favour) or take the
-    best constituent alone; fine-tune in increments; learn from scratch only as a last resort. Every step is
-    stored with its lineage, so a second call spends nothing. Exit code 1 if the cap stops it first.
+    best constituent alone; fine-tune in increments; learn from scratch only as a last resort. Constituents
+    with no skill yet are trained first. Every step is stored with its lineage, so a second call spends
+    nothing. Exit code 1 if the cap stops it first.
 
     Example: lifelong solve C1 --target-reward 150 --cap 50000
     """
-    from lifelong.solve import Check, Limits
-
-    if target is not None and not target > 0:
-        raise InputError(f"--target must be a positive normalized score (1 = as good as scratch), got {target}")
     sol = _library().solve(task, target, target_reward,
-                           Check(check_trials, check_episodes, check_steps, arena=arena),
-                           Limits(increment, cap, fine_tune_cap), seed, workers=workers)
+                           lifelong.Check(check_trials, check_episodes, check_steps, arena=arena),
+                           lifelong.Limits(increment, cap, fine_tune_cap), seed, workers=workers,
+                           constituent_budget=_budget(constituent_episodes, constituent_steps))
+    for step in (h for h in sol.history if h.action == "train-constituent"):
+        err.print(f"trained {step.note.split()[0]} first: skill {step.skill}, {step.steps:,} steps")
     if as_json:
         print(json.dumps(sol.to_dict()))
     else:
@@ -384,35 +364,28 @@ def solve(task: str = typer.Argument(..., help="A task of the library (a primiti
 @handled
 def evaluate(target: str = typer.Argument(..., help="A task name (its latest skill), a skill id or an "
                                                     "experiment's run tag."),
-             arena: str | None = typer.Option(None, help="Default: Test_Arena_4 for a compound, the scaffold for "
-                                                       "a primitive."),
-             trials: int = typer.Option(10, help="Trials: independent runs from their own random starts."),
+             arena: str | None = typer.Option(None, help="Default: the task's test arena for a compound, its "
+                                                       "scaffold for a primitive."),
+             trials: Trials = 10,
              episodes: int = typer.Option(5, help="Episodes per trial (the reward is summed per episode)."),
              steps: int = typer.Option(2000, help="Steps per episode."),
-             seed: int = typer.Option(10_000, min=0, help="Seed of the first trial (trial i uses seed + i)."),
+             seed: EvalSeed = 10_000,
              random: bool = typer.Option(False, "--random", help="Evaluate the uniform random policy on the task "
                                                                 "instead (a baseline on the same seeds; not stored)."),
-             as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+             as_json: Json = False) -> None:
     """Evaluate a skill: average reward per episode +/- std over trials; stored in the knowledge base.
 
     Example: lifelong evaluate C1 --trials 10 --json ; lifelong evaluate C1 --random ;
     lifelong evaluate quick/C1/scratch/t1 --trials 1 --seed 50001
     """
-    for name, value in (("trials", trials), ("episodes", episodes), ("steps", steps)):
-        if value <= 0:
-            raise InputError(f"--{name} must be > 0, got {value}")
     lib = _library()
     kw = {"arena": arena, "trials": trials, "episodes": episodes, "steps": steps, "seed": seed}
-    skill = _skill_id(lib, target)
     if random:
-        if skill is not None:
+        if lib.skill_reference(target) is not None:
             raise InputError("--random takes a task name, not a skill")
         result = lib.evaluate_random(lib.task(target).name, **kw)
     else:
-        skill = skill if skill is not None else lib.latest_skill_id(lib.task(target).name)
-        if skill is None:
-            raise InputError(f"task {target!r} has no skill yet: train or compose it first")
-        result = lib.evaluate(skill, **kw)
+        result = lib.evaluate(target, **kw)
     if as_json:
         print(json.dumps(result.to_dict()))
     else:
@@ -431,15 +404,12 @@ def diagnose(task: str = typer.Argument(..., help="A compound task."),
              trials: int = typer.Option(5, help="Trials the composed robot runs."),
              steps: int = typer.Option(2000, help="Steps per trial."),
              figure: Path | None = typer.Option(None, help="Write the dwell spots on a top view to this PNG."),
-             as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+             as_json: Json = False) -> None:
     """Why a composition fails: the constituents' conflicts, each one's failure share, the interpolation barrier
     between their weights, and where the composed robot gets stuck. Nothing is stored.
 
     Example: lifelong diagnose C1 --figure out/c1_dwell.png
     """
-    for name, value in (("trials", trials), ("steps", steps)):
-        if value <= 0:
-            raise InputError(f"--{name} must be > 0, got {value}")
     result = _library().diagnose(task, skill, arena, trials, steps, figure=figure)
     if as_json:
         print(json.dumps(result.to_dict()))
@@ -463,19 +433,6 @@ def diagnose(task: str = typer.Argument(..., help="A compound task."),
         out.print(f"figure: {result.figure}")
 
 
-def _skill_id(lib: lifelong.Library, target: str) -> int | None:
-    """The skill a target names: an id, or an experiment's run tag (tags hold a '/', task names cannot);
-    None for anything else, which is taken as a task name."""
-    if target.isdigit():
-        return int(target)
-    if "/" not in target:
-        return None
-    skill = lib.skill_id_by_tag(target)
-    if skill is None:
-        raise InputError(f"no skill has the run tag {target!r} (`lifelong show ID` prints a skill's tag)")
-    return skill
-
-
 _SPARK = "▁▂▃▄▅▆▇█"
 
 
@@ -489,7 +446,7 @@ def _sparkline(values: list[float]) -> str:
 @app.command()
 @handled
 def report(tasks: list[str] = typer.Option([], "--task", help="Only these tasks (repeat)."),
-           as_json: bool = typer.Option(False, "--json", help="Print the report as JSON.")) -> None:
+           as_json: Json = False) -> None:
     """The skill library as a tree: compounds under their constituents' names, skills with lineage.
 
     Example: lifelong report ; lifelong report --task C1 --task p1
@@ -540,13 +497,13 @@ def _report_tree(data: list[TaskView]) -> Tree:
 @app.command()
 @handled
 def show(target: str = typer.Argument(..., help="A task name, a skill id or an experiment's run tag."),
-         as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+         as_json: Json = False) -> None:
     """Everything stored about a task (definition, skills) or a skill (lineage, run, evaluations).
 
     Example: lifelong show C1 ; lifelong show 7 --json ; lifelong show paper/p2/scaffolded/rep1/t0
     """
     lib = _library()
-    skill = _skill_id(lib, target)
+    skill = lib.skill_reference(target)
     info = (lib.skill_info(skill) if skill is not None else lib.task_info(target)).to_dict()
     if as_json:
         print(json.dumps(info))
@@ -574,7 +531,7 @@ def export(skills: list[str] = typer.Argument(..., help="Skill ids or experiment
     lib = _library()
     ids = []
     for target in skills:
-        skill = _skill_id(lib, target)
+        skill = lib.skill_reference(target)
         if skill is None:
             raise InputError(f"{target!r} is not a skill id or run tag (`lifelong show TASK` lists a task's skills)")
         ids.append(skill)
@@ -612,10 +569,9 @@ def demo(scale: str = typer.Option("standard", help="standard (50 x 20,000 train
 
     Example: lifelong demo
     """
-    from lifelong.demo import run_demo
 
     err.print(f"running the demo at scale {scale} (runs already in the knowledge base are reused)...")
-    result = run_demo(_library(), scale, out_dir)
+    result = lifelong.demo.run_demo(_library(), scale, out_dir)
     steps = result.steps
     table = Table(title="Score on each compound's reward, normalized: (x − random) / (scratch − random); 1 is as "
                         "good as learning the compound from scratch, 0 no better than random")
@@ -668,7 +624,7 @@ def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experi
     Example: lifelong plot trajectory 7 --arena Test_Arena_1 --out out/c1.png
     """
     lib = _library()
-    skill_id = _skill_id(lib, skill)
+    skill_id = lib.skill_reference(skill)
     if skill_id is None:
         raise InputError(f"{skill!r} is not a skill id or run tag (`lifelong show TASK` lists a task's skills)")
     path = lib.trajectory_png(skill_id, arena, output, steps, seed)
@@ -681,27 +637,26 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                                                    "(steps each start needs to reach 95 % of scratch) | stream (a "
                                                    "lifelong task stream, with the library vs from scratch) | limit "
                                                    "(ANDs of n = 2 .. 6 primitives: where averaging stops working)."),
-               stream_file: Path | None = typer.Option(None, "--stream", help="The stream file (TOML) of "
-                                                      "`experiment stream`, e.g. examples/streams/paper.toml."),
-               limit_file: Path | None = typer.Option(None, "--limit-file", help="The limit file (TOML) of "
-                                                     "`experiment limit`, e.g. examples/limit/p1-p6.toml."),
+               stream_file: str | None = typer.Option(None, "--stream", help="stream: a stream file (TOML) or a "
+                                                     "built-in one by name (default: paper, the paper's tasks)."),
+               limit_file: str | None = typer.Option(None, "--limit-file", help="limit: a limit file (TOML) or a "
+                                                    "built-in one by name (default: p1-p3; a longer one: "
+                                                    "examples/limit/p1-p6.toml)."),
                scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
-               executor: str = typer.Option("process", help=EXECUTOR_HELP),
-               workers: int | None = typer.Option(None, min=1, help="Worker processes."),
-               as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+               executor: Executor = "process",
+               workers: Workers = None,
+               as_json: Json = False,
                markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
                figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go."),
                gamma: float | None = typer.Option(
                    None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart."),
-               fine_tune_robots: int | None = typer.Option(None, "--fine-tune-robots", min=1, help="finetune: "
-                                                           "robots per update while fine-tuning (default 4; the "
-                                                           "paper's training uses 32); runs are stored apart."),
-               fine_tune_lr: float | None = typer.Option(None, "--fine-tune-lr", help="finetune: learning rate "
-                                                         "while fine-tuning (default 0.005; the paper's: 0.01)."),
+               fine_tune_robots: FineTuneRobots = None,
+               fine_tune_lr: FineTuneLr = None,
                ) -> None:
-    """Reproduce the paper's Table II (primitives, scaffolded vs non-scaffolded, representations #1 and #2) or
-    Table III (compound tasks composed by every method vs learned from scratch, tested in Test_Arena_4), or
-    measure the cost of fine-tuning (finetune: each start fine-tuned with 1-10 % of scratch's steps).
+    """Run an experiment: table2, table3, finetune, stream or limit. Table II: primitives, scaffolded vs
+    non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
+    from scratch. finetune: each start fine-tuned with 1-10 % of scratch's steps. stream: a lifelong task
+    stream, the library against scratch. limit: ANDs of n = 2 .. 6 primitives, where averaging stops working.
 
     Finished runs in the knowledge base are reused, so an interrupted experiment resumes. Runs are stored in
     out/experiments.db unless --db (or LIFELONG_DB) names another knowledge base, so that yours stays yours.
@@ -710,11 +665,8 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     """
     runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3,
                "finetune": lifelong.experiments.finetune_cost}
-    for name, flag, given, run, example in (
-            ("stream", "--stream", stream_file, lifelong.experiments.stream, "examples/streams/paper.toml"),
-            ("limit", "--limit-file", limit_file, lifelong.experiments.limit, "examples/limit/p1-p6.toml")):
-        if table == name and given is None:
-            raise InputError(f"experiment {name} needs {flag} FILE (TOML; see {example})")
+    for name, flag, given, run in (("stream", "--stream", stream_file, lifelong.experiments.stream),
+                                   ("limit", "--limit-file", limit_file, lifelong.experiments.limit)):
         if table == name:
             runners[name] = partial(run, path=given)
         elif given is not None:
@@ -762,7 +714,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
 def bench_db(skills: int = typer.Option(1000, min=1, help="Skills in the temporary library."),
              url: str | None = typer.Option(None, "--url", help="Also measure on this empty database (e.g. a "
                                             "PostgreSQL URL), beside a temporary SQLite file."),
-             as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+             as_json: Json = False) -> None:
     """Knowledge-base speed: ms to store a skill, seconds for the library report over N skills.
 
     Example: lifelong bench db --skills 1000 ; lifelong bench db --url postgresql+psycopg://me@localhost/empty
@@ -782,7 +734,7 @@ def bench_db(skills: int = typer.Option(1000, min=1, help="Skills in the tempora
 def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing round."),
               arena: str | None = typer.Option(None, "--arena", help="Also time this arena (name or .toml path), "
                                                "as ratios to Test_Arena_4 in the same run."),
-              as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+              as_json: Json = False) -> None:
     """Simulator speed: pymunk floor, single env, batched env at 1/16/64/128 robots.
 
     Example: lifelong bench env --arena examples/plugins/lifelong-extras/lifelong_extras/arenas/Crowd_Arena.toml
@@ -811,7 +763,7 @@ def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing ro
 def bench_eval(groups: int = typer.Option(11, min=1, help="Policies, each tested on its own trials."),
                trials: int = typer.Option(10, min=1, help="Robots per policy."),
                steps: int = typer.Option(2000, min=10, help="Steps per robot."),
-               as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+               as_json: Json = False) -> None:
     """Test-phase speed: each policy in its own world vs all in one batched world (what experiments do).
 
     Example: lifelong bench eval --json
@@ -830,7 +782,7 @@ def bench_train(robots: int = typer.Option(64, min=1, help="Parallel robots."),
                 steps: int = typer.Option(100_000, min=1000, help="Training steps for our A2C."),
                 log_overhead: bool = typer.Option(False, "--log-overhead",
                                                   help="Also measure training with logs (train --log-dir)."),
-                as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
+                as_json: Json = False) -> None:
     """Trainer speed: our A2C vs Stable-Baselines3's A2C (the 'bench' extra) on the same env and robots.
 
     Example: lifelong bench train --robots 64 --json

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
-import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,6 +25,8 @@ _EXPORTS = {
     "InputError": "lifelong.errors", "Interrupted": "lifelong.errors", "LifelongError": "lifelong.errors",
     "TrainingFailed": "lifelong.errors",
     "Library": "lifelong.library",
+    "Check": "lifelong.solve", "Limits": "lifelong.solve", "Solution": "lifelong.solve",
+    "load_plugins": "lifelong.plugins", "plugin_names": "lifelong.plugins",
     "FineTuneRun": "lifelong.training", "TrainRun": "lifelong.training", "FineTuning": "lifelong.training",
     "FEW_ROBOTS": "lifelong.training",
     "TaskSpec": "lifelong.tasks", "builtin_tasks": "lifelong.tasks", "conjunction": "lifelong.tasks",
@@ -35,12 +36,9 @@ _EXPORTS = {
     "register_sensor": "lifelong.arenas.features",
     "Readings": "lifelong.arenas.world", "Facts": "lifelong.arenas.world", "register_arena": "lifelong.arenas.spec",
 }
-_MODULES = ("bench", "experiments")
-_DEPRECATED = {"bench_db": "lifelong.bench", "bench_env": "lifelong.bench", "bench_eval": "lifelong.bench",
-               "bench_train": "lifelong.bench"}
-"""Once exported here; still importable from their modules."""
-
-__all__ = ["A2C", "FEW_ROBOTS", "OPERATORS", "A2CConfig", "Budget", "Constituent", "Facts", "Feature", "FineTuneRun",
+_MODULES = ("bench", "demo", "experiments")
+__all__ = ["A2C", "FEW_ROBOTS", "OPERATORS", "A2CConfig", "Budget", "Check", "Constituent", "Limits", "Solution",
+           "load_plugins", "plugin_names", "demo", "Facts", "Feature", "FineTuneRun",
            "FineTuning", "InputError",
            "Interrupted", "Library", "LifelongError", "Operator", "Readings", "Sensor", "StatefulReward", "TaskSpec",
            "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks", "compose", "conjunction",
@@ -51,10 +49,6 @@ __all__ = ["A2C", "FEW_ROBOTS", "OPERATORS", "A2CConfig", "Budget", "Constituent
 def __getattr__(name: str) -> Any:
     if name in _MODULES:
         return importlib.import_module(f"lifelong.{name}")
-    if name in _DEPRECATED:
-        warnings.warn(f"lifelong.{name} is deprecated: import it from {_DEPRECATED[name]}", DeprecationWarning,
-                      stacklevel=2)
-        return getattr(importlib.import_module(_DEPRECATED[name]), name)
     if name not in _EXPORTS:
         raise AttributeError(f"module 'lifelong' has no attribute {name!r}")
     value = getattr(importlib.import_module(_EXPORTS[name]), name)
@@ -84,7 +78,7 @@ _register_environments()
 
 
 if TYPE_CHECKING:
-    from lifelong import bench, experiments
+    from lifelong import bench, demo, experiments
     from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
     from lifelong.arenas.features import Feature, Sensor, register_sensor
     from lifelong.arenas.spec import register_arena
@@ -92,6 +86,8 @@ if TYPE_CHECKING:
     from lifelong.composition import OPERATORS, Constituent, Operator, compose, method_1, method_2, register_operator
     from lifelong.errors import InputError, Interrupted, LifelongError, TrainingFailed
     from lifelong.library import Library
+    from lifelong.plugins import load_plugins, plugin_names
     from lifelong.rewards import StatefulReward
+    from lifelong.solve import Check, Limits, Solution
     from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, primitive, register_reward
     from lifelong.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun

@@ -223,7 +223,7 @@ def _bench_db(db: str, skills: int) -> dict:
     fresh = Library(db)  # as `lifelong report` does
     report = fresh.report()
     query = time.perf_counter() - start
-    fresh.engine.dispose()
-    lib.engine.dispose()
-    return {"skills": skills, "backend": lib.engine.url.get_backend_name(), "store_ms_per_skill": store * 1e3,
+    fresh.close()
+    lib.close()
+    return {"skills": skills, "backend": lib.store.engine.url.get_backend_name(), "store_ms_per_skill": store * 1e3,
             "report_s": query, "report_tasks": len(report), "report_skills": sum(len(t.skills) for t in report)}

@@ -101,7 +101,12 @@ def run_job(job: TrainJob, callback: ProgressCallback | None = None) -> TrainRes
         if logger is not None:
             logger.close()
     if job.checkpoint:
-        Path(job.checkpoint).unlink(missing_ok=True)
+        done = Path(job.checkpoint)
+        done.unlink(missing_ok=True)
+        try:  # the last run to finish takes the folder with it: no empty checkpoint folder is left behind
+            done.parent.rmdir()
+        except OSError:
+            pass  # other runs' checkpoints are still there, or it was never made
     return result._replace(machine=_machine())
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -26,14 +26,15 @@ from lifelong.errors import InputError, plural
 from lifelong.evaluation import RANDOM, evaluate_trials
 from lifelong.representation import FULL
 from lifelong.scheduler import TrainJob
-from lifelong.store import CompositionScore
+from lifelong.store import CompositionScore, Store
 from lifelong.tasks import TaskSpec
-from lifelong.training import FineTuneRun
+from lifelong.training import FineTuneRun, Trainer
 
 if TYPE_CHECKING:
-    from lifelong.library import Library
+    from lifelong.composer import Composer
+    from lifelong.evaluator import Evaluator
 
-Action = Literal["reuse", "compose", "constituent", "fine-tune", "scratch"]
+Action = Literal["train-constituent", "reuse", "compose", "constituent", "fine-tune", "scratch"]
 Strategy = Literal["library", "scratch"]
 
 
@@ -135,6 +136,10 @@ class Solution:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def after(self, trained: Sequence[SolveStep]) -> Solution:
+        """This solution preceded by the constituents solve trained first: their steps count in ``steps``."""
+        return replace(self, history=(*trained, *self.history), steps=self.steps + sum(t.steps for t in trained))
+
 
 def choose_operator(scores: Sequence[CompositionScore], constituents: int) -> tuple[str, str]:
     """The operator for an AND of ``constituents`` skills and why: the one that scored best on the most stored
@@ -167,7 +172,8 @@ class _Attempt:
     @property
     def best(self) -> SolveStep | None:
         """The best skill of the task itself so far (a constituent alone is not one until it is stored as one)."""
-        return max((s for s in self.history if s.action != "constituent"), key=lambda s: s.reward, default=None)
+        return max((s for s in self.history if s.action not in ("constituent", "train-constituent")),
+                   key=lambda s: s.reward, default=None)
 
     @property
     def met(self) -> bool:
@@ -180,9 +186,11 @@ class _Attempt:
 class Solver:
     """Solves requests side by side on one library (the only writer)."""
 
-    def __init__(self, lib: Library, check: Check = Check(), limits: Limits = Limits(), executor: str = "process",
-                 workers: int | None = None) -> None:
-        self.lib, self.check, self.limits, self.executor, self.workers = lib, check, limits, executor, workers
+    def __init__(self, store: Store, trainer: Trainer, composer: Composer, evaluator: Evaluator, check: Check = Check(),
+                 limits: Limits = Limits(), executor: str = "process", workers: int | None = None) -> None:
+        self.store, self.trainer, self.composer, self.evaluator = store, trainer, composer, evaluator
+        self.catalog = trainer.catalog
+        self.check, self.limits, self.executor, self.workers = check, limits, executor, workers
 
     # --- judging ------------------------------------------------------------------------------------------
 
@@ -198,21 +206,21 @@ class Solver:
         out: dict[int, tuple[float, bool]] = {}
         todo: list[int] = []
         for i, skill in enumerate(skills):
-            stored = None if skill is None else self.lib.stored_evaluation(skill, task.name, arena.name, c.episodes,
-                                                                           c.steps, seeds)
+            stored = None if skill is None else self.evaluator.stored_evaluation(
+                skill, task.name, arena.name, c.episodes, c.steps, seeds)
             if stored is None:
                 todo.append(i)
             else:
                 out[i] = float(np.mean(stored)), False
         if todo:
-            policies = [RANDOM if skills[i] is None else self.lib.policy(skills[i]) for i in todo]
+            policies = [RANDOM if skills[i] is None else self.store.policy(skills[i]) for i in todo]
             result = evaluate_trials([p for p in policies for _ in seeds], task.reward_function(), arena,
                                      c.episodes, c.steps, seeds=seeds * len(todo))
             for n, i in enumerate(todo):
                 rows = result.per_trial[n * c.trials:(n + 1) * c.trials]
                 out[i] = float(np.mean(rows)), True
                 if skills[i] is not None:
-                    self.lib.store_evaluation(skills[i], task.name, arena.name, rows, seeds, c.steps)
+                    self.evaluator.store_evaluation(skills[i], task.name, arena.name, rows, seeds, c.steps)
         return [out[i] for i in range(len(skills))]
 
     def _checked(self, found: Sequence[tuple[_Attempt, int]]) -> list[float]:
@@ -231,8 +239,37 @@ class Solver:
 
     # --- solving ------------------------------------------------------------------------------------------
 
+    def solve_task(self, task: str, target: float | None = None, target_reward: float | None = None, seed: int = 0,
+                   constituent_budget: Budget = Budget(20, 5000)) -> Solution:
+        """A skill of ``task`` that meets the target, as cheaply as the library allows (lifelong.solve): reuse,
+        compose, fine-tune in increments, and learn from scratch only as a last resort.
+
+        ``target`` is a normalized score, (x − random) / (scratch − random), against the best skill of the task
+        stored as learned from scratch; ``target_reward`` is a reward per check episode instead. An AND's
+        constituents with no skill yet are trained first, ``constituent_budget`` each (as ``compose
+        --train-missing`` does); their steps count in the solution's."""
+        if (target is None) == (target_reward is None):
+            raise InputError("give the target either as a normalized score (--target 0.95) or as a reward per "
+                             "check episode (--target-reward R), not both or neither")
+        for value, what in ((target, "target"), (target_reward, "target reward")):
+            if value is not None and not np.isfinite(value):
+                raise InputError(f"the {what} must be a finite number, got {value}")
+        if target is not None and not target > 0:
+            raise InputError(f"the target must be a positive normalized score (1 = as good as scratch), got {target}")
+        spec = self.catalog.task(task)
+        if target is not None:
+            scratch = self.store.task_skill_ids(spec.name, newest=1_000, origin="trained")
+            if not scratch:
+                raise InputError(f"a normalized target needs a skill of {spec.name} learned from scratch as its "
+                                 f"reference, and there is none; train one (`lifelong train {spec.name}`) or give "
+                                 "the target as a reward per episode with --target-reward")
+            reference = max(self.rewards(spec, scratch))
+            target_reward = reward_at(target, reference, self.rewards(spec, [None])[0])
+        trained = self.train_missing(spec, constituent_budget, seed)
+        return self.solve([SolveRequest(spec.name, float(target_reward), seed)])[0].after(trained)
+
     def solve(self, requests: Sequence[SolveRequest]) -> list[Solution]:
-        attempts = [_Attempt(r, self.lib.task(r.task)) for r in requests]
+        attempts = [_Attempt(r, self.catalog.task(r.task)) for r in requests]
         library = [a for a in attempts if a.request.strategy == "library"]
         self._reuse(library)
         self._compose_all([a for a in library if a.verdict is None and a.spec.kind == "and"])
@@ -263,7 +300,7 @@ class Solver:
     def _compose_all(self, attempts: Sequence[_Attempt]) -> None:
         """Compose each AND and check the composition and each constituent alone on it; a constituent that
         beats the composition is stored as a skill of the compound (m1 with a one-hot weight: its own network)."""
-        scores = self.lib.store.composition_scores()
+        scores = self.store.composition_scores()
         found: list[tuple[_Attempt, int, Action, str | None, str]] = []
         for a in attempts:
             parts = self._constituents(a)
@@ -293,18 +330,32 @@ class Solver:
         known = a.request.known
         if known is not None:
             return [known[a.spec.name]] if a.spec.name in known else []
-        return self.lib.store.task_skill_ids(a.spec.name)
+        return self.store.task_skill_ids(a.spec.name)
 
     def _constituents(self, a: _Attempt) -> dict[str, int]:
         return self.constituents(a.spec, a.request.known)
+
+    def _latest(self, name: str) -> int | None:
+        return (self.store.latest_skill_id(name, "fine-tuned", representation=FULL)
+                or self.store.latest_skill_id(name, "trained", representation=FULL))
+
+    def train_missing(self, spec: TaskSpec, budget: Budget, seed: int = 0) -> list[SolveStep]:
+        """Train each constituent of an AND that has no skill yet, in parallel, as ``compose --train-missing``
+        does; one step per skill trained, checked on the constituent's own reward."""
+        missing = [name for name in spec.constituent_names if self._latest(name) is None]
+        if not missing:
+            return []
+        skills = self.trainer.train_many(missing, budget, FULL, seed, self.executor, self.workers, self.limits.config)
+        steps = budget.episodes * budget.steps
+        return [SolveStep("train-constituent", skill, steps, steps, self.rewards(self.catalog.task(name), [skill])[0],
+                          note=f"{name} had no skill")
+                for name, skill in zip(missing, skills)]
 
     def constituents(self, spec: TaskSpec, known: Mapping[str, int] | None) -> dict[str, int]:
         """The skill of each constituent of an AND that solve composes from (refused, naming the missing)."""
         out, missing = {}, []
         for name in spec.constituent_names:
-            skill = known.get(name) if known is not None else (
-                self.lib.latest_skill_id(name, "fine-tuned", representation=FULL)
-                or self.lib.latest_skill_id(name, "trained", representation=FULL))
+            skill = known.get(name) if known is not None else self._latest(name)
             if skill is None:
                 missing.append(name)
             else:
@@ -319,15 +370,16 @@ class Solver:
         """The composed skill (stored under the attempt's tag) and the operator that made it: m1 where
         ``method`` refuses these constituents."""
         tag = a.tag("compose" if coefficients is None else "constituent")
-        found = None if tag is None else self.lib.skill_id_by_tag(tag)
+        found = None if tag is None else self.store.skill_id_by_tag(tag)
         if found is not None:
-            return found, self.lib.skill_info(found).method
+            return found, self.store.skill_info(found).method
         try:
-            return self.lib.compose_skills(a.spec.name, list(parts.values()), method, coefficients, tag=tag), method
+            skill = self.composer.compose_skills(a.spec.name, list(parts.values()), method, coefficients, tag=tag)
+            return skill, method
         except InputError:
             if method == "1":
                 raise
-            return self.lib.compose_skills(a.spec.name, list(parts.values()), "1", coefficients, tag=tag), "1"
+            return self.composer.compose_skills(a.spec.name, list(parts.values()), "1", coefficients, tag=tag), "1"
 
     def _round(self, attempts: Sequence[_Attempt]) -> None:
         """One increment of every attempt still going, trained in parallel, then checked."""
@@ -344,22 +396,22 @@ class Solver:
                 continue
             seed = a.request.seed + len(a.history)
             if a.current is None:
-                if self.lib.store.find_task(a.spec.name) is None:  # a paper task used for the first time
-                    self.lib.add_builtin_tasks()
-                job = self.lib._trainer.job(a.spec, FULL, Budget(1, inc), a.request.seed, True, lim.config,
+                if self.store.find_task(a.spec.name) is None:  # a paper task used for the first time
+                    self.catalog.add_builtin()
+                job = self.trainer.job(a.spec, FULL, Budget(1, inc), a.request.seed, True, lim.config,
                                             a.tag("scratch"))
                 fresh.append((a, job))
             else:
                 run = FineTuneRun(a.current, Budget(1, inc), seed, a.tag(a.mode))
-                further.append((a, self.lib._trainer.fine_tune_job(run)))
+                further.append((a, self.trainer.fine_tune_job(run)))
         made: list[tuple[_Attempt, int]] = []
         for batch, origin in ((fresh, "trained"), (further, "fine-tuned")):
-            todo = [(a, j) for a, j in batch if j.tag is None or self.lib.skill_id_by_tag(j.tag) is None]
+            todo = [(a, j) for a, j in batch if j.tag is None or self.store.skill_id_by_tag(j.tag) is None]
             lineage = [[(a.current, "fine-tuned-from")] for a, _ in todo] if origin == "fine-tuned" else None
-            ids = iter(self.lib._trainer.run([j for _, j in todo], self.executor, self.workers, origin, lineage)
+            ids = iter(self.trainer.run([j for _, j in todo], self.executor, self.workers, origin, lineage)
                        if todo else [])
             todo_ids = {id(j): next(ids) for _, j in todo}
-            made += [(a, todo_ids[id(j)] if id(j) in todo_ids else self.lib.skill_id_by_tag(j.tag)) for a, j in batch]
+            made += [(a, todo_ids[id(j)] if id(j) in todo_ids else self.store.skill_id_by_tag(j.tag)) for a, j in batch]
         for (a, skill), reward in zip(made, self._checked(made)):
             a.spent += inc
             if a.mode == "fine-tune":
@@ -375,10 +427,10 @@ class Solver:
                         tuple(a.history), a.verdict or "")
 
 
-def target_reward(fraction: float, reference: float, random: float) -> float:
+def reward_at(fraction: float, reference: float, random: float) -> float:
     """The reward ``fraction`` of the way from the random policy's to the reference's."""
     return random + fraction * (reference - random)
 
 
 __all__ = ["Check", "Limits", "SolveRequest", "SolveStep", "Solution", "Solver", "choose_operator",
-           "target_reward"]
+           "reward_at"]

@@ -5,6 +5,7 @@ records), never an ORM row, so no caller holds a session open.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict
@@ -27,8 +28,8 @@ from lifelong.scheduler import TrainJob
 from lifelong.skills_db import NewRun, NewSkill
 from lifelong.skills_db import repository as repo
 from lifelong.skills_db.models import EvaluationRow, SkillRow, TaskRow
-from lifelong.tasks import TaskSpec
-from lifelong.views import SkillInfo, TaskView, skill_info, task_views
+from lifelong.tasks import TaskSpec, resolve_reward
+from lifelong.views import ImportedBundle, SkillInfo, TaskView, skill_info, task_views
 
 
 class Constituents(NamedTuple):
@@ -80,6 +81,22 @@ class Store:
             raise _cannot_open(db, exc.orig) from None
         except (sqlalchemy.exc.ArgumentError, ModuleNotFoundError) as exc:
             raise _cannot_open(db, exc) from None
+
+    def close(self) -> None:
+        """Close every connection (SQLite checkpoints its write-ahead log then); the store can still reopen."""
+        self.engine.dispose()
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        """Where training leaves the checkpoints of interrupted runs: beside a SQLite file (``skills.db`` →
+        ``skills.db.checkpoints/``), so that a resume finds them from any working directory; for a server URL,
+        a folder named for it under ``~/.cache/lifelong/checkpoints``."""
+        url = self.engine.url
+        if url.get_backend_name() == "sqlite" and url.database and url.database != ":memory:":
+            database = Path(url.database).expanduser().resolve()
+            return database.with_name(database.name + ".checkpoints")
+        digest = hashlib.sha256(url.render_as_string(hide_password=True).encode()).hexdigest()[:16]
+        return Path.home() / ".cache" / "lifelong" / "checkpoints" / digest
 
     @contextmanager
     def write(self) -> Iterator[Session]:
@@ -206,6 +223,32 @@ class Store:
             row = repo.skill_by_tag(s, tag)
             return None if row is None else row.id
 
+    def skill_reference(self, reference: str | int) -> int | None:
+        """The skill a reference names: an id, or an experiment's run tag (tags hold a '/', task names cannot);
+        None for anything else, which is a task name."""
+        if isinstance(reference, int) or reference.isdigit():
+            return int(reference)
+        if "/" not in reference:
+            return None
+        skill = self.skill_id_by_tag(reference)
+        if skill is None:
+            raise InputError(f"no skill has the run tag {reference!r} (`lifelong show ID` prints a skill's tag)")
+        return skill
+
+    def constituent_skills(self, skill_id: int) -> dict[str, int] | None:
+        """The constituent skills a skill was composed from, by task, through any fine-tuning of it; None for a
+        skill that was not composed."""
+        seen = skill_id
+        while True:
+            info = self.skill_info(seen)
+            parents = [p for p in info.parents if p.role == "constituent"]
+            if parents:
+                return {p.task: p.skill for p in parents}
+            earlier = [p for p in info.parents if p.role == "fine-tuned-from"]
+            if not earlier:
+                return None
+            seen = earlier[0].skill
+
     def latest_skill_id(self, task: str, origin: str | None = None, method: str | None = None,
                         representation: int | None = None) -> int | None:
         with self.read() as s:
@@ -273,13 +316,27 @@ class Store:
     # --- bundles --------------------------------------------------------------------------------------------
 
     def export_bundle(self, skill_ids: Sequence[int], path: str | Path) -> list[int]:
+        """Write the skills, with their whole lineage, tasks and initial networks, to a bundle file (a zip of
+        JSON and safetensors with a sha256 manifest; docs/cluster.md). Returns every skill id it holds."""
+        if not skill_ids:
+            raise InputError("name at least one skill to export")
         with self.read() as s:
             return skills_db.export_bundle(s, list(skill_ids), path)
 
-    def import_bundle(self, path: str | Path) -> skills_db.Imported:
-        """One transaction: a bundle that is refused leaves nothing behind."""
+    def import_bundle(self, path: str | Path) -> ImportedBundle:
+        """Read a bundle in one transaction (a bundle that is refused leaves nothing behind): every part
+        verified, ids mapped, lineage kept, tasks of the same name and definition reused (another definition is
+        refused). Rewards are never imported as code: ``missing_rewards`` names those this process cannot
+        resolve, which a plugin must register before those tasks are trained or evaluated."""
         with self.write() as s:
-            return skills_db.import_bundle(s, path)
+            done = skills_db.import_bundle(s, path)
+        missing = []
+        for ref in done.rewards:
+            try:
+                resolve_reward(ref)
+            except InputError:
+                missing.append(ref)
+        return ImportedBundle(done.skills, done.reused_skills, done.tasks_added, done.tasks_reused, missing)
 
     # --- views ----------------------------------------------------------------------------------------------
 

@@ -9,10 +9,13 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
+from lifelong.catalog import Catalog
 from lifelong.errors import InputError, Interrupted, LifelongError, plural, positive_integer
+from lifelong.paths import output_folder
 from lifelong.representation import FULL
 from lifelong.scheduler import JobOutcome, OnJob, TrainJob, run_jobs
 from lifelong.store import Store
@@ -98,8 +101,107 @@ class ComposeRun:
 class Trainer:
     """Turns run requests into jobs, runs them and stores what they return."""
 
-    def __init__(self, store: Store) -> None:
-        self.store = store
+    def __init__(self, store: Store, catalog: Catalog) -> None:
+        self.store, self.catalog = store, catalog
+
+    def train(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
+              scaffolded: bool = True, config: A2CConfig = A2CConfig(), trials: int = 1,
+              executor: str = "process", workers: int | None = None, checkpoint_dir: str | Path | None = None,
+              on_job: OnJob | None = None, on_episode: ProgressCallback | None = None,
+              arena: str | None = None, log_dir: str | Path | None = None, reuse: bool = False) -> list[int]:
+        """Train ``trials`` skills for ``task`` from scratch (seeds ``seed``, ``seed + 1``...); returns skill ids.
+
+        With ``checkpoint_dir``, Ctrl-C leaves one checkpoint per unfinished run there and raises
+        :class:`Interrupted`; calling ``train`` again with the same arguments resumes them. ``arena`` (a
+        built-in name or .toml path) replaces the task's scaffolded arena for these runs. With ``log_dir``,
+        each run logs its losses, entropy, explained variance, episode rewards and throughput to
+        ``log_dir/<run name>/`` (:mod:`lifelong.agents.logger`). With ``reuse``, a seed already trained with
+        exactly these settings is not trained again: its stored skill is returned instead.
+        """
+        jobs = self._jobs(task, representation, budget, seed, scaffolded, config, trials, arena)
+        done = {i: self.store.same_run(j) for i, j in enumerate(jobs)} if reuse else {}
+        done = {i: skill for i, skill in done.items() if skill is not None}
+        jobs = [j for i, j in enumerate(jobs) if i not in done]
+        if checkpoint_dir is not None:  # made only when a run checkpoints, and removed once it is empty again
+            jobs = [replace(j, checkpoint=str(Path(checkpoint_dir) / f"{j.name}.safetensors")) for j in jobs]
+        if log_dir is not None:
+            jobs = [replace(j, log_dir=str(output_folder(log_dir, "training logs"))) for j in jobs]
+        trained = iter(self.run(jobs, executor, workers, on_job=on_job, on_episode=on_episode) if jobs else [])
+        return [done[i] if i in done else next(trained) for i in range(trials)]
+
+    def same_runs(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
+                  scaffolded: bool = True, config: A2CConfig = A2CConfig(), trials: int = 1,
+                  arena: str | None = None) -> list[int | None]:
+        """For each run ``train`` would start, the stored skill already trained with exactly its settings."""
+        return [self.store.same_run(j)
+                for j in self._jobs(task, representation, budget, seed, scaffolded, config, trials, arena, False)]
+
+    def _jobs(self, task: str, representation: int, budget: Budget, seed: int, scaffolded: bool, config: A2CConfig,
+              trials: int, arena: str | None, record: bool = True) -> list[TrainJob]:
+        """The runs of ``train``: seeds ``seed`` ... ``seed + trials - 1``, in ``arena`` if given. ``record``
+        stores their initial networks (a job to run needs them; a lookup does not)."""
+        spec = self.catalog.task(task)
+        if record:
+            self.catalog.stored(spec)
+        if arena is not None:
+            from lifelong.arenas import arena_to_dict
+
+            spec = spec.model_copy(update={"scaffold_arena": arena_to_dict(spec.resolve_arena(arena))})
+            scaffolded = True
+        if not record:
+            return [TrainJob(spec, representation, budget, seed + i, scaffolded, config) for i in range(trials)]
+        return [self.job(spec, representation, budget, seed + i, scaffolded, config) for i in range(trials)]
+
+    def train_many(self, tasks: Sequence[str], budget: Budget = Budget(20, 5000), representation: int = FULL,
+                   seed: int = 0, executor: str = "process", workers: int | None = None,
+                   config: A2CConfig = A2CConfig()) -> list[int]:
+        """Train one skill for each task, in parallel; returns the skill ids. With one seed and representation
+        #1 they all start from one stored initial network (what task arithmetic needs)."""
+        jobs = [self.job(self.catalog.stored(self.catalog.task(t)), representation, budget, seed, True, config)
+                for t in tasks]
+        return self.run(jobs, executor, workers)
+
+    def train_tagged(self, runs: Sequence[TrainRun], budget: Budget, executor: str = "process",
+                     workers: int | None = None, config: A2CConfig = A2CConfig()) -> dict[str, int]:
+        """Train each run whose tag is not stored yet, in parallel; returns tag -> skill id for all of them.
+        What makes experiments resumable.
+
+        A stored run is reused only if it was trained with the same budget and ``config``; otherwise this
+        refuses (mixing hyperparameters in one table would be silent nonsense)."""
+        todo = []
+        for run in runs:
+            skill_id = self.store.skill_id_by_tag(run.tag)
+            if skill_id is None:
+                todo.append(run)
+                continue
+            stored, trained = self.store.trained_with(skill_id)
+            if stored != asdict(config) or trained != budget:
+                raise InputError(f"run {run.tag!r} is stored (skill {skill_id}) with other settings "
+                                 f"({trained.episodes} x {trained.steps} steps, {stored}); use a fresh --db for "
+                                 "this one")
+        if todo:
+            jobs = [self.job(self.catalog.stored(self.catalog.task(r.task)), r.representation, budget, r.seed,
+                                      r.scaffolded, config, r.tag) for r in todo]
+            self.run(jobs, executor, workers)
+        return {r.tag: self.store.skill_id_by_tag(r.tag) for r in runs}
+
+    def missing_primitives(self, task: str, representation: int) -> list[str]:
+        """Constituents of ``task`` with no trained skill of ``representation``."""
+        return [c for c in self.catalog.task(task).constituent_names
+                if self.store.latest_skill_id(c, origin="trained", representation=representation) is None]
+
+    def fine_tune(self, skill_id: int, budget: Budget, seed: int = 0, tag: str | None = None,
+                  settings: FineTuning = FEW_ROBOTS) -> int:
+        """Continue training a (composed) skill in its task's training arena; the result's parent is it.
+        ``settings`` sets its robots and learning rate (default ``lifelong.FEW_ROBOTS``: 4 robots at lr 0.005;
+        ``FineTuning()`` keeps the skill's own)."""
+        return self.fine_tune_many([FineTuneRun(skill_id, budget, seed, tag, settings)], "inline")[0]
+
+    def fine_tune_many(self, runs: Sequence[FineTuneRun], executor: str = "process",
+                       workers: int | None = None) -> list[int]:
+        """Fine-tune several skills in parallel; returns the new skill ids in the order of ``runs``."""
+        jobs = [self.fine_tune_job(r) for r in runs]
+        return self.run(jobs, executor, workers, "fine-tuned", [[(r.skill, "fine-tuned-from")] for r in runs])
 
     def job(self, spec: TaskSpec, representation: int, budget: Budget, seed: int, scaffolded: bool,
             config: A2CConfig, tag: str | None = None) -> TrainJob:

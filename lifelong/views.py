@@ -1,41 +1,22 @@
 """Typed records of what the library shows: the report, a task's and a skill's details, an evaluation.
 
-Each is a frozen dataclass; ``to_dict()`` gives the plain JSON-ready data that ``--json`` prints. Until version
-0.1.0 these were plain dicts, so a record still answers ``record["key"]`` (and ``keys()``/``items()``) with a
-DeprecationWarning: use attributes, or ``to_dict()`` for data.
+Each is a frozen dataclass; ``to_dict()`` gives the plain JSON-ready data that ``--json`` prints.
 """
 
 from __future__ import annotations
 
-import warnings
-from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from lifelong.skills_db.models import EvaluationRow, SkillRow, TaskRow
 
 
-class Record(Mapping):
-    """Base of the view records: attribute access, ``to_dict()``, and the deprecated dict-style access."""
+class Record:
+    """Base of the view records: attribute access and ``to_dict()``."""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
-
-    def __getitem__(self, key: str) -> Any:
-        warnings.warn(f"{type(self).__name__}[{key!r}] is deprecated: use the attribute .{key} (or .to_dict())",
-                      DeprecationWarning, stacklevel=2)
-        if key not in self._keys():
-            raise KeyError(key)
-        return self.to_dict()[key]  # plain data all the way down, as the dicts were
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._keys())
-
-    def __len__(self) -> int:
-        return len(self._keys())
-
-    def _keys(self) -> list[str]:
-        return [f.name for f in fields(self)]
 
 
 @dataclass(frozen=True, eq=True)

@@ -431,7 +431,7 @@ class _ExplainedVariance:
 
 def explained_variance(lib: Library, skill: int, steps: int, seed: int) -> list[float]:
     """The critic's explained variance of the returns at each update of fine-tuning ``skill`` for ``steps``."""
-    job = lib._trainer.fine_tune_job(FineTuneRun(skill, Budget(1, steps), seed, settings=OWN))
+    job = lib.trainer.fine_tune_job(FineTuneRun(skill, Budget(1, steps), seed, settings=OWN))
     log = _ExplainedVariance()
     A2C(job.task.reward_function(), job.task.arena(True), job.features, job.config, job.seed,
         init=job.init).learn(job.budget, logger=log)
@@ -498,13 +498,13 @@ def main() -> None:
                         tag = ft_tag(label, c, f, offset, i)
                         if lib.skill_id_by_tag(tag) is None:
                             run = FineTuneRun(base, Budget(1, max(1, round(f * total))), i + offset, tag, OWN)
-                            job = lib._trainer.fine_tune_job(run)
+                            job = lib.trainer.fine_tune_job(run)
                             job = dataclasses.replace(job, config=dataclasses.replace(job.config, **changes))
                             jobs.append(start(job, i))
                             bases.append(base)
         with learner(cls):
             if jobs:
-                lib._trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in bases])
+                lib.trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in bases])
     for f in fractions:
         budget = Budget(1, max(1, round(f * total)))
         lib.train_tagged([TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{_share(f)}", i)), c, FULL, True, i)

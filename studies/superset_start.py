@@ -51,11 +51,11 @@ def main() -> None:
         for i, (base, tag) in enumerate(zip(bases, tags)):
             if lib.skill_id_by_tag(tag) is None:
                 # the skills' own settings, as fine_tune_settings' "default" (whose tags it reuses)
-                job = lib._trainer.fine_tune_job(FineTuneRun(base, budget, i, tag, FineTuning()))
+                job = lib.trainer.fine_tune_job(FineTuneRun(base, budget, i, tag, FineTuning()))
                 jobs.append(dataclasses.replace(job, task=task))
                 parents.append([(base, "fine-tuned-from")])
         if jobs:
-            lib._trainer.run(jobs, "process", None, "fine-tuned", parents)
+            lib.trainer.run(jobs, "process", None, "fine-tuned", parents)
         return [lib.skill_id_by_tag(tag) for tag in tags]
 
     c3_m1_2 = fine_tune(m1[("C3", "m1")], "C3", "ft-default-2%", two)  # fine_tune_settings' tag: reused

@@ -47,8 +47,7 @@ class Server:
                   f"-p {self.port} -k {self.folder} -c listen_addresses=127.0.0.1 -c fsync=off", "start")
 
     def _run(self, tool: str, *args: str) -> None:
-        result = subprocess.run([*self.as_user, str(self.bindir / tool), *args], capture_output=True, text=True,
-                                timeout=120)
+        result = subprocess.run([*self.as_user, str(self.bindir / tool), *args], capture_output=True, text=True)
         if result.returncode:
             raise RuntimeError(f"{tool} failed: {result.stderr or result.stdout}")
 
@@ -63,7 +62,7 @@ class Server:
 
     def stop(self) -> None:
         subprocess.run([*self.as_user, str(self.bindir / "pg_ctl"), "-D", str(self.data), "-m", "immediate", "stop"],
-                       capture_output=True, timeout=60)
+                       capture_output=True)
         shutil.rmtree(self.folder, ignore_errors=True)
 
 

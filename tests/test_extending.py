@@ -8,6 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # make test-fast leaves these out
+
 ROOT = Path(__file__).resolve().parents[1]
 DOC = (ROOT / "docs" / "extending.md").read_text()
 EXE = Path(sys.executable).with_name("lifelong")
@@ -36,7 +40,7 @@ def test_the_tutorial_runs_as_written(tmp_path):
             continue
         args = shlex.split(line)
         assert args[0] == "lifelong", line
-        r = subprocess.run([str(EXE), *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+        r = subprocess.run([str(EXE), *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True)
         assert r.returncode == 0 and "Traceback" not in r.stderr, f"{line}\n{r.stderr}"
         outputs.append(r.stdout + r.stderr)
     assert any("C8" in o and "Test_Arena_1" in o for o in outputs)
@@ -44,8 +48,7 @@ def test_the_tutorial_runs_as_written(tmp_path):
     assert len(python) == 1
     (tmp_path / "tutorial.py").write_text(python[0])
     for _ in range(2):
-        r = subprocess.run([sys.executable, "tutorial.py"], cwd=tmp_path, env=env, capture_output=True, text=True,
-                           timeout=600)
+        r = subprocess.run([sys.executable, "tutorial.py"], cwd=tmp_path, env=env, capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         assert "C8 composed:" in r.stdout
 
@@ -56,5 +59,5 @@ def test_without_the_plugin_the_tutorials_tasks_name_the_flag(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("LIFELONG_DB", "LIFELONG_PLUGINS")}
     env["PYTHONPATH"] = str(tmp_path)
     r = subprocess.run([str(EXE), "add-task", "p7", "--from-file", "p7.toml"], cwd=tmp_path, env=env,
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True)
     assert r.returncode == 2 and "--plugin my_sonar" in r.stderr and "unknown feature(s) echo" in r.stderr

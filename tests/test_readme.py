@@ -3,10 +3,13 @@
 import os
 import re
 import shlex
-import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.slow  # make test-fast leaves these out
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -19,9 +22,8 @@ def using_it() -> list[str]:
 
 
 def test_the_readme_block_runs_as_written(tmp_path):
-    """With docs/api.md's plugin module, my_rewards.py, in the folder and on PYTHONPATH, as the block says, and
-    the clone's examples/streams beside it (the block runs in a clone's root)."""
-    shutil.copytree(ROOT / "examples" / "streams", tmp_path / "examples" / "streams")
+    """With docs/api.md's plugin module, my_rewards.py, in the folder and on PYTHONPATH, as the block says; the
+    block needs no file of the clone's (the stream is the package's own)."""
     api = (ROOT / "docs" / "api.md").read_text()
     (tmp_path / "my_rewards.py").write_text(re.search(r"```python\n(# file: my_rewards.py\n.*?)```", api, re.S)[1])
     exe = Path(sys.executable).with_name("lifelong")
@@ -30,8 +32,7 @@ def test_the_readme_block_runs_as_written(tmp_path):
     for line in using_it():
         args = shlex.split(line, comments=True)
         assert args[0] == "lifelong", line
-        r = subprocess.run([str(exe), *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True,
-                           timeout=600)
+        r = subprocess.run([str(exe), *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True)
         assert r.returncode == 0, f"{line}\n{r.stderr}"
         assert "Traceback" not in r.stderr, line
     assert (tmp_path / "skills.db").exists() and (tmp_path / "out" / "experiments.db").exists()

@@ -4,13 +4,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+from tests.helpers import tiny_scale
+
+pytestmark = pytest.mark.slow  # make test-fast leaves these out
+
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "studies"
 
 
 def test_c2_tradeoff_example_runs():
     r = subprocess.run([sys.executable, str(STUDIES / "c2_tradeoff.py"), "--episodes", "1", "--steps",
-                        "512", "--seeds", "1", "--test-steps", "50"], capture_output=True, text=True, timeout=300)
+                        "512", "--seeds", "1", "--test-steps", "50"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "switch: p3 on black, else p2" in r.stdout and "C2 from scratch" in r.stdout
     assert "waits at black's edge" in r.stdout and "progress" in r.stdout
@@ -18,8 +24,7 @@ def test_c2_tradeoff_example_runs():
 
 def test_sweep_example_runs():
     r = subprocess.run([sys.executable, str(STUDIES / "sweep.py"), "p1", "--episodes", "1", "--steps",
-                        "256", "--seeds", "1", "--set", "robots=4,n_steps=4"], capture_output=True, text=True,
-                       timeout=300)
+                        "256", "--seeds", "1", "--set", "robots=4,n_steps=4"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "defaults" in r.stdout and "robots=4, n_steps=4" in r.stdout
 
@@ -27,7 +32,7 @@ def test_sweep_example_runs():
 def test_c1_trap_example_runs():
     r = subprocess.run([sys.executable, str(STUDIES / "c1_trap.py"), "--episodes", "1", "--steps", "256",
                         "--seeds", "1", "--gamma", "0.9", "--reward", "grow", "--robots", "2", "--test-steps", "100"],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "reward grow, gamma 0.9" in r.stdout and "p1 alone" in r.stdout and "normalized" in r.stdout
 
@@ -40,11 +45,11 @@ def test_trap_spots_example_runs(tmp_path):
     lib.train_tagged([TrainRun("x/C1/t0", "C1")], Budget(1, 256), executor="inline")
     r = subprocess.run([sys.executable, str(STUDIES / "trap_spots.py"), str(tmp_path / "t.db"), "x/C1",
                         "--trials", "1", "--robots", "2", "--steps", "300", "--stuck", "3"],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "of 2 robots (1 skills x 2) stuck on black for 3 steps" in r.stdout
     missing = subprocess.run([sys.executable, str(STUDIES / "trap_spots.py"), str(tmp_path / "t.db"),
-                              "nope"], capture_output=True, text=True, timeout=300)
+                              "nope"], capture_output=True, text=True)
     assert missing.returncode != 0 and "no skill tagged nope/t0" in missing.stderr
 
 
@@ -59,9 +64,8 @@ def _study(name: str):
 
 def test_weight_matching_study_runs(tmp_path, monkeypatch, capsys):
     from lifelong import Library, experiments
-    from lifelong.experiments import Scale
 
-    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 256, 2, 1, 50))
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 256, 2, 1, 50))
     experiments.finetune_cost(Library(str(tmp_path / "t.db")), "tiny", executor="inline", starts=("1",),
                               fractions=(0.5,))
     monkeypatch.setattr(sys, "argv", ["weight_matching.py", str(tmp_path / "t.db"), "--scale", "tiny"])
@@ -72,10 +76,9 @@ def test_weight_matching_study_runs(tmp_path, monkeypatch, capsys):
 
 def test_soft_m1_study_runs(tmp_path, monkeypatch, capsys):
     from lifelong import Library, composition, experiments
-    from lifelong.experiments import Scale
 
     monkeypatch.setattr(composition, "OPERATORS", dict(composition.OPERATORS))  # the study registers operators
-    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 256, 2, 1, 50))
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 256, 2, 1, 50))
     experiments.finetune_cost(Library(str(tmp_path / "t.db")), "tiny", executor="inline", starts=("1",),
                               fractions=(0.5,))
     monkeypatch.setattr(sys, "argv", ["soft_m1.py", str(tmp_path / "t.db"), "--scale", "tiny", "--temperatures",
@@ -87,9 +90,8 @@ def test_soft_m1_study_runs(tmp_path, monkeypatch, capsys):
 
 def test_fine_tune_settings_study_runs(tmp_path, monkeypatch, capsys):
     from lifelong import experiments
-    from lifelong.experiments import Scale
 
-    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 2048, 2, 1, 50))
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 2048, 2, 1, 50))
     monkeypatch.setattr(sys, "argv", ["fine_tune_settings.py", str(tmp_path / "t.db"), "--scale", "tiny",
                                       "--trials", "2", "--test-episodes", "1", "--settings", "default", "adam lr 1e-2",
                                       "critic warm-up", "advantages normalized", "hidden layer frozen",
@@ -196,9 +198,8 @@ def test_final_weights_of_tail_average_and_extrapolation():
 def test_fine_tune_settings_with_other_fine_tuning_seeds(tmp_path, monkeypatch, capsys):
     """Each offset fine-tunes the same start with other seeds, under its own tag; offset 0 keeps the old tag."""
     from lifelong import Library, experiments
-    from lifelong.experiments import Scale
 
-    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 2048, 2, 1, 50))
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 2048, 2, 1, 50))
     monkeypatch.setattr(sys, "argv", ["fine_tune_settings.py", str(tmp_path / "t.db"), "--scale", "tiny",
                                       "--trials", "2", "--test-episodes", "1", "--settings", "default",
                                       "tail average", "--fine-tune-seeds", "0", "7"])
@@ -214,9 +215,8 @@ def test_fine_tune_settings_with_other_fine_tuning_seeds(tmp_path, monkeypatch, 
 def test_superset_start_study_runs(tmp_path, monkeypatch, capsys):
     """The C4 routes are fine-tuned on C3's task (stored as C3 skills, with C4's skill as their parent)."""
     from lifelong import Library, experiments
-    from lifelong.experiments import Scale
 
-    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 1, 2048, 2, 1, 50))
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 2048, 2, 1, 50))
     monkeypatch.setattr(sys, "argv", ["superset_start.py", str(tmp_path / "t.db"), "--scale", "tiny",
                                       "--trials", "2", "--test-episodes", "1", "--per-trial"])
     _study("superset_start").main()

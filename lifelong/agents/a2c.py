@@ -281,6 +281,7 @@ class A2C:
                 "elapsed": repr(state.elapsed),
                 "optimizer_steps": str(self.optimizer.steps), "config": repr(asdict(self.config)),
                 "rng": json.dumps(self.rng.bit_generator.state), "world.rngs": json.dumps(world["rngs"])}
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
         save_file(tensors, str(path), metadata=meta)
 
     def _resume(self, path: str | Path) -> _Checkpoint:
@@ -291,17 +292,14 @@ class A2C:
         copy_into(self.critic, {k[7:]: v for k, v in tensors.items() if k.startswith("critic.")})
         with safe_open(str(path), "pt") as f:
             meta = f.metadata()
-        if "optimizer.m" in tensors:  # older checkpoints hold no optimizer state
-            self.optimizer.m[:] = tensors["optimizer.m"].numpy()
-            self.optimizer.v[:] = tensors["optimizer.v"].numpy()
-            self.optimizer.steps = int(meta["optimizer_steps"])
-        if "world.poses" in tensors:  # older checkpoints restart the robots from fresh starts
-            world = {k: tensors[f"world.{k}"].numpy() for k in ("poses", "blue", "blue_heading", "steps")
-                     if f"world.{k}" in tensors}
-            self.env.world.set_state(world | {"rngs": json.loads(meta["world.rngs"])})
-            load_reward_state(self.env.reward_fn, {k[7:]: v.numpy() for k, v in tensors.items()
-                                                   if k.startswith("reward.")})
-            self.rng.bit_generator.state = json.loads(meta["rng"])
-            self._x = tensors["obs"].numpy().copy()
+        self.optimizer.m[:] = tensors["optimizer.m"].numpy()
+        self.optimizer.v[:] = tensors["optimizer.v"].numpy()
+        self.optimizer.steps = int(meta["optimizer_steps"])
+        world = {k: tensors[f"world.{k}"].numpy() for k in ("poses", "blue", "blue_heading", "steps")}
+        self.env.world.set_state(world | {"rngs": json.loads(meta["world.rngs"])})
+        load_reward_state(self.env.reward_fn, {k[7:]: v.numpy() for k, v in tensors.items()
+                                               if k.startswith("reward.")})
+        self.rng.bit_generator.state = json.loads(meta["rng"])
+        self._x = tensors["obs"].numpy().copy()
         rewards = [float(r) for r in meta["rewards"].split(",") if r]
         return _Checkpoint(int(meta["episode"]), rewards, float(meta.get("elapsed", 0.0)))

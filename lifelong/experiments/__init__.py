@@ -17,7 +17,6 @@ one only re-renders.
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 from lifelong.experiments.compounds import FINE_TUNE_SHARES, table3
@@ -37,16 +36,6 @@ def figures(result: dict, out_dir: str | Path) -> list[Path]:
     from lifelong.plots import experiment_figures
 
     return experiment_figures(result, out_dir)
-
-
-def __getattr__(name: str):
-    if name == "COMPOSED":
-        warnings.warn("lifelong.experiments.COMPOSED is deprecated: Table III composes with every operator in "
-                      "lifelong.composition.OPERATORS", DeprecationWarning, stacklevel=2)
-        from lifelong.composition import OPERATORS
-
-        return tuple((op.label, op.name, op.representation) for op in OPERATORS.values())
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["ALPHA", "COMPOUNDS", "EVAL_SEED", "FINE_TUNE_SHARES", "PRIMITIVES", "SCALES", "CompoundKey",

@@ -28,6 +28,7 @@ from lifelong.arenas import ArenaError, ArenaSpec, load_arena
 from lifelong.arenas.features import sensor_of
 from lifelong.composition import OPERATORS, operator
 from lifelong.errors import InputError
+from lifelong.experiments.files import experiment_file
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.runner import Experiment
 from lifelong.experiments.scales import scale_named
@@ -35,7 +36,7 @@ from lifelong.experiments.stats import over_random, summary
 from lifelong.experiments.stream import settings
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.solve import Limits, Solver, SolveRequest, target_reward
+from lifelong.solve import Limits, SolveRequest, reward_at
 from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, read_toml, task_from_file
 
 TEST_EPISODES = {"paper": 10}
@@ -97,9 +98,9 @@ def arena_lacks(arena: ArenaSpec, features: tuple[str, ...]) -> list[str]:
     return [f"{what} ({', '.join(names)})" for what, names in by_sensor.values()]
 
 
-def read_limit(path: str | Path, lib: Library) -> LimitPlan:
+def read_limit(path: str | Path | None, lib: Library) -> LimitPlan:
     """Read and check a limit file, storing nothing."""
-    path = Path(path)
+    path = experiment_file("limit", path)
     data = read_toml(path, LimitFile, "limit file")
 
     def known(name: str) -> TaskSpec:
@@ -157,7 +158,7 @@ def _same_constituents(task: TaskSpec, parts: tuple[TaskSpec, ...]) -> bool:
 
 
 def limit(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-          gamma: float | None = None, *, path: str | Path) -> dict:
+          gamma: float | None = None, *, path: str | Path | None = None) -> dict:
     """The experiment of the module docstring, on the limit file at ``path``."""
     started = time.perf_counter()
     plan = read_limit(path, lib)  # a bad file stops here, with nothing stored
@@ -177,13 +178,13 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
     scratch = exp.scratch([c.task.name for c in plan.compounds])
     check, limits = settings(s)
     limits = Limits(limits.increment, limits.cap, limits.cap, limits.config)  # fine-tune only: no scratch fallback
-    solver = Solver(lib, check, limits, executor, workers)
+    solver = lib.solver(check, limits, executor, workers)
     refused: dict[tuple[str, str], str] = {}  # an operator that does not apply to a compound is a finding, not a stop
     composed = exp.composed_many([(c.task.name, op) for c in plan.compounds for op in ops], prim, refused)
     requests = []
     for c in plan.compounds:
         refs = [scratch[RunTag.scratch(s.name, c.task.name, i)] for i in trials]
-        goal = target_reward(plan.target, float(np.mean(solver.rewards(c.task, refs))),
+        goal = reward_at(plan.target, float(np.mean(solver.rewards(c.task, refs))),
                              solver.rewards(c.task, [None])[0])
         for i in trials:
             known = {p: prim[RunTag.primitive(s.name, p, True, FULL, i)] for p in c.task.constituent_names}

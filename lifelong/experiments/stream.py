@@ -23,13 +23,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from lifelong.errors import InputError
+from lifelong.experiments.files import experiment_file
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.runner import Experiment
 from lifelong.experiments.scales import Scale, scale_named
 from lifelong.experiments.stats import over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.solve import Check, Limits, Solution, Solver, SolveRequest, Strategy, target_reward
+from lifelong.solve import Check, Limits, Solution, SolveRequest, Strategy, reward_at
 from lifelong.tasks import TaskSpec, builtin_tasks, read_toml, task_from_file
 
 CHECKS = {"quick": Check(trials=3, episodes=2, steps=1_000), "paper": Check(trials=5, episodes=2, steps=2_000)}
@@ -55,10 +56,10 @@ class Stream:
     """In arrival order; a task may come again (the library then reuses what it made)."""
 
 
-def read_stream(path: str | Path, lib: Library) -> Stream:
+def read_stream(path: str | Path | None, lib: Library) -> Stream:
     """Read and check a stream file without storing anything: every task must be known, and every compound's
     constituents must arrive before it."""
-    path = Path(path)
+    path = experiment_file("stream", path)
     data = read_toml(path, StreamFile, "stream file")
     seen: dict[str, TaskSpec] = {}
     order: list[TaskSpec] = []
@@ -93,7 +94,7 @@ def settings(scale: Scale) -> tuple[Check, Limits]:
 
 
 def stream(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-           gamma: float | None = None, *, path: str | Path) -> dict:
+           gamma: float | None = None, *, path: str | Path | None = None) -> dict:
     """The experiment of the module docstring, on the stream file at ``path``."""
     started = time.perf_counter()
     plan = read_stream(path, lib)  # a bad stream stops here, with nothing stored
@@ -107,10 +108,10 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
     reference = exp.train([exp.run(_reference_tag(s, specs[n], i), FULL) for n in names for i in trials])
     ref = {n: [reference[_reference_tag(s, specs[n], i)] for i in trials] for n in names}
     check, limits = settings(s)
-    solver = Solver(lib, check, limits, executor, workers)
+    solver = lib.solver(check, limits, executor, workers)
     baseline = {n: (float(np.mean(solver.rewards(specs[n], ref[n]))), solver.rewards(specs[n], [None])[0])
                 for n in names}
-    goal = {n: target_reward(plan.target, *baseline[n]) for n in names}
+    goal = {n: reward_at(plan.target, *baseline[n]) for n in names}
     prefix = f"{s.name}/stream-{plan.name}"
 
     def request(k: int, spec: TaskSpec, i: int, arm: Strategy, known: dict[str, int]) -> SolveRequest:

@@ -46,7 +46,26 @@ def test_vector_env_truncates_and_resets():
     for _ in range(4):
         assert not vec.step(np.ones(3, dtype=int))[3].any()
     _, _, _, truncated, infos = vec.step(np.ones(3, dtype=int))
-    assert truncated.all() and "final_obs" in infos
+    assert truncated.all() and infos["_final_obs"].all() and infos["_final_info"].all()
+    assert all(o.shape == vec.single_observation_space.shape for o in infos["final_obs"])
+
+
+def test_vector_env_infos_follow_gymnasiums_same_step_convention():
+    """Robots that truncate at different steps: the masks name exactly them, as gymnasium's SyncVectorEnv does."""
+    import gymnasium as gym
+
+    ours = EPuckVectorEnv(2, "Training_Arena_1", max_episode_steps=3)
+    ours.reset(seed=0)
+    ours._steps[1] = 1  # robot 1 is one step ahead: it truncates alone, on the second step
+    ours.step(np.ones(2, dtype=int))
+    _, _, _, truncated, infos = ours.step(np.ones(2, dtype=int))
+    assert truncated.tolist() == [False, True] and infos["_final_obs"].tolist() == [False, True]
+    assert infos["final_obs"][0] is None and infos["final_obs"][1] is not None
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("lifelong/Training_Arena_1-v0", max_episode_steps=1)] * 2,
+                                    autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+    sync.reset(seed=0)
+    _, _, _, _, theirs = sync.step(np.ones(2, dtype=int))
+    assert {"final_obs", "_final_obs", "final_info", "_final_info"} <= set(theirs)
 
 
 def test_world_state_restores_the_future():

@@ -9,17 +9,11 @@ from lifelong.cli.main import app
 from typer.testing import CliRunner
 
 from lifelong import Library
+from tests.helpers import invoke, snapshot
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def snapshot(folder: Path) -> dict[str, str]:
-    """Every file in ``folder`` by name, with its sha256 (a refusal must not add, change or remove one)."""
-    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
-
-
-def invoke(db: Path, *args: str):
-    return CliRunner().invoke(app, ["--db", str(db), *args])
 
 
 @pytest.mark.parametrize("content", [b"hello, I am a text file\n", b"SQLite format 3\x00" + b"garbage" * 300],
@@ -35,7 +29,7 @@ def test_a_file_that_is_not_a_database(tmp_path, content):
 
 def test_a_newer_schema_in_delete_journal_mode_is_refused_byte_identical(tmp_path):
     db = tmp_path / "kb.db"
-    Library(str(db)).engine.dispose()
+    Library(str(db)).close()
     con = sqlite3.connect(db)
     con.execute("PRAGMA journal_mode=DELETE")
     con.execute("UPDATE alembic_version SET version_num = '9999'")

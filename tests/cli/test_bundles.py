@@ -6,18 +6,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from lifelong.cli.main import app
-from typer.testing import CliRunner
 
 from lifelong import Budget, Library, TrainRun
-
-
-def invoke(db: Path | str, *args: str):
-    return CliRunner().invoke(app, ["--db", str(db), *args])
-
-
-def snapshot(folder: Path) -> dict[str, str]:
-    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
+from tests.helpers import invoke, snapshot
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +20,7 @@ def bundle(tmp_path_factory) -> Path:
     composed = lib.compose_skills("C1", [ids["b/p1"], ids["b/p3"]], "1")
     tuned = lib.fine_tune(composed, Budget(1, 128))
     lib.evaluate(tuned, trials=2, episodes=1, steps=50)
-    lib.engine.dispose()
+    lib.close()
     r = invoke(folder / "kb.db", "export", str(tuned), "--to", str(folder / "c1.zip"))
     assert r.exit_code == 0, r.output
     assert sorted(json.loads(r.stdout)["skills"]) == sorted([ids["b/p1"], ids["b/p3"], composed, tuned])
@@ -104,7 +95,7 @@ def test_a_bad_bundle_is_refused_and_the_target_left_byte_identical(bundle, tmp_
         import lifelong
 
         lib.add_task(lifelong.primitive("p1", "lifelong.rewards:avoid_obstacles", ["pFR"], "Training_Arena_1"))
-    lib.engine.dispose()
+    lib.close()
     if damage == "truncated":
         bad = tmp_path / "bad.zip"
         bad.write_bytes(bundle.read_bytes()[: bundle.stat().st_size // 2])

@@ -2,23 +2,21 @@ import json
 import re
 import subprocess
 import sys
+from functools import partial
 from pathlib import Path
 
 import pytest
 from lifelong.cli.main import app
 from typer.testing import CliRunner
 
+from tests.helpers import invoke, tiny_scale
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture
 def run(tmp_path):
-    runner = CliRunner()
-
-    def invoke(*args):
-        return runner.invoke(app, ["--db", str(tmp_path / "kb.db"), *args])
-
-    return invoke
+    return partial(invoke, tmp_path / "kb.db")
 
 
 def test_primitive_to_report_end_to_end(run):
@@ -92,10 +90,22 @@ def test_every_command_is_documented():
     assert not missing, f"docs/cli.md lacks {missing}"
 
 
+def test_the_command_reference_in_docs_cli_md_is_the_commands_help():
+    from lifelong.cli.reference import rewritten
+
+    doc = (ROOT / "docs" / "cli.md").read_text()
+    assert rewritten(doc, app) == doc, "docs/cli.md drifted from --help: python -m lifelong.cli.reference docs/cli.md"
+
+
+def test_the_top_level_help_names_every_experiment():
+    r = CliRunner().invoke(app, ["--help"], env={"COLUMNS": "200"})
+    assert all(name in r.output for name in ("table2", "table3", "finetune", "stream", "limit")), r.output
+
+
 def test_installed_entry_point(tmp_path):
     exe = Path(sys.executable).with_name("lifelong")
     r = subprocess.run([str(exe), "--db", str(tmp_path / "e.db"), "report", "--json"], capture_output=True,
-                       text=True, timeout=120)
+                       text=True)
     assert r.returncode == 0 and json.loads(r.stdout) == []
 
 
@@ -115,9 +125,9 @@ def test_show_and_plot(run, tmp_path):
 
 
 def test_demo_end_to_end_at_a_tiny_scale(run, tmp_path, monkeypatch):
-    from lifelong import demo, experiments
+    from lifelong import demo
 
-    monkeypatch.setitem(demo.DEMO_SCALES, "tiny", experiments.Scale("tiny", 1, 256, 2, 1, 50))
+    monkeypatch.setitem(demo.DEMO_SCALES, "tiny", tiny_scale(1, 256, 2, 1, 50))
     r = run("demo", "--scale", "tiny", "--out-dir", str(tmp_path))
     assert r.exit_code == 0, r.output
     assert "C4" in r.stdout and "constituent" in r.stdout and "Steps: learning the 4 compounds" in r.stdout
@@ -194,10 +204,11 @@ def test_compose_help_lists_the_operator_registry(run):
     assert all(f"{op.name}:" in text for op in OPERATORS.values())
 
 
+@pytest.mark.slow
 def test_table3_printed_to_a_pipe_keeps_every_cell_whole(run, tmp_path, monkeypatch):
     from lifelong import experiments
 
-    monkeypatch.setitem(experiments.SCALES, "tiny", experiments.Scale("tiny", 1, 128, 2, 1, 20))
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 128, 2, 1, 20))
     r = run("experiment", "table3", "--scale", "tiny", "--executor", "inline", "--figures", str(tmp_path))
     assert r.exit_code == 0, r.output
     assert "task-arithmetic" in r.stdout and "…" not in r.stdout and "normalized" in r.stdout

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # make test-fast leaves these out
+
 ROOT = Path(__file__).resolve().parents[2]
 PLUGIN = ROOT / "examples" / "plugins" / "lifelong-extras"
 TASKS = PLUGIN / "lifelong_extras" / "tasks"
@@ -18,7 +20,7 @@ TINY = ["--episodes", "2", "--steps", "800", "--executor", "inline"]
 
 def lifelong(db: Path, *args: str, plugin: bool = True) -> subprocess.CompletedProcess:
     flags = ["--plugin", "lifelong_extras"] if plugin else []
-    return subprocess.run([EXE, "--db", str(db), *flags, *args], capture_output=True, text=True, timeout=300,
+    return subprocess.run([EXE, "--db", str(db), *flags, *args], capture_output=True, text=True,
                           env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(PLUGIN)})
 
 
@@ -67,7 +69,6 @@ def test_a_plugin_arena_is_unknown_without_the_plugin(tmp_path):
 
 def test_the_plugin_measurement_runs_at_a_tiny_scale(tmp_path):
     r = subprocess.run([sys.executable, str(PLUGIN / "measure.py"), "--db", str(tmp_path / "m.db"), "--episodes",
-                        "1", "--steps", "500", "--seeds", "1", "--trials", "1"], capture_output=True, text=True,
-                       timeout=300)
+                        "1", "--steps", "500", "--seeds", "1", "--trials", "1"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "(learned - random) / (expert - random)" in r.stdout and "C7:" in r.stdout

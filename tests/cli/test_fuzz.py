@@ -22,6 +22,8 @@ from typer.testing import CliRunner
 
 from lifelong import Budget, Library, TrainRun
 
+pytestmark = pytest.mark.slow  # make test-fast leaves these out
+
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "1000"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -36,7 +38,7 @@ def library(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fuzz")
     lib = Library(str(folder / "kb.db"))
     lib.train_tagged([TrainRun(f"fuzz/{t}", t) for t in ("p1", "p2", "p3", "C1")], Budget(1, 64), "inline")
-    lib.engine.dispose()
+    lib.close()
     return folder
 
 

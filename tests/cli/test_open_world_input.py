@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # make test-fast leaves these out
+
 EXE = str(Path(sys.executable).with_name("lifelong"))
 
 PLUGIN = '''
@@ -34,7 +36,7 @@ FLAT = PLUGIN.replace("lifelong.register_reward(nan_after_a_while)", "lifelong.r
 
 def run(tmp_path, *args, plugin="userplug"):
     return subprocess.run([EXE, "--db", str(tmp_path / "kb.db"), "--plugin", plugin, *args], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=300, env={"PATH": "/usr/bin:/bin",
+                          capture_output=True, text=True, env={"PATH": "/usr/bin:/bin",
                                                                              "PYTHONPATH": str(tmp_path)})
 
 

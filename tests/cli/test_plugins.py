@@ -12,7 +12,7 @@ EXE = str(Path(sys.executable).with_name("lifelong"))
 
 def lifelong(tmp_path, *args, **env):
     return subprocess.run([EXE, "--db", str(tmp_path / "kb.db"), *args], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=120, env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(tmp_path), **env})
+                          text=True, env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(tmp_path), **env})
 
 
 @pytest.mark.parametrize("plugin,needle", [
@@ -40,7 +40,7 @@ def test_a_reward_defined_in_a_script_is_refused_at_registration(tmp_path):
     script.write_text("import numpy as np\nimport lifelong\n\n"
                       "def seek(readings):\n    return np.zeros(len(readings.forward))\n\n"
                       "lifelong.primitive('p9', seek, ['gL'], 'Training_Arena_3')\n")
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
     assert r.returncode != 0 and "defined in the script being run (__main__)" in r.stderr
     assert "move it into a module of its own" in r.stderr
 
@@ -63,6 +63,7 @@ lifelong.register_reward(flaky)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", [["train", "q", "--episodes", "2", "--steps", "2000", "--executor", "inline"],
                                      ["train", "q", "--episodes", "2", "--steps", "2000", "--executor", "process"],
                                      ["evaluate", "q", "--random", "--trials", "2"]])

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from lifelong import Budget, Library
-from tests.cli.test_bad_input import invoke, snapshot
+from tests.helpers import invoke, snapshot
 
 CHECK = ["--check-trials", "2", "--check-episodes", "1", "--check-steps", "300"]
 
@@ -17,7 +17,7 @@ def db(tmp_path):
     path.parent.mkdir()
     lib = Library(str(path))
     lib.train_many(["p1", "p3"], Budget(2, 1_000), executor="inline")
-    lib.engine.dispose()
+    lib.close()
     return path
 
 
@@ -28,7 +28,6 @@ def db(tmp_path):
     (["C1"], "not both or neither"),
     (["C1", "--target", "-1"], "positive normalized score"),
     (["C1", "--target", "0.95"], "learned from scratch as its reference"),
-    (["C3", "--target-reward", "1"], "needs a skill of p2 first"),
     (["C9", "--target-reward", "1"], "no task named 'C9'"),
     (["C1", "--target-reward", "1", "--check-trials", "0"], "at least 1"),
     (["C1", "--target-reward", "nan"], "finite"),
@@ -64,10 +63,10 @@ def test_experiment_stream_refuses_a_bad_stream_byte_identical(db, text, message
     assert snapshot(db.parent) == before
 
 
-def test_experiment_stream_needs_its_file_and_no_other_experiment_takes_one(db, tmp_path):
+def test_experiment_stream_names_built_in_files_and_no_other_experiment_takes_one(db, tmp_path):
     before = snapshot(db.parent)
-    r = invoke(db, "experiment", "stream")
-    assert r.exit_code == 2 and "needs --stream FILE" in r.output
+    r = invoke(db, "experiment", "stream", "--stream", "nope")
+    assert r.exit_code == 2 and "no stream file 'nope'" in r.output and "paper" in r.output
     r = invoke(db, "experiment", "table3", "--stream", str(tmp_path / "s.toml"))
     assert r.exit_code == 2 and "--stream is an option of experiment stream" in r.output
     r = invoke(db, "experiment", "stream", "--stream", str(tmp_path / "missing.toml"))

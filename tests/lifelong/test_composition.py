@@ -126,13 +126,6 @@ def test_requirements_are_checked_before_composing():
         compose("1", [a, Constituent(net(1.0), {}, ("pFR", "c"))])
 
 
-def test_methods_is_deprecated_but_still_answers():
-    import lifelong.composition as composition
-
-    with pytest.warns(DeprecationWarning, match="OPERATORS"):
-        assert composition.METHODS == tuple(composition.OPERATORS)[:9] and composition.METHODS[:2] == ("1", "2")
-
-
 def test_task_arithmetic_lines_up_vectors_and_an_unread_feature_moves_nothing():
     from lifelong.agents.networks import initial_networks
     from lifelong.composition import task_arithmetic

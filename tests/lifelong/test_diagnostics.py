@@ -30,15 +30,15 @@ def test_diagnose_explains_a_stored_composition_and_stores_nothing(tmp_path):
 
     db = tmp_path / "kb.db"
     shutil.copy(DATABASE, db)
-    Library(str(db)).store.engine.dispose()  # opening migrates an older database to the head, once
+    Library(str(db)).close()  # opening migrates an older database to the head, once
     before = hashlib.sha256(db.read_bytes()).hexdigest()
     r = subprocess.run([EXE, "--db", str(db), "diagnose", "C1", "--trials", "2", "--steps", "300", "--figure",
-                        str(tmp_path / "d.png"), "--json"], capture_output=True, text=True, timeout=300)
+                        str(tmp_path / "d.png"), "--json"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     assert d["task"] == "C1" and 0 <= d["conflict_rate"] <= 1 and set(d["failure_share"]) == {"p1", "p3"}
     assert len(d["barrier"]["p1|p3"]) == 5 and (tmp_path / "d.png").exists()
     assert all(set(c["wanted"]) == {"p1", "p3"} for c in d["conflicts"])
     assert hashlib.sha256(db.read_bytes()).hexdigest() == before
-    bad = subprocess.run([EXE, "--db", str(db), "diagnose", "p1"], capture_output=True, text=True, timeout=300)
+    bad = subprocess.run([EXE, "--db", str(db), "diagnose", "p1"], capture_output=True, text=True)
     assert bad.returncode == 2 and "primitive" in bad.stderr

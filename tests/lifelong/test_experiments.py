@@ -4,8 +4,9 @@ from lifelong.arenas import load_arena
 
 from lifelong import InputError, Library, experiments
 from lifelong.evaluation import RANDOM, evaluate_trials
-from lifelong.experiments import Scale, one_sided_mwu, runner
+from lifelong.experiments import one_sided_mwu, runner
 from lifelong.experiments.runner import _shares
+from tests.helpers import tiny_scale
 
 
 def test_mann_whitney_as_the_paper_frames_it():
@@ -16,10 +17,11 @@ def test_mann_whitney_as_the_paper_frames_it():
 
 @pytest.fixture
 def tiny(monkeypatch):
-    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 2, 512, 2, 2, 100))
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(2, 512, 2, 2, 100))
     return "tiny"
 
 
+@pytest.mark.slow
 def test_table3_runs_resumes_and_renders(tmp_path, tiny):
     lib = Library(str(tmp_path / "kb.db"))
     result = experiments.table3(lib, tiny, executor="inline")
@@ -60,7 +62,7 @@ def test_run_tags_keep_their_form():
 def test_stored_runs_with_other_hyperparameters_are_refused(tmp_path, tiny, monkeypatch, other):
     lib = Library(str(tmp_path / "kb.db"))
     experiments.table2(lib, tiny, executor="inline")
-    monkeypatch.setitem(experiments.SCALES, "tiny", Scale("tiny", 2, 512, 2, 2, 100, **other))
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(2, 512, 2, 2, 100, **other))
     with pytest.raises(InputError, match="other settings"):
         experiments.table2(lib, tiny, executor="inline")
 
@@ -114,6 +116,7 @@ def test_test_phase_policies_reach_workers_as_numpy(tmp_path, tiny, monkeypatch)
     assert len(actors) == 2 and all(isinstance(v, np.ndarray) for a in actors for v in a.values())
 
 
+@pytest.mark.slow
 def test_the_fine_tuning_cost_runs_resumes_and_renders(tmp_path, tiny):
     lib = Library(str(tmp_path / "kb.db"))
     result = experiments.finetune_cost(lib, tiny, executor="inline", starts=("1", "arbitration"),

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from lifelong import Budget, FineTuneRun, Library, TrainRun
+from lifelong import Budget, Library, TrainRun
 from lifelong.errors import InputError
 from lifelong.scheduler import TrainJob
 from lifelong.tasks import builtin_tasks
@@ -31,34 +31,16 @@ def test_views_are_typed_records_with_plain_data(lib):
     assert "curve" not in lib.task_info("p1").to_dict()["skills"][0]
 
 
-def test_dict_style_access_still_works_but_warns(lib):
-    with pytest.warns(DeprecationWarning, match=r"\.name"):
-        assert lib.report()[0]["name"] == "p1"
-    with pytest.warns(DeprecationWarning):
-        assert dict(lib.task_info("p1"))["kind"] == "primitive"
-
-
-def test_run_tuples_are_deprecated_but_accepted(lib):
-    with pytest.warns(DeprecationWarning, match="TrainRun"):
-        ids = lib.train_tagged([("x/p3/t0", "p3", 1, True, 0)], Budget(1, 64), "inline")
-    with pytest.warns(DeprecationWarning, match="FineTuneRun"):
-        (tuned,) = lib.fine_tune_many([(ids["x/p3/t0"], Budget(1, 64), 0, None)], "inline")
-    (again,) = lib.fine_tune_many([FineTuneRun(ids["x/p3/t0"], Budget(1, 64))], "inline")
-    assert lib.training_curve(tuned) == lib.training_curve(again)  # same start, same seed
-
-
 def test_checkpoint_names_keep_their_form():
     job = TrainJob(builtin_tasks()["p1"], 2, Budget(20, 5000), seed=3, scaffolded=False)
     assert job.name == "p1-rep2-test-seed3-20x5000-n8-g0.9"
 
 
-def test_bench_functions_left_the_public_api_with_a_warning():
+def test_the_bench_functions_live_in_lifelong_bench():
     import lifelong
-    from lifelong.bench import bench_env
 
-    assert "bench_env" not in lifelong.__all__
-    with pytest.warns(DeprecationWarning, match="lifelong.bench"):
-        assert lifelong.bench_env is bench_env
+    assert "bench_env" not in lifelong.__all__ and not hasattr(lifelong, "bench_env")
+    assert callable(lifelong.bench.bench_env)
 
 
 @pytest.mark.parametrize("call, message", [

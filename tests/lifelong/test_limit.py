@@ -6,8 +6,8 @@ import pytest
 
 from lifelong import Library
 from lifelong.errors import InputError
-from lifelong.experiments import SCALES, Scale, limit, read_limit
-from tests.cli.test_bad_input import snapshot
+from lifelong.experiments import SCALES, limit, read_limit
+from tests.helpers import snapshot, tiny_scale
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
 ARENA = ROOT / "examples" / "limit" / "Everything_Arena.toml"
@@ -66,8 +66,8 @@ def test_known_ands_are_themselves_and_new_ones_train_in_the_file_arena(tmp_path
 
 
 def test_a_tiny_limit_run_gives_a_row_per_compound_and_a_band_per_size(tmp_path, monkeypatch):
-    monkeypatch.setitem(SCALES, "tiny", Scale("tiny", 2, 1_000, 2, 1, 300))
-    monkeypatch.setattr("lifelong.value_composition.SCALE_RATIO", 1.0)  # every pair of critics "differs": refused
+    monkeypatch.setitem(SCALES, "tiny", tiny_scale(2, 1_000, 2, 1, 300))
+    monkeypatch.setattr("lifelong.composition.value.SCALE_RATIO", 1.0)  # every pair of critics "differs": refused
     (tmp_path / "open.toml").write_text('name = "p1-open"\nreward = "lifelong.rewards:avoid_obstacles"\n'
                                         'features = ["pL", "pR"]\narena = "Training_Arena_1"\n')
     path = write(tmp_path, 'name = "tiny"\nprimitives = ["p3", "open.toml", "p2"]\narena = "Everything_Arena.toml"\n'

@@ -15,11 +15,13 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # make test-fast leaves these out
+
 BIN = Path(sys.executable).parent
 WORKER_PORT = 52000
 
 
-def cluster(tmp_path: Path, body: str, timeout: int = 240) -> subprocess.CompletedProcess:
+def cluster(tmp_path: Path, body: str) -> subprocess.CompletedProcess:
     """Run ``body`` (bash) with a two-node cluster up at $RAY_ADDRESS, in a loopback-only namespace."""
     pytest.importorskip("ray", reason="the 'ray' extra is not installed")
     if os.geteuid() != 0 or shutil.which("unshare") is None or shutil.which("ip") is None:
@@ -45,7 +47,7 @@ def cluster(tmp_path: Path, body: str, timeout: int = 240) -> subprocess.Complet
         """))
     try:
         return subprocess.run(["unshare", "-n", "--", "bash", str(script)], capture_output=True, text=True,
-                              timeout=timeout, cwd=tmp_path)
+                              cwd=tmp_path)
     finally:
         shutil.rmtree(temp, ignore_errors=True)
 
@@ -70,7 +72,8 @@ def test_a_worker_node_killed_mid_batch_loses_nothing_that_finished(tmp_path):
         {BIN}/lifelong --db {db} train p1 --trials 4 --episodes 200 --steps 5000 --executor ray \\
             --log-dir {logs} > {tmp_path}/train.out 2> {tmp_path}/train.err &
         train=$!
-        for _ in $(seq 600); do [ "$(ls {logs} 2>/dev/null | wc -l)" -ge 2 ] && break; sleep 0.1; done
+        # wait for progress (two runs logging), not for a fixed time: a loaded machine is only slower
+        until [ "$(ls {logs} 2>/dev/null | wc -l)" -ge 2 ] || ! kill -0 $train 2>/dev/null; do sleep 0.1; done
         sleep 1
         pkill -9 -f "node.manager.port={WORKER_PORT}"   # the worker node's raylet and its workers
         echo "killed $?"

@@ -44,6 +44,7 @@ def test_failures_are_reported_against_their_task(tmp_path):
         lib.train("p1", budget=Budget(1, 64), config=A2CConfig(optimizer="sgd"), executor="inline")
 
 
+@pytest.mark.slow
 def test_ray_executor_on_a_real_local_cluster(tmp_path):
     ray = pytest.importorskip("ray")
     try:
@@ -68,6 +69,6 @@ def test_fine_tuning_starts_reach_process_workers_as_numpy(tmp_path, monkeypatch
     inline, pooled = lib.fine_tune_many(runs, "inline"), lib.fine_tune_many(runs, "process", workers=2)
     for a, b in zip(inline, pooled):
         assert lib.store.skill_info(a).actor_sha256 == lib.store.skill_info(b).actor_sha256
-    jobs = [lib._trainer.fine_tune_job(r) for r in runs]
+    jobs = [lib.trainer.fine_tune_job(r) for r in runs]
     monkeypatch.setattr(scheduler, "run_job", lambda job, callback=None: type(job.init[0]["0.weight"]))
     assert [o.result for o in run_jobs(jobs, "process", 2)] == [np.ndarray, np.ndarray]

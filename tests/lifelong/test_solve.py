@@ -9,8 +9,9 @@ import pytest
 from lifelong import Budget, Library
 from lifelong.errors import InputError
 from lifelong.experiments import read_stream, stream
-from lifelong.solve import Check, Limits, Solver, SolveRequest, choose_operator
+from lifelong.solve import Check, Limits, SolveRequest, choose_operator
 from lifelong.store import CompositionScore
+from tests.helpers import small_library
 
 CHECK = Check(trials=2, episodes=1, steps=300)
 LIMITS = Limits(increment=1_000, cap=4_000, fine_tune_cap=2_000)
@@ -22,9 +23,7 @@ def skill_count(lib: Library) -> int:
 
 @pytest.fixture
 def lib(tmp_path):
-    lib = Library(str(tmp_path / "kb.db"))
-    lib.train_many(["p1", "p3"], Budget(2, 1_000), executor="inline")
-    return lib
+    return small_library(tmp_path / "kb.db", ("p1", "p3"), Budget(2, 1_000))
 
 
 @pytest.mark.parametrize("bad", [dict(increment=0), dict(cap=-5), dict(increment=10, cap=5),
@@ -44,7 +43,7 @@ def test_the_operator_is_the_one_that_won_most_compounds_of_that_size():
 
 
 def test_an_easy_target_is_met_by_composition_and_a_second_call_spends_nothing(lib):
-    solver = Solver(lib, CHECK, LIMITS, "inline")
+    solver = lib.solver(CHECK, LIMITS, "inline")
     random = solver.rewards(lib.task("C1"), [None])[0]
     first = lib.solve("C1", target_reward=random - 1e6, check=CHECK, limits=LIMITS, executor="inline")
     assert first.met and first.steps == 0
@@ -69,15 +68,24 @@ def test_an_unreachable_target_stops_at_the_cap_after_fine_tuning_then_scratch(l
 
 def test_a_primitive_with_nothing_to_reuse_is_learned_from_scratch_in_increments(tmp_path):
     lib = Library(str(tmp_path / "kb.db"))
-    sol = Solver(lib, CHECK, LIMITS, "inline").solve([SolveRequest("p1", -1e9, seed=3, known={})])[0]
+    sol = lib.solver(CHECK, LIMITS, "inline").solve([SolveRequest("p1", -1e9, seed=3, known={})])[0]
     assert sol.met and sol.steps == 1_000 and [h.action for h in sol.history] == ["scratch"]
     assert lib.skill_info(sol.skill).origin == "trained"
 
 
+def test_solve_trains_the_missing_constituents_first(tmp_path):
+    lib = Library(str(tmp_path / "kb.db"))
+    sol = lib.solve("C1", target_reward=-1e9, check=CHECK, limits=LIMITS, executor="inline",
+                    constituent_budget=Budget(1, 500))
+    trained = [h for h in sol.history if h.action == "train-constituent"]
+    assert [lib.skill_info(h.skill).task for h in trained] == ["p1", "p3"] and sol.met
+    assert sol.steps == 1_000 + sum(h.steps for h in sol.history if h.action != "train-constituent")
+    again = lib.solve("C1", target_reward=-1e9, check=CHECK, limits=LIMITS, executor="inline")
+    assert not [h for h in again.history if h.action == "train-constituent"] and again.steps == 0
+
+
 def test_refusals_store_nothing(lib, tmp_path):
     count = skill_count(lib)
-    with pytest.raises(InputError, match="needs a skill of p2 first"):
-        lib.solve("C3", target_reward=0.0, check=CHECK, limits=LIMITS)
     with pytest.raises(InputError, match="learned from scratch as its reference"):
         lib.solve("C1", target=0.95, check=CHECK, limits=LIMITS)
     with pytest.raises(InputError, match="either as a normalized score"):
@@ -113,6 +121,7 @@ def test_a_stream_task_file_may_build_on_an_earlier_one(tmp_path):
     assert [t.name for t in plan.tasks] == ["p3", "p1-open", "C9"] and plan.name == "s"
 
 
+@pytest.mark.slow
 def test_the_stream_runs_both_arms_and_a_rerun_trains_nothing(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('name = "tiny"\ntasks = ["p1", "p3", "C1", "p1"]\n')

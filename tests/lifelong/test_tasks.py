@@ -70,7 +70,7 @@ def test_representations():
 def test_public_api_names_resolve():
     import lifelong
 
-    assert sorted(lifelong.__all__) == sorted([*lifelong._EXPORTS, *lifelong._MODULES])
+    assert sorted(lifelong.__all__) == sorted([*lifelong._EXPORTS, *lifelong._MODULES, "__version__"])
     for name in lifelong.__all__:
         assert getattr(lifelong, name) is not None
 

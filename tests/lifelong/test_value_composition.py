@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from lifelong.composition import Constituent, compose
+from lifelong.composition.value import _mlp, binary_states, match_hidden_units, product_of_experts
 from lifelong.errors import InputError
-from lifelong.value_composition import _mlp, binary_states, match_hidden_units, product_of_experts
 
 FEATURES = ("pFR", "gL")
 

@@ -32,18 +32,9 @@ import torch
 from scipy.optimize import linear_sum_assignment
 
 from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, NEGATIVE_SLOPE, OUTPUT_BIAS, OUTPUT_WEIGHT
-from lifelong.composition import (
-    Composed,
-    Constituent,
-    Operator,
-    _aligned,
-    _coefficients,
-    _need_two,
-    method_1,
-    register_operator,
-    stack,
-    widen,
-)
+from lifelong.composition.merge import method_1
+from lifelong.composition.registry import Composed, Constituent, Operator, need_two, register_operator
+from lifelong.composition.weights import aligned, coefficients_for, stack, widen
 from lifelong.errors import InputError
 from lifelong.representation import FULL, canonical
 
@@ -112,7 +103,7 @@ def _distill(parts: Sequence[Constituent], out: _Outputs, target_logits: torch.T
     """One network of the usual family fitted to the target distribution and values on every state; returns
     (actor, critic, share of states whose most likely action the student keeps)."""
     torch.set_num_threads(1)  # tiny tensors: threads only add overhead, and results depend on their count
-    start = _aligned(parts, None, stack)  # the output ensemble: already the mean of the constituents' logits
+    start = aligned(parts, None, stack)  # the output ensemble: already the mean of the constituents' logits
     generator = torch.Generator().manual_seed(0)
 
     def trainable(state: dict) -> dict:  # a tiny seeded nudge: a constituent with a zero layer still learns
@@ -139,8 +130,8 @@ def _distill(parts: Sequence[Constituent], out: _Outputs, target_logits: torch.T
 
 
 def _composed_by_distillation(parts, coefficients, target) -> Composed:
-    _need_two(parts)
-    coef = torch.tensor(_coefficients(len(parts), coefficients))
+    need_two(parts)
+    coef = torch.tensor(coefficients_for(len(parts), coefficients))
     out = _Outputs(parts)
     logits, _ = target(out, coef)
     values = (coef[:, None] * out.values).sum(0) / coef.sum()  # the AND's reward is the mean of the parts'
@@ -180,11 +171,11 @@ def and_min(parts: Sequence[Constituent], coefficients: Sequence[float] | None =
 def product_of_experts(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
     """``Σ_i c_i logits_i`` (and the critics' mean): exact, one wide network. ``c_i`` are the inverse
     temperatures; the library calibrates them from stored evaluations when none are given."""
-    _need_two(parts)
+    need_two(parts)
     if coefficients is None:
         raise InputError("product-of-experts needs one inverse temperature per constituent; the library takes "
                          "them from stored evaluations (Library.compose), or give --weights")
-    coef = _coefficients(len(parts), coefficients)
+    coef = coefficients_for(len(parts), coefficients)
     target = canonical(f for p in parts for f in p.features)
     actors = [widen(p.actor, p.features, target) for p in parts]
     critics = [widen(p.critic, p.features, target) for p in parts]
@@ -226,7 +217,7 @@ def match_hidden_units(reference: Constituent, other: Constituent) -> Constituen
 
 def weight_matching(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
     """Method #1 after matching every constituent's hidden units to the first's."""
-    _need_two(parts)
+    need_two(parts)
     matched = [parts[0], *(match_hidden_units(parts[0], p) for p in parts[1:])]
     return method_1(matched, coefficients)
 

@@ -1,0 +1,18 @@
+"""Options that several commands share, declared once (in the manner of sqlite-utils): the same flag has the
+same name, type and help everywhere."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+Json = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
+Executor = Annotated[str, typer.Option(help="inline | process (local pool) | ray ($RAY_ADDRESS, else a local Ray).")]
+Workers = Annotated[int | None, typer.Option(min=1, help="Worker processes (default: one a core).")]
+EvalSeed = Annotated[int, typer.Option(min=0, help="Seed of the first trial (trial i uses seed + i).")]
+Trials = Annotated[int, typer.Option(help="Trials: independent runs from their own random starts.")]
+FineTuneRobots = Annotated[int | None, typer.Option("--fine-tune-robots", min=1, help="Robots per update while "
+                                                    "fine-tuning (default 4; the paper's training uses 32).")]
+FineTuneLr = Annotated[float | None, typer.Option("--fine-tune-lr", help="Learning rate while fine-tuning "
+                                                  "(default 0.005; the paper's: 0.01).")]

@@ -1,0 +1,126 @@
+"""The tasks a library knows: its stored ones and the paper's, which every library has, and the identity rule
+that two ANDs of the same set of primitives are one task."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from lifelong.errors import InputError
+from lifelong.store import Store
+from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, constituent_names, primitive, task_from_file
+from lifelong.views import TaskInfo
+
+
+class Catalog:
+    """Task lookup and storage over one knowledge base."""
+
+    def __init__(self, store: Store) -> None:
+        self.store = store
+
+    def add(self, spec: TaskSpec, exist_ok: bool = False) -> TaskSpec:
+        """Store a task; a compound's constituents must already be known. An AND's identity is its set of
+        primitives, so a second AND of the same set is refused, naming the first. With ``exist_ok``, a task
+        already stored with this very definition is returned as it is (a script can run twice); one stored
+        under the name with another definition is still refused."""
+        if exist_ok:
+            stored = self.store.find_task(spec.name)
+            if stored == spec:
+                return stored
+            if stored is not None:
+                raise InputError(f"a task named {spec.name!r} is already stored with another definition; choose "
+                                 "another name")
+        if spec.kind == "and":
+            same = self.same_set(spec)
+            if same:
+                raise InputError(f"task {spec.name} would be {' AND '.join(spec.constituent_names)}, which is task "
+                                 f"{same} already; use {same}")
+            for part in spec.constituents:
+                self.stored(part)
+        self.store.add_task(spec)
+        return spec
+
+    def define(self, name: str, constituents: Sequence[str] = (), reward: str | None = None,
+               features: Sequence[str] = (), arena: str | None = None, description: str = "",
+               from_file: str | Path | None = None) -> TaskSpec:
+        """Store the task ``lifelong add-task`` describes: a task file, an AND of ``constituents``, or a primitive
+        (``reward``, ``features`` and ``arena`` all given)."""
+        if from_file is not None:
+            spec = task_from_file(from_file, self.task)
+            if spec.name != name:
+                raise InputError(f"{from_file}: name is {spec.name!r} but the command names {name!r}")
+        elif constituents:
+            spec = conjunction(name, [self.task(t) for t in constituent_names(name, constituents)], arena, description)
+        elif reward and features and arena:
+            spec = primitive(name, reward, list(features), arena, description=description)
+        else:
+            raise InputError("a primitive needs --reward module:function, --features and --arena "
+                             "(or give --and twice for an AND task)")
+        return self.add(spec)
+
+    def same_set(self, spec: TaskSpec) -> str | None:
+        """The known AND, other than ``spec``, of the same set of constituents. The paper's compounds count too,
+        where this library's tasks of their constituents' names are theirs."""
+        stored = {t.name: t for t in self.store.tasks()}
+        builtin = [t for t in builtin_tasks().values() if t.kind == "and" and t.name not in stored
+                   and all(stored.get(c.name, c) == c for c in t.constituents)]
+        return next((t.name for t in (*builtin, *stored.values()) if t.kind == "and" and t.name != spec.name
+                     and set(t.constituent_names) == set(spec.constituent_names)), None)
+
+    def add_file(self, path: str | Path, exist_ok: bool = False) -> TaskSpec:
+        """Store the task a task file defines; an AND's constituents are looked up here."""
+        return self.add(task_from_file(path, self.task), exist_ok=exist_ok)
+
+    def add_builtin(self) -> list[str]:
+        """Add whichever of the paper's p1-p3 and C1-C4 are missing. Coordinators sharing a knowledge base may
+        do this at once: a task another one stored meanwhile is taken as it is (if it is the paper's)."""
+        added = []
+        for name, spec in builtin_tasks().items():
+            if self.store.find_task(name) is not None:
+                continue
+            try:
+                self.add(spec)
+                added.append(name)
+            except InputError:
+                if self.store.find_task(name) != spec:  # not a concurrent store of the same task: a real refusal
+                    raise
+        return added
+
+    def task(self, name: str) -> TaskSpec:
+        """The task ``name``. The paper's tasks (p1-p3, C1-C4) are there in every library: the first run or
+        compound that needs one in a library without it stores the missing ones, so ``lifelong train p1`` works
+        on a fresh database (looking one up writes nothing)."""
+        spec = self.store.find_task(name)
+        if spec is not None:
+            return spec
+        if name in builtin_tasks():
+            return builtin_tasks()[name]
+        return self.store.get_task(name)
+
+    def stored(self, spec: TaskSpec) -> TaskSpec:
+        """``spec``, making sure the knowledge base holds it (a paper task used for the first time)."""
+        if spec.name in builtin_tasks() and self.store.find_task(spec.name) is None:
+            self.add_builtin()
+        return spec
+
+    def info(self, name: str) -> TaskInfo:
+        """A task's definition (arenas by name) and a line per skill."""
+        spec = self.task(name)
+        view = next((t for t in self.store.report() if t.name == spec.name), None)
+        return TaskInfo(spec.name, spec.kind, spec.description, spec.reward, list(spec.features),
+                        spec.scaffold_arena["name"], spec.test_arena["name"], list(spec.constituent_names),
+                        view.skills if view else [])
+
+    def skill(self, reference: str | int) -> int:
+        """The skill a reference names: an id, an experiment's run tag, or a task name (its newest skill)."""
+        found = self.store.skill_reference(reference)
+        if found is not None:
+            return found
+        found = self.store.latest_skill_id(self.task(str(reference)).name)
+        if found is None:
+            raise InputError(f"task {reference} has no skill yet: train or compose one first")
+        return found
+
+    def tasks(self) -> list[TaskSpec]:
+        """The stored tasks."""
+        return self.store.tasks()

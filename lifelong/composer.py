@@ -1,0 +1,156 @@
+"""Composing stored skills: the checks before an operator runs (constituents, coefficients, requirements,
+calibration), the operators' work in parallel, and storing each composed skill with its lineage."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+
+from lifelong.agents.a2c import Budget
+from lifelong.agents.networks import state_arrays, state_tensors
+from lifelong.catalog import Catalog
+from lifelong.composition import Composed, Constituent, check_requirements, checked_coefficients, compose, operator
+from lifelong.errors import InputError
+from lifelong.evaluator import Evaluator
+from lifelong.scheduler import parallel_map
+from lifelong.store import Constituents, Store
+from lifelong.training import FEW_ROBOTS, ComposeRun, FineTuning, Trainer
+
+
+class Composer:
+    """Composes skills of one knowledge base, training missing constituents with its trainer."""
+
+    def __init__(self, store: Store, catalog: Catalog, trainer: Trainer, evaluator: Evaluator) -> None:
+        self.store, self.catalog, self.trainer, self.evaluator = store, catalog, trainer, evaluator
+
+    def compose(self, task: str, method: str = "1", coefficients: Sequence[float] | None = None,
+                train_missing: bool = False, fine_tune: Budget | None = None, budget: Budget = Budget(20, 5000),
+                seed: int = 0, executor: str = "process", workers: int | None = None,
+                representation: int | None = None, fine_tuning: FineTuning = FEW_ROBOTS) -> int:
+        """Compose ``task`` from its constituents' latest trained skills (training the missing ones first if
+        allowed, in parallel), store it with its lineage, optionally fine-tune it (with ``fine_tuning``'s
+        changes to the skill's hyperparameters); returns the final skill id. A second call trains nothing.
+
+        ``method`` names an operator of ``lifelong.composition.OPERATORS``; ``representation`` defaults to the
+        operator's own (2 for method 2, 1 for the others).
+        """
+        spec = self.catalog.task(task)
+        if spec.kind != "and":
+            raise InputError(f"task {task!r} is a primitive; only an AND task can be composed")
+        op = operator(method)
+        representation = op.representation if representation is None else representation
+        if fine_tune is not None:
+            spec.reward_function()  # an unresolvable reward stops here, before a composed skill is stored
+        missing = self.trainer.missing_primitives(task, representation)
+        if missing and not train_missing:
+            raise InputError(f"{task}: no trained skill (representation {representation}) for "
+                             f"{', '.join(missing)}; train them or pass --train-missing")
+        if missing:
+            self.trainer.train_many(missing, budget, representation, seed, executor, workers)
+        skills = [self.store.latest_skill_id(c, origin="trained", representation=representation)
+                  for c in spec.constituent_names]
+        composed = self.compose_skills(task, skills, method, coefficients)
+        if fine_tune is None:
+            return composed
+        return self.trainer.fine_tune(composed, fine_tune, seed, settings=fine_tuning)
+
+    def compose_skills(self, task: str, skill_ids: Sequence[int], method: str = "1",
+                       coefficients: Sequence[float] | None = None, tag: str | None = None) -> int:
+        """Compose ``task`` from the given constituent skills (one per constituent) and store it with its
+        lineage; returns the composed skill's id."""
+        return self.compose_many([ComposeRun(task, tuple(skill_ids), method, coefficients, tag)], "inline")[0]
+
+    def compose_many(self, runs: Sequence[ComposeRun], executor: str = "process",
+                     workers: int | None = None, refused: dict[int, str] | None = None) -> list[int | None]:
+        """Compose several skills, the operators' work in parallel (distilled operators take seconds each);
+        every check runs first, here, and each result is stored as it comes back. Returns the composed
+        skills' ids in the order of ``runs``. A run its operator refuses raises, before anything is composed;
+        with ``refused`` it is skipped instead (None in the result), its reason kept under its index."""
+        jobs: dict[int, tuple] = {}
+        for i, run in enumerate(runs):
+            try:
+                jobs[i] = self._composition(run)
+            except InputError as exc:
+                if refused is None:
+                    raise
+                refused[i] = str(exc)
+        order = sorted(jobs)
+        ids: dict[int, int] = {}
+
+        def store(index: int, composed: Composed) -> None:
+            i = order[index]
+            run, sources = runs[i], jobs[i][3]
+            if not all(np.isfinite(v).all() for net in (composed.actor, composed.critic) for v in net.values()):
+                raise InputError(f"{run.task}: composing with coefficients {list(composed.coefficients)} gives "
+                                 "weights that are not finite (they overflow); a composed parameter is Σ c_i θ_i, "
+                                 "so give coefficients of a usual size (summing to 1 for a weighted average)")
+            composed = composed._replace(actor=state_tensors(composed.actor), critic=state_tensors(composed.critic))
+            ids[i] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
+
+        # numpy across processes (networks.state_arrays says why)
+        sent = [(jobs[i][0], [_portable(p) for p in jobs[i][1]], jobs[i][2]) for i in order]
+        parallel_map(_compose_job, sent, executor, workers, store)
+        return [ids.get(i) for i in range(len(runs))]
+
+    def _composition(self, run: ComposeRun) -> tuple[str, list, Sequence[float] | None, Constituents]:
+        """What composing ``run`` needs, checked: (method, constituents, coefficients, their sources)."""
+        spec, op = self.catalog.task(run.task), operator(run.method)
+        sources = self.store.constituents(run.skills)
+        if sorted(sources.tasks) != sorted(spec.constituent_names):
+            raise InputError(f"{run.task} is {' AND '.join(spec.constituent_names)}; got skills of "
+                             f"{', '.join(sorted(sources.tasks))}")
+        coefficients = run.coefficients
+        if coefficients is not None:  # numbers and finite, before any warning; the operator checks the rest
+            coefficients = checked_coefficients(coefficients, negative=True)
+        if op.calibrated and coefficients is None:
+            coefficients = self._calibration(run.skills, sources.tasks)
+        if op.shared_init and not sources.shares_init:
+            warnings.warn(f"{run.task}: the constituent skills do not share an initialization; averaging the weights "
+                          "of independently initialised networks is known to fail (train them with one seed)",
+                          stacklevel=3)
+        if op.averages and _unnormalized(coefficients, len(sources.parts)):
+            total = sum(coefficients)
+            warnings.warn(f"{run.task}: the coefficients sum to {total:g}, so the composed parameters, Σ c_i θ_i, "
+                          f"are {total:g} × a weighted average; divide the coefficients by their sum for one",
+                          stacklevel=3)
+        check_requirements(op, sources.parts)
+        self.catalog.stored(spec)
+        return run.method, sources.parts, coefficients, sources
+
+    def _calibration(self, skill_ids: Sequence[int], tasks: Sequence[str]) -> list[float]:
+        """Each skill's confidence (inverse temperature) from its newest stored evaluation on its own task; a
+        skill never evaluated there is evaluated first (5 trials x 2 x 2,000 steps, stored)."""
+        from lifelong.composition import confidence
+
+        scores = []
+        for skill_id in skill_ids:
+            score = self.store.own_task_reward_per_step(skill_id)
+            if score is None:
+                summary = self.evaluator.evaluate(skill_id, trials=5, episodes=2, steps=2000)
+                score = summary.mean_reward_per_episode / 2000
+            scores.append(score)
+        return [confidence(r) for r in scores]
+
+
+def _compose_job(job: tuple[str, list[Constituent], Sequence[float] | None]) -> Composed:
+    """One composition, a pure function of the constituents, run in a worker: numpy in, numpy out."""
+    method, parts, coefficients = job
+    composed = compose(method, [_portable(p, state_tensors) for p in parts], coefficients)
+    return composed._replace(actor=state_arrays(composed.actor), critic=state_arrays(composed.critic))
+
+
+def _unnormalized(coefficients: Sequence[float] | None, n: int) -> bool:
+    """Checked coefficients, one per constituent and none negative (the operator refuses others), whose sum is
+    not 1."""
+    if coefficients is None or len(coefficients) != n or min(coefficients) < 0:
+        return False
+    return not math.isclose(sum(coefficients), 1.0, abs_tol=1e-6)
+
+
+def _portable(part: Constituent, convert=state_arrays) -> Constituent:
+    """A constituent's networks as numpy arrays (or, with ``convert=state_tensors``, back)."""
+    init = None if part.init is None else (convert(part.init[0]), convert(part.init[1]))
+    return part._replace(actor=convert(part.actor), critic=convert(part.critic), init=init)

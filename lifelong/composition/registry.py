@@ -1,0 +1,121 @@
+"""The operator registry and the records operators exchange: a :class:`Constituent` in, a :class:`Composed`
+out. Every operator is one :class:`Operator` in :data:`OPERATORS`: its name, function, default representation,
+requirements and description. The library, the CLI's ``--method`` help and the experiments read the registry;
+nothing else switches on an operator's name. :func:`register_operator` adds one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import torch
+
+from lifelong.agents.networks import HIDDEN_WEIGHT
+from lifelong.errors import InputError
+
+
+class Constituent(NamedTuple):
+    """One skill to compose: its networks' state dicts, the features its input reads, and (for task
+    arithmetic) the initial (actor, critic) it was trained from."""
+
+    actor: dict[str, torch.Tensor]
+    critic: dict[str, torch.Tensor]
+    features: tuple[str, ...]
+    init: tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]] | None = None
+
+
+class Composed(NamedTuple):
+    actor: dict[str, torch.Tensor]
+    critic: dict[str, torch.Tensor]
+    features: tuple[str, ...]
+    coefficients: tuple[float, ...]
+    fidelity: float | None = None
+    """For an operator distilled into one network: the share of states whose most likely action it keeps."""
+
+
+ComposeFunction = Callable[[Sequence[Constituent], Sequence[float] | None], Composed]
+"""``(constituents, coefficients or None) -> Composed``: what an operator computes."""
+
+
+@dataclass(frozen=True)
+class Operator:
+    """A composition operator and the facts the rest of the library needs about it."""
+
+    name: str
+    """What ``--method`` and ``Library.compose(method=...)`` take."""
+    label: str
+    """Its short name in tables and experiment run tags (``m1``)."""
+    function: ComposeFunction
+    representation: int
+    """The representation of the constituent skills it composes by default (1: shared state, 2: task-specific)."""
+    description: str
+    """One line for ``--help`` and the docs."""
+    shared_init: bool = False
+    """It merges weights, which only works for networks grown from one initialization: the library warns
+    when the constituents do not share one."""
+    initial_networks: bool = False
+    """It needs each constituent's stored initial networks (refused without them)."""
+    same_architecture: bool = True
+    """The constituents' hidden layers must have one width."""
+    critics: bool = True
+    """It composes the critics too, so every constituent must have a stored critic."""
+    check: Callable[[Sequence[Constituent]], None] | None = None
+    """A further check of the constituents (value-based operators: critics on one reward scale)."""
+    calibrated: bool = False
+    """Without coefficients the library calibrates them from the constituents' stored evaluations."""
+    averages: bool = False
+    """Its coefficients weight an average (Σ c_i θ_i): the library warns when given ones do not sum to 1."""
+
+
+OPERATORS: dict[str, Operator] = {}
+"""Filled as :mod:`lifelong.composition` is imported: its merge operators, then its value operators."""
+
+
+def register_operator(operator: Operator) -> Operator:
+    """Add an operator to the registry (its name must be new)."""
+    if operator.name in OPERATORS:
+        raise InputError(f"a composition operator named {operator.name!r} is already registered")
+    OPERATORS[operator.name] = operator
+    return operator
+
+
+def operator(name: str) -> Operator:
+    """The registered operator ``name``."""
+    if name not in OPERATORS:
+        raise InputError(f"unknown composition method {name!r}: choose one of {', '.join(OPERATORS)}")
+    return OPERATORS[name]
+
+
+def check_requirements(op: Operator, parts: Sequence[Constituent]) -> None:
+    """Refuse constituents that ``op`` cannot compose, naming what is missing."""
+    if op.critics and any(not p.critic for p in parts):
+        raise InputError(f"method {op.name} composes the critics too, and some constituent skills have no stored "
+                         "critic; retrain them")
+    if op.initial_networks and any(p.init is None for p in parts):
+        raise InputError(NO_INIT.format(op.name))
+    if op.same_architecture and len({p.actor[HIDDEN_WEIGHT].shape[0] for p in parts}) > 1:
+        raise InputError(f"method {op.name} merges parameters and needs one hidden width; these skills have "
+                         f"{sorted({p.actor[HIDDEN_WEIGHT].shape[0] for p in parts})} (choose --method ensemble)")
+    if op.check is not None:
+        op.check(parts)
+
+
+NO_INIT = ("method {} needs each constituent's initial network; these skills were stored without one (retrain "
+            "them with this version of lifelong)")
+
+
+def compose(method: str, parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
+    """Compose with the registered operator ``method``, after checking its requirements."""
+    op = operator(method)
+    need_two(parts)
+    check_requirements(op, parts)
+    return op.function(parts, coefficients)
+
+
+def need_two(parts: Sequence[Constituent]) -> None:
+    if len(parts) < 2:
+        raise InputError(f"composition needs at least two constituent skills, got {len(parts)}")
+
+
