@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from lifelong.agents.networks import numpy_actor, stacked_policy_sample
+from lifelong.agents.spec import NetworkSpec
 from lifelong.arenas import ArenaSpec, World
 from lifelong.errors import InputError, positive_integer, seed_checked
 from lifelong.representation import canonical, feature_indices
@@ -155,15 +156,23 @@ class StackedActors:
         self.all_random = not nets
         features = canonical(f for p in nets for f in p.features)
         self.columns = feature_indices(features, available)
-        hidden = max((p.architecture["hidden"] for p in nets), default=1)
-        n, outputs = len(policies), max((p.architecture["outputs"] for p in nets), default=3)
+        for p in nets:
+            if NetworkSpec.from_dict(p.architecture, "categorical").head.kind != "categorical":
+                raise InputError("a skill with continuous actions (a Gaussian head) cannot act in the e-puck's "
+                                 "arenas, whose actions are discrete; evaluate it in an environment of its own robot")
+        self.general = [(i, numpy_actor(p.architecture, p.actor), [features.index(f) for f in p.features])
+                        for i, p in enumerate(policies) if p.actor is not None and not _paper_network(p)]
+        """Rows whose actor is not the paper's one-hidden-layer network: a numpy forward each, drawn alike."""
+        fused = [p for p in nets if _paper_network(p)]
+        hidden = max((p.architecture["hidden"] for p in fused), default=1)
+        n, outputs = len(policies), max((p.architecture["outputs"] for p in fused), default=3)
         self.w1t = np.zeros((n, len(features), hidden), np.float32)  # transposed: see stacked_policy_sample
         self.b1 = np.zeros((n, hidden), np.float32)
         self.w2 = np.zeros((n, outputs, hidden), np.float32)
         self.b2 = np.zeros((n, outputs), np.float32)
         self.widths = np.zeros(n, np.int64)  # the random policy's 0: its logits are its zero biases
         for i, p in enumerate(policies):
-            if p.actor is None:
+            if p.actor is None or not _paper_network(p):
                 continue
             f = numpy_actor(p.architecture, p.actor)
             h = f.w1.shape[0]
@@ -181,4 +190,18 @@ class StackedActors:
         x = obs[:, self.columns].astype(np.float32)
         actions = np.empty(len(x), np.int64)
         stacked_policy_sample(x, self.w1t, self.b1, self.w2, self.b2, self.widths, u, actions)
+        for i, forward, columns in self.general:
+            actions[i] = categorical_draw(forward(x[i:i + 1, columns]), u[i:i + 1])[0]
         return actions
+
+
+def _paper_network(policy: Policy) -> bool:
+    """Whether the fused kernel runs this actor: the paper's form, one LeakyReLU hidden layer."""
+    return policy.architecture.get("type") == "mlp-leakyrelu"
+
+
+def categorical_draw(logits: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """One action per row from softmax(logits), with uniform draws ``u``: the rule the fused kernels follow."""
+    p = np.exp(logits - logits.max(axis=1, keepdims=True))
+    cdf = np.cumsum(p, axis=1)
+    return np.minimum(((u[:, None] * cdf[:, -1:]) >= cdf).sum(axis=1), logits.shape[1] - 1)

@@ -8,7 +8,6 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import asdict
 from importlib.metadata import version as package_version
 from pathlib import Path
 from typing import NamedTuple
@@ -20,6 +19,7 @@ from sqlalchemy.orm import Session
 
 from lifelong import skills_db
 from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
+from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import architecture, initial_networks, state_architecture
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
@@ -158,7 +158,7 @@ class Store:
                 if init_id is None and job.init is None:
                     init_id = self._initialization(s, job.features, job.config.hidden, job.seed)
                 skill = NewSkill(origin=origin, representation=job.representation, features=list(job.features),
-                                 architecture=result.architecture, hyperparameters=asdict(job.config),
+                                 architecture=result.architecture, hyperparameters=job.config.stored(),
                                  arena=job.task.arena(job.scaffolded).name, actor=result.actor,
                                  critic=result.critic, seed=job.seed, init_id=init_id, tag=job.tag)
                 return repo.add_skill(s, job.task.name, skill, list(parents), run).id
@@ -184,9 +184,11 @@ class Store:
         with self.read() as s:
             skills = [repo.get_skill(s, i) for i in skill_ids]
             parts = [Constituent(*repo.load_weights(k), tuple(k.features),
-                                 repo.load_initialization(k.init) if k.init else None) for k in skills]
+                                 repo.load_initialization(k.init) if k.init else None,
+                                 k.hyperparameters.get("entropy_coef"), k.hyperparameters.get("learner", "a2c"))
+                     for k in skills]
             shares_init = all(k.init is not None for k in skills) and len(
-                {(k.init.seed, k.init.architecture["hidden"]) for k in skills}) == 1
+                {(k.init.seed, str(k.init.architecture["hidden"])) for k in skills}) == 1
             return Constituents(parts, [k.task.name for k in skills], skills[0].architecture,
                                 skills[0].hyperparameters, skills[0].representation, shares_init)
 
@@ -194,7 +196,7 @@ class Store:
         """A stored skill's task, settings and weights, to continue training it."""
         with self.read() as s:
             skill = repo.get_skill(s, skill_id)
-            config = A2CConfig(**{**skill.hyperparameters, "hidden": skill.architecture["hidden"]})
+            config = config_from_stored({**skill.hyperparameters, "hidden": skill.architecture["hidden"]})
             return StartingPoint(TaskSpec.model_validate(skill.task.spec), skill.representation, config,
                                  repo.load_weights(skill), tuple(skill.features), skill.init_id)
 
@@ -210,7 +212,7 @@ class Store:
             if repo.find_task(s, job.task.name) is None:
                 return None
             row = repo.same_run(s, job.task.name, job.representation, job.seed, job.task.arena(job.scaffolded).name,
-                                asdict(job.config), job.budget.episodes, job.budget.steps)
+                                job.config.stored(), job.budget.episodes, job.budget.steps)
             return None if row is None else row.id
 
     def skill_task(self, skill_id: int) -> str:

@@ -1,8 +1,13 @@
-"""Actor and critic: input -> fully connected -> LeakyReLU -> fully connected (paper, Section IV)."""
+"""Actor and critic networks built from their :class:`~lifelong.agents.spec.NetworkSpec`: the paper's is input ->
+fully connected -> LeakyReLU -> fully connected (Section IV); any depth and a Gaussian head follow the same
+path. Here: the initial networks a seed gives, their stored description, the numpy forward of the rollout and of
+evaluation, and the fused numba sampling kernels of the paper's one-hidden-layer categorical actor."""
 
 from __future__ import annotations
 
 import math
+import numbers
+import sys
 import zlib
 from collections.abc import Sequence
 
@@ -11,19 +16,31 @@ import torch
 from numba import njit
 from torch import nn
 
+from lifelong.agents import spec as spec_module
+from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, value
 from lifelong.arenas.features import PAPER_FEATURES
+from lifelong.arenas.kernel_cache import forget_if_changed
 
-NEGATIVE_SLOPE = 0.01
-HIDDEN_WEIGHT, HIDDEN_BIAS, OUTPUT_WEIGHT, OUTPUT_BIAS = "0.weight", "0.bias", "2.weight", "2.bias"
-"""State-dict keys of the two linear layers (``nn.Sequential`` positions 0 and 2): what composition reads."""
+HIDDEN_WEIGHT, HIDDEN_BIAS = "0.weight", "0.bias"
+"""State-dict keys of the first linear layer, whose columns are the input features (composition widens it)."""
+OUTPUT_WEIGHT, OUTPUT_BIAS = "2.weight", "2.bias"
+"""The output layer's keys in the paper's one-hidden-layer network (``NetworkSpec.weight(-1)`` in general)."""
+PAPER_HEAD = categorical(3)
+"""The e-puck's three actions: turn left, forward, turn right."""
 
 
-def make_network(inputs: int, hidden: int, outputs: int) -> nn.Sequential:
-    """The paper's two-layer network; the actor has 3 outputs (action logits), the critic 1 (state value)."""
-    return nn.Sequential(nn.Linear(inputs, hidden), nn.LeakyReLU(NEGATIVE_SLOPE), nn.Linear(hidden, outputs))
+def hidden_layers(hidden: int | Sequence[int]) -> tuple[int, ...]:
+    """``A2CConfig.hidden`` as layer widths: one number is one hidden layer (the paper's 32)."""
+    return (int(hidden),) if isinstance(hidden, numbers.Integral) else tuple(int(h) for h in hidden)
 
 
-def initial_networks(features: Sequence[str], hidden: int, seed: int) -> tuple[nn.Sequential, nn.Sequential]:
+def make_network(inputs: int, hidden: int | Sequence[int], outputs: int) -> Network:
+    """An actor with ``outputs`` action logits, or (``outputs`` = 1) a critic; LeakyReLU hidden layers."""
+    return NetworkSpec(inputs, hidden_layers(hidden), categorical(outputs) if outputs > 1 else value()).module()
+
+
+def initial_networks(features: Sequence[str], hidden: int | Sequence[int], seed: int,
+                     head: Head = PAPER_HEAD, activation: str = "leaky_relu") -> tuple[Network, Network]:
     """The (actor, critic) a run with ``seed`` starts from.
 
     Both are cut from one full-state network per seed: a task-specific network keeps the first-layer columns
@@ -32,18 +49,23 @@ def initial_networks(features: Sequence[str], hidden: int, seed: int) -> tuple[n
     full network reads the paper's 12 features; a feature of another sensor gets a column drawn from the seed
     and its name alone, so it is the same whatever else is registered.
     """
+    layers = hidden_layers(hidden)
+    actor_spec = NetworkSpec(len(PAPER_FEATURES), layers, head, activation)
+    critic_spec = NetworkSpec(len(PAPER_FEATURES), layers, value(), activation)
     generator_state = torch.random.get_rng_state()
     torch.manual_seed(seed)
-    full = make_network(len(PAPER_FEATURES), hidden, 3), make_network(len(PAPER_FEATURES), hidden, 1)
+    full = actor_spec.module(), critic_spec.module()
     torch.random.set_rng_state(generator_state)
-    nets = make_network(len(features), hidden, 3), make_network(len(features), hidden, 1)
+    nets = actor_spec.with_inputs(len(features)).module(), critic_spec.with_inputs(len(features)).module()
     with torch.no_grad():
         for role, net, source in zip(("actor", "critic"), nets, full):
             for col, name in enumerate(features):
                 net[0].weight[:, col] = (source[0].weight[:, PAPER_FEATURES.index(name)] if name in PAPER_FEATURES
-                                         else _extra_column(name, role, hidden, seed))
-            net[0].bias.copy_(source[0].bias)
-            net[2].load_state_dict(source[2].state_dict())
+                                         else _extra_column(name, role, layers[0], seed))
+            target, origin = net.state_dict(), source.state_dict()
+            for key in net.spec.keys():
+                if key != HIDDEN_WEIGHT:
+                    target[key].copy_(origin[key])
     return nets
 
 
@@ -55,40 +77,43 @@ def _extra_column(name: str, role: str, hidden: int, seed: int) -> torch.Tensor:
     return (torch.rand(hidden, generator=generator, dtype=torch.float32) * 2.0 - 1.0) * bound
 
 
-def architecture(net: nn.Sequential) -> dict:
+def architecture(net: Network) -> dict:
     """A JSON-ready description that :func:`from_architecture` rebuilds."""
-    first, last = net[0], net[2]
-    return {"type": "mlp-leakyrelu", "inputs": first.in_features, "hidden": first.out_features,
-            "outputs": last.out_features}
+    return net.spec.to_dict()
 
 
-def from_architecture(arch: dict) -> nn.Sequential:
-    return make_network(arch["inputs"], arch["hidden"], arch["outputs"])
+def from_architecture(arch: dict) -> Network:
+    return NetworkSpec.from_dict(arch).module()
 
 
 def state_architecture(state: dict[str, torch.Tensor], template: dict) -> dict:
     """``template`` (a stored architecture) with the input and hidden widths that ``state`` really has."""
-    hidden, inputs = state[HIDDEN_WEIGHT].shape
-    return {**template, "inputs": int(inputs), "hidden": int(hidden)}
+    return NetworkSpec.of_state(state, NetworkSpec.from_dict(template)).to_dict()
 
 
 class NumpyForward:
     """The same network evaluated in numpy on views of the torch parameters.
 
     For a batch of 64 twelve-bit states this is several times faster than a torch call, which matters on the
-    rollout path; the views share memory with the parameters, so optimizer steps are seen at once.
+    rollout path; the views share memory with the parameters, so optimizer steps are seen at once. The paper's
+    one-hidden-layer network also exposes ``w1, b1, w2, b2`` for the fused sampling kernels.
     """
 
-    def __init__(self, net: nn.Sequential) -> None:
-        self.w1 = net[0].weight.detach().numpy()
-        self.b1 = net[0].bias.detach().numpy()
-        self.w2 = net[2].weight.detach().numpy()
-        self.b2 = net[2].bias.detach().numpy()
+    def __init__(self, net: Network) -> None:
+        self.spec = net.spec
+        self.state = {k: v.detach().numpy() for k, v in net.state_dict().items()}
+        self.fused = self.spec.depth == 2 and self.spec.activation == "leaky_relu" and \
+            self.spec.head.kind != "gaussian"
+        if self.fused:
+            self.w1, self.b1 = self.state[HIDDEN_WEIGHT], self.state[HIDDEN_BIAS]
+            self.w2, self.b2 = self.state[OUTPUT_WEIGHT], self.state[OUTPUT_BIAS]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        h = x @ self.w1.T + self.b1
-        h = np.maximum(h, NEGATIVE_SLOPE * h)  # LeakyReLU, as the slope is below 1
-        return h @ self.w2.T + self.b2
+        if self.fused:  # the paper's network: the exact sequence of operations every stored score came from
+            h = x @ self.w1.T + self.b1
+            h = np.maximum(h, NEGATIVE_SLOPE * h)  # LeakyReLU, as the slope is below 1
+            return h @ self.w2.T + self.b2
+        return self.spec.forward(self.state, x)
 
 
 def numpy_actor(arch: dict, state: dict[str, torch.Tensor]) -> NumpyForward:
@@ -168,7 +193,14 @@ def stacked_policy_sample(x, w1t, b1, w2, b2, widths, u, actions):
 
 
 def sample_policy(forward: NumpyForward, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Actions for a batch of states: the same draw as ``sample_actions(forward(x), rng)``, in one kernel."""
+    """Actions for a batch of states. Categorical: the same draw as ``sample_actions(forward(x), rng)``, in one
+    kernel for the paper's network. Gaussian: ``mean + std * N(0, 1)``, unclipped (the environment clips)."""
+    if forward.spec.head.kind == "gaussian":
+        mean = forward(x)
+        std = np.exp(forward.state[LOG_STD])
+        return (mean + std * rng.standard_normal(mean.shape)).astype(np.float32)
+    if not forward.fused:
+        return sample_actions(forward(x), rng)
     actions = np.empty(len(x), np.int64)
     _policy_sample(x, forward.w1, forward.b1, forward.w2, forward.b2, rng.random(len(x)), actions)
     return actions
@@ -184,7 +216,7 @@ def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 @torch.no_grad()
-def copy_into(net: nn.Sequential, state: dict[str, torch.Tensor | np.ndarray]) -> None:
+def copy_into(net: nn.Module, state: dict[str, torch.Tensor | np.ndarray]) -> None:
     """Load ``state`` (tensors or arrays) into ``net`` in place (so existing numpy views stay valid)."""
     for name, p in net.state_dict().items():
         p.copy_(torch.as_tensor(state[name]))
@@ -199,3 +231,6 @@ def state_arrays(state: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
 def state_tensors(state: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
     """The inverse of :func:`state_arrays`."""
     return {k: torch.from_numpy(v) for k, v in state.items()}
+
+
+forget_if_changed(sys.modules[__name__], spec_module)  # kernels above compile NEGATIVE_SLOPE in

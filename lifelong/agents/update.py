@@ -18,11 +18,11 @@ from typing import NamedTuple
 import numpy as np
 import torch
 from numba import njit
-from torch import nn
 
-from lifelong.agents import networks
-from lifelong.agents.networks import NEGATIVE_SLOPE
+from lifelong.agents import spec as network_spec
+from lifelong.agents.spec import NEGATIVE_SLOPE, Network, NetworkSpec
 from lifelong.arenas.kernel_cache import forget_if_changed
+from lifelong.errors import InputError
 
 ADAM_BETAS = (0.9, 0.999)
 ADAM_EPS = 1e-8
@@ -32,30 +32,33 @@ RMSPROP_EPS = 1e-8
 
 
 class Layers(NamedTuple):
-    """Views of one network's parameters (or their gradients) in the flat buffer."""
+    """Views of one network's parameters (or their gradients) in the flat buffer, in the spec's order."""
 
-    w1: np.ndarray
-    b1: np.ndarray
-    w2: np.ndarray
-    b2: np.ndarray
-
-
-def _parameters(net: nn.Sequential) -> tuple[torch.Tensor, ...]:
-    return net[0].weight, net[0].bias, net[2].weight, net[2].bias
+    weights: tuple[np.ndarray, ...]
+    biases: tuple[np.ndarray, ...]
+    log_std: np.ndarray | None = None
+    """A Gaussian head's state-independent log-std."""
 
 
-def _views(buffer: np.ndarray, net: nn.Sequential, offset: int) -> tuple[Layers, int]:
+def _parameters(net: Network) -> list[torch.Tensor]:
+    named = dict(net.named_parameters())
+    return [named[k] for k in net.spec.keys()]
+
+
+def _views(buffer: np.ndarray, net: Network, offset: int) -> tuple[Layers, int]:
     views = []
     for p in _parameters(net):
         views.append(buffer[offset:offset + p.numel()].reshape(p.shape))
         offset += p.numel()
-    return Layers(*views), offset
+    depth = net.spec.depth
+    log_std = views[2 * depth] if net.spec.head.kind == "gaussian" else None
+    return Layers(tuple(views[0:2 * depth:2]), tuple(views[1:2 * depth:2]), log_std), offset
 
 
 class FlatParameters:
     """Actor and critic parameters in one buffer, with gradient and optimizer-state buffers of the same layout."""
 
-    def __init__(self, actor: nn.Sequential, critic: nn.Sequential) -> None:
+    def __init__(self, actor: Network, critic: Network) -> None:
         size = sum(p.numel() for p in (*actor.parameters(), *critic.parameters()))
         self.data = np.empty(size, np.float32)
         self.grad = np.zeros(size, np.float32)
@@ -63,10 +66,14 @@ class FlatParameters:
         self.critic, _ = _views(self.data, critic, split)
         self.actor_grad, _ = _views(self.grad, actor, 0)
         self.critic_grad, _ = _views(self.grad, critic, split)
+        self.actor_spec, self.critic_spec = actor.spec, critic.spec
         self.split = split
         with torch.no_grad():
-            for net, views in ((actor, self.actor), (critic, self.critic)):
-                for p, view in zip(_parameters(net), views):
+            for net in (actor, critic):
+                views, _ = _views(self.data, net, 0 if net is actor else split)
+                flat = [v for pair in zip(views.weights, views.biases) for v in pair]
+                flat += [views.log_std] if views.log_std is not None else []
+                for p, view in zip(_parameters(net), flat):
                     view[...] = p.detach().numpy()
                     p.data = torch.from_numpy(view)
 
@@ -74,7 +81,8 @@ class FlatParameters:
 class Losses(NamedTuple):
     policy: float
     entropy: float
-    """Mean negative entropy (what the entropy bonus minimises)."""
+    """Mean entropy of the policy (nats). The loss *subtracts* ``entropy_coef`` times it: a bonus for keeping
+    the policy uncertain."""
     value: float
     """Critic loss, value_coef x mean squared error."""
     explained_variance: float = math.nan
@@ -108,10 +116,29 @@ def _leaky_relu_backward(d_h, pre, d_bias):
 
 
 @njit(cache=True)
-def _actor_head(logits, actions, advantages, entropy_coef, d_logits):
-    """Softmax policy loss and entropy bonus: writes d loss / d logits, returns (policy loss, -entropy).
+def _tanh(pre, bias, h):
+    for i in range(pre.shape[0]):
+        for j in range(pre.shape[1]):
+            z = pre[i, j] + bias[j]
+            pre[i, j] = z
+            h[i, j] = math.tanh(z)
 
-    d/dz of -log pi(a) A is (pi - onehot(a)) A; d/dz_j of sum_k pi_k log pi_k is pi_j (log pi_j - that sum).
+
+@njit(cache=True)
+def _tanh_backward(d_h, h, d_bias):
+    d_bias[:] = 0
+    for i in range(d_h.shape[0]):
+        for j in range(d_h.shape[1]):
+            d_h[i, j] *= 1.0 - h[i, j] * h[i, j]
+            d_bias[j] += d_h[i, j]
+
+
+@njit(cache=True)
+def _categorical_head(logits, actions, advantages, entropy_coef, d_logits):
+    """Softmax policy loss and entropy bonus: writes d loss / d logits, returns (policy loss, entropy).
+
+    The loss is ``-mean(log pi(a) A) - entropy_coef mean(H)``. d/dz of -log pi(a) A is (pi - onehot(a)) A;
+    d/dz_j of -H = sum_k pi_k log pi_k is pi_j (log pi_j - that sum).
     """
     n, k = logits.shape
     probs = np.empty(k)
@@ -137,26 +164,76 @@ def _actor_head(logits, actions, advantages, entropy_coef, d_logits):
         d_logits[i, actions[i]] -= adv / n
         policy -= log_probs[actions[i]] * adv
         neg_entropy += row
-    return policy / n, neg_entropy / n
+    return policy / n, -neg_entropy / n
 
 
-def _forward(layers: Layers, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    pre = x @ layers.w1.T
-    h = np.empty_like(pre)
-    _leaky_relu(pre, layers.b1, h)
-    out = h @ layers.w2.T
-    out += layers.b2
-    return pre, h, out
+HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
-def _backward(layers: Layers, grads: Layers, x: np.ndarray, pre: np.ndarray, h: np.ndarray,
-              d_out: np.ndarray) -> None:
-    """Write d loss / d parameters into ``grads`` given d loss / d output."""
-    np.matmul(d_out.T, h, out=grads.w2)
-    np.sum(d_out, axis=0, out=grads.b2)
-    d_pre = d_out @ layers.w2
-    _leaky_relu_backward(d_pre, pre, grads.b1)
-    np.matmul(d_pre.T, x, out=grads.w1)
+def gaussian_log_prob(mean: np.ndarray, log_std: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """log N(a; mean, exp(log_std)^2), summed over the action's dimensions, one per row."""
+    z = (actions - mean) * np.exp(-log_std)
+    return (-0.5 * z * z - log_std - HALF_LOG_2PI).sum(axis=1)
+
+
+def gaussian_entropy(log_std: np.ndarray) -> float:
+    """A diagonal Gaussian's entropy: the same in every state, since its log-std is state-independent."""
+    return float((log_std + 0.5 + HALF_LOG_2PI).sum())
+
+
+def _gaussian_head(mean: np.ndarray, log_std: np.ndarray, actions: np.ndarray, advantages: np.ndarray,
+                   entropy_coef: float, d_mean: np.ndarray, d_log_std: np.ndarray) -> tuple[float, float]:
+    """Gaussian policy loss and entropy bonus: writes d loss / d mean and d loss / d log-std, returns
+    (policy loss, entropy).
+
+    With z = (a - mean) / std, log pi = -z^2 / 2 - log std - log(2 pi) / 2: d(-log pi A)/d mean = -A z / std and
+    d(-log pi A)/d log std = -A (z^2 - 1); the entropy, sum(log std) + const, adds -entropy_coef to the second.
+    """
+    n = len(mean)
+    z = (actions - mean) * np.exp(-log_std)
+    log_prob = (-0.5 * z * z - log_std - HALF_LOG_2PI).sum(axis=1)
+    d_mean[...] = (-advantages[:, None] * z * np.exp(-log_std) / n).astype(d_mean.dtype)
+    d_log_std[...] = (-(advantages[:, None] * (z * z - 1.0)).sum(axis=0) / n - entropy_coef).astype(d_log_std.dtype)
+    return float(-(log_prob * advantages).mean()), gaussian_entropy(log_std)
+
+
+class Activations(NamedTuple):
+    """What the backward pass needs of a forward pass: each linear layer's input and each hidden layer's
+    pre-activation."""
+
+    inputs: list[np.ndarray]
+    pre: list[np.ndarray]
+
+
+def forward(spec: NetworkSpec, layers: Layers, x: np.ndarray) -> tuple[Activations, np.ndarray]:
+    """The network's output for batch ``x``, and what :func:`backward` needs."""
+    weights, biases, last = layers.weights, layers.biases, len(layers.weights) - 1
+    act = _tanh if spec.activation == "tanh" else _leaky_relu
+    inputs, pres, h = [x], [], x
+    for i in range(last):
+        pre = h @ weights[i].T
+        h = np.empty_like(pre)
+        act(pre, biases[i], h)
+        pres.append(pre)
+        inputs.append(h)
+    out = h @ weights[last].T
+    out += biases[last]
+    return Activations(inputs, pres), out
+
+
+def backward(spec: NetworkSpec, layers: Layers, grads: Layers, cache: Activations, d_out: np.ndarray) -> None:
+    """Write d loss / d parameters into ``grads`` given d loss / d output (any depth)."""
+    weights, inputs, last = layers.weights, cache.inputs, len(layers.weights) - 1
+    np.matmul(d_out.T, inputs[last], out=grads.weights[last])
+    np.sum(d_out, axis=0, out=grads.biases[last])
+    tanh, d = spec.activation == "tanh", d_out
+    for i in range(last - 1, -1, -1):
+        d = d @ weights[i + 1]
+        if tanh:
+            _tanh_backward(d, inputs[i + 1], grads.biases[i])
+        else:
+            _leaky_relu_backward(d, cache.pre[i], grads.biases[i])
+        np.matmul(d.T, inputs[i], out=grads.weights[i])
 
 
 def a2c_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, returns: np.ndarray,
@@ -164,18 +241,88 @@ def a2c_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, re
     """Gradients of the A2C losses into ``params.grad``; returns the losses.
 
     Actor: ``-mean(log pi(a|s) A) - entropy_coef mean(H(pi(.|s)))`` with ``A = R - V(s)`` held constant;
-    critic: ``value_coef mean((R - V(s))^2)``.
+    critic: ``value_coef mean((R - V(s))^2)``. :func:`reference_a2c_loss` is the same in torch.
     """
-    n = len(x)
-    pre_c, h_c, values = _forward(params.critic, x)
+    error = _critic_gradients(params, x, returns, value_coef)
+    cache, out = forward(params.actor_spec, params.actor, x)
+    policy, entropy = _actor_gradients(params, cache, out, actions, -error, entropy_coef)
+    return _losses(policy, entropy, error, returns, value_coef)
+
+
+def _critic_gradients(params: FlatParameters, x: np.ndarray, returns: np.ndarray, value_coef: float) -> np.ndarray:
+    """The critic's loss, ``value_coef mean((R - V(s))^2)``, into its gradient; returns V(s) - R."""
+    cache, values = forward(params.critic_spec, params.critic, x)
     error = values[:, 0] - returns
-    _backward(params.critic, params.critic_grad, x, pre_c, h_c, ((2.0 * value_coef / n) * error)[:, None])
-    pre_a, h_a, logits = _forward(params.actor, x)
-    d_logits = np.empty_like(logits)
-    policy, neg_entropy = _actor_head(logits, actions, -error, entropy_coef, d_logits)
-    _backward(params.actor, params.actor_grad, x, pre_a, h_a, d_logits)
-    squared_error = float(error @ error) / n
-    return Losses(policy, neg_entropy, value_coef * squared_error, _explained_variance(returns, error, squared_error))
+    backward(params.critic_spec, params.critic, params.critic_grad, cache,
+             ((2.0 * value_coef / len(x)) * error)[:, None])
+    return error
+
+
+def _actor_gradients(params: FlatParameters, cache: Activations, out: np.ndarray, actions: np.ndarray,
+                     weights: np.ndarray, entropy_coef: float) -> tuple[float, float]:
+    """``-mean(log pi(a|s) w) - entropy_coef mean(H)`` (w held constant) into the actor's gradient, through
+    its head; returns (that policy loss, the entropy)."""
+    d_out = np.empty_like(out)
+    if params.actor_spec.head.kind == "gaussian":
+        policy, entropy = _gaussian_head(out, params.actor.log_std, actions, weights, entropy_coef, d_out,
+                                         params.actor_grad.log_std)
+    else:
+        policy, entropy = _categorical_head(out, actions, weights, entropy_coef, d_out)
+    backward(params.actor_spec, params.actor, params.actor_grad, cache, d_out)
+    return policy, entropy
+
+
+def _losses(policy: float, entropy: float, error: np.ndarray, returns: np.ndarray, value_coef: float) -> Losses:
+    squared_error = float(error @ error) / len(error)
+    return Losses(policy, entropy, value_coef * squared_error, _explained_variance(returns, error, squared_error))
+
+
+def ppo_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, old_log_prob: np.ndarray,
+                  advantages: np.ndarray, returns: np.ndarray, clip_range: float, entropy_coef: float,
+                  value_coef: float) -> Losses:
+    """Gradients of PPO's losses on one minibatch into ``params.grad``; returns the losses.
+
+    Actor: ``-mean(min(r A, clip(r, 1 - eps, 1 + eps) A)) - entropy_coef mean(H)`` with ``r = pi(a|s) /
+    pi_old(a|s)``; critic: ``value_coef mean((R - V(s))^2)`` (Stable-Baselines3's defaults: no value clipping).
+    Where the unclipped term is the smaller (or they tie), d/d log pi of ``-r A`` is ``-r A``; where the clipped
+    one is, r lies outside the clip range and the gradient is 0. So the step is A2C's with each sample's weight
+    ``r A`` or 0, which the heads' kernels take as their advantages. :func:`reference_ppo_loss` is the same in
+    torch."""
+    error = _critic_gradients(params, x, returns, value_coef)
+    cache, out = forward(params.actor_spec, params.actor, x)
+    if params.actor_spec.head.kind == "gaussian":
+        log_prob = gaussian_log_prob(out, params.actor.log_std, actions)
+    else:
+        z = out - out.max(axis=1, keepdims=True)
+        log_prob = (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(len(x)), actions]
+    ratio = np.exp(log_prob - old_log_prob)
+    clipped = np.clip(ratio, 1.0 - clip_range, 1.0 + clip_range)
+    surrogate = np.minimum(ratio * advantages, clipped * advantages)
+    weights = np.where(ratio * advantages <= clipped * advantages, ratio * advantages, 0.0)
+    _, entropy = _actor_gradients(params, cache, out, actions, weights, entropy_coef)
+    return _losses(float(-surrogate.mean()), entropy, error, returns, value_coef)
+
+
+def reference_a2c_loss(actor: Network, critic: Network, x: torch.Tensor, actions: torch.Tensor,
+                       returns: torch.Tensor, entropy_coef: float, value_coef: float) -> tuple[torch.Tensor, Losses]:
+    """The A2C loss in torch autograd: the executable specification :func:`a2c_gradients` is tested against.
+
+    Returns the total loss to differentiate and its parts."""
+    values = critic(x).squeeze(1)
+    value_loss = value_coef * (returns - values).pow(2).mean()
+    advantages = returns - values.detach()
+    out = actor(x)
+    if actor.spec.head.kind == "gaussian":
+        dist = torch.distributions.Normal(out, actor.log_std.exp())
+        log_prob = dist.log_prob(actions).sum(dim=1)
+        entropy = dist.entropy().sum(dim=1).mean()
+    else:
+        log_probs = torch.log_softmax(out, dim=1)
+        log_prob = log_probs.gather(1, actions[:, None]).squeeze(1)
+        entropy = -(log_probs.exp() * log_probs).sum(dim=1).mean()
+    policy_loss = -(log_prob * advantages).mean()
+    total = policy_loss - entropy_coef * entropy + value_loss
+    return total, Losses(policy_loss.item(), entropy.item(), value_loss.item())
 
 
 def _explained_variance(returns: np.ndarray, error: np.ndarray, squared_error: float) -> float:
@@ -231,7 +378,7 @@ class Optimizer:
 
     def __init__(self, kind: str, params: FlatParameters, lr: float, max_grad_norm: float) -> None:
         if kind not in self.KINDS:
-            raise ValueError(kind)
+            raise InputError(f"optimizer must be one of {', '.join(self.KINDS)}, got {kind!r}")
         self.kind, self.params, self.lr, self.max_grad_norm = kind, params, lr, max_grad_norm
         self.m = np.zeros_like(params.data)
         self.v = np.zeros_like(params.data)
@@ -248,4 +395,27 @@ class Optimizer:
             _rmsprop(p.data, p.grad, self.v, self.lr, RMSPROP_ALPHA, RMSPROP_EPS)
 
 
-forget_if_changed(sys.modules[__name__], networks)  # kernels above compile NEGATIVE_SLOPE in
+
+
+def reference_ppo_loss(actor: Network, critic: Network, x: torch.Tensor, actions: torch.Tensor,
+                       old_log_prob: torch.Tensor, advantages: torch.Tensor, returns: torch.Tensor,
+                       clip_range: float, entropy_coef: float, value_coef: float) -> tuple[torch.Tensor, Losses]:
+    """PPO's loss in torch autograd (Stable-Baselines3's ``PPO.train`` without value clipping): what
+    :func:`ppo_gradients` is tested against."""
+    values = critic(x).squeeze(1)
+    value_loss = value_coef * (returns - values).pow(2).mean()
+    out = actor(x)
+    if actor.spec.head.kind == "gaussian":
+        dist = torch.distributions.Normal(out, actor.log_std.exp())
+        log_prob, entropy = dist.log_prob(actions).sum(dim=1), dist.entropy().sum(dim=1).mean()
+    else:
+        log_probs = torch.log_softmax(out, dim=1)
+        log_prob = log_probs.gather(1, actions[:, None]).squeeze(1)
+        entropy = -(log_probs.exp() * log_probs).sum(dim=1).mean()
+    ratio = torch.exp(log_prob - old_log_prob)
+    policy_loss = -torch.min(ratio * advantages, torch.clamp(ratio, 1 - clip_range, 1 + clip_range) * advantages).mean()
+    total = policy_loss - entropy_coef * entropy + value_loss
+    return total, Losses(policy_loss.item(), entropy.item(), value_loss.item())
+
+
+forget_if_changed(sys.modules[__name__], network_spec)  # kernels above compile NEGATIVE_SLOPE in

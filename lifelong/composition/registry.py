@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import torch
 
-from lifelong.agents.networks import HIDDEN_WEIGHT
+from lifelong.agents.spec import linear_keys
 from lifelong.errors import InputError
 
 
@@ -24,6 +24,11 @@ class Constituent(NamedTuple):
     critic: dict[str, torch.Tensor]
     features: tuple[str, ...]
     init: tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]] | None = None
+    entropy_coef: float | None = None
+    """The entropy weight the skill was trained with, β of ``Q ≈ V + β log π`` (and-min); None: the
+    learner's default."""
+    learner: str = "a2c"
+    """The learner that trained it (``lifelong.LEARNERS``)."""
 
 
 class Composed(NamedTuple):
@@ -67,6 +72,9 @@ class Operator:
     """Without coefficients the library calibrates them from the constituents' stored evaluations."""
     averages: bool = False
     """Its coefficients weight an average (Σ c_i θ_i): the library warns when given ones do not sum to 1."""
+    same_learner: bool = False
+    """It reads the constituents' policies through their learner's objective (and-min: softmax(Q / β)), so they
+    must come from one learner."""
 
 
 OPERATORS: dict[str, Operator] = {}
@@ -95,9 +103,15 @@ def check_requirements(op: Operator, parts: Sequence[Constituent]) -> None:
                          "critic; retrain them")
     if op.initial_networks and any(p.init is None for p in parts):
         raise InputError(NO_INIT.format(op.name))
-    if op.same_architecture and len({p.actor[HIDDEN_WEIGHT].shape[0] for p in parts}) > 1:
-        raise InputError(f"method {op.name} merges parameters and needs one hidden width; these skills have "
-                         f"{sorted({p.actor[HIDDEN_WEIGHT].shape[0] for p in parts})} (choose --method ensemble)")
+    shapes = {tuple((k, tuple(v.shape[:1])) for k, v in sorted(p.actor.items())) for p in parts}
+    if op.same_architecture and len(shapes) > 1:
+        widths = sorted({tuple(int(p.actor[w].shape[0]) for w, _ in linear_keys(p.actor)[:-1]) for p in parts})
+        raise InputError(f"method {op.name} merges parameters and needs one network shape; these skills have "
+                         f"hidden layers {widths} (choose --method ensemble)")
+    if op.same_learner and len({p.learner for p in parts}) > 1:
+        raise InputError(f"method {op.name} reads each policy through its learner's objective, and these skills "
+                         f"come from different learners ({', '.join(sorted({p.learner for p in parts}))}); "
+                         "compose skills of one learner, or use method 1, 2 or ensemble")
     if op.check is not None:
         op.check(parts)
 

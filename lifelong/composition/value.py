@@ -31,7 +31,9 @@ import numpy as np
 import torch
 from scipy.optimize import linear_sum_assignment
 
-from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, NEGATIVE_SLOPE, OUTPUT_BIAS, OUTPUT_WEIGHT
+from lifelong.agents.a2c import A2CConfig
+from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, OUTPUT_BIAS, OUTPUT_WEIGHT
+from lifelong.agents.spec import linear_keys, torch_mlp
 from lifelong.composition.merge import method_1
 from lifelong.composition.registry import Composed, Constituent, Operator, need_two, register_operator
 from lifelong.composition.weights import aligned, coefficients_for, stack, widen
@@ -43,8 +45,9 @@ STATE_LIMIT = 16
 SAMPLED_STATES = 65_536
 SOFT_TEMPERATURE = 0.1
 """Of the soft arbitration's softmax over deficits in [0, 1]."""
-ENTROPY_BETA = 0.03
-"""β of ``Q ≈ V + β log π``: the learner's entropy coefficient (A2CConfig.entropy_coef)."""
+ENTROPY_BETA = A2CConfig.entropy_coef
+"""β of ``Q ≈ V + β log π`` for a constituent that records no entropy weight of its own: the learner's
+default. Each constituent's own (``Constituent.entropy_coef``, read from its stored configuration) comes first."""
 SCALE_RATIO = 10.0
 """Critics whose value ranges differ by more than this factor are on different reward scales."""
 DISTILL_STEPS = 400
@@ -63,9 +66,8 @@ def binary_states(width: int) -> torch.Tensor:
     return torch.from_numpy(rng.integers(0, 2, (SAMPLED_STATES, width)).astype(np.float32))
 
 
-def _mlp(state: dict[str, torch.Tensor], x: torch.Tensor) -> torch.Tensor:
-    hidden = torch.nn.functional.leaky_relu(x @ state[HIDDEN_WEIGHT].T + state[HIDDEN_BIAS], NEGATIVE_SLOPE)
-    return hidden @ state[OUTPUT_WEIGHT].T + state[OUTPUT_BIAS]
+_mlp = torch_mlp
+"""A constituent's forward pass from its state dict, at any depth."""
 
 
 class _Outputs:
@@ -160,10 +162,14 @@ def hard_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float]
 
 def and_min(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
     """Act on ``min_i Q_i(s, a)`` with ``Q_i ≈ V_i(s) + β log π_i(a | s)`` (coefficients scale each Q_i)."""
+    betas = _betas(parts)
+    # one β for all (every skill of one learner): a scalar, exactly as the operator was first written
+    beta = betas[0] if len(set(betas)) == 1 else torch.tensor(betas)[:, None, None]
+
     def target(out: _Outputs, coef: torch.Tensor):
-        q = out.values[..., None] + ENTROPY_BETA * torch.log_softmax(out.logits, dim=2)
+        q = out.values[..., None] + beta * torch.log_softmax(out.logits, dim=2)
         q = q * (coef[:, None, None] * len(coef))
-        return q.min(dim=0).values / ENTROPY_BETA, None
+        return q.min(dim=0).values / (betas[0] if len(set(betas)) == 1 else sum(betas) / len(betas)), None
 
     return _composed_by_distillation(parts, coefficients, target)
 
@@ -198,6 +204,9 @@ def match_hidden_units(reference: Constituent, other: Constituent) -> Constituen
     """``other`` with its hidden units permuted to best match ``reference``'s, separately for the actor and the
     critic: the assignment maximises the summed inner products of each unit's incoming weights (by feature
     name), bias and outgoing weights. A permutation leaves the network's function unchanged."""
+    if any(len(linear_keys(net)) != 2 for net in (reference.actor, other.actor, reference.critic, other.critic)):
+        raise InputError("weight matching permutes the units of one hidden layer; these skills have several "
+                         "(choose method 1, 2 or ensemble)")
     target = canonical([*reference.features, *other.features])
     permuted = []
     for ref, mine in ((reference.actor, other.actor), (reference.critic, other.critic)):
@@ -222,6 +231,19 @@ def weight_matching(parts: Sequence[Constituent], coefficients: Sequence[float] 
     return method_1(matched, coefficients)
 
 
+def _betas(parts: Sequence[Constituent]) -> list[float]:
+    """Each constituent's β of ``Q ≈ V + β log π``: the entropy weight it was trained with."""
+    return [ENTROPY_BETA if p.entropy_coef is None else float(p.entropy_coef) for p in parts]
+
+
+def _and_min_check(parts: Sequence[Constituent]) -> None:
+    if min(_betas(parts)) <= 0:
+        raise InputError("and-min reads each constituent's policy as softmax(Q / β), β its entropy weight; a "
+                         "skill trained without an entropy bonus (entropy_coef 0, PPO's default) has no such "
+                         "reading")
+    check_critic_scales(parts, "and-min")
+
+
 def value_operator_check(name: str):
     def check(parts: Sequence[Constituent]) -> None:
         check_critic_scales(parts, name)
@@ -236,8 +258,8 @@ for _op in (
              "by its own critic decides the action, distilled into one network", same_architecture=False,
              check=value_operator_check("arbitration-hard")),
     Operator("and-min", "and-min", and_min, FULL, "Boolean-task-algebra AND: act on min over constituents of "
-             "V + β log π, distilled into one network", same_architecture=False,
-             check=value_operator_check("and-min")),
+             "V + β log π, distilled into one network", same_architecture=False, same_learner=True,
+             check=_and_min_check),
     Operator("product-of-experts", "poe", product_of_experts, FULL, "the constituents' logits summed, each "
              "weighted by its confidence from its stored evaluation", same_architecture=False,
              calibrated=True),

@@ -9,7 +9,8 @@ from collections.abc import Sequence
 
 import torch
 
-from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, OUTPUT_BIAS, OUTPUT_WEIGHT
+from lifelong.agents.networks import HIDDEN_WEIGHT
+from lifelong.agents.spec import linear_keys
 from lifelong.composition.registry import Composed, Constituent, need_two
 from lifelong.errors import InputError
 from lifelong.representation import canonical
@@ -103,10 +104,20 @@ def same_weights(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> bool
 
 
 def stack(states: Sequence[dict[str, torch.Tensor]], coefficients: Sequence[float]) -> dict:
-    """One wide network computing Σ c_i net_i(x): hidden layers side by side, output layer scaled."""
-    return {HIDDEN_WEIGHT: torch.cat([s[HIDDEN_WEIGHT] for s in states], 0),
-            HIDDEN_BIAS: torch.cat([s[HIDDEN_BIAS] for s in states], 0),
-            OUTPUT_WEIGHT: torch.cat([c * s[OUTPUT_WEIGHT] for c, s in zip(coefficients, states)], 1),
-            OUTPUT_BIAS: sum(c * s[OUTPUT_BIAS] for c, s in zip(coefficients, states))}
+    """One wide network computing Σ c_i net_i(x): the first hidden layers side by side, deeper hidden layers
+    block-diagonal (each constituent's units feed only its own), the output layer scaled and summed."""
+    layers = linear_keys(states[0])
+    if any(linear_keys(s) != layers for s in states):
+        raise InputError("the ensemble stacks networks of one depth; these constituents differ in depth")
+    out = {}
+    for i, (w, b) in enumerate(layers):
+        if i == len(layers) - 1:
+            out[w] = torch.cat([c * s[w] for c, s in zip(coefficients, states)], 1)
+            out[b] = sum(c * s[b] for c, s in zip(coefficients, states))
+        elif i == 0:
+            out[w], out[b] = torch.cat([s[w] for s in states], 0), torch.cat([s[b] for s in states], 0)
+        else:
+            out[w], out[b] = torch.block_diag(*[s[w] for s in states]), torch.cat([s[b] for s in states], 0)
+    return out
 
 

@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 import torch
 
@@ -119,7 +120,7 @@ def test_requirements_are_checked_before_composing():
     a = Constituent(net(1.0), net(1.0), ("pFR", "c"))
     wide = {"0.weight": torch.ones(5, 2), "0.bias": torch.ones(5), "2.weight": torch.ones(1, 5),
             "2.bias": torch.ones(1)}
-    with pytest.raises(InputError, match="one hidden width"):
+    with pytest.raises(InputError, match="one network shape"):
         compose("1", [a, Constituent(wide, wide, ("pFR", "c"))])
     assert compose("ensemble", [a, Constituent(wide, wide, ("pFR", "c"))]).actor["0.bias"].shape == (8,)
     with pytest.raises(InputError, match="no stored critic"):
@@ -172,3 +173,19 @@ def test_a_distilled_composition_stores_its_fidelity_and_a_bundle_keeps_it(tmp_p
     other = Library(str(tmp_path / "other.db"))
     imported = other.import_skills(tmp_path / "b.zip")
     assert other.skill_info(imported.skills[distilled]).fidelity == fidelity
+
+
+@pytest.mark.parametrize("hidden", [(8,), (8, 6), (5, 4, 3)])
+def test_the_ensemble_is_the_mean_of_the_outputs_at_any_depth(hidden):
+    from lifelong.agents.networks import initial_networks
+    from lifelong.agents.spec import NetworkSpec, categorical
+
+    features = ("pFR", "pFL", "gL")
+    nets = [initial_networks(features, hidden, seed) for seed in (0, 1)]
+    parts = [Constituent(a.state_dict(), c.state_dict(), features) for a, c in nets]
+    composed = compose("ensemble", parts)
+    x = np.random.default_rng(0).random((50, 3), dtype=np.float32)
+    wide = NetworkSpec.of_state(composed.actor, NetworkSpec(3, hidden, categorical(3)))
+    assert wide.hidden == tuple(2 * h for h in hidden)
+    expected = np.mean([a.spec.forward(a.state_dict(), x) for a, _ in nets], axis=0)
+    np.testing.assert_allclose(wide.forward(composed.actor, x), expected, rtol=1e-5, atol=1e-6)

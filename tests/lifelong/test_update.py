@@ -1,4 +1,6 @@
-"""The hand-written A2C step against torch autograd, clip_grad_norm_ and torch's optimizers."""
+"""The hand-written A2C step against torch autograd (``update.reference_a2c_loss``, the executable
+specification of the loss), clip_grad_norm_ and torch's optimizers: for both heads, for 1, 2 and 3 hidden
+layers, and for both activations."""
 
 import copy
 
@@ -9,33 +11,44 @@ from lifelong.arenas import FEATURES
 from torch import nn
 
 from lifelong.agents.networks import initial_networks
-from lifelong.agents.update import FlatParameters, Optimizer, a2c_gradients
+from lifelong.agents.spec import NetworkSpec, categorical, gaussian
+from lifelong.agents.update import FlatParameters, Optimizer, a2c_gradients, reference_a2c_loss
+from lifelong.errors import InputError
 
 ENTROPY, VALUE, CLIP = 0.03, 0.5, 0.5
+HEADS = {"categorical": categorical(3), "gaussian": gaussian(2, [-1.0, -2.0], [1.0, 2.0], log_std_init=-0.5)}
 
 
-def torch_step(actor, critic, optimizer, x, actions, returns):
-    """The A2C update as autograd computes it (the trainer's implementation before update.py)."""
-    x, actions, returns = torch.from_numpy(x), torch.from_numpy(actions), torch.from_numpy(returns)
-    values = critic(x).squeeze(1)
-    value_loss = VALUE * (returns - values).pow(2).mean()
-    advantages = returns - values.detach()
-    log_probs = torch.log_softmax(actor(x), dim=1)
-    policy_loss = -(log_probs.gather(1, actions[:, None]).squeeze(1) * advantages).mean()
-    entropy_loss = (log_probs.exp() * log_probs).sum(dim=1).mean()
+def reference_step(loss, actor, critic, optimizer):
+    """One update as autograd computes it: the reference loss, per-network clipping, the optimizer."""
+    total, losses = loss
     optimizer.zero_grad()
-    (policy_loss + ENTROPY * entropy_loss + value_loss).backward()
+    total.backward()
     nn.utils.clip_grad_norm_(actor.parameters(), CLIP)
     nn.utils.clip_grad_norm_(critic.parameters(), CLIP)
     optimizer.step()
-    return policy_loss.item(), entropy_loss.item(), value_loss.item()
+    return losses
+
+
+def torch_step(actor, critic, optimizer, x, actions, returns):
+    loss = reference_a2c_loss(actor, critic, torch.from_numpy(x), torch.from_numpy(actions),
+                              torch.from_numpy(returns), ENTROPY, VALUE)
+    return reference_step(loss, actor, critic, optimizer)
+
+
+def batch_actions(head, rng, n):
+    if head.kind == "gaussian":
+        return rng.standard_normal((n, head.size)).astype(np.float32)
+    return rng.integers(0, head.size, n)
 
 
 @pytest.mark.parametrize("kind", ["adam", "rmsprop"])
 @pytest.mark.parametrize("scale", [0.1, 30.0], ids=["unclipped", "clipped"])
-def test_matches_torch(kind, scale):
+@pytest.mark.parametrize("hidden", [(32,), (16, 12), (8, 8, 8)], ids=["1-layer", "2-layers", "3-layers"])
+@pytest.mark.parametrize("head", list(HEADS))
+def test_matches_torch(kind, scale, hidden, head):
     rng = np.random.default_rng(0)
-    actor, critic = initial_networks(FEATURES, 32, seed=1)
+    actor, critic = initial_networks(FEATURES, hidden, seed=1, head=HEADS[head])
     ref_actor, ref_critic = copy.deepcopy(actor), copy.deepcopy(critic)
     params = FlatParameters(actor, critic)
     ours = Optimizer(kind, params, 0.01, CLIP)
@@ -45,17 +58,35 @@ def test_matches_torch(kind, scale):
         x = rng.random((256, len(FEATURES)), dtype=np.float32)
         with torch.no_grad():
             values_before = ref_critic(torch.from_numpy(x))[:, 0].numpy().astype(np.float64)
-        actions = rng.integers(0, 3, 256)
+        actions = batch_actions(HEADS[head], rng, 256)
         returns = (scale * rng.standard_normal(256)).astype(np.float32)
         losses = a2c_gradients(params, x, actions, returns, ENTROPY, VALUE)
         ours.step()
         expected = torch_step(ref_actor, ref_critic, theirs, x, actions, returns)
-        np.testing.assert_allclose(losses[:3], expected, rtol=1e-4, atol=1e-6)
+        np.testing.assert_allclose(losses[:3], expected[:3], rtol=1e-4, atol=1e-6)
+        assert losses.entropy > 0  # the entropy itself, which the loss subtracts (times its weight)
         ev = 1 - np.var(returns - values_before) / np.var(returns)
         assert losses.explained_variance == pytest.approx(ev, rel=1e-3, abs=1e-4)
     for mine, ref in ((actor, ref_actor), (critic, ref_critic)):
         for (name, p), q in zip(mine.named_parameters(), ref.parameters()):
             np.testing.assert_allclose(p.detach().numpy(), q.detach().numpy(), atol=2e-5, err_msg=name)
+
+
+def test_tanh_networks_match_torch_too():
+    rng = np.random.default_rng(3)
+    actor, critic = initial_networks(FEATURES, (16, 16), seed=2, activation="tanh")
+    ref_actor, ref_critic = copy.deepcopy(actor), copy.deepcopy(critic)
+    params = FlatParameters(actor, critic)
+    ours = Optimizer("adam", params, 0.01, CLIP)
+    theirs = torch.optim.Adam([*ref_actor.parameters(), *ref_critic.parameters()], lr=0.01)
+    for _ in range(3):
+        x = rng.random((128, len(FEATURES)), dtype=np.float32)
+        actions, returns = rng.integers(0, 3, 128), rng.standard_normal(128).astype(np.float32)
+        a2c_gradients(params, x, actions, returns, ENTROPY, VALUE)
+        ours.step()
+        torch_step(ref_actor, ref_critic, theirs, x, actions, returns)
+    for (name, p), q in zip(actor.named_parameters(), ref_actor.parameters()):
+        np.testing.assert_allclose(p.detach().numpy(), q.detach().numpy(), atol=2e-5, err_msg=name)
 
 
 def test_torch_parameters_are_views_of_the_buffer():
@@ -65,3 +96,75 @@ def test_torch_parameters_are_views_of_the_buffer():
     assert torch.equal(actor.state_dict()["0.weight"], before)
     params.data[:] = 0
     assert not actor[0].weight.detach().numpy().any() and not critic[2].bias.item()
+
+
+def test_the_paper_network_is_one_spec_and_keeps_its_stored_form():
+    actor, critic = initial_networks(FEATURES, 32, seed=0)
+    assert actor.spec == NetworkSpec(len(FEATURES), (32,), categorical(3))
+    assert actor.spec.to_dict() == {"type": "mlp-leakyrelu", "inputs": len(FEATURES), "hidden": 32, "outputs": 3}
+    assert list(actor.state_dict()) == ["0.weight", "0.bias", "2.weight", "2.bias"]
+    deep = NetworkSpec(12, (64, 64), HEADS["gaussian"])
+    assert NetworkSpec.from_dict(deep.to_dict()) == deep
+    assert list(deep.module().state_dict()) == ["log_std", "0.weight", "0.bias", "2.weight", "2.bias", "4.weight",
+                                                "4.bias"] and deep.keys()[-1] == "log_std"
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: NetworkSpec(12, (0,)), "at least 1 unit"),
+    (lambda: NetworkSpec(12, ()), "at least one hidden layer"),
+    (lambda: NetworkSpec(12, (8,), activation="relu6"), "activation must be one of"),
+    (lambda: gaussian(2, [0.0], [1.0]), "needs 2 low and high bounds"),
+    (lambda: gaussian(1, [1.0], [0.0]), "low < high"),
+    (lambda: categorical(0), "at least 1 output"),
+])
+def test_a_bad_spec_is_refused_with_its_reason(make, message):
+    with pytest.raises(InputError, match=message):
+        make()
+
+
+def ppo_step(actor, critic, optimizer, x, actions, old, advantages, returns, clip):
+    from lifelong.agents.update import reference_ppo_loss
+
+    loss = reference_ppo_loss(actor, critic, *(torch.from_numpy(v) for v in (x, actions, old, advantages, returns)),
+                              clip, ENTROPY, VALUE)
+    return reference_step(loss, actor, critic, optimizer)
+
+
+@pytest.mark.parametrize("hidden", [(32,), (16, 12)], ids=["1-layer", "2-layers"])
+@pytest.mark.parametrize("head", list(HEADS))
+def test_the_ppo_step_matches_torch(hidden, head):
+    """The clipped surrogate's gradient, with samples on both sides of the clip range (old log-probabilities
+    drawn far from the current ones) and advantages of both signs."""
+    from lifelong.agents.update import ppo_gradients
+
+    rng = np.random.default_rng(5)
+    actor, critic = initial_networks(FEATURES, hidden, seed=4, head=HEADS[head])
+    ref_actor, ref_critic = copy.deepcopy(actor), copy.deepcopy(critic)
+    params = FlatParameters(actor, critic)
+    ours = Optimizer("adam", params, 0.003, CLIP)
+    theirs = torch.optim.Adam([*ref_actor.parameters(), *ref_critic.parameters()], lr=0.003)
+    clipped_some = False
+    for _ in range(4):
+        x = rng.random((128, len(FEATURES)), dtype=np.float32)
+        actions = batch_actions(HEADS[head], rng, 128)
+        old = (rng.standard_normal(128) - 1.5).astype(np.float32)
+        advantages = rng.standard_normal(128).astype(np.float32)
+        returns = rng.standard_normal(128).astype(np.float32)
+        losses = ppo_gradients(params, x, actions, old, advantages, returns, 0.2, ENTROPY, VALUE)
+        with torch.no_grad():
+            out = ref_actor(torch.from_numpy(x))
+            if head == "gaussian":
+                dist = torch.distributions.Normal(out, ref_actor.log_std.exp())
+                log_prob = dist.log_prob(torch.from_numpy(actions)).sum(dim=1)
+            else:
+                log_prob = torch.log_softmax(out, 1).gather(1, torch.from_numpy(actions)[:, None]).squeeze(1)
+            ratio = torch.exp(log_prob - torch.from_numpy(old)).numpy()
+        outside = np.mean((ratio < 0.8) | (ratio > 1.2))
+        clipped_some |= 0.05 < outside < 0.95  # both branches of the min are exercised
+        ours.step()
+        expected = ppo_step(ref_actor, ref_critic, theirs, x, actions, old, advantages, returns, 0.2)
+        np.testing.assert_allclose(losses[:3], expected[:3], rtol=1e-4, atol=1e-6)
+    assert clipped_some
+    for mine, ref in ((actor, ref_actor), (critic, ref_critic)):
+        for (name, p), q in zip(mine.named_parameters(), ref.parameters()):
+            np.testing.assert_allclose(p.detach().numpy(), q.detach().numpy(), atol=2e-5, err_msg=name)
