@@ -220,9 +220,14 @@ def train(task: str = typer.Argument(..., help="Task name."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
           arena: str | None = typer.Option(None, help="Train here instead (built-in name or .toml path)."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
-          n_steps: int = typer.Option(8, "--n-steps", help="A2C: steps per robot between updates (32 suits "
-                                      "budgets of 1M steps; 8 suits the quick 100k)."),
-          gamma: float = typer.Option(0.9, "--gamma", help="A2C: discount (docs/tasks.md)."),
+          learner: str = typer.Option("a2c", "--learner", help="a2c | ppo | a learner a plugin registered "
+                                      "(lifelong.register_learner)."),
+          hidden: list[int] = typer.Option([], "--hidden", help="Units of a hidden layer (repeat for several: "
+                                           "--hidden 64 --hidden 64; default one layer of 32, the paper's)."),
+          n_steps: int | None = typer.Option(None, "--n-steps", help="Steps per robot between updates (default "
+                                             "the learner's: A2C 8, which suits the quick 100k steps, 32 suiting "
+                                             "1M; PPO 64 per rollout)."),
+          gamma: float | None = typer.Option(None, "--gamma", help="Discount (default 0.9; docs/tasks.md)."),
           executor: Executor = "process",
           workers: Workers = None,
           log_dir: Path | None = typer.Option(None, "--log-dir", help="Write training logs here, a folder per run: "
@@ -244,7 +249,8 @@ def train(task: str = typer.Argument(..., help="Task name."),
     start = time.perf_counter()
     budget = _budget(episodes, steps)
     lib = _library()
-    config = lifelong.A2CConfig(n_steps=n_steps, gamma=gamma)
+    config = lifelong.learner_config(learner, n_steps=n_steps, gamma=gamma,
+                                     hidden=(hidden[0] if len(hidden) == 1 else tuple(hidden)) if hidden else None)
     same = lib.same_runs(task, representation, budget, seed, not non_scaffolded, config, trials, arena)
     seeds = [seed + i for i, skill in enumerate(same) if not (reuse and skill is not None)]
     if any(same) and not reuse:
@@ -652,6 +658,8 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                    None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart."),
                fine_tune_robots: FineTuneRobots = None,
                fine_tune_lr: FineTuneLr = None,
+               learner: str = typer.Option("a2c", "--learner", help="Who trains every run: a2c (the paper's) or "
+                                           "ppo; runs are stored apart (tags quick-ppo/...)."),
                ) -> None:
     """Run an experiment: table2, table3, finetune, stream or limit. Table II: primitives, scaffolded vs
     non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
@@ -692,7 +700,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
 
     err.print(f"running {table} at scale {scale} in {shown_url(db) if '://' in str(db) else db} "
               "(finished runs there are reused)...")
-    result = runners[table](_library(db), scale, executor, workers, gamma)
+    result = runners[table](_library(db), scale, executor, workers, gamma, learner=learner)
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)
     if markdown is not None:
@@ -707,6 +715,27 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
             rich_table.add_row(*row)
         out.print(rich_table)
     err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
+
+
+@bench_app.command("update")
+@handled
+def bench_update(batch: int = typer.Option(512, min=1, help="Samples per gradient step."),
+                 as_json: Json = False) -> None:
+    """The learner's gradient step: hand-written against torch autograd, for the paper's network, a 64-64 one
+    and a Gaussian head.
+
+    Example: lifelong bench update --json
+    """
+    rows = lifelong.bench.bench_update(batch)
+    if as_json:
+        print(json.dumps(rows))
+        return
+    table = Table("network", "hand-written samples/s", "torch autograd samples/s", "speedup",
+                  title=f"A2C gradient step, batches of {batch}, one core")
+    for r in rows:
+        table.add_row(r["network"], f"{r['hand_written_samples_per_s']:,.0f}", f"{r['autograd_samples_per_s']:,.0f}",
+                      f"{r['speedup']:.1f}x")
+    out.print(table)
 
 
 @bench_app.command("db")
@@ -782,21 +811,26 @@ def bench_train(robots: int = typer.Option(64, min=1, help="Parallel robots."),
                 steps: int = typer.Option(100_000, min=1000, help="Training steps for our A2C."),
                 log_overhead: bool = typer.Option(False, "--log-overhead",
                                                   help="Also measure training with logs (train --log-dir)."),
+                learner: str = typer.Option("a2c", "--learner", help="a2c | ppo: against Stable-Baselines3's same "
+                                            "algorithm, network and batch."),
                 as_json: Json = False) -> None:
-    """Trainer speed: our A2C vs Stable-Baselines3's A2C (the 'bench' extra) on the same env and robots.
+    """Trainer speed: our learner vs Stable-Baselines3's (the 'bench' extra) on the same env and robots.
 
-    Example: lifelong bench train --robots 64 --json
+    Example: lifelong bench train --robots 64 --json ; lifelong bench train --learner ppo
     """
-    result = lifelong.bench.bench_train(robots, steps, log_overhead=log_overhead)
+    if learner not in ("a2c", "ppo"):
+        raise InputError(f"bench train compares a2c or ppo with Stable-Baselines3's, got {learner!r}")
+    result = lifelong.bench.bench_train(robots, steps, log_overhead=log_overhead, learner=learner)
     if as_json:
         print(json.dumps(result))
         return
-    out.print(f"our A2C, {robots} robots: {result['steps_per_s']:,.0f} training steps/s")
+    name = learner.upper()
+    out.print(f"our {name}, {robots} robots: {result['steps_per_s']:,.0f} training steps/s")
     if log_overhead:
         out.print(f"with training logs: {result['logged_steps_per_s']:,.0f} steps/s "
                   f"({result['log_overhead']:.1%} slower: median of 5 alternating rounds)")
     if result["sb3_steps_per_s"]:
-        out.print(f"Stable-Baselines3 A2C: {result['sb3_steps_per_s']:,.0f} steps/s ({result['speedup']:.1f}x)")
+        out.print(f"Stable-Baselines3 {name}: {result['sb3_steps_per_s']:,.0f} steps/s ({result['speedup']:.1f}x)")
     else:
         out.print("Stable-Baselines3 not installed: pip install 'lifelong[bench]'", markup=False)
 

@@ -19,6 +19,10 @@ except importlib.metadata.PackageNotFoundError:  # a source tree that was never 
 _EXPORTS = {
     "A2C": "lifelong.agents.a2c", "A2CConfig": "lifelong.agents.a2c", "Budget": "lifelong.agents.a2c",
     "TrainResult": "lifelong.agents.a2c",
+    "PPO": "lifelong.agents.ppo", "PPOConfig": "lifelong.agents.ppo",
+    "LEARNERS": "lifelong.agents.learners", "register_learner": "lifelong.agents.learners",
+    "learner_config": "lifelong.agents.learners",
+    "NetworkSpec": "lifelong.agents.spec",
     "OPERATORS": "lifelong.composition", "Constituent": "lifelong.composition", "Operator": "lifelong.composition",
     "compose": "lifelong.composition", "method_1": "lifelong.composition", "method_2": "lifelong.composition",
     "register_operator": "lifelong.composition",
@@ -37,13 +41,13 @@ _EXPORTS = {
     "Readings": "lifelong.arenas.world", "Facts": "lifelong.arenas.world", "register_arena": "lifelong.arenas.spec",
 }
 _MODULES = ("bench", "demo", "experiments")
-__all__ = ["A2C", "FEW_ROBOTS", "OPERATORS", "A2CConfig", "Budget", "Check", "Constituent", "Limits", "Solution",
-           "load_plugins", "plugin_names", "demo", "Facts", "Feature", "FineTuneRun",
-           "FineTuning", "InputError",
-           "Interrupted", "Library", "LifelongError", "Operator", "Readings", "Sensor", "StatefulReward", "TaskSpec",
-           "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks", "compose", "conjunction",
-           "experiments", "__version__", "method_1", "method_2", "primitive", "register_arena", "register_operator",
-           "register_reward", "register_sensor"]
+__all__ = ["A2C", "A2CConfig", "Budget", "Check", "Constituent", "FEW_ROBOTS", "Facts", "Feature", "FineTuneRun",
+           "FineTuning", "InputError", "Interrupted", "LEARNERS", "Library", "LifelongError", "Limits",
+           "NetworkSpec", "OPERATORS", "Operator", "PPO", "PPOConfig", "Readings", "Sensor", "Solution",
+           "StatefulReward", "TaskSpec", "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks",
+           "compose", "conjunction", "demo", "experiments", "learner_config", "load_plugins", "method_1", "method_2",
+           "plugin_names", "primitive", "register_arena", "register_learner", "register_operator", "register_reward",
+           "register_sensor", "__version__"]
 
 
 def __getattr__(name: str) -> Any:
@@ -80,6 +84,9 @@ _register_environments()
 if TYPE_CHECKING:
     from lifelong import bench, demo, experiments
     from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
+    from lifelong.agents.learners import LEARNERS, learner_config, register_learner
+    from lifelong.agents.ppo import PPO, PPOConfig
+    from lifelong.agents.spec import NetworkSpec
     from lifelong.arenas.features import Feature, Sensor, register_sensor
     from lifelong.arenas.spec import register_arena
     from lifelong.arenas.world import Facts, Readings

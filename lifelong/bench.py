@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -101,22 +102,27 @@ def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128), are
     return result
 
 
-def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000, log_overhead: bool = False) -> dict:
-    """Our A2C's training steps/s (learning included) vs Stable-Baselines3's A2C on the same env (p1 in its
-    scaffold), the same network shape and the same number of robots, in one run on one core.
+def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000, log_overhead: bool = False,
+                learner: str = "a2c") -> dict:
+    """Our learner's training steps/s (learning included) vs Stable-Baselines3's same algorithm on the same env
+    (p1 in its scaffold), the same network, robots and batch, in one run on one core: A2C (n_steps 8) or PPO
+    (n_steps 64 a robot, minibatches of 64, 10 epochs, Adam).
 
     With ``log_overhead``, also the same steps in episodes of 5,000 with and without training logs (CSV, and
     TensorBoard if installed), five rounds alternating; the overhead is the median of the rounds' ratios: what
     ``lifelong train --log-dir`` costs."""
     import torch
 
-    from lifelong.agents.a2c import A2C, A2CConfig, Budget
+    from lifelong.agents.a2c import Budget
+    from lifelong.agents.learners import learner_config, learner_for
+    from lifelong.agents.networks import hidden_layers
     from lifelong.representation import features_for
     from lifelong.tasks import builtin_tasks
 
     torch.set_num_threads(1)
     task = builtin_tasks()["p1"]
-    config = A2CConfig(robots=robots)
+    config = learner_config(learner, robots=robots)
+    A2C = learner_for(config)  # noqa: N806  (the class of the learner measured)
 
     def rate(budget: Budget, logger=None) -> float:
         agent = A2C(task.reward_function(), task.arena(), features_for(1, task.features), config, seed=0)
@@ -145,16 +151,22 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
         out |= {"logged_steps_per_s": float(np.median(logged)), "log_overhead": 1 - float(np.median(ratios))}
     try:
         from stable_baselines3 import A2C as SB3A2C
+        from stable_baselines3 import PPO as SB3PPO
         from stable_baselines3.common.logger import Logger
         from stable_baselines3.common.vec_env import DummyVecEnv
     except ImportError:
         return out
     reward_fn = task.reward_function()
     venv = DummyVecEnv([lambda: EPuckEnv(task.arena(), reward_fn=reward_fn) for _ in range(robots)])
-    model = SB3A2C("MlpPolicy", venv, n_steps=config.n_steps, learning_rate=config.learning_rate,
-                   ent_coef=config.entropy_coef, gamma=config.gamma, device="cpu", seed=0,
-                   policy_kwargs={"net_arch": {"pi": [config.hidden], "vf": [config.hidden]},
-                                  "activation_fn": torch.nn.LeakyReLU})
+    layers = list(hidden_layers(config.hidden))
+    common = {"n_steps": config.n_steps, "learning_rate": config.learning_rate, "ent_coef": config.entropy_coef,
+              "gamma": config.gamma, "device": "cpu", "seed": 0,
+              "policy_kwargs": {"net_arch": {"pi": layers, "vf": layers}, "activation_fn": torch.nn.LeakyReLU}}
+    if learner == "ppo":
+        model = SB3PPO("MlpPolicy", venv, batch_size=config.batch_size, n_epochs=config.n_epochs,
+                       clip_range=config.clip_range, gae_lambda=config.gae_lambda, **common)
+    else:
+        model = SB3A2C("MlpPolicy", venv, **common)
     model.set_logger(Logger(None, []))  # SB3's default logger leaves an empty SB3-<date> folder in /tmp per run
     start = time.perf_counter()
     model.learn(total_timesteps=sb3_steps)
@@ -227,3 +239,66 @@ def _bench_db(db: str, skills: int) -> dict:
     lib.close()
     return {"skills": skills, "backend": lib.store.engine.url.get_backend_name(), "store_ms_per_skill": store * 1e3,
             "report_s": query, "report_tasks": len(report), "report_skills": sum(len(t.skills) for t in report)}
+
+
+def bench_update(batch: int = 512, steps: int = 300) -> list[dict]:
+    """The learner's gradient step, hand-written (``lifelong.agents.update``) against torch autograd with
+    ``clip_grad_norm_`` and ``torch.optim`` (``reference_a2c_loss``), on the same batches, for the paper's
+    12-32-3 network, a 64-64 one and a Gaussian head of 2 actions: samples per second of each, one core."""
+    import copy
+
+    import torch
+
+    from lifelong.agents.networks import initial_networks
+    from lifelong.agents.spec import categorical, gaussian
+    from lifelong.agents.update import FlatParameters, Optimizer
+    from lifelong.arenas.features import PAPER_FEATURES
+
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(0)
+    out = []
+    for name, hidden, head in (("12-32-3", 32, categorical(3)), ("12-64-64-3", (64, 64), categorical(3)),
+                               ("12-64-64, Gaussian of 2", (64, 64), gaussian(2, [-1, -1], [1, 1]))):
+        actor, critic = initial_networks(PAPER_FEATURES, hidden, 0, head)
+        ref_actor, ref_critic = copy.deepcopy(actor), copy.deepcopy(critic)
+        params = FlatParameters(actor, critic)
+        ours = Optimizer("adam", params, 1e-3, 0.5)
+        theirs = torch.optim.Adam([*ref_actor.parameters(), *ref_critic.parameters()], lr=1e-3)
+        x = (rng.random((batch, len(PAPER_FEATURES))) > 0.5).astype(np.float32)
+        actions = (rng.standard_normal((batch, 2)).astype(np.float32) if head.kind == "gaussian"
+                   else rng.integers(0, 3, batch))
+        returns = rng.standard_normal(batch).astype(np.float32)
+        tx, ta, tr = torch.from_numpy(x), torch.from_numpy(actions), torch.from_numpy(returns)
+        hand = partial(_hand_written_step, params, ours, x, actions, returns)
+        autograd = partial(_autograd_step, ref_actor, ref_critic, theirs, tx, ta, tr)
+        rates = {}
+        for label, step in (("hand_written", hand), ("autograd", autograd)):
+            for _ in range(20):
+                step()
+            start = time.perf_counter()
+            for _ in range(steps):
+                step()
+            rates[label] = batch * steps / (time.perf_counter() - start)
+        out.append({"network": name, "batch": batch, "hand_written_samples_per_s": rates["hand_written"],
+                    "autograd_samples_per_s": rates["autograd"], "speedup": rates["hand_written"] / rates["autograd"]})
+    return out
+
+
+def _hand_written_step(params, optimizer, x, actions, returns) -> None:
+    from lifelong.agents.update import a2c_gradients
+
+    a2c_gradients(params, x, actions, returns, 0.03, 0.5)
+    optimizer.step()
+
+
+def _autograd_step(actor, critic, optimizer, x, actions, returns) -> None:
+    from torch import nn
+
+    from lifelong.agents.update import reference_a2c_loss
+
+    total, _ = reference_a2c_loss(actor, critic, x, actions, returns, 0.03, 0.5)
+    optimizer.zero_grad()
+    total.backward()
+    nn.utils.clip_grad_norm_(actor.parameters(), 0.5)
+    nn.utils.clip_grad_norm_(critic.parameters(), 0.5)
+    optimizer.step()

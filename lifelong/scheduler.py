@@ -16,7 +16,8 @@ from functools import partial
 from pathlib import Path
 from typing import TypeVar
 
-from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
+from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback, TrainResult
+from lifelong.agents.learners import learner_for
 from lifelong.agents.logger import run_logger
 from lifelong.agents.networks import state_arrays
 from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised, seed_checked
@@ -91,8 +92,9 @@ def _stop_requested() -> bool:
 
 def run_job(job: TrainJob, callback: ProgressCallback | None = None) -> TrainResult:
     """Train one job in this process (resuming from its checkpoint if one was left)."""
-    agent = A2C(job.task.reward_function(), job.task.arena(job.scaffolded), job.features, job.config, job.seed,
-                init=job.init)
+    learner = learner_for(job.config)  # the configuration names its learner: A2C, PPO, or a plugin's
+    agent = learner(job.task.reward_function(), job.task.arena(job.scaffolded), job.features, job.config, job.seed,
+                    init=job.init)
     logger = run_logger(Path(job.log_dir) / job.name) if job.log_dir else None
     stop = _stop_requested if _STOP is not None else None
     try:

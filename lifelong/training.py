@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
@@ -175,7 +175,7 @@ class Trainer:
                 todo.append(run)
                 continue
             stored, trained = self.store.trained_with(skill_id)
-            if stored != asdict(config) or trained != budget:
+            if stored != config.stored() or trained != budget:
                 raise InputError(f"run {run.tag!r} is stored (skill {skill_id}) with other settings "
                                  f"({trained.episodes} x {trained.steps} steps, {stored}); use a fresh --db for "
                                  "this one")

@@ -22,6 +22,15 @@ def test_c2_tradeoff_example_runs():
     assert "waits at black's edge" in r.stdout and "progress" in r.stdout
 
 
+def test_ppo_against_sb3_runs():
+    pytest.importorskip("stable_baselines3")
+    r = subprocess.run([sys.executable, str(STUDIES / "ppo_vs_sb3.py"), "--tasks", "p1", "--seeds", "1", "--steps",
+                        "2048", "--workers", "1"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    row = next(line for line in r.stdout.splitlines() if line.startswith("| p1 |"))
+    assert row.count("|") == 6 and "±" in row
+
+
 def test_sweep_example_runs():
     r = subprocess.run([sys.executable, str(STUDIES / "sweep.py"), "p1", "--episodes", "1", "--steps",
                         "256", "--seeds", "1", "--set", "robots=4,n_steps=4"], capture_output=True, text=True)

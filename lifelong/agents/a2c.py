@@ -10,19 +10,22 @@ same sample count and the same scale as the paper's cumulative reward over one r
 from __future__ import annotations
 
 import json
+import math
 import numbers
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 
+from lifelong.agents.callbacks import Callback, CallbackList, Checkpoint, LogTo, ProgressBar, StopWhen
 from lifelong.agents.logger import EpisodeRecord, TrainingLogger, UpdateRecord
 from lifelong.agents.networks import NumpyForward, architecture, copy_into, initial_networks, sample_policy
+from lifelong.agents.spec import LOG_STD, categorical
 from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
 from lifelong.arenas import ArenaSpec, EPuckVectorEnv
 from lifelong.errors import InputError, Interrupted, TrainingFailed
@@ -35,12 +38,16 @@ from lifelong.tasks import RewardFunction
 class A2CConfig:
     """Hyperparameters. Defaults follow the paper where it gives them."""
 
+    learner: ClassVar[str] = "a2c"
+    """The learner this configuration is for (``lifelong.agents.learners``): a stored skill records it."""
+
     learning_rate: float = 0.01
     """Step size for actor and critic (paper: 0.01)."""
     entropy_coef: float = 0.03
     """Weight of the entropy bonus (paper's EntropyLossWeight: 0.03)."""
-    hidden: int = 32
-    """Width of the hidden layer (the paper does not give it)."""
+    hidden: int | tuple[int, ...] = 32
+    """Width of the hidden layer (the paper does not give it), or a tuple of widths for several hidden layers
+    (``(64, 64)``); the networks follow :class:`~lifelong.agents.spec.NetworkSpec`."""
     gamma: float = 0.9
     """Discount. Maintenance rewards are local in time: a 10-step horizon sees a turn's payoff; longer ones
     learned p2 worse at both budgets measured (docs/tasks.md)."""
@@ -57,14 +64,40 @@ class A2CConfig:
     every seed at the quick budget, Adam not (docs/tasks.md)."""
 
     def __post_init__(self) -> None:
-        for name in ("hidden", "n_steps", "robots"):
-            if getattr(self, name) < 1:
-                raise InputError(f"A2C {name} must be at least 1, got {getattr(self, name)}")
+        """Every field checked here, so that a bad configuration fails where it is written, not in a worker."""
+        layers = self.hidden if isinstance(self.hidden, tuple | list) else (self.hidden,)
+        if isinstance(self.hidden, list):
+            object.__setattr__(self, "hidden", tuple(self.hidden))
+        if not layers or any(isinstance(h, bool) or not isinstance(h, numbers.Integral) or h < 1 for h in layers):
+            raise InputError(f"A2C hidden must be a width >= 1 or a tuple of them, got {self.hidden!r}")
+        for name in ("n_steps", "robots"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+                raise InputError(f"A2C {name} must be a whole number >= 1, got {value!r}")
+        for name in ("learning_rate", "max_grad_norm", "value_coef", "entropy_coef", "gamma"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+                raise InputError(f"A2C {name} must be a finite number, got {value!r}")
         for name in ("learning_rate", "max_grad_norm"):
             if not getattr(self, name) > 0:
                 raise InputError(f"A2C {name} must be positive, got {getattr(self, name)}")
+        for name in ("value_coef", "entropy_coef"):
+            if getattr(self, name) < 0:
+                raise InputError(f"A2C {name} must be >= 0, got {getattr(self, name)}")
         if not 0 <= self.gamma <= 1:
             raise InputError(f"A2C gamma must be in [0, 1], got {self.gamma}")
+        if self.optimizer not in Optimizer.KINDS:
+            raise InputError(f"A2C optimizer must be one of {', '.join(Optimizer.KINDS)}, got {self.optimizer!r}")
+
+    def stored(self) -> dict:
+        """The JSON form a skill stores (and a stored run is matched on): several hidden layers as a list, and the
+        learner's name unless it is A2C (whose records are what they were before there were other learners)."""
+        record = asdict(self)
+        if isinstance(self.hidden, tuple):
+            record["hidden"] = list(self.hidden)
+        if self.learner != "a2c":
+            record["learner"] = self.learner
+        return record
 
 
 @dataclass(frozen=True)
@@ -99,7 +132,7 @@ ProgressCallback = Callable[[int, int, float], None]
 
 
 @dataclass
-class _Checkpoint:
+class Progress:
     episode: int
     rewards: list[float] = field(default_factory=list)
     elapsed: float = 0.0
@@ -109,7 +142,7 @@ class _Checkpoint:
 class _Snapshot(NamedTuple):
     """The learner at an episode boundary: what Ctrl-C saves, so that the resumed run is the uninterrupted one."""
 
-    progress: _Checkpoint
+    progress: Progress
     params: np.ndarray
     moments: tuple[np.ndarray, np.ndarray, int]
     rng: dict
@@ -139,12 +172,14 @@ class A2C:
         self.config, self.seed, self.features = config, seed, features
         self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn)
         self.columns = feature_indices(features, self.env.world.features)
-        self.actor, self.critic = initial_networks(features, config.hidden, seed)
+        head = categorical(int(self.env.single_action_space.n))  # the e-puck's discrete actions
+        if init is not None and LOG_STD in init[0]:
+            raise InputError("a skill with a Gaussian head (continuous actions) cannot train on this robot, whose "
+                             "actions are discrete; it needs an environment with a continuous action space")
+        self.actor, self.critic = initial_networks(features, config.hidden, seed, head)
         if init is not None:
             copy_into(self.actor, init[0])
             copy_into(self.critic, init[1])
-        if config.optimizer not in Optimizer.KINDS:
-            raise InputError(f"optimizer must be 'adam' or 'rmsprop', got {config.optimizer!r}")
         self.params = FlatParameters(self.actor, self.critic)
         self.optimizer = Optimizer(config.optimizer, self.params, config.learning_rate, config.max_grad_norm)
         self._actor_np, self._critic_np = NumpyForward(self.actor), NumpyForward(self.critic)
@@ -156,58 +191,66 @@ class A2C:
 
     def learn(self, budget: Budget, callback: ProgressCallback | None = None,
               checkpoint: str | Path | None = None, logger: TrainingLogger | None = None,
-              stop: Callable[[], bool] | None = None) -> TrainResult:
-        """Train for ``budget``; Ctrl-C, or ``stop()`` turning true (checked at every update), saves
-        ``checkpoint`` (if given) and raises :class:`Interrupted`.
+              stop: Callable[[], bool] | None = None, callbacks: Sequence[Callback] = ()) -> TrainResult:
+        """Train for ``budget``, calling ``callbacks`` (:mod:`lifelong.agents.callbacks`) at each phase.
 
-        If ``checkpoint`` exists, training resumes from it. The checkpoint holds the learner as it stood after
-        the last finished episode (networks, optimizer, robots, every RNG), so an interrupted and resumed run
-        ends with the same weights as one never interrupted; the wall time it reports covers both parts.
-        ``logger`` is told every update and episode.
+        The other arguments are the usual callbacks by their short names: ``callback(episode, episodes,
+        reward)`` after each episode, ``checkpoint`` (resume from it if it exists; saved on Ctrl-C, or when
+        ``stop()`` turns true, then :class:`Interrupted` is raised), ``logger`` told every update and episode.
+        The checkpoint holds the learner as it stood after the last finished episode (networks, optimizer,
+        robots, every RNG), so an interrupted and resumed run ends with the same weights as one never
+        interrupted; the wall time it reports covers both parts.
         """
+        hooks = CallbackList([*callbacks, *(c for c in (
+            Checkpoint(checkpoint) if checkpoint is not None else None, StopWhen(stop) if stop else None,
+            LogTo(logger) if logger is not None else None, ProgressBar(callback) if callback else None) if c)])
         start = time.perf_counter()
-        state = self._resume(checkpoint) if checkpoint and Path(checkpoint).exists() else _Checkpoint(0)
-        robots, n = self.config.robots, self.config.n_steps
-        updates = max(1, round(budget.steps / (robots * n)))
-        boundary = self._snapshot(state)
-        if logger is not None:
-            logger.resume(state.episode)
+        self.progress = Progress(0)
+        hooks.on_training_start(self)  # a checkpoint resumes here
+        updates = max(1, round(budget.steps / (self.config.robots * self.config.n_steps)))
+        boundary = self._snapshot(self.progress)
         try:
-            for episode in range(state.episode, budget.episodes):
-                total, episode_start = 0.0, time.perf_counter()
-                for u in range(updates):
-                    if stop is not None and stop():
-                        raise KeyboardInterrupt
-                    rollout = self.collect_rollouts()
-                    total += float(rollout.rewards.sum())
-                    losses = self.train(rollout)
-                    if logger is not None:
-                        done = episode * updates + u + 1
-                        logger.update(UpdateRecord(episode + 1, done, done * robots * n, losses.policy, losses.value,
-                                                   -losses.entropy, losses.explained_variance,
-                                                   self.config.learning_rate))
-                state.rewards.append(total * budget.steps / (updates * robots * n))
-                state.episode = episode + 1
-                boundary = self._snapshot(state)
-                if logger is not None:
-                    seconds = time.perf_counter() - episode_start
-                    logger.episode(EpisodeRecord(episode + 1, (episode + 1) * updates * robots * n, state.rewards[-1],
-                                                 updates * robots * n / seconds))
-                if callback is not None:
-                    callback(episode + 1, budget.episodes, state.rewards[-1])
+            for episode in range(self.progress.episode, budget.episodes):
+                boundary = self._episode(episode, budget, updates, hooks)
         except KeyboardInterrupt:
-            if checkpoint is None:
-                raise Interrupted("training interrupted; no checkpoint path was given") from None
             self._restore(boundary)  # drop the unfinished episode: resuming replays it exactly
-            boundary.progress.elapsed = state.elapsed + time.perf_counter() - start  # all the time it took
-            self._save(checkpoint, boundary.progress)
-            raise Interrupted(f"training interrupted after {boundary.progress.episode} episodes",
-                              str(checkpoint)) from None
+            boundary.progress.elapsed = self.progress.elapsed + time.perf_counter() - start  # all the time it took
+            saved = hooks.on_interrupt(self, boundary.progress)
+            if saved is None:
+                raise Interrupted("training interrupted; no checkpoint path was given") from None
+            raise Interrupted(f"training interrupted after {boundary.progress.episode} episodes", saved) from None
         return TrainResult(
             actor={k: v.clone() for k, v in self.actor.state_dict().items()},
             critic={k: v.clone() for k, v in self.critic.state_dict().items()},
-            architecture=architecture(self.actor), episode_rewards=state.rewards,
-            steps=budget.episodes * updates * robots * n, wall_time=state.elapsed + time.perf_counter() - start)
+            architecture=architecture(self.actor), episode_rewards=self.progress.rewards,
+            steps=budget.episodes * updates * self.config.robots * self.config.n_steps,
+            wall_time=self.progress.elapsed + time.perf_counter() - start)
+
+    def _episode(self, episode: int, budget: Budget, updates: int, hooks: CallbackList) -> _Snapshot:
+        """One episode of ``updates`` updates, each: rollout (with its bootstrapped returns), update, log.
+        Returns the learner at the episode's end, which an interrupt goes back to."""
+        samples = self.config.robots * self.config.n_steps
+        total, started = 0.0, time.perf_counter()
+        for u in range(updates):
+            if hooks.should_stop():
+                raise KeyboardInterrupt
+            rollout = self.collect_rollouts()
+            total += float(rollout.rewards.sum())
+            losses = self.train(rollout)
+            if hooks.wants_updates:
+                done = episode * updates + u + 1
+                hooks.on_update(UpdateRecord(episode + 1, done, done * samples, losses.policy, losses.value,
+                                             losses.entropy, losses.explained_variance, self.config.learning_rate))
+        # an episode's reward is the sum over its budget.steps robot-steps, the paper's scale; its updates
+        # collected updates x samples of them, which the rounding of `updates` makes differ from budget.steps,
+        # so the sum is rescaled to the episode's nominal length
+        self.progress.rewards.append(total * budget.steps / (updates * samples))
+        self.progress.episode = episode + 1
+        boundary = self._snapshot(self.progress)
+        seconds = time.perf_counter() - started
+        hooks.on_episode_end(EpisodeRecord(episode + 1, (episode + 1) * updates * samples, self.progress.rewards[-1],
+                                           updates * samples / seconds), budget.episodes)
+        return boundary
 
     class Rollout(NamedTuple):
         obs: np.ndarray
@@ -252,9 +295,9 @@ class A2C:
 
     # --- checkpoints ----------------------------------------------------------------------------------------
 
-    def _snapshot(self, state: _Checkpoint) -> _Snapshot:
+    def _snapshot(self, state: Progress) -> _Snapshot:
         opt = self.optimizer
-        return _Snapshot(_Checkpoint(state.episode, list(state.rewards), state.elapsed), self.params.data.copy(),
+        return _Snapshot(Progress(state.episode, list(state.rewards), state.elapsed), self.params.data.copy(),
                          (opt.m.copy(), opt.v.copy(), opt.steps), self.rng.bit_generator.state,
                          self.env.world.get_state(), self._x.copy(), reward_state(self.env.reward_fn))
 
@@ -267,7 +310,7 @@ class A2C:
         self._x = snap.x.copy()
         load_reward_state(self.env.reward_fn, snap.reward)
 
-    def _save(self, path: str | Path, state: _Checkpoint) -> None:
+    def save_to(self, path: str | Path, state: Progress) -> None:
         """Networks, optimizer moments, progress, and where the robots and every RNG stand."""
         world = self.env.world.get_state()
         tensors = {f"actor.{k}": v for k, v in self.actor.state_dict().items()}
@@ -284,7 +327,7 @@ class A2C:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         save_file(tensors, str(path), metadata=meta)
 
-    def _resume(self, path: str | Path) -> _Checkpoint:
+    def resume_from(self, path: str | Path) -> Progress:
         from safetensors import safe_open
 
         tensors = load_file(str(path))
@@ -302,4 +345,4 @@ class A2C:
         self.rng.bit_generator.state = json.loads(meta["rng"])
         self._x = tensors["obs"].numpy().copy()
         rewards = [float(r) for r in meta["rewards"].split(",") if r]
-        return _Checkpoint(int(meta["episode"]), rewards, float(meta.get("elapsed", 0.0)))
+        return Progress(int(meta["episode"]), rewards, float(meta.get("elapsed", 0.0)))

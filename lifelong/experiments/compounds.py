@@ -25,16 +25,17 @@ FINE_TUNED = "m1"
 
 
 def table3(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-           gamma: float | None = None) -> dict:
+           gamma: float | None = None, *, learner: str = "a2c") -> dict:
     """C1-C4 learned from scratch in their training arenas vs composed from primitives learned in their
     scaffolds (every registered operator), all tested in Test_Arena_4 on the same seeds, with a random policy,
     each constituent alone and the method-1 skill fine-tuned with 10 % and 20 % of the scratch budget.
     Mann-Whitney as the paper frames it (H1: the policy scores lower than scratch)."""
-    exp, start = Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
+    exp, start = Experiment(lib, scale_named(scale, gamma, learner), executor, workers), time.perf_counter()
     s, trials = exp.scale, range(exp.scale.trials)
     prim = exp.primitives(PRIMITIVES, (FULL, TASK_SPECIFIC))
     scratch = exp.scratch(COMPOUNDS)
-    composed = exp.composed_many([(c, op) for c in COMPOUNDS for op in OPERATORS.values()], prim)
+    refused: dict[tuple[str, str], str] = {}  # an operator that cannot compose these skills is a finding, not a stop
+    composed = exp.composed_many([(c, op) for c in COMPOUNDS for op in OPERATORS.values()], prim, refused)
     groups: dict[CompoundKey, Group] = {}
     for c in COMPOUNDS:
         parts = lib.task(c).constituent_names
@@ -44,7 +45,8 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
             groups[CompoundKey(c, "alone", f"{p} alone")] = Group(
                 c, [prim[RunTag.primitive(s.name, p, True, FULL, i)] for i in trials])
         for op in OPERATORS.values():
-            groups[CompoundKey(c, "variant", op.label)] = Group(c, composed[(c, op.label)])
+            if (c, op.label) not in refused:
+                groups[CompoundKey(c, "variant", op.label)] = Group(c, composed[(c, op.label)])
     todo = []
     for c in COMPOUNDS:
         for share in FINE_TUNE_SHARES:
@@ -75,6 +77,7 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
         rows.append({"task": c, "constituents": list(lib.task(c).constituent_names),
                      "scratch_training": summary(np.array(curves)), "scratch": scr, "random": rand, "alone": alone,
                      "variants": variants,
+                     "refused": {label: reason for (task, label), reason in refused.items() if task == c},
                      "best_constituent_over_random_ratio": over_random(best_alone["mean"], scr["mean"],
                                                                        rand["mean"])})
     return {"experiment": "table3", "scale": asdict(s), "rows": rows, "wall_time_s": time.perf_counter() - start}

@@ -34,11 +34,12 @@ def _steps(fraction: float, total: int) -> int:
 
 def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
                   gamma: float | None = None, starts: tuple[str, ...] = DEFAULT_STARTS,
-                  fractions: tuple[float, ...] = FRACTIONS, settings: FineTuning = FEW_ROBOTS) -> dict:
+                  fractions: tuple[float, ...] = FRACTIONS, settings: FineTuning = FEW_ROBOTS, *,
+                  learner: str = "a2c") -> dict:
     """The experiment of the module docstring; ``starts`` names operators (``lifelong compose --method``).
     ``settings`` sets the fine-tunings' robots and learning rate (``FineTuning()``: the skills' own); each
     setting's runs are stored under tags of their own."""
-    exp, start_time = Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
+    exp, start_time = Experiment(lib, scale_named(scale, gamma, learner), executor, workers), time.perf_counter()
     s, trials = exp.scale, range(exp.scale.trials)
     ops = [operator(name) for name in starts]
     total = s.episodes * s.steps

@@ -158,11 +158,11 @@ def _same_constituents(task: TaskSpec, parts: tuple[TaskSpec, ...]) -> bool:
 
 
 def limit(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-          gamma: float | None = None, *, path: str | Path | None = None) -> dict:
+          gamma: float | None = None, *, learner: str = "a2c", path: str | Path | None = None) -> dict:
     """The experiment of the module docstring, on the limit file at ``path``."""
     started = time.perf_counter()
     plan = read_limit(path, lib)  # a bad file stops here, with nothing stored
-    base = scale_named(scale, gamma)
+    base = scale_named(scale, gamma, learner)
     exp = Experiment(lib, replace(base, test_episodes=TEST_EPISODES.get(base.name, base.test_episodes)), executor,
                      workers)
     s, trials = exp.scale, range(exp.scale.trials)

@@ -16,11 +16,11 @@ from lifelong.representation import FULL, TASK_SPECIFIC
 
 
 def table2(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-           gamma: float | None = None) -> dict:
+           gamma: float | None = None, *, learner: str = "a2c") -> dict:
     """p1-p3 x {scaffolded, non-scaffolded Test_Arena_4} x {representation #1, #2}, as the paper frames it:
     average training reward per episode, Mann-Whitney on the per-episode points averaged over trials
     (H0: non-scaffolded >= scaffolded), plus each skill tested in Test_Arena_4 on the same seeds."""
-    exp, start = Experiment(lib, scale_named(scale, gamma), executor, workers), time.perf_counter()
+    exp, start = Experiment(lib, scale_named(scale, gamma, learner), executor, workers), time.perf_counter()
     s = exp.scale
     keys = [PrimitiveKey(p, scaffolded, rep) for p in PRIMITIVES for rep in (FULL, TASK_SPECIFIC)
             for scaffolded in (True, False)]

@@ -58,6 +58,8 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                      "1.00"])
         for label, v in r["variants"].items():
             rows.append([r["task"], label, _pm(v), _num(v["over_random_ratio"]), _test(v["mwu"]), _num(v["ratio"])])
+        for label, reason in r.get("refused", {}).items():
+            rows.append([r["task"], label, "refused", "", reason, ""])
         for p, v in r["alone"].items():
             rows.append([r["task"], p, _pm(v), _num(over_random(v["mean"], r["scratch"]["mean"], rand)), "", ""])
         rows.append([r["task"], "random", _pm(r["random"]), "0.00", "", ""])

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from lifelong.agents.a2c import A2CConfig, Budget
+from lifelong.agents.learners import learner_config
 from lifelong.errors import InputError
 
 
@@ -23,6 +24,9 @@ class Scale:
     better; 8 at the quick scale, where 32 leaves p2 too few updates (docs/tasks.md)."""
     gamma: float = A2CConfig.gamma
     """Discount, 0.9 at both scales; ``lifelong experiment --gamma`` runs a table with another one."""
+    learner: str = "a2c"
+    """Who trains every run (``lifelong experiment --learner ppo``): A2C's updates take ``n_steps`` per robot,
+    PPO's rollouts keep its own (64 per robot)."""
 
     @property
     def budget(self) -> Budget:
@@ -30,7 +34,7 @@ class Scale:
 
     @property
     def config(self) -> A2CConfig:
-        return A2CConfig(n_steps=self.n_steps, gamma=self.gamma)
+        return learner_config(self.learner, gamma=self.gamma, n_steps=self.n_steps if self.learner == "a2c" else None)
 
 
 SCALES = {
@@ -39,14 +43,15 @@ SCALES = {
 }
 
 
-def scale_named(name: str, gamma: float | None = None) -> Scale:
-    """The scale ``name``; with another ``gamma``, renamed (``paper-gamma0.97``) so that its runs are stored
-    apart from the scale's own and both can share one knowledge base."""
+def scale_named(name: str, gamma: float | None = None, learner: str = "a2c") -> Scale:
+    """The scale ``name``; with another ``gamma`` or learner, renamed (``paper-gamma0.97``, ``quick-ppo``) so
+    that its runs are stored apart from the scale's own and all can share one knowledge base."""
     if name not in SCALES:
         raise InputError(f"unknown scale {name!r}: choose one of {', '.join(SCALES)}")
     scale = SCALES[name]
-    if gamma is None or gamma == scale.gamma:
-        return scale
-    other = replace(scale, name=f"{name}-gamma{gamma:g}", gamma=gamma)
-    _ = other.config  # a gamma out of range fails here, as in every run, before anything is trained
-    return other
+    if gamma is not None and gamma != scale.gamma:
+        scale = replace(scale, name=f"{scale.name}-gamma{gamma:g}", gamma=gamma)
+    if learner != scale.learner:
+        scale = replace(scale, name=f"{scale.name}-{learner}", learner=learner)
+    _ = scale.config  # a gamma out of range or an unknown learner fails here, before anything is trained
+    return scale

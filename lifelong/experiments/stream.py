@@ -94,11 +94,11 @@ def settings(scale: Scale) -> tuple[Check, Limits]:
 
 
 def stream(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-           gamma: float | None = None, *, path: str | Path | None = None) -> dict:
+           gamma: float | None = None, *, learner: str = "a2c", path: str | Path | None = None) -> dict:
     """The experiment of the module docstring, on the stream file at ``path``."""
     started = time.perf_counter()
     plan = read_stream(path, lib)  # a bad stream stops here, with nothing stored
-    exp = Experiment(lib, scale_named(scale, gamma), executor, workers)
+    exp = Experiment(lib, scale_named(scale, gamma, learner), executor, workers)
     s, trials = exp.scale, range(exp.scale.trials)
     for spec in plan.tasks:  # every check passed: only now is anything stored
         if spec.name not in builtin_tasks():

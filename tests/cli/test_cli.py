@@ -59,7 +59,7 @@ def test_the_papers_tasks_need_no_registration(run):
     (("add-task", "C9", "--and", "nope", "--and", "p1"), "no task named"),
     (("train", "p9"), "no task named"),
     (("train", "p1", "--episodes", "0"), "budget"),
-    (("train", "p1", "--n-steps", "0"), "n_steps must be at least 1"),
+    (("train", "p1", "--n-steps", "0"), "n_steps must be a whole number >= 1"),
     (("train", "p1", "--gamma", "1.5"), "gamma"),
     (("experiment", "table2", "--gamma", "1.5"), "gamma"),
     (("compose", "C1", "--method", "1"), "no trained skill"),

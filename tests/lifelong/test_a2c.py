@@ -58,7 +58,7 @@ def test_ctrl_c_checkpoints_and_resumes(tmp_path, monkeypatch):
         agent.learn(Budget(4, 100), callback=interrupt, checkpoint=ckpt)
     assert info.value.checkpoint == str(ckpt) and ckpt.exists()
     restored = make()
-    restored._resume(ckpt)  # the optimizer's moments come back with the weights
+    restored.resume_from(ckpt)  # the optimizer's moments come back with the weights
     assert restored.optimizer.steps == agent.optimizer.steps > 0
     np.testing.assert_array_equal(restored.optimizer.v, agent.optimizer.v)
     resumed = make().learn(Budget(4, 100), checkpoint=ckpt)

@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 
 from lifelong import Budget, Library
@@ -7,6 +8,21 @@ from lifelong.scheduler import TrainJob, parallel_map, run_jobs
 from lifelong.tasks import builtin_tasks
 
 TINY = A2CConfig(robots=4, n_steps=4)
+
+
+def _blows_up(readings):
+    """Fine on the readings registration probes with; fails a few steps into training."""
+    if (readings.facts.steps > 5).any():
+        raise ZeroDivisionError("a reward that fails inside the job")
+    return np.zeros(len(readings.state))
+
+
+def _failing_task():
+    """p1 with a reward that raises once training starts: a job that fails where it runs."""
+    import lifelong
+
+    return lifelong.primitive("p1", lifelong.register_reward(_blows_up), builtin_tasks()["p1"].features,
+                              "Training_Arena_1")
 
 
 def _square(x: int) -> int:
@@ -22,9 +38,18 @@ def test_parallel_map_backends_agree():
 def test_one_failing_job_does_not_lose_the_others():
     tasks = builtin_tasks()
     good = TrainJob(tasks["p1"], 1, Budget(1, 64), config=TINY)
-    bad = TrainJob(tasks["p1"], 1, Budget(1, 64), config=A2CConfig(robots=4, n_steps=4, optimizer="sgd"))
+    bad = TrainJob(_failing_task(), 1, Budget(1, 64), config=TINY)
     outcomes = run_jobs([good, bad], "inline")
-    assert outcomes[0].result is not None and outcomes[1].result is None and "optimizer" in outcomes[1].error
+    assert outcomes[0].result is not None and outcomes[1].result is None and "ZeroDivisionError" in outcomes[1].error
+
+
+def test_a_bad_learner_configuration_is_refused_where_it_is_written():
+    with pytest.raises(InputError, match="optimizer must be one of adam, rmsprop, got 'sgd'"):
+        A2CConfig(optimizer="sgd")
+    with pytest.raises(InputError, match="hidden must be a width"):
+        A2CConfig(hidden=(64, 0))
+    with pytest.raises(InputError, match="entropy_coef must be a finite number"):
+        A2CConfig(entropy_coef=float("nan"))
 
 
 def test_compose_trains_missing_once(tmp_path):
@@ -40,8 +65,10 @@ def test_compose_trains_missing_once(tmp_path):
 def test_failures_are_reported_against_their_task(tmp_path):
     lib = Library(str(tmp_path / "kb.db"))
     lib.add_builtin_tasks()
-    with pytest.raises(LifelongError, match="p1"):
-        lib.train("p1", budget=Budget(1, 64), config=A2CConfig(optimizer="sgd"), executor="inline")
+    spec = _failing_task()
+    lib.add_task(spec.model_copy(update={"name": "p1-broken"}))
+    with pytest.raises(LifelongError, match="p1-broken"):
+        lib.train("p1-broken", budget=Budget(1, 64), config=TINY, executor="inline")
 
 
 @pytest.mark.slow

@@ -1,0 +1,81 @@
+"""The learner seam: which class trains a skill is data, named by its configuration's ``learner``.
+
+A learner is a class built as ``Learner(reward_fn, arena, features, config, seed, init)`` whose
+``learn(budget, callback=, checkpoint=, logger=, stop=)`` returns a :class:`~lifelong.agents.a2c.TrainResult`,
+with a frozen-dataclass configuration (a subclass of :class:`~lifelong.agents.a2c.A2CConfig`, naming the
+learner in its ``learner`` class variable). A2C is the first, PPO the second; :func:`register_learner` adds one
+(docs/api.md), and ``lifelong train --learner NAME`` and the scheduler's jobs take it by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Protocol
+
+from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
+from lifelong.agents.ppo import PPO, PPOConfig
+from lifelong.errors import InputError
+
+
+class Learner(Protocol):
+    def learn(self, budget: Budget, callback: ProgressCallback | None = None, checkpoint=None, logger=None,
+              stop=None) -> TrainResult: ...
+
+
+@dataclass(frozen=True)
+class LearnerEntry:
+    name: str
+    learner: type
+    config: type[A2CConfig]
+
+
+LEARNERS: dict[str, LearnerEntry] = {}
+
+
+def register_learner(learner: type, config: type[A2CConfig]) -> LearnerEntry:
+    """Make ``learner`` trainable by name: ``config.learner``, which a new name must not take from another."""
+    if not (isinstance(config, type) and issubclass(config, A2CConfig)):
+        raise InputError("a learner's configuration must be a dataclass subclassing lifelong.A2CConfig")
+    name = config.learner
+    if name in LEARNERS and LEARNERS[name].learner is not learner:
+        raise InputError(f"a learner named {name!r} is already registered; give the configuration another "
+                         "`learner` name")
+    LEARNERS[name] = LearnerEntry(name, learner, config)
+    return LEARNERS[name]
+
+
+def learner_named(name: str) -> LearnerEntry:
+    if name not in LEARNERS:
+        raise InputError(f"unknown learner {name!r}: choose one of {', '.join(LEARNERS)} (a plugin can register "
+                         "more with lifelong.register_learner)")
+    return LEARNERS[name]
+
+
+def learner_config(name: str, **changes) -> A2CConfig:
+    """Learner ``name``'s default configuration with ``changes`` (None leaves a field at its default)."""
+    entry = learner_named(name)
+    return entry.config(**{k: v for k, v in changes.items() if v is not None})
+
+
+def learner_for(config: A2CConfig) -> type:
+    """The class that trains with ``config``."""
+    return learner_named(config.learner).learner
+
+
+def config_from_stored(record: dict) -> A2CConfig:
+    """A stored skill's configuration (``A2CConfig.stored()``); one without a learner name is A2C's, as every
+    skill stored before PPO existed."""
+    record = dict(record)
+    entry = learner_named(record.pop("learner", "a2c"))
+    known = {f.name for f in fields(entry.config)}
+    unknown = sorted(set(record) - known)
+    if unknown:
+        raise InputError(f"a stored {entry.name} configuration has fields this version does not know: "
+                         f"{', '.join(unknown)}")
+    if isinstance(record.get("hidden"), list):
+        record["hidden"] = tuple(record["hidden"])
+    return entry.config(**record)
+
+
+register_learner(A2C, A2CConfig)
+register_learner(PPO, PPOConfig)

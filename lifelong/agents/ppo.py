@@ -1,0 +1,118 @@
+"""Proximal policy optimization beside A2C, on the same batched world, networks and hand-written update.
+
+The loop is A2C's (``learn`` -> ``collect_rollouts`` -> ``train``, checkpoints, logs): PPO changes what a
+rollout keeps (the critic's values and the actions' log-probabilities when they were drawn), how advantages
+are estimated (GAE), and the update (clipped surrogate, minibatch epochs). Stable-Baselines3's PPO is the
+reference; where our defaults differ, the field says so.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+
+from lifelong.agents.a2c import A2C, A2CConfig
+from lifelong.agents.networks import sample_actions
+from lifelong.agents.update import Losses, ppo_gradients
+from lifelong.errors import InputError, TrainingFailed
+
+
+@dataclass(frozen=True)
+class PPOConfig(A2CConfig):
+    """PPO's hyperparameters: A2C's, and the four PPO adds. Stable-Baselines3's defaults, except where noted."""
+
+    learner: ClassVar[str] = "ppo"
+    learning_rate: float = 3e-4
+    entropy_coef: float = 0.0
+    n_steps: int = 64
+    """Steps each robot takes per rollout: 64 x 32 robots = 2,048 samples, SB3's default rollout with one env
+    (SB3 counts 2,048 steps per env)."""
+    optimizer: str = "adam"
+    """Adam, as SB3, with torch's eps of 1e-8 (SB3 passes 1e-5)."""
+    gamma: float = 0.9
+    """The e-puck tasks' discount (docs/tasks.md); SB3's default is 0.99."""
+    n_epochs: int = 10
+    batch_size: int = 64
+    clip_range: float = 0.2
+    gae_lambda: float = 0.95
+    normalize_advantage: bool = True
+    """Per minibatch, as SB3."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("n_epochs", "batch_size"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InputError(f"PPO {name} must be a whole number >= 1, got {value!r}")
+        if not (isinstance(self.clip_range, int | float) and 0 < self.clip_range < 1):
+            raise InputError(f"PPO clip_range must be in (0, 1), got {self.clip_range!r}")
+        if not (isinstance(self.gae_lambda, int | float) and 0 <= self.gae_lambda <= 1):
+            raise InputError(f"PPO gae_lambda must be in [0, 1], got {self.gae_lambda!r}")
+
+
+class PPO(A2C):
+    """PPO learner for one task in one arena (the arguments are :class:`~lifelong.agents.a2c.A2C`'s)."""
+
+    config: PPOConfig
+
+    class Rollout(NamedTuple):
+        obs: np.ndarray
+        actions: np.ndarray
+        rewards: np.ndarray
+        returns: np.ndarray
+        """(n_steps, robots): GAE advantages plus the values they were estimated from."""
+        values: np.ndarray
+        log_probs: np.ndarray
+        advantages: np.ndarray
+
+    def collect_rollouts(self) -> PPO.Rollout:
+        """Run every robot ``n_steps`` steps, keeping each state's value and each action's log-probability."""
+        c = self.config
+        n, robots = c.n_steps, c.robots
+        obs = np.empty((n, robots, len(self.columns)), np.float32)
+        actions = np.empty((n, robots), np.int64)
+        rewards, values, log_probs = np.empty((n, robots)), np.empty((n, robots)), np.empty((n, robots))
+        for t in range(n):
+            obs[t] = self._x
+            values[t] = self._critic_np(self._x)[:, 0]
+            logits = self._actor_np(self._x).astype(np.float64)
+            actions[t] = sample_actions(logits, self.rng)
+            z = logits - logits.max(axis=1, keepdims=True)
+            log_probs[t] = (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(robots), actions[t]]
+            state, rewards[t], *_ = self.env.step(actions[t])
+            self._x = state[:, self.columns].astype(np.float32)
+        if not np.isfinite(rewards).all():
+            raise TrainingFailed("the task's reward returned NaN or inf; no weights were kept")
+        advantages = np.empty_like(rewards)
+        following, running = self._critic_np(self._x)[:, 0].astype(np.float64), np.zeros(robots)
+        for t in reversed(range(n)):  # GAE(lambda); a maintenance task never terminates
+            delta = rewards[t] + c.gamma * following - values[t]
+            running = delta + c.gamma * c.gae_lambda * running
+            advantages[t], following = running, values[t]
+        return PPO.Rollout(obs, actions, rewards, advantages + values, values, log_probs, advantages)
+
+    def train(self, rollout: PPO.Rollout) -> Losses:
+        """``n_epochs`` passes over the rollout in shuffled minibatches, one clipped-surrogate step each; returns
+        the last minibatch's losses."""
+        c = self.config
+        x = rollout.obs.reshape(-1, rollout.obs.shape[-1])
+        actions, old = rollout.actions.reshape(-1), rollout.log_probs.reshape(-1)
+        advantages, returns = rollout.advantages.reshape(-1), rollout.returns.reshape(-1).astype(np.float32)
+        losses = Losses(math.nan, math.nan, math.nan)
+        for _ in range(c.n_epochs):
+            order = self.rng.permutation(len(x))
+            for start in range(0, len(x), c.batch_size):
+                batch = order[start:start + c.batch_size]
+                adv = advantages[batch]
+                if c.normalize_advantage and len(batch) > 1:
+                    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                losses = ppo_gradients(self.params, x[batch], actions[batch], old[batch], adv, returns[batch],
+                                       c.clip_range, c.entropy_coef, c.value_coef)
+                if not losses.finite():
+                    raise TrainingFailed("a loss became NaN or inf; no weights were kept")
+                self.optimizer.step()
+        return losses
+
