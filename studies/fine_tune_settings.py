@@ -6,8 +6,8 @@ still 2.4x at the twentieth, which is all a 2 % budget has at the paper scale (2
 steps). This study fine-tunes method 1's C1, C3 and C4 skills with several settings for 1 % and 2 % of
 scratch's 1M steps, next to scratch with the same steps, all on the same seeds, tested in Test_Arena_4.
 
-Besides optimizer settings it tries changes to the learner or the start (see LEARNERS), run by putting
-a subclass of A2C where the scheduler builds its learner (a study's shortcut: the library has no such option):
+Besides optimizer settings it tries changes to the learner or the start (see VARIANTS), run by putting
+a subclass of A2C, registered as a learner of its own (``lifelong.register_learner``) for its runs:
 - critic warm-up: on C3 and C4 the composed critic explains 0-20 % of the returns' variance at the first
   update (0.5-0.7 from the fourth; --explained-variance), so the actor's first steps follow noisy advantages.
   Extra critic-only gradient steps on each of the first rollouts fit it first, at no cost in robot-steps;
@@ -79,7 +79,6 @@ and changes on top of 4 robots at lr 5e-3 (22 min), and larger budgets (--fracti
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import functools
 from collections.abc import Callable
@@ -87,8 +86,8 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from lifelong import Library, scheduler
-from lifelong.agents.a2c import A2C, Budget, TrainResult
+from lifelong import LEARNERS, Library, register_learner
+from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
 from lifelong.agents.logger import UpdateRecord
 from lifelong.agents.networks import initial_networks
 from lifelong.agents.update import Losses, a2c_gradients
@@ -194,8 +193,8 @@ class FrozenHidden(A2C):
         step, grad = self.optimizer.step, self.params.actor_grad
 
         def masked() -> None:
-            grad.w1[...] = 0
-            grad.b1[...] = 0
+            grad.weights[0][...] = 0
+            grad.biases[0][...] = 0
             step()
 
         self.optimizer.step = masked
@@ -371,7 +370,7 @@ def _unchanged(job: TrainJob, seed: int) -> TrainJob:
 Start = Callable[[TrainJob, int], TrainJob]
 """A change to the fine-tuning job's start, given the trial's seed."""
 
-LEARNERS: dict[str, tuple[type[A2C], Start, dict]] = {  # label -> (learner, start, A2CConfig fields replaced)
+VARIANTS: dict[str, tuple[type[A2C], Start, dict]] = {  # label -> (learner, start, A2CConfig fields replaced)
     "critic warm-up": (CriticWarmUp, _unchanged, {}),
     "critic warm-up 5 x 20": (LongCriticWarmUp, _unchanged, {}),
     "critic 3 extra steps a rollout": (CriticEpochs, _unchanged, {}),
@@ -438,14 +437,20 @@ def explained_variance(lib: Library, skill: int, steps: int, seed: int) -> list[
     return log.values
 
 
-@contextlib.contextmanager
-def learner(cls: type[A2C]):
-    """The scheduler builds ``cls`` instead of A2C (process workers are forked, so they inherit it)."""
-    saved, scheduler.A2C = scheduler.A2C, cls
-    try:
-        yield
-    finally:
-        scheduler.A2C = saved
+def as_learner(cls: type[A2C], config: A2CConfig) -> A2CConfig:
+    """``config`` as the configuration of the study's learner ``cls``, registered under its own name through
+    the public seam (``lifelong.register_learner``): the scheduler then builds ``cls`` for these jobs, and the
+    stored skills name it. A2C itself keeps its own configuration."""
+    if cls is A2C:
+        return config
+    name = f"study-{cls.__name__}"
+    if name not in LEARNERS:
+        kind = dataclasses.make_dataclass(f"{cls.__name__}Config", [], bases=(A2CConfig,), frozen=True,
+                                          namespace={"learner": name})
+        kind.__module__ = __name__
+        globals()[kind.__name__] = kind  # pickled by reference to this module when jobs go to workers
+        register_learner(cls, kind)
+    return LEARNERS[name].config(**{f.name: getattr(config, f.name) for f in dataclasses.fields(config)})
 
 
 def main() -> None:
@@ -461,12 +466,12 @@ def main() -> None:
                         help="fine-tune each trial's start once per offset, with the trial's seed plus it (default: 0)")
     parser.add_argument("--fractions", nargs="+", type=float, default=list(FRACTIONS), metavar="SHARE",
                         help="fine-tuning budgets as shares of scratch's steps (default: 0.01 0.02)")
-    parser.add_argument("--settings", nargs="*", default=[*SETTINGS, *LEARNERS, *STARTS],
-                        help="labels of SETTINGS, LEARNERS or STARTS to run")
+    parser.add_argument("--settings", nargs="*", default=[*SETTINGS, *VARIANTS, *STARTS],
+                        help="labels of SETTINGS, VARIANTS or STARTS to run")
     args = parser.parse_args()
-    unknown = [label for label in args.settings if label not in {**SETTINGS, **LEARNERS, **STARTS}]
+    unknown = [label for label in args.settings if label not in {**SETTINGS, **VARIANTS, **STARTS}]
     if unknown:
-        parser.error(f"unknown settings {unknown}: choose from {[*SETTINGS, *LEARNERS, *STARTS]}")
+        parser.error(f"unknown settings {unknown}: choose from {[*SETTINGS, *VARIANTS, *STARTS]}")
     lib = Library(args.db)
     scale = dataclasses.replace(scale_named(args.scale), trials=args.trials, test_episodes=args.test_episodes)
     exp = Experiment(lib, scale, "process", None)
@@ -489,7 +494,7 @@ def main() -> None:
 
     offsets, fractions = args.fine_tune_seeds, args.fractions
     for label in args.settings:
-        cls, start, changes = LEARNERS.get(label, (A2C, _unchanged, SETTINGS.get(label, {})))
+        cls, start, changes = VARIANTS.get(label, (A2C, _unchanged, SETTINGS.get(label, {})))
         jobs, bases = [], []
         for c in COMPOUNDS:
             for f in fractions:
@@ -499,12 +504,11 @@ def main() -> None:
                         if lib.skill_id_by_tag(tag) is None:
                             run = FineTuneRun(base, Budget(1, max(1, round(f * total))), i + offset, tag, OWN)
                             job = lib.trainer.fine_tune_job(run)
-                            job = dataclasses.replace(job, config=dataclasses.replace(job.config, **changes))
-                            jobs.append(start(job, i))
+                            config = as_learner(cls, dataclasses.replace(job.config, **changes))
+                            jobs.append(start(dataclasses.replace(job, config=config), i))
                             bases.append(base)
-        with learner(cls):
-            if jobs:
-                lib.trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in bases])
+        if jobs:
+            lib.trainer.run(jobs, "process", None, "fine-tuned", [[(b, "fine-tuned-from")] for b in bases])
     for f in fractions:
         budget = Budget(1, max(1, round(f * total)))
         lib.train_tagged([TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{_share(f)}", i)), c, FULL, True, i)

@@ -67,6 +67,7 @@ def _study(name: str):
 
     spec = importlib.util.spec_from_file_location(name, STUDIES / f"{name}.py")
     study = importlib.util.module_from_spec(spec)
+    sys.modules[name] = study  # as a script's __main__ is: what its classes pickle by reference to
     spec.loader.exec_module(study)
     return study
 
