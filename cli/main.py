@@ -107,10 +107,19 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     err.print(f"warning: {message}")
 
 
+_stopped_by = [signal.SIGINT]
+"""The signal that stopped the command: its exit code is 128 + its number (130 for Ctrl-C, 143 for SIGTERM)."""
+
+
 def _terminated(*_) -> None:
     """SIGTERM (what a job scheduler sends before it preempts) stops a command the way Ctrl-C does, so that
-    training checkpoints every run."""
+    training checkpoints every run; the command then exits 143, as the convention for SIGTERM is."""
+    _stopped_by[0] = signal.SIGTERM
     raise KeyboardInterrupt
+
+
+def _interrupted_exit() -> int:
+    return 128 + int(_stopped_by[0])
 
 
 def _describe_operators(command) -> None:
@@ -167,7 +176,7 @@ def handled(fn: Callable) -> Callable:
             raise typer.Exit(2) from None
         except KeyboardInterrupt:
             err.print("interrupted")
-            raise typer.Exit(130) from None
+            raise typer.Exit(_interrupted_exit()) from None
         except OSError as exc:  # the system refused something (disk full, too many open files): a runtime failure
             err.print(f"failed: {exc}")
             raise typer.Exit(1) from None
@@ -200,13 +209,15 @@ def add_task(name: str = typer.Argument(..., help="Task name."),
              features: list[str] = typer.Option([], "--features", help="Task-specific features (repeat)."),
              arena: str | None = typer.Option(None, help="Scaffolded arena: a built-in name or a .toml path."),
              description: str = typer.Option("", help="What the task is."),
-             from_file: Path | None = typer.Option(None, "--from-file", help="A task .toml (see docs/cli.md).")
+             from_file: Path | None = typer.Option(None, "--from-file", help="A task .toml (see docs/cli.md)."),
+             test_arena: str | None = typer.Option(None, "--test-arena", help="Where the task is tested: a built-in "
+                                                   "name or a .toml path (default Test_Arena_4).")
              ) -> None:
     """Register a task: a primitive (--reward --features --arena), an AND (--and p1 --and p3), or a file.
 
     Example: lifelong add-task C5 --and p1 --and p2 --arena Test_Arena_3
     """
-    spec = _library().define_task(name, and_, reward, features, arena, description, from_file)
+    spec = _library().define_task(name, and_, reward, features, arena, description, from_file, test_arena)
     err.print(f"added {spec.kind} task {spec.name}")
 
 
@@ -271,11 +282,16 @@ def train(task: str = typer.Argument(..., help="Task name."),
                             executor=executor, workers=workers, checkpoint_dir=lib.checkpoint_dir, arena=arena,
                             log_dir=log_dir, on_job=on_job, on_episode=on_episode if executor == "inline" else None,
                             reuse=reuse)
-        except (KeyboardInterrupt, Interrupted):
+        except (KeyboardInterrupt, Interrupted) as exc:
             progress.stop()
-            err.print(f"interrupted: checkpoints are in {lib.checkpoint_dir}; resume with:\n  lifelong "
-                      + " ".join(shlex.quote(a) for a in sys.argv[1:]))
-            raise typer.Exit(130) from None
+            left = sorted(lib.checkpoint_dir.glob("*.safetensors")) if lib.checkpoint_dir.is_dir() else []
+            where = (f"{plural(len(left), 'checkpoint')} in {lib.checkpoint_dir}" if left
+                     else "no checkpoint was written")
+            done = f"{str(exc).removeprefix('training interrupted; ')}; " if isinstance(exc, Interrupted) else ""
+            # the runs that finished are stored: --reuse returns them on the rerun instead of training them again
+            again = [*sys.argv[1:], *([] if "--reuse" in sys.argv else ["--reuse"])]
+            err.print(f"interrupted: {done}{where}; resume with:\n  lifelong " + " ".join(map(shlex.quote, again)))
+            raise typer.Exit(_interrupted_exit()) from None
     took = f"trained {plural(len(seeds), 'run')}" + (f", reused {trials - len(seeds)}" if len(seeds) < trials else "")
     err.print(f"{task}: {took}; skill(s) {', '.join(map(str, ids))} in {time.perf_counter() - start:.1f}s"
               + (f"; logs in {log_dir}" if log_dir is not None else ""))
@@ -305,12 +321,16 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
         raise InputError("--fine-tune-robots and --fine-tune-lr change a fine-tuning: give --fine-tune EPISODES too")
     settings = _fine_tuning(fine_tune_robots, fine_tune_lr)
     lib = _library()
+    operator = lifelong.OPERATORS.get(method)
+    missing = lib.missing_primitives(task, operator.representation) if train_missing and operator else []
     skill = lib.compose(task, method, weights or None, train_missing,
                         _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps), seed,
                         fine_tuning=settings)
     fidelity = lib.skill_info(skill).fidelity
     kept = ("" if fidelity is None
             else f" (distilled into one network: it keeps the most likely action in {fidelity:.1%} of states)")
+    if missing:
+        err.print(f"trained the missing constituents first: {', '.join(missing)} ({episodes} x {steps:,} steps each)")
     err.print(f"composed {task} by method {method}: skill {skill}{kept}")
     print(json.dumps({"task": task, "skill": skill}))
 

@@ -42,17 +42,22 @@ class Catalog:
 
     def define(self, name: str, constituents: Sequence[str] = (), reward: str | None = None,
                features: Sequence[str] = (), arena: str | None = None, description: str = "",
-               from_file: str | Path | None = None) -> TaskSpec:
+               from_file: str | Path | None = None, test_arena: str | None = None) -> TaskSpec:
         """Store the task ``lifelong add-task`` describes: a task file, an AND of ``constituents``, or a primitive
-        (``reward``, ``features`` and ``arena`` all given)."""
+        (``reward``, ``features`` and ``arena`` all given); ``test_arena`` is where it is tested (default
+        Test_Arena_4)."""
+        tested = {} if test_arena is None else {"test_arena": test_arena}
+        if from_file is not None and test_arena is not None:
+            raise InputError("a task file names its own test_arena; give --test-arena or --from-file, not both")
         if from_file is not None:
             spec = task_from_file(from_file, self.task)
             if spec.name != name:
                 raise InputError(f"{from_file}: name is {spec.name!r} but the command names {name!r}")
         elif constituents:
-            spec = conjunction(name, [self.task(t) for t in constituent_names(name, constituents)], arena, description)
+            spec = conjunction(name, [self.task(t) for t in constituent_names(name, constituents)], arena, description,
+                               **tested)
         elif reward and features and arena:
-            spec = primitive(name, reward, list(features), arena, description=description)
+            spec = primitive(name, reward, list(features), arena, description=description, **tested)
         else:
             raise InputError("a primitive needs --reward module:function, --features and --arena "
                              "(or give --and twice for an AND task)")

@@ -18,6 +18,7 @@ import contextlib
 import json
 import os
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -137,7 +138,7 @@ def read_bundle(path: str | Path) -> dict[str, bytes]:
             files = {name: zf.read(name) for name in zf.namelist()}
     except FileNotFoundError:
         raise BundleError(f"{path}: no such bundle") from None
-    except (zipfile.BadZipFile, EOFError, OSError, zipfile.LargeZipFile) as exc:
+    except (zipfile.BadZipFile, EOFError, OSError, zipfile.LargeZipFile, zlib.error) as exc:
         raise BundleError(f"{path}: not a readable bundle ({exc}); it may be truncated — export it again") from None
     try:
         manifest = json.loads(files.pop("manifest.json"))

@@ -232,3 +232,28 @@ def test_add_task_train_compose_evaluate_report_on_both_back_ends(database_url):
     tasks = {t["name"]: t for t in json.loads(run("report", "--json").stdout)}
     assert len(tasks["p1x"]["skills"]) == 2 and tasks["C1"]["skills"][0]["origin"] == "composed"
     assert tasks["C1"]["skills"][0]["last_evaluation"]["trials"] == 2
+
+
+def test_add_task_takes_a_test_arena_and_compose_says_what_it_trained(run):
+    r = run("add-task", "p3x", "--reward", "lifelong.rewards:avoid_black", "--features", "gL", "--arena",
+            "Training_Arena_3", "--test-arena", "Test_Arena_1")
+    assert r.exit_code == 0, r.output
+    assert json.loads(run("show", "p3x", "--json").stdout)["test_arena"] == "Test_Arena_1"
+    r = run("compose", "C1", "--train-missing", "--episodes", "1", "--steps", "256")
+    assert r.exit_code == 0 and "trained the missing constituents first: p1, p3" in r.output, r.output
+    r = run("compose", "C1", "--train-missing", "--episodes", "1", "--steps", "256")
+    assert r.exit_code == 0 and "trained the missing" not in r.output  # a second call trains nothing
+
+
+def test_a_bundle_whose_deflate_stream_is_corrupt_is_bad_input(run, tmp_path):
+    import zipfile
+
+    bundle = tmp_path / "broken.zip"
+    with zipfile.ZipFile(bundle, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("manifest.json", json.dumps({"format": 1, "parts": {}}) + " " * 4000)
+    data = bytearray(bundle.read_bytes())
+    start = 30 + len("manifest.json")  # the local header, then the compressed data
+    data[start:start + 8] = b"\xff" * 8
+    bundle.write_bytes(bytes(data))
+    r = run("import", str(bundle))
+    assert r.exit_code == 2 and "not a readable bundle" in r.output and "Traceback" not in r.output, r.output

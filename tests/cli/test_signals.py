@@ -21,7 +21,7 @@ TRAIN = ["train", "p1", "--episodes", "200", "--steps", "5000", "--trials", "2"]
 
 
 def lifelong(db: Path, *args: str, **popen) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", "from cli.main import app; app()", "--db", str(db), *args],
+    return subprocess.Popen([sys.executable, "-c", "from lifelong.cli.main import app; app()", "--db", str(db), *args],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, **popen)
 
@@ -45,12 +45,15 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
     time.sleep(0.5)
     (os.killpg if group else os.kill)(proc.pid, sig)
     out, err = proc.communicate()
-    assert proc.returncode == 130, err
+    assert proc.returncode == (143 if sig == signal.SIGTERM else 130), err
     assert "resume with" in err and "Traceback" not in err
     checkpoints = sorted((tmp_path / "kb.db.checkpoints").glob("*.safetensors"))
     expected = 2 if executor == "process" else 1  # inline: the second run had not started
     assert len(checkpoints) == expected, err
-    resumed = lifelong(db, *args)
+    assert f"{expected} checkpoint" in err  # the message names the checkpoints that exist, and how many
+    printed = err.split("resume with:")[1].split()
+    assert printed[0] == "lifelong" and "--reuse" in printed  # the finished runs are returned, not retrained
+    resumed = lifelong(db, *printed[3:])  # the printed command, less "lifelong --db DB"
     out, err = resumed.communicate()
     assert resumed.returncode == 0, err
     skills = json.loads(out)["skills"]
