@@ -201,9 +201,9 @@ class A2C:
         robots, every RNG), so an interrupted and resumed run ends with the same weights as one never
         interrupted; the wall time it reports covers both parts.
         """
-        hooks = CallbackList([*callbacks, *(c for c in (
-            Checkpoint(checkpoint) if checkpoint is not None else None, StopWhen(stop) if stop else None,
-            LogTo(logger) if logger is not None else None, ProgressBar(callback) if callback else None) if c)])
+        standard = [Checkpoint(checkpoint) if checkpoint is not None else None, StopWhen(stop) if stop else None,
+                    LogTo(logger) if logger is not None else None, ProgressBar(callback) if callback else None]
+        hooks = CallbackList([*callbacks, *(c for c in standard if c is not None)])
         start = time.perf_counter()
         self.progress = Progress(0)
         hooks.on_training_start(self)  # a checkpoint resumes here

@@ -69,8 +69,7 @@ class FlatParameters:
         self.actor_spec, self.critic_spec = actor.spec, critic.spec
         self.split = split
         with torch.no_grad():
-            for net in (actor, critic):
-                views, _ = _views(self.data, net, 0 if net is actor else split)
+            for net, views in ((actor, self.actor), (critic, self.critic)):
                 flat = [v for pair in zip(views.weights, views.biases) for v in pair]
                 flat += [views.log_std] if views.log_std is not None else []
                 for p, view in zip(_parameters(net), flat):

@@ -163,13 +163,14 @@ def hard_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float]
 def and_min(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
     """Act on ``min_i Q_i(s, a)`` with ``Q_i ≈ V_i(s) + β log π_i(a | s)`` (coefficients scale each Q_i)."""
     betas = _betas(parts)
-    # one β for all (every skill of one learner): a scalar, exactly as the operator was first written
-    beta = betas[0] if len(set(betas)) == 1 else torch.tensor(betas)[:, None, None]
+    one = len(set(betas)) == 1  # every skill of one learner: β a scalar, exactly as the operator was first written
+    beta = betas[0] if one else torch.tensor(betas)[:, None, None]
+    temperature = betas[0] if one else sum(betas) / len(betas)
 
     def target(out: _Outputs, coef: torch.Tensor):
         q = out.values[..., None] + beta * torch.log_softmax(out.logits, dim=2)
         q = q * (coef[:, None, None] * len(coef))
-        return q.min(dim=0).values / (betas[0] if len(set(betas)) == 1 else sum(betas) / len(betas)), None
+        return q.min(dim=0).values / temperature, None
 
     return _composed_by_distillation(parts, coefficients, target)
 
