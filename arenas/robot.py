@@ -19,8 +19,6 @@ MAX_WHEEL_SPEED = 6.28
 
 CONTROL_PERIOD = 0.064
 """Seconds one action is held (Webots' usual e-puck time step)."""
-PHYSICS_SUBSTEPS = 2
-"""pymunk steps per control period: the second substep undoes the first one's push into a wall."""
 
 MAX_SPEED = MAX_WHEEL_SPEED * WHEEL_RADIUS
 """Forward speed with both wheels at top speed, m/s."""

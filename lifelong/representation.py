@@ -7,12 +7,18 @@ union of its constituents' features (paper, Fig. 8). Features are named, so alig
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-from lifelong.arenas.features import SensorError, columns, feature_names, full_features, unknown_features_message
-from lifelong.arenas.features import canonical as _canonical
+from lifelong.arenas.features import (
+    SensorError,
+    canonical,
+    columns,
+    feature_names,
+    full_features,
+    unknown_features_message,
+)
 from lifelong.errors import InputError
 
 FULL = 1
@@ -27,11 +33,6 @@ def validate_features(features: Sequence[str]) -> tuple[str, ...]:
     if unknown:
         raise InputError(unknown_features_message(unknown))
     return canonical(features)
-
-
-def canonical(features: Iterable[str]) -> tuple[str, ...]:
-    """The features' union in state-column order (the paper's order first)."""
-    return _canonical(features)
 
 
 def feature_indices(features: Sequence[str], available: Sequence[str] | None = None) -> np.ndarray:
