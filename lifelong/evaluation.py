@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from lifelong.agents.networks import numpy_actor, stacked_policy_sample
+from lifelong.agents.networks import categorical_draw, numpy_actor, stacked_policy_sample
 from lifelong.agents.spec import NetworkSpec
 from lifelong.arenas import ArenaSpec, World
 from lifelong.errors import InputError, positive_integer, seed_checked
@@ -199,9 +199,3 @@ def _paper_network(policy: Policy) -> bool:
     """Whether the fused kernel runs this actor: the paper's form, one LeakyReLU hidden layer."""
     return policy.architecture.get("type") == "mlp-leakyrelu"
 
-
-def categorical_draw(logits: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """One action per row from softmax(logits), with uniform draws ``u``: the rule the fused kernels follow."""
-    p = np.exp(logits - logits.max(axis=1, keepdims=True))
-    cdf = np.cumsum(p, axis=1)
-    return np.minimum(((u[:, None] * cdf[:, -1:]) >= cdf).sum(axis=1), logits.shape[1] - 1)

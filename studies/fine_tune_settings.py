@@ -90,7 +90,7 @@ from lifelong import LEARNERS, Library, register_learner
 from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
 from lifelong.agents.logger import UpdateRecord
 from lifelong.agents.networks import initial_networks
-from lifelong.agents.update import Losses, a2c_gradients
+from lifelong.agents.update import Losses, a2c_gradients, categorical_log_prob
 from lifelong.composition import operator
 from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
 from lifelong.representation import FULL
@@ -213,7 +213,7 @@ class SampleReuse(A2C):
         x, actions = rollout.obs.reshape(-1, rollout.obs.shape[-1]), rollout.actions.reshape(-1)
         returns = rollout.returns.reshape(-1).astype(np.float32)
         rows = np.arange(len(x))
-        old = _log_probs(self._actor_np(x), actions)
+        old = categorical_log_prob(self._actor_np(x), actions)
         advantages = (returns - self._critic_np(x)[:, 0]).astype(np.float32)
         shuffle = np.random.default_rng(self.seed + 7919 * getattr(self, "_updates", 0))
         self._updates = getattr(self, "_updates", 0) + 1
@@ -224,7 +224,7 @@ class SampleReuse(A2C):
                 xb, ab = x[batch], actions[batch]
                 losses = a2c_gradients(p, xb, ab, returns[batch], c.entropy_coef, c.value_coef)
                 critic_grad = p.grad[p.split:].copy()
-                ratio = np.exp(_log_probs(self._actor_np(xb), ab) - old[batch])
+                ratio = np.exp(categorical_log_prob(self._actor_np(xb), ab) - old[batch])
                 adv = advantages[batch]
                 live = np.where(adv >= 0, ratio < 1 + self.CLIP, ratio > 1 - self.CLIP)
                 values = self._critic_np(xb)[:, 0].astype(np.float32)
@@ -335,11 +335,6 @@ class LinearDecay(A2C):
         self.optimizer.lr = self._lr * (1 - self._done / self._updates)
         self._done += 1
         return super().train(rollout)
-
-
-def _log_probs(logits: np.ndarray, actions: np.ndarray) -> np.ndarray:
-    z = logits - logits.max(axis=1, keepdims=True)
-    return (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(len(actions)), actions]
 
 
 def fresh_units(job: TrainJob, seed: int, units: int = 32) -> TrainJob:

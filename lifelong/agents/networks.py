@@ -208,11 +208,14 @@ def sample_policy(forward: NumpyForward, x: np.ndarray, rng: np.random.Generator
 
 def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One action per row from softmax(logits): the plain-numpy reference the fused kernel is tested against."""
-    z = logits - logits.max(axis=1, keepdims=True)
-    p = np.exp(z)
+    return categorical_draw(logits, rng.random(len(logits)))
+
+
+def categorical_draw(logits: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """One action per row from softmax(logits), with uniform draws ``u``: the rule the fused kernels follow."""
+    p = np.exp(logits - logits.max(axis=1, keepdims=True))
     cdf = np.cumsum(p, axis=1)
-    u = rng.random(len(logits))[:, None] * cdf[:, -1:]
-    return np.minimum((u > cdf).sum(axis=1), logits.shape[1] - 1)
+    return np.minimum(((u[:, None] * cdf[:, -1:]) >= cdf).sum(axis=1), logits.shape[1] - 1)
 
 
 @torch.no_grad()

@@ -16,7 +16,7 @@ import numpy as np
 
 from lifelong.agents.a2c import A2C, A2CConfig
 from lifelong.agents.networks import sample_actions
-from lifelong.agents.update import Losses, ppo_gradients
+from lifelong.agents.update import Losses, categorical_log_prob, ppo_gradients
 from lifelong.errors import InputError, TrainingFailed
 
 
@@ -80,8 +80,7 @@ class PPO(A2C):
             values[t] = self._critic_np(self._x)[:, 0]
             logits = self._actor_np(self._x).astype(np.float64)
             actions[t] = sample_actions(logits, self.rng)
-            z = logits - logits.max(axis=1, keepdims=True)
-            log_probs[t] = (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(robots), actions[t]]
+            log_probs[t] = categorical_log_prob(logits, actions[t])
             state, rewards[t], *_ = self.env.step(actions[t])
             self._x = state[:, self.columns].astype(np.float32)
         if not np.isfinite(rewards).all():

@@ -175,6 +175,12 @@ def gaussian_log_prob(mean: np.ndarray, log_std: np.ndarray, actions: np.ndarray
     return (-0.5 * z * z - log_std - HALF_LOG_2PI).sum(axis=1)
 
 
+def categorical_log_prob(logits: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """log softmax(logits)[a], one per row."""
+    z = logits - logits.max(axis=1, keepdims=True)
+    return (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(len(actions)), actions]
+
+
 def gaussian_entropy(log_std: np.ndarray) -> float:
     """A diagonal Gaussian's entropy: the same in every state, since its log-std is state-independent."""
     return float((log_std + 0.5 + HALF_LOG_2PI).sum())
@@ -292,8 +298,7 @@ def ppo_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, ol
     if params.actor_spec.head.kind == "gaussian":
         log_prob = gaussian_log_prob(out, params.actor.log_std, actions)
     else:
-        z = out - out.max(axis=1, keepdims=True)
-        log_prob = (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(len(x)), actions]
+        log_prob = categorical_log_prob(out, actions)
     ratio = np.exp(log_prob - old_log_prob)
     clipped = np.clip(ratio, 1.0 - clip_range, 1.0 + clip_range)
     surrogate = np.minimum(ratio * advantages, clipped * advantages)
