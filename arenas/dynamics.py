@@ -57,10 +57,10 @@ def _push_out_disc(x, y, r, cx, cy, cr):
 
 
 @njit(cache=True)
-def _resolve_static(x, y, width, height, boxes, discs):
-    """Up to ``_CONTACT_PASSES`` push-out passes. A pass that moves nothing is a fixed point: the passes left
-    would repeat it exactly, so they are skipped (most steps touch nothing, and take one pass)."""
-    r = BODY_RADIUS
+def _resolve_static(x, y, r, width, height, boxes, discs):
+    """Up to ``_CONTACT_PASSES`` push-out passes of a disc of radius ``r``. A pass that moves nothing is a fixed
+    point: the passes left would repeat it exactly, so they are skipped (most steps touch nothing, and take one
+    pass)."""
     for _ in range(_CONTACT_PASSES):
         start_x, start_y = x, y
         x = min(max(x, r), width - r)
@@ -74,48 +74,63 @@ def _resolve_static(x, y, width, height, boxes, discs):
     return x, y
 
 
+@njit(cache=True, inline="always")
+def _move(i, lin, ang, poses, blue, blue_heading, blue_speed, dt, width, height, boxes, discs, r, forward):
+    """Robot ``i`` (a disc of radius ``r``, as are its blue robots) driven at (``lin``, ``ang``) for ``dt``."""
+    two_r = 2.0 * r
+    x0, y0, th = poses[i, 0], poses[i, 1], poses[i, 2]
+    c, s = math.cos(th), math.sin(th)
+    x, y = _resolve_static(x0 + lin * c * dt, y0 + lin * s * dt, r, width, height, boxes, discs)
+    for k in range(blue.shape[1]):
+        bx = blue[i, k, 0] + blue_speed[k] * math.cos(blue_heading[i, k]) * dt
+        by = blue[i, k, 1] + blue_speed[k] * math.sin(blue_heading[i, k]) * dt
+        bx, by = _resolve_static(bx, by, r, width, height, boxes, discs)
+        dx, dy = x - bx, y - by
+        d = math.hypot(dx, dy)
+        if 0.0 < d < two_r:
+            half = (two_r - d) / 2.0
+            x, y = x + dx / d * half, y + dy / d * half
+            bx, by = bx - dx / d * half, by - dy / d * half
+            x, y = _resolve_static(x, y, r, width, height, boxes, discs)
+            bx, by = _resolve_static(bx, by, r, width, height, boxes, discs)
+        blue[i, k, 0], blue[i, k, 1] = bx, by
+    for k in range(blue.shape[1]):  # blue robots push each other apart as they push the robot
+        for m in range(k):
+            dx, dy = blue[i, k, 0] - blue[i, m, 0], blue[i, k, 1] - blue[i, m, 1]
+            d = math.hypot(dx, dy)
+            if 0.0 < d < two_r:
+                half = (two_r - d) / 2.0
+                kx, ky = _resolve_static(blue[i, k, 0] + dx / d * half, blue[i, k, 1] + dy / d * half, r,
+                                         width, height, boxes, discs)
+                mx, my = _resolve_static(blue[i, m, 0] - dx / d * half, blue[i, m, 1] - dy / d * half, r,
+                                         width, height, boxes, discs)
+                blue[i, k, 0], blue[i, k, 1], blue[i, m, 0], blue[i, m, 1] = kx, ky, mx, my
+    poses[i, 0], poses[i, 1] = x, y
+    poses[i, 2] = math.atan2(math.sin(th + ang * dt), math.cos(th + ang * dt))
+    forward[i] = (x - x0) * c + (y - y0) * s
+
+
 @njit(cache=True)
 def step_bodies(actions, poses, blue, blue_heading, blue_speed, dt, width, height, boxes, discs, forward):
-    """Advance every robot (and its blue robots) by ``dt`` in place; ``forward`` gets the real displacement
+    """Advance every e-puck (and its blue robots) by ``dt`` in place; ``forward`` gets the real displacement
     along each e-puck's previous heading.
 
     Args:
         blue: (N, K, 2) positions of each robot's K blue robots (K may be 0); ``blue_heading`` (N, K);
             ``blue_speed`` (K,) m/s.
     """
-    two_r = 2.0 * BODY_RADIUS
     for i in range(poses.shape[0]):
-        x0, y0, th = poses[i, 0], poses[i, 1], poses[i, 2]
-        lin, ang = ACTION_VELOCITIES[actions[i], 0], ACTION_VELOCITIES[actions[i], 1]
-        c, s = math.cos(th), math.sin(th)
-        x, y = _resolve_static(x0 + lin * c * dt, y0 + lin * s * dt, width, height, boxes, discs)
-        for k in range(blue.shape[1]):
-            bx = blue[i, k, 0] + blue_speed[k] * math.cos(blue_heading[i, k]) * dt
-            by = blue[i, k, 1] + blue_speed[k] * math.sin(blue_heading[i, k]) * dt
-            bx, by = _resolve_static(bx, by, width, height, boxes, discs)
-            dx, dy = x - bx, y - by
-            d = math.hypot(dx, dy)
-            if 0.0 < d < two_r:
-                half = (two_r - d) / 2.0
-                x, y = x + dx / d * half, y + dy / d * half
-                bx, by = bx - dx / d * half, by - dy / d * half
-                x, y = _resolve_static(x, y, width, height, boxes, discs)
-                bx, by = _resolve_static(bx, by, width, height, boxes, discs)
-            blue[i, k, 0], blue[i, k, 1] = bx, by
-        for k in range(blue.shape[1]):  # blue robots push each other apart as they push the e-puck
-            for m in range(k):
-                dx, dy = blue[i, k, 0] - blue[i, m, 0], blue[i, k, 1] - blue[i, m, 1]
-                d = math.hypot(dx, dy)
-                if 0.0 < d < two_r:
-                    half = (two_r - d) / 2.0
-                    kx, ky = _resolve_static(blue[i, k, 0] + dx / d * half, blue[i, k, 1] + dy / d * half,
-                                             width, height, boxes, discs)
-                    mx, my = _resolve_static(blue[i, m, 0] - dx / d * half, blue[i, m, 1] - dy / d * half,
-                                             width, height, boxes, discs)
-                    blue[i, k, 0], blue[i, k, 1], blue[i, m, 0], blue[i, m, 1] = kx, ky, mx, my
-        poses[i, 0], poses[i, 1] = x, y
-        poses[i, 2] = math.atan2(math.sin(th + ang * dt), math.cos(th + ang * dt))
-        forward[i] = (x - x0) * c + (y - y0) * s
+        _move(i, ACTION_VELOCITIES[actions[i], 0], ACTION_VELOCITIES[actions[i], 1], poses, blue, blue_heading,
+              blue_speed, dt, width, height, boxes, discs, BODY_RADIUS, forward)
+
+
+@njit(cache=True)
+def step_velocities(velocities, poses, blue, blue_heading, blue_speed, dt, width, height, boxes, discs, radius,
+                    forward):
+    """:func:`step_bodies` for any disc robot: robot ``i`` drives at ``velocities[i]`` = (m/s, rad/s)."""
+    for i in range(poses.shape[0]):
+        _move(i, velocities[i, 0], velocities[i, 1], poses, blue, blue_heading, blue_speed, dt, width, height,
+              boxes, discs, radius, forward)
 
 
 forget_if_changed(sys.modules[__name__], robot)  # kernels above compile robot.py's constants in

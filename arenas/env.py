@@ -15,10 +15,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 from lifelong.arenas.render import render_top_view
-from lifelong.arenas.robot import ACTION_NAMES
+from lifelong.arenas.robot_world import make_world
 from lifelong.arenas.spec import ArenaSpec, load_arena
-from lifelong.arenas.world import Readings, World
+from lifelong.arenas.world import Readings
 
 RewardFn = Callable[[Readings], np.ndarray]
 """Batched reward: readings of N robots in, (N,) float rewards out."""
@@ -34,8 +35,7 @@ def _reset_hook(reward_fn: RewardFn) -> Callable[[np.ndarray], None] | None:
 
 
 def _info(readings: Readings, i: int) -> dict[str, Any]:
-    return {"ir_raw": readings.ir_raw[i], "ground_raw": readings.ground_raw[i],
-            "camera_count": int(readings.camera_count[i]), "forward": float(readings.forward[i])}
+    return readings.info(i)
 
 
 def _resolve(arena: ArenaSpec | str | Path) -> ArenaSpec:
@@ -43,7 +43,11 @@ def _resolve(arena: ArenaSpec | str | Path) -> ArenaSpec:
 
 
 class EPuckEnv(gym.Env):
-    """An e-puck in one of the paper's 2 m x 2 m walled arenas.
+    """The arena's robot in a walled arena: by default an e-puck in one of the paper's 2 m x 2 m arenas.
+
+    An arena that names another robot (``robot = "turtlebot3-burger"``) gets that robot: its observation is a
+    ``Box`` of its features in [0, 1] and its actions its robot file's (``Box(-1, 1, (2,))`` for continuous
+    (v, w)); ``RobotEnv`` is this class by its general name. What follows describes the e-puck.
 
     ## Description
     A differential-drive e-puck (body radius 37 mm, wheels 20.5 mm, top wheel speed 6.28 rad/s) with 8 IR
@@ -79,13 +83,13 @@ class EPuckEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.spec_arena = _resolve(arena)
-        self.world = World(self.spec_arena, 1, record_trajectories=True)
+        self.world = make_world(self.spec_arena, 1, record_trajectories=True)
         self.reward_fn = reward_fn or _zero_reward
         self._reset_reward = _reset_hook(self.reward_fn)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
-        self.action_space = spaces.Discrete(len(ACTION_NAMES))
-        self.observation_space = spaces.MultiBinary(len(self.world.features))
+        self.action_space = self.world.single_action_space
+        self.observation_space = self.world.single_observation_space
         self._steps = 0
         self._last: Readings | None = None
 
@@ -99,8 +103,8 @@ class EPuckEnv(gym.Env):
         self._steps, self._last = 0, readings
         return readings.state[0].copy(), _info(readings, 0)
 
-    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
-        readings = self.world.step(np.array([int(action)]))
+    def step(self, action: int | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        readings = self.world.step(np.asarray(action)[None] if np.ndim(action) else np.array([int(action)]))
         self._steps += 1
         self._last = readings
         reward = float(self.reward_fn(readings)[0])
@@ -129,16 +133,17 @@ class EPuckVectorEnv(VectorEnv):
                  render_mode: str | None = None) -> None:
         self.spec_arena = _resolve(arena)
         self.num_envs = num_envs
-        self.world = World(self.spec_arena, num_envs)
+        self.world = make_world(self.spec_arena, num_envs)
         self.reward_fn = reward_fn or _zero_reward
         self._reset_reward = _reset_hook(self.reward_fn)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
-        width = len(self.world.features)
-        self.single_action_space = spaces.Discrete(len(ACTION_NAMES))
-        self.single_observation_space = spaces.MultiBinary(width)
-        self.action_space = spaces.MultiDiscrete([len(ACTION_NAMES)] * num_envs)
-        self.observation_space = spaces.MultiBinary((num_envs, width))
+        self.single_action_space = self.world.single_action_space
+        self.single_observation_space = self.world.single_observation_space
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        single = self.single_observation_space
+        self.observation_space = (spaces.MultiBinary((num_envs, single.n)) if isinstance(single, spaces.MultiBinary)
+                                  else batch_space(single, num_envs))
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self.last_readings: Readings | None = None
 
@@ -180,3 +185,9 @@ class EPuckVectorEnv(VectorEnv):
 
     def render(self) -> np.ndarray | None:
         return render_top_view(self.world, robot=0) if self.render_mode == "rgb_array" else None
+
+
+RobotEnv = EPuckEnv
+"""The one-robot environment by its general name: the arena's robot, whichever it is."""
+RobotVectorEnv = EPuckVectorEnv
+"""The batched environment by its general name."""

@@ -21,12 +21,16 @@ from numba.core.registry import CPUDispatcher
 def forget_if_changed(module: ModuleType, *sources: ModuleType) -> None:
     """Delete ``module``'s cached kernels if the files of ``sources`` changed since they were compiled.
 
-    Call it at the end of ``module``, before any kernel runs. A cache directory that cannot be written
-    is left alone (nothing could have been cached there either).
+    A source module with a ``SOURCE`` attribute (``lifelong.arenas.robot``: the e-puck's robot file) counts that
+    file's contents too. Call it at the end of ``module``, before any kernel runs. A cache directory that cannot
+    be written is left alone (nothing could have been cached there either).
     """
     digest = hashlib.sha256()
     for source in sources:
         digest.update(Path(source.__file__).read_bytes())
+        data = getattr(source, "SOURCE", None)  # a data file the module reads its constants from (a robot file)
+        if data is not None:
+            digest.update(Path(data).read_bytes())
     fingerprint = digest.hexdigest()
     stem = Path(module.__file__).stem
     cache_dirs = {Path(kernel._cache._cache_path) for kernel in vars(module).values()

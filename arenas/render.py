@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from lifelong.arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
+from lifelong.arenas.robots import EPUCK as EPUCK_ROBOT
 from lifelong.arenas.spec import LIGHT_RADIUS, ArenaSpec, Box
 from PIL import Image, ImageDraw
 
@@ -44,8 +45,8 @@ def _canvas(spec: ArenaSpec) -> tuple[Image.Image, ImageDraw.ImageDraw, callable
     return img, draw, px
 
 
-def _disc(draw: ImageDraw.ImageDraw, px, x: float, y: float, fill) -> None:
-    r = BODY_RADIUS * PIXELS_PER_METRE
+def _disc(draw: ImageDraw.ImageDraw, px, x: float, y: float, fill, radius: float = BODY_RADIUS) -> None:
+    r = radius * PIXELS_PER_METRE
     cx, cy = px(x, y)
     draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=fill, outline="black")
 
@@ -53,9 +54,10 @@ def _disc(draw: ImageDraw.ImageDraw, px, x: float, y: float, fill) -> None:
 def draw_arena(spec: ArenaSpec, trajectory: list[tuple[float, float]] | None = None,
                pose: tuple[float, float, float] | None = None, blue=None,
                ir_raw: np.ndarray | None = None, marks: list[tuple[float, float, float]] | None = None) -> Image.Image:
-    """The arena from above, with an optional navy trajectory, the e-puck at ``pose``, the blue robots
+    """The arena from above, with an optional navy trajectory, the arena's robot at ``pose``, the blue robots
     (``blue``: one (x, y) or several) and ``marks``: red rings at (x, y), sized by their weight."""
     img, draw, px = _canvas(spec)
+    body = spec.robot_spec.body.radius
     if marks:
         heaviest = max(w for *_, w in marks)
         for x, y, weight in marks:
@@ -69,7 +71,7 @@ def draw_arena(spec: ArenaSpec, trajectory: list[tuple[float, float]] | None = N
         draw.text((sx + 6, sy - 6), "start", fill=NAVY)
     if blue is not None:
         for bx, by in np.asarray(blue, dtype=np.float64).reshape(-1, 2):
-            _disc(draw, px, bx, by, BLUE)
+            _disc(draw, px, bx, by, BLUE, body)
     if pose is not None:
         x, y, th = pose
         if ir_raw is not None:
@@ -78,15 +80,16 @@ def draw_arena(spec: ArenaSpec, trajectory: list[tuple[float, float]] | None = N
                 sx, sy = x + BODY_RADIUS * math.cos(a), y + BODY_RADIUS * math.sin(a)
                 ex, ey = sx + IR_RANGE * math.cos(a), sy + IR_RANGE * math.sin(a)
                 draw.line([px(sx, sy), px(ex, ey)], fill=(255, 160, 0) if raw > 500 else (120, 200, 120), width=1)
-        _disc(draw, px, x, y, EPUCK)
-        draw.line([px(x, y), px(x + BODY_RADIUS * math.cos(th), y + BODY_RADIUS * math.sin(th))],
+        _disc(draw, px, x, y, EPUCK, body)
+        draw.line([px(x, y), px(x + body * math.cos(th), y + body * math.sin(th))],
                   fill="white", width=2)
     return img
 
 
 def render_top_view(world: World, robot: int = 0, show_rays: bool = False) -> np.ndarray:
     """An (H, W, 3) uint8 top view of one robot's copy of the world."""
-    readings = world.readings(np.full(world.num_robots, -1), np.zeros(world.num_robots)) if show_rays else None
+    ir = show_rays and world.robot.name == EPUCK_ROBOT  # the e-puck's IR rays; other robots' sensors are not drawn
+    readings = world.readings(np.full(world.num_robots, -1), np.zeros(world.num_robots)) if ir else None
     img = draw_arena(world.spec, world.trajectories[robot] if world.trajectories else None,
                      tuple(world.poses[robot]), world.blue[robot] if world.has_blue else None,
                      readings.ir_raw[robot] if readings is not None else None)

@@ -216,15 +216,16 @@ def _sees(cx, cy, th, bx, by, obstacle_segments, discs):
 
 
 @njit(cache=True)
-def blue_clearance(blue, headings, poses, segments, discs, out):
-    """Free distance ahead of each blue robot's body along its heading, at most ``CLEARANCE_REACH`` (its own
-    e-puck counts as an obstacle); ``blue``, ``headings`` and ``out`` are (N, K, ...) per robot and blue robot."""
-    reach = BODY_RADIUS + CLEARANCE_REACH
+def blue_clearance(blue, headings, poses, segments, discs, radius, out):
+    """Free distance ahead of each blue robot's body (a disc of ``radius``, as its robot) along its heading, at
+    most ``CLEARANCE_REACH`` scaled by the body (its own robot counts as an obstacle); ``blue``, ``headings``
+    and ``out`` are (N, K, ...) per robot and blue robot."""
+    reach = radius + CLEARANCE_REACH * (radius / BODY_RADIUS)
     for i in range(blue.shape[0]):
         for k in range(blue.shape[1]):
             t = cast_ray(blue[i, k, 0], blue[i, k, 1], math.cos(headings[i, k]), math.sin(headings[i, k]), reach,
-                         segments, discs, poses[i, 0], poses[i, 1], BODY_RADIUS)
-            out[i, k] = t - BODY_RADIUS
+                         segments, discs, poses[i, 0], poses[i, 1], radius)
+            out[i, k] = t - radius
 
 
 @njit(cache=True)

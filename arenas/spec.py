@@ -14,7 +14,7 @@ from typing import Annotated, Literal, Union
 
 import numpy as np
 from lifelong.arenas.errors import ArenaError
-from lifelong.arenas.robot import BODY_RADIUS, GROUND_OFFSETS
+from lifelong.arenas.robots import EPUCK, RobotSpec, load_robot
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, model_validator
 
 Point = tuple[float, float]
@@ -104,6 +104,17 @@ class ArenaSpec(_Strict):
     black_regions: tuple[Shape, ...] = ()
     blue_robot: BlueRobot | tuple[BlueRobot, ...] | None = None
     lights: tuple[Light, ...] | None = None
+    robot: str | None = None
+    """The robot that drives here, by name (:mod:`lifelong.arenas.robots`); None: the e-puck. Blue robots are
+    robots of the same kind."""
+
+    @property
+    def robot_spec(self) -> RobotSpec:
+        return load_robot(self.robot)
+
+    @property
+    def robot_name(self) -> str:
+        return self.robot or EPUCK
 
     @property
     def blue_robots(self) -> tuple[BlueRobot, ...]:
@@ -114,6 +125,14 @@ class ArenaSpec(_Strict):
     @model_validator(mode="after")
     def _check_geometry(self) -> ArenaSpec:
         width, height = self.size
+        if self.robot is not None:
+            try:
+                body = load_robot(self.robot).body.radius
+            except ArenaError as exc:
+                raise ValueError(f"robot: {exc}") from None
+            if min(width, height) < 2 * (body + START_CLEARANCE):
+                raise ValueError(f"size: {width} x {height} m is too small for the {self.robot} (a disc of "
+                                 f"radius {body} m needs at least {2 * (body + START_CLEARANCE):.3f} m each way)")
         for i, shape in enumerate(self.obstacles):
             x0, y0, x1, y1 = shape.bounds()
             if x0 < 0 or y0 < 0 or x1 > width or y1 > height:
@@ -129,7 +148,8 @@ class ArenaSpec(_Strict):
             raise ValueError("blue_robot: an empty list; leave the field out for an arena without blue robots")
         self._check_lights()
         if not free_start_cells(self).any():
-            raise ValueError("no free space for a start: every place is in or near an obstacle or on black")
+            raise ValueError(f"no free space for a start of the {self.robot_name} (radius "
+                             f"{self.robot_spec.body.radius} m): every place is in or near an obstacle or on black")
         return self
 
     def _check_lights(self) -> None:
@@ -162,14 +182,17 @@ def _overlap(a: Shape, b: Shape) -> bool:
 
 
 def free_start_cells(spec: ArenaSpec, resolution: float = 0.02) -> np.ndarray:
-    """Grid centres (k, 2) where the e-puck can start, whatever its heading: clear of walls and obstacles, and
-    neither its centre nor any ground sensor on black."""
+    """Grid centres (k, 2) where the arena's robot can start, whatever its heading: clear of walls and obstacles,
+    and neither its centre nor any downward sensor on black."""
     width, height = spec.size
-    margin = BODY_RADIUS + START_CLEARANCE
+    robot = spec.robot_spec
+    margin = robot.body.radius + START_CLEARANCE
     gx = np.arange(margin, width - margin + 1e-9, resolution)
     gy = np.arange(margin, height - margin + 1e-9, resolution)
     ok = np.ones((len(gy), len(gx)), dtype=bool)
-    reach = float(np.hypot(*GROUND_OFFSETS[0]))  # any heading: keep the sensor circle off black
+    downward = robot.sensor("ground") or robot.sensor("reflectance")
+    # any heading: keep the sensor circle off black
+    reach = float(np.hypot(*np.array(downward.offsets).T).max()) if downward is not None else 0.0
     for shapes, clearance in ((spec.obstacles, margin), (spec.black_regions, reach)):
         for shape in shapes:  # only the cells near a shape can be too near it: its box widened by the clearance
             x0, y0, x1, y1 = shape.bounds()

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from gymnasium import spaces
 from lifelong.arenas.dynamics import step_bodies
 from lifelong.arenas.features import (
     PAPER_FEATURES,
@@ -24,7 +25,7 @@ from lifelong.arenas.features import (
     unknown_features_message,
 )
 from lifelong.arenas.geometry import Geometry, build_geometry
-from lifelong.arenas.robot import BLUE_PROBE, BLUE_SPEED_FACTOR, BODY_RADIUS, CONTROL_PERIOD, MAX_SPEED
+from lifelong.arenas.robot import ACTION_NAMES, BLUE_PROBE, BODY_RADIUS, CONTROL_PERIOD
 from lifelong.arenas.sensors import blue_clearance, ray_distances, sense
 from lifelong.arenas.spec import ArenaSpec, free_start_cells
 
@@ -173,6 +174,11 @@ class Readings:
         owner = sensor_of(name)
         return self.sensor(owner.name)[:, owner.feature_names.index(name)]
 
+    def info(self, i: int) -> dict:
+        """Robot ``i``'s raw readings, for an environment's ``info``."""
+        return {"ir_raw": self.ir_raw[i], "ground_raw": self.ground_raw[i], "camera_count": int(self.camera_count[i]),
+                "forward": float(self.forward[i])}
+
     @property
     def facts(self) -> Facts:
         """Privileged per-robot truth at this step (never part of a policy's input). Read it while the step is
@@ -206,10 +212,13 @@ class World:
         self.spec = spec
         self.num_robots = num_robots
         self.geometry: Geometry = build_geometry(spec)
-        self.layout = _Layout(spec)
+        self.robot = spec.robot_spec
+        self.radius = self.robot.body.radius
+        self._setup_sensors()
         blues = spec.blue_robots
         self.has_blue = bool(blues)
-        self.blue_speed = np.array([b.speed or BLUE_SPEED_FACTOR * MAX_SPEED for b in blues], dtype=np.float64)
+        default_speed = self.robot.blue_robot.speed_factor * self.robot.max_speed
+        self.blue_speed = np.array([b.speed or default_speed for b in blues], dtype=np.float64)
         self._starts = free_start_cells(spec)
         self._rngs = [np.random.default_rng(i) for i in range(num_robots)]
         self.poses = np.zeros((num_robots, 3))
@@ -222,6 +231,9 @@ class World:
         self.trajectories: list[list[tuple[float, float]]] | None = (
             [[] for _ in range(num_robots)] if record_trajectories else None)
 
+    def _setup_sensors(self) -> None:
+        self.layout = _Layout(self.spec)
+
     @property
     def steps(self) -> np.ndarray:
         """(N,) steps since each robot's last reset."""
@@ -231,6 +243,15 @@ class World:
     def features(self) -> tuple[str, ...]:
         """Names of the state's columns."""
         return self.layout.features
+
+    @property
+    def single_observation_space(self) -> spaces.Space:
+        """What one robot observes: a bit per feature."""
+        return spaces.MultiBinary(len(self.features))
+
+    @property
+    def single_action_space(self) -> spaces.Space:
+        return spaces.Discrete(len(ACTION_NAMES))
 
     def ray_distances(self, bearings: Sequence[float], reach: float) -> np.ndarray:
         """(N, len(bearings)) free distance from each robot's body surface along each bearing (radians from its
@@ -249,7 +270,7 @@ class World:
         x, y = self._starts[rng.integers(len(self._starts))]
         self.poses[index] = (x, y, rng.uniform(-np.pi, np.pi))
         if self.has_blue:
-            far = np.hypot(self._starts[:, 0] - x, self._starts[:, 1] - y) > 4 * BODY_RADIUS
+            far = np.hypot(self._starts[:, 0] - x, self._starts[:, 1] - y) > 4 * self.radius
             for k in range(self.blue.shape[1]):
                 self.blue[index, k] = self._starts[far][rng.integers(int(far.sum()))]
                 self.blue_heading[index, k] = rng.uniform(-np.pi, np.pi)
@@ -305,7 +326,7 @@ class World:
         """A blue robot that sees an obstacle close ahead turns to a fresh random heading, drawn from its own
         robot's RNG so that a robot's world does not depend on how many others share the batch."""
         blue_clearance(self.blue, self.blue_heading, self.poses, self.geometry.segments, self.geometry.discs,
-                       self._clearance)
+                       BODY_RADIUS, self._clearance)
         blocked = self._clearance < BLUE_PROBE
         if blocked.any():  # rare: skip building the index arrays on the other steps
             for i, k in zip(*np.nonzero(blocked)):

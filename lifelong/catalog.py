@@ -6,9 +6,18 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from lifelong.arenas.robots import EPUCK
 from lifelong.errors import InputError
 from lifelong.store import Store
-from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, constituent_names, primitive, task_from_file
+from lifelong.tasks import (
+    TaskSpec,
+    builtin_tasks,
+    conjunction,
+    constituent_names,
+    every_builtin_task,
+    primitive,
+    task_from_file,
+)
 from lifelong.views import TaskInfo
 
 
@@ -76,11 +85,12 @@ class Catalog:
         """Store the task a task file defines; an AND's constituents are looked up here."""
         return self.add(task_from_file(path, self.task), exist_ok=exist_ok)
 
-    def add_builtin(self) -> list[str]:
-        """Add whichever of the paper's p1-p3 and C1-C4 are missing. Coordinators sharing a knowledge base may
-        do this at once: a task another one stored meanwhile is taken as it is (if it is the paper's)."""
+    def add_builtin(self, robot: str = EPUCK) -> list[str]:
+        """Add whichever of the paper's p1-p3 and C1-C4 are missing (``robot="turtlebot3-burger"``: the Burger's
+        b1-b6 and B1-B7). Coordinators sharing a knowledge base may do this at once: a task another one stored
+        meanwhile is taken as it is (if it is the built-in one)."""
         added = []
-        for name, spec in builtin_tasks().items():
+        for name, spec in builtin_tasks(robot).items():
             if self.store.find_task(name) is not None:
                 continue
             try:
@@ -98,14 +108,15 @@ class Catalog:
         spec = self.store.find_task(name)
         if spec is not None:
             return spec
-        if name in builtin_tasks():
-            return builtin_tasks()[name]
+        builtin = every_builtin_task()
+        if name in builtin:
+            return builtin[name]
         return self.store.get_task(name)
 
     def stored(self, spec: TaskSpec) -> TaskSpec:
         """``spec``, making sure the knowledge base holds it (a paper task used for the first time)."""
-        if spec.name in builtin_tasks() and self.store.find_task(spec.name) is None:
-            self.add_builtin()
+        if spec.name in every_builtin_task() and self.store.find_task(spec.name) is None:
+            self.add_builtin(spec.robot)
         return spec
 
     def info(self, name: str) -> TaskInfo:

@@ -16,9 +16,10 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from lifelong.agents.networks import categorical_draw, numpy_actor, stacked_policy_sample
+from lifelong.agents.networks import NumpyForward, categorical_draw, numpy_actor, stacked_policy_sample
 from lifelong.agents.spec import NetworkSpec
 from lifelong.arenas import ArenaSpec, World
+from lifelong.arenas.robot_world import make_world
 from lifelong.errors import InputError, positive_integer, seed_checked
 from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction
@@ -31,6 +32,8 @@ class Policy(NamedTuple):
     actor: dict[str, torch.Tensor | np.ndarray] | None
     architecture: dict | None
     features: tuple[str, ...]
+    robot: str | None = None
+    """The robot the skill was trained on (None: not recorded, taken to be the arena's)."""
 
 
 RANDOM = Policy(None, None, ())
@@ -108,14 +111,14 @@ def score_trials(policies: Sequence[Policy], reward_fns: Sequence[RewardFunction
     shape (rewards, trials, episodes). A trial's robot moves the same whatever it is scored on, so one run
     scores it on several tasks' rewards (a primitive alone on each compound it belongs to)."""
     trials = len(policies)
-    world = World(arena, trials)
+    world = make_world(arena, trials)
     readings = world.reset_all(list(seeds))
     for fn in reward_fns:  # what an environment does for a reward with memory
         reset = getattr(fn, "reset", None)
         if callable(reset):
             reset(np.ones(trials, dtype=bool))
     draws = TrialDraws(seeds)
-    forward = StackedActors(policies, world.features)
+    forward = actors_for(policies, world)
     per_trial = np.zeros((len(reward_fns), trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
@@ -131,13 +134,54 @@ def score_trials(policies: Sequence[Policy], reward_fns: Sequence[RewardFunction
 def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: int = 10_000) -> World:
     """One robot running ``policy`` from seed ``seed``'s start, drawing its actions as an evaluation trial with
     that seed does; the world keeps its trajectory."""
-    world = World(arena, 1, record_trajectories=True)
+    world = make_world(arena, 1, record_trajectories=True)
     readings = world.reset_all([seed])
     draws = TrialDraws([seed])
-    forward = StackedActors([policy], world.features)
+    forward = actors_for([policy], world)
     for _ in range(steps):
         readings = world.step(forward.sample(readings.state, draws))
     return world
+
+
+def actors_for(policies: Sequence[Policy], world: World) -> StackedActors | GaussianActors:
+    """What draws the trials' actions in ``world``: the fused categorical kernel, or, for a robot with continuous
+    actions, the Gaussian skills' means. A skill of another robot than the world's is refused."""
+    robot = world.robot.name
+    for p in policies:
+        if p.actor is not None and p.robot is not None and p.robot != robot:
+            raise InputError(f"a skill of the {p.robot} cannot act in an arena of the {robot} "
+                             f"({world.spec.name}): evaluate it in an arena of its own robot")
+    space = world.single_action_space
+    if hasattr(space, "shape") and space.shape:  # a Box: continuous (v, w)
+        return GaussianActors(policies, world.features, space.shape[0])
+    return StackedActors(policies, world.features)
+
+
+class GaussianActors:
+    """Skills with a Gaussian head act by their mean (the policy's mode, as Stable-Baselines3 evaluates with
+    ``deterministic=True``); the random policy draws each action dimension uniformly in [-1, 1] from the trial's
+    own stream. Trials that share one skill are run in one forward pass."""
+
+    def __init__(self, policies: Sequence[Policy], available: Sequence[str], dim: int) -> None:
+        self.dim = dim
+        groups: dict[int, tuple[NumpyForward, np.ndarray, list[int]]] = {}
+        for i, p in enumerate(policies):
+            if p.actor is None:
+                continue
+            if NetworkSpec.from_dict(p.architecture, "gaussian").head.kind != "gaussian":
+                raise InputError("a skill with discrete actions cannot drive a robot whose actions are continuous; "
+                                 "evaluate it in an arena of its own robot")
+            key = id(p.actor)
+            if key not in groups:
+                groups[key] = (numpy_actor(p.architecture, p.actor), feature_indices(p.features, available), [])
+            groups[key][2].append(i)
+        self.groups = [(forward, columns, np.array(rows)) for forward, columns, rows in groups.values()]
+
+    def sample(self, obs: np.ndarray, rng: np.random.Generator | TrialDraws) -> np.ndarray:
+        actions = np.stack([rng.random(len(obs)) for _ in range(self.dim)], axis=1) * 2.0 - 1.0
+        for forward, columns, rows in self.groups:
+            actions[rows] = forward(obs[rows][:, columns].astype(np.float32))
+        return actions
 
 
 class StackedActors:

@@ -19,17 +19,23 @@ from lifelong.arenas.features import (
     full_features,
     unknown_features_message,
 )
+from lifelong.arenas.robots import EPUCK, load_robot
 from lifelong.errors import InputError
 
 FULL = 1
 TASK_SPECIFIC = 2
 
 
-def validate_features(features: Sequence[str]) -> tuple[str, ...]:
-    """Check names against the registered sensors and return them in canonical order."""
+def validate_features(features: Sequence[str], robot: str | None = None) -> tuple[str, ...]:
+    """Check names against the registered sensors (another robot than the e-puck: its own features) and return
+    them in canonical order."""
+    known = feature_names() if robot in (None, EPUCK) else load_robot(robot).features
     if isinstance(features, str) or not features:
-        raise InputError(f"the feature list is empty: name at least one of {', '.join(feature_names())}")
-    unknown = [f for f in features if f not in feature_names()]
+        raise InputError(f"the feature list is empty: name at least one of {', '.join(known)}")
+    unknown = [f for f in features if f not in known]
+    if unknown and robot not in (None, EPUCK):
+        raise InputError(f"feature(s) {', '.join(unknown)}: the {robot} carries no sensor that provides them. "
+                         f"Its features: {', '.join(known)}")
     if unknown:
         raise InputError(unknown_features_message(unknown))
     return canonical(features)
@@ -44,10 +50,11 @@ def feature_indices(features: Sequence[str], available: Sequence[str] | None = N
         raise InputError(str(exc)) from None
 
 
-def features_for(representation: int, task_features: Sequence[str]) -> tuple[str, ...]:
-    """The input features of a skill of the given representation (1 or 2)."""
+def features_for(representation: int, task_features: Sequence[str], robot: str | None = None) -> tuple[str, ...]:
+    """The input features of a skill of the given representation (1 or 2) of a task of ``robot`` (default the
+    e-puck; another robot's representation #1 is every feature it has)."""
     if representation == FULL:
-        return full_features(task_features)
+        return full_features(task_features) if robot in (None, EPUCK) else canonical(load_robot(robot).features)
     if representation == TASK_SPECIFIC:
         return canonical(task_features)
     raise InputError(f"representation must be 1 (shared state vector) or 2 (task-specific), got {representation}")

@@ -53,11 +53,11 @@ class TrainJob:
         if not isinstance(self.budget, Budget):
             raise InputError(f"a budget must be a lifelong.Budget(episodes, steps), got {self.budget!r}")
         seed_checked(self.seed)
-        features_for(self.representation, self.task.features)  # an unknown representation raises
+        features_for(self.representation, self.task.features, self.task.robot)  # an unknown representation raises
 
     @property
     def features(self) -> tuple[str, ...]:
-        return self.init_features or features_for(self.representation, self.task.features)
+        return self.init_features or features_for(self.representation, self.task.features, self.task.robot)
 
     @property
     def name(self) -> str:

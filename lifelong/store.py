@@ -21,6 +21,7 @@ from lifelong import skills_db
 from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
 from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import architecture, initial_networks, state_architecture
+from lifelong.arenas.robots import EPUCK
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
 from lifelong.evaluation import DRAWS, Policy
@@ -276,7 +277,8 @@ class Store:
     def policy(self, skill_id: int) -> Policy:
         with self.read() as s:
             skill = repo.get_skill(s, skill_id)
-            return Policy(repo.load_actor(skill), skill.architecture, tuple(skill.features))
+            robot = skill.task.scaffold_arena.get("robot") or EPUCK
+            return Policy(repo.load_actor(skill), skill.architecture, tuple(skill.features), robot)
 
     # --- evaluations ----------------------------------------------------------------------------------------
 

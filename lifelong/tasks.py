@@ -21,6 +21,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from lifelong import rewards as builtin_rewards
 from lifelong.arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
+from lifelong.arenas.robot_world import probe_readings
+from lifelong.arenas.robots import EPUCK
 from lifelong.errors import InputError, raised
 from lifelong.representation import canonical, validate_features
 from lifelong.rewards import StatefulReward
@@ -37,10 +39,11 @@ def reward_ref(fn: Callable) -> str:
     return f"{fn.__module__}:{fn.__qualname__}"
 
 
-def register_reward(fn: RewardSource) -> str:
+def register_reward(fn: RewardSource, robot: str | None = None) -> str:
     """Allow ``fn`` as a task reward and return its reference. It must be a module-level function of batched
     :class:`lifelong.arenas.Readings` returning one finite number per robot, or a subclass of
-    :class:`lifelong.StatefulReward` (the library builds one instance per environment)."""
+    :class:`lifelong.StatefulReward` (the library builds one instance per environment). ``robot`` names the
+    robot whose readings it takes (default the e-puck): it is checked once on that robot's readings."""
     if isinstance(fn, type) and not issubclass(fn, StatefulReward):
         raise InputError(f"reward class {fn.__qualname__} must subclass lifelong.StatefulReward (reset(mask) and "
                          "__call__(readings)); a plain reward is a function")
@@ -51,7 +54,7 @@ def register_reward(fn: RewardSource) -> str:
         raise InputError(f"reward {fn.__qualname__} is defined in the script being run (__main__), so its reference "
                          f"{ref!r} would resolve in no other process: move it into a module of its own, import it "
                          "from there and register that")
-    _check_reward_output(fn, ref)
+    _check_reward_output(fn, ref, robot)
     _REWARDS[ref] = fn
     return ref
 
@@ -61,11 +64,11 @@ def make_reward(source: RewardSource) -> RewardFunction:
     return source() if isinstance(source, type) else source
 
 
-def _check_reward_output(fn: RewardSource, ref: str) -> None:
+def _check_reward_output(fn: RewardSource, ref: str, robot: str | None = None) -> None:
     """Run the reward once on plain readings of two robots, so that a broken one fails at registration."""
     robots = 2
     try:
-        readings = Readings.probe(robots)
+        readings = Readings.probe(robots) if robot in (None, EPUCK) else probe_readings(robot, robots)
     except Exception as exc:  # the world runs every registered sensor: one of them, not the reward, failed
         raise InputError(f"a registered sensor failed on a world of {robots} robots (while checking reward {ref} "
                          f"on its readings): {raised(exc)}") from None
@@ -151,6 +154,11 @@ class TaskSpec(BaseModel):
     def constituent_names(self) -> tuple[str, ...]:
         return tuple(c.name for c in self.constituents)
 
+    @property
+    def robot(self) -> str:
+        """The robot the task is for: its arenas' (the e-puck unless they name another)."""
+        return self.scaffold_arena.get("robot") or EPUCK
+
     def arena(self, scaffolded: bool = True) -> ArenaSpec:
         return arena_from_dict(self.scaffold_arena if scaffolded else self.test_arena, f"task {self.name}")
 
@@ -215,17 +223,22 @@ def primitive(name: str, reward: str | RewardFunction, features: Sequence[str], 
         except InputError as exc:
             problems.append(str(exc))
 
+    scaffold, test = checked(lambda: _arena_dict(arena)), checked(lambda: _arena_dict(test_arena))
+    robot = (scaffold or {}).get("robot") or EPUCK
+    if scaffold is not None and test is not None and (test.get("robot") or EPUCK) != robot:
+        problems.append(f"the test arena {test['name']} is for the {test.get('robot') or EPUCK} but the arena "
+                        f"{scaffold['name']} for the {robot}: a task's arenas are for one robot")
+
     def reward_ref_of() -> str:
-        ref = register_reward(reward) if callable(reward) else reward
+        ref = register_reward(reward, robot) if callable(reward) else reward
         if not isinstance(ref, str):
             raise InputError(f"reward must be a function or a 'module:function' reference, got "
                              f"{type(reward).__name__}")
         resolve_reward(ref)
         return ref
 
-    fields = {"reward": checked(reward_ref_of), "features": checked(lambda: validate_features(features)),
-              "scaffold_arena": checked(lambda: _arena_dict(arena)),
-              "test_arena": checked(lambda: _arena_dict(test_arena))}
+    fields = {"reward": checked(reward_ref_of), "features": checked(lambda: validate_features(features, robot)),
+              "scaffold_arena": scaffold, "test_arena": test}
     if problems:
         raise InputError("; ".join(problems))
     return _make(name=name, kind="primitive", description=description, **fields)
@@ -244,8 +257,18 @@ def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaS
     if len(flat) < 2:
         raise InputError(f"task {name}: an AND needs at least two distinct primitives, got {', '.join(flat)}")
     constituents = tuple(flat[k] for k in sorted(flat))
+    robots = sorted({c.robot for c in constituents})
+    if len(robots) > 1:
+        raise InputError(f"task {name}: an AND of tasks of different robots ({', '.join(robots)}) cannot be done by "
+                         "one robot; compose tasks of one robot")
+    if robots[0] != EPUCK and arena is None:  # another robot's compound is done where its parts are tested
+        arena, test_arena = constituents[0].test_arena, constituents[0].test_arena
     # a compound trains where it is meant to be done (the paper's C1-C4 train in their test arenas)
     training = _arena_dict(arena if arena is not None else NON_SCAFFOLDED_ARENA)
+    for which, definition in (("arena", training), ("test arena", _arena_dict(test_arena))):
+        if (definition.get("robot") or EPUCK) != robots[0]:
+            raise InputError(f"task {name}: its {which} {definition['name']} is for the "
+                             f"{definition.get('robot') or EPUCK}, its constituents for the {robots[0]}")
     return _make(name=name, kind="and", description=description or " AND ".join(flat),
                  features=canonical(f for c in constituents for f in c.features), scaffold_arena=training,
                  test_arena=_arena_dict(test_arena), constituents=constituents)
@@ -331,9 +354,23 @@ def constituent_names(name: str, parts: Sequence[str]) -> list[str]:
     return list(parts)
 
 
-def builtin_tasks() -> dict[str, TaskSpec]:
-    """The paper's Table I: p1-p3 with their scaffolds, C1-C4 with the test arenas they train in."""
-    return dict(_builtin_specs())
+def builtin_tasks(robot: str = EPUCK) -> dict[str, TaskSpec]:
+    """The paper's Table I: p1-p3 with their scaffolds, C1-C4 with the test arenas they train in; for
+    ``robot="turtlebot3-burger"`` the Burger's b1-b6 and B1-B7 (:mod:`lifelong.burger`)."""
+    if robot == EPUCK:
+        return dict(_builtin_specs())
+    from lifelong.burger import ROBOT, burger_tasks
+
+    if robot != ROBOT:
+        raise InputError(f"no built-in tasks for the robot {robot!r}: the e-puck and the {ROBOT} have them")
+    return burger_tasks()
+
+
+def every_builtin_task() -> dict[str, TaskSpec]:
+    """The built-in tasks of every robot, by name (their names never clash)."""
+    from lifelong.burger import ROBOT
+
+    return builtin_tasks() | builtin_tasks(ROBOT)
 
 
 @functools.cache

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import ClassVar, NamedTuple
 
+import gymnasium as gym
 import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
@@ -25,7 +26,7 @@ from safetensors.torch import load_file, save_file
 from lifelong.agents.callbacks import Callback, CallbackList, Checkpoint, LogTo, ProgressBar, StopWhen
 from lifelong.agents.logger import EpisodeRecord, TrainingLogger, UpdateRecord
 from lifelong.agents.networks import NumpyForward, architecture, copy_into, initial_networks, sample_policy
-from lifelong.agents.spec import LOG_STD, categorical
+from lifelong.agents.spec import LOG_STD, categorical, gaussian
 from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
 from lifelong.arenas import ArenaSpec, EPuckVectorEnv
 from lifelong.errors import InputError, Interrupted, TrainingFailed
@@ -172,10 +173,15 @@ class A2C:
         self.config, self.seed, self.features = config, seed, features
         self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn)
         self.columns = feature_indices(features, self.env.world.features)
-        head = categorical(int(self.env.single_action_space.n))  # the e-puck's discrete actions
-        if init is not None and LOG_STD in init[0]:
-            raise InputError("a skill with a Gaussian head (continuous actions) cannot train on this robot, whose "
-                             "actions are discrete; it needs an environment with a continuous action space")
+        space = self.env.single_action_space
+        self.continuous = isinstance(space, gym.spaces.Box)
+        head = (gaussian(space.shape[0], space.low, space.high) if self.continuous
+                else categorical(int(space.n)))
+        robot = arena.robot_name
+        if init is not None and (LOG_STD in init[0]) != self.continuous:
+            kind = "a Gaussian head (continuous actions)" if LOG_STD in init[0] else "discrete actions"
+            raise InputError(f"a skill with {kind} cannot train on the {robot}, whose actions are "
+                             f"{'continuous' if self.continuous else 'discrete'}: a skill acts only on its own robot")
         self.actor, self.critic = initial_networks(features, config.hidden, seed, head)
         if init is not None:
             copy_into(self.actor, init[0])
@@ -265,11 +271,11 @@ class A2C:
         """Run every robot ``n_steps`` steps with the current policy."""
         n, robots = self.config.n_steps, self.config.robots
         obs = np.empty((n, robots, len(self.columns)), np.float32)
-        actions = np.empty((n, robots), np.int64)
+        actions = self._action_buffer(n)
         rewards = np.empty((n, robots))
         for t in range(n):
             obs[t] = self._x
-            actions[t] = sample_policy(self._actor_np, self._x, self.rng)
+            actions[t] = self._draw(self._x)[0]
             state, rewards[t], *_ = self.env.step(actions[t])
             self._x = state[:, self.columns].astype(np.float32)
         if not np.isfinite(rewards).all():
@@ -281,12 +287,30 @@ class A2C:
             returns[t] = running
         return A2C.Rollout(obs, actions, rewards, returns)
 
+    def _action_buffer(self, n: int) -> np.ndarray:
+        """(n, robots) action indices, or (n, robots, dim) continuous actions."""
+        if self.continuous:
+            return np.empty((n, self.config.robots, self.env.single_action_space.shape[0]), np.float32)
+        return np.empty((n, self.config.robots), np.int64)
+
+    def _draw(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One action per robot from the current policy, and the policy's output it was drawn from (logits, or
+        a Gaussian's mean: the unclipped draw is what the update sees; the robot clips it)."""
+        if self.continuous:
+            mean = self._actor_np(x)
+            noise = self.rng.standard_normal(mean.shape)
+            return (mean + np.exp(self.params.actor.log_std) * noise).astype(np.float32), mean
+        return sample_policy(self._actor_np, x, self.rng), None
+
+    def _flat_actions(self, actions: np.ndarray) -> np.ndarray:
+        return actions.reshape(-1, actions.shape[-1]) if self.continuous else actions.reshape(-1)
+
     def train(self, rollout: A2C.Rollout) -> Losses:
         """One gradient step for the actor and one for the critic (critic: regress V(s) on the n-step return;
         actor: raise the log-probability of actions with positive advantage, keep the entropy up)."""
         c = self.config
         losses = a2c_gradients(self.params, rollout.obs.reshape(-1, rollout.obs.shape[-1]),
-                               rollout.actions.reshape(-1), rollout.returns.reshape(-1).astype(np.float32),
+                               self._flat_actions(rollout.actions), rollout.returns.reshape(-1).astype(np.float32),
                                c.entropy_coef, c.value_coef)
         if not losses.finite():
             raise TrainingFailed("a loss became NaN or inf; no weights were kept")

@@ -16,7 +16,7 @@ import numpy as np
 
 from lifelong.agents.a2c import A2C, A2CConfig
 from lifelong.agents.networks import sample_actions
-from lifelong.agents.update import Losses, categorical_log_prob, ppo_gradients
+from lifelong.agents.update import Losses, categorical_log_prob, gaussian_log_prob, ppo_gradients
 from lifelong.errors import InputError, TrainingFailed
 
 
@@ -73,14 +73,19 @@ class PPO(A2C):
         c = self.config
         n, robots = c.n_steps, c.robots
         obs = np.empty((n, robots, len(self.columns)), np.float32)
-        actions = np.empty((n, robots), np.int64)
+        actions = self._action_buffer(n)
         rewards, values, log_probs = np.empty((n, robots)), np.empty((n, robots)), np.empty((n, robots))
         for t in range(n):
             obs[t] = self._x
             values[t] = self._critic_np(self._x)[:, 0]
-            logits = self._actor_np(self._x).astype(np.float64)
-            actions[t] = sample_actions(logits, self.rng)
-            log_probs[t] = categorical_log_prob(logits, actions[t])
+            if self.continuous:
+                actions[t], mean = self._draw(self._x)
+                log_probs[t] = gaussian_log_prob(mean.astype(np.float64), self.params.actor.log_std.astype(np.float64),
+                                                 actions[t].astype(np.float64))
+            else:
+                logits = self._actor_np(self._x).astype(np.float64)
+                actions[t] = sample_actions(logits, self.rng)
+                log_probs[t] = categorical_log_prob(logits, actions[t])
             state, rewards[t], *_ = self.env.step(actions[t])
             self._x = state[:, self.columns].astype(np.float32)
         if not np.isfinite(rewards).all():
@@ -98,7 +103,7 @@ class PPO(A2C):
         the last minibatch's losses."""
         c = self.config
         x = rollout.obs.reshape(-1, rollout.obs.shape[-1])
-        actions, old = rollout.actions.reshape(-1), rollout.log_probs.reshape(-1)
+        actions, old = self._flat_actions(rollout.actions), rollout.log_probs.reshape(-1)
         advantages, returns = rollout.advantages.reshape(-1), rollout.returns.reshape(-1).astype(np.float32)
         losses = Losses(math.nan, math.nan, math.nan)
         for _ in range(c.n_epochs):

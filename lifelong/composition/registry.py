@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import torch
 
-from lifelong.agents.spec import linear_keys
+from lifelong.agents.spec import LOG_STD, linear_keys
 from lifelong.errors import InputError
 
 
@@ -75,6 +75,9 @@ class Operator:
     same_learner: bool = False
     """It reads the constituents' policies through their learner's objective (and-min: softmax(Q / β)), so they
     must come from one learner."""
+    gaussian: str | None = None
+    """None: it composes skills with a Gaussian head (continuous actions) too. Otherwise why it cannot, which
+    the refusal says."""
 
 
 OPERATORS: dict[str, Operator] = {}
@@ -98,6 +101,13 @@ def operator(name: str) -> Operator:
 
 def check_requirements(op: Operator, parts: Sequence[Constituent]) -> None:
     """Refuse constituents that ``op`` cannot compose, naming what is missing."""
+    kinds = {LOG_STD in p.actor for p in parts}
+    if len(kinds) > 1:
+        raise InputError(f"method {op.name} cannot compose a skill of discrete actions with one of continuous "
+                         "actions: they are skills of different robots")
+    if True in kinds and op.gaussian is not None:
+        raise InputError(f"method {op.name} does not compose skills with continuous actions: {op.gaussian}. "
+                         "Use method 1, 2, task-arithmetic, ensemble or product-of-experts")
     if op.critics and any(not p.critic for p in parts):
         raise InputError(f"method {op.name} composes the critics too, and some constituent skills have no stored "
                          "critic; retrain them")

@@ -33,7 +33,7 @@ from scipy.optimize import linear_sum_assignment
 
 from lifelong.agents.a2c import A2CConfig
 from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, OUTPUT_BIAS, OUTPUT_WEIGHT
-from lifelong.agents.spec import linear_keys, torch_mlp
+from lifelong.agents.spec import LOG_STD, linear_keys, torch_mlp
 from lifelong.composition.merge import method_1
 from lifelong.composition.registry import Composed, Constituent, Operator, need_two, register_operator
 from lifelong.composition.weights import aligned, coefficients_for, stack, widen
@@ -187,7 +187,23 @@ def product_of_experts(parts: Sequence[Constituent], coefficients: Sequence[floa
     actors = [widen(p.actor, p.features, target) for p in parts]
     critics = [widen(p.critic, p.features, target) for p in parts]
     mean = tuple(1.0 / len(parts) for _ in parts)
-    return Composed(stack(actors, coef), stack(critics, mean), target, coef)
+    actor = gaussian_product(actors, coef) if LOG_STD in actors[0] else stack(actors, coef)
+    return Composed(actor, stack(critics, mean), target, coef)
+
+
+def gaussian_product(actors: Sequence[dict[str, torch.Tensor]], coefficients: Sequence[float]) -> dict:
+    """The product of Gaussian experts, each raised to its power ``c_i``: a Gaussian whose precision is
+    ``Σ c_i / σ_i²`` and whose mean is the precision-weighted mean ``Σ (c_i / σ_i²) μ_i / Σ (c_j / σ_j²)``. The
+    log-stds are state-independent, so the weights are constants: one wide network whose output rows are the
+    constituents' means scaled per action dimension, exactly."""
+    precision = torch.stack([c * torch.exp(-2.0 * a[LOG_STD]) for c, a in zip(coefficients, actors)])  # (n, dim)
+    share = precision / precision.sum(0)
+    out = stack(actors, [1.0] * len(actors))
+    weight, bias = linear_keys(actors[0])[-1]
+    out[weight] = torch.cat([share[i][:, None] * a[weight] for i, a in enumerate(actors)], 1)
+    out[bias] = sum(share[i] * a[bias] for i, a in enumerate(actors))
+    out[LOG_STD] = -0.5 * torch.log(precision.sum(0))
+    return out
 
 
 REWARD_FLOOR, REWARD_CEILING = -1.0, 0.25
@@ -251,21 +267,25 @@ def value_operator_check(name: str):
     return check
 
 
+DISTILLS = ("it distils its target policy over every state of the binary feature vector, and a continuous robot's "
+            "features are not binary")
+
 for _op in (
     Operator("arbitration", "arbitration", arbitration, FULL, "the constituents most in trouble by their own "
              "critics get the most say over the action (soft), distilled into one network",
-             same_architecture=False, check=value_operator_check("arbitration")),
+             same_architecture=False, check=value_operator_check("arbitration"), gaussian=DISTILLS),
     Operator("arbitration-hard", "arbitration-hard", hard_arbitration, FULL, "the constituent most in trouble "
              "by its own critic decides the action, distilled into one network", same_architecture=False,
-             check=value_operator_check("arbitration-hard")),
+             check=value_operator_check("arbitration-hard"), gaussian=DISTILLS),
     Operator("and-min", "and-min", and_min, FULL, "Boolean-task-algebra AND: act on min over constituents of "
              "V + β log π, distilled into one network", same_architecture=False, same_learner=True,
-             check=_and_min_check),
+             check=_and_min_check, gaussian=DISTILLS),
     Operator("product-of-experts", "poe", product_of_experts, FULL, "the constituents' logits summed, each "
              "weighted by its confidence from its stored evaluation", same_architecture=False,
              calibrated=True),
     Operator("weight-matching", "m1-matched", weight_matching, FULL, "method #1 after permuting each skill's "
-             "hidden units to match the first's, for skills not trained from one initialization", averages=True),
+             "hidden units to match the first's, for skills not trained from one initialization", averages=True,
+             gaussian="it permutes the units of one hidden layer, and these skills' networks are deeper"),
 ):
     register_operator(_op)
 

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 import torch
 
 from lifelong.agents.networks import HIDDEN_WEIGHT
-from lifelong.agents.spec import linear_keys
+from lifelong.agents.spec import LOG_STD, linear_keys
 from lifelong.composition.registry import Composed, Constituent, need_two
 from lifelong.errors import InputError
 from lifelong.representation import canonical
@@ -118,6 +118,8 @@ def stack(states: Sequence[dict[str, torch.Tensor]], coefficients: Sequence[floa
             out[w], out[b] = torch.cat([s[w] for s in states], 0), torch.cat([s[b] for s in states], 0)
         else:
             out[w], out[b] = torch.block_diag(*[s[w] for s in states]), torch.cat([s[b] for s in states], 0)
+    if LOG_STD in states[0]:  # a Gaussian head: its mean is the sum above; its log-std, like every weight, averaged
+        out[LOG_STD] = sum(c * s[LOG_STD] for c, s in zip(coefficients, states)) / sum(coefficients)
     return out
 
 

@@ -15,10 +15,12 @@ def test_check_env(env_id):
 def test_every_arena_renders(arena, tmp_path):
     env = EPuckEnv(arena, render_mode="rgb_array")
     env.reset(seed=0)
+    forward = np.array([1.0, 0.0], np.float32) if env.world.robot.continuous else 1
     for _ in range(20):
-        env.step(1)
+        env.step(forward)
     img = env.render()
-    assert img.shape == (401, 401, 3) and img.dtype == np.uint8
+    side = int(round(env.spec_arena.size[0] * 200)) + 1  # 200 pixels a metre
+    assert img.shape == (side, side, 3) and img.dtype == np.uint8
     path = save_png(env.spec_arena, tmp_path / f"{arena}.png", env.world.trajectories[0])
     assert path.stat().st_size > 0
 

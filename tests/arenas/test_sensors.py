@@ -80,7 +80,8 @@ def test_disc_obstacle_is_seen_by_ir(make_spec, x):
 
 @pytest.mark.slow
 def test_editing_a_robot_constant_recompiles_the_kernels(tmp_path):
-    """numba freezes robot.py's constants into the cached sensor kernels; arenas.kernel_cache must notice an edit."""
+    """numba freezes the e-puck's constants (robot.py, from its robot file) into the cached sensor kernels;
+    arenas.kernel_cache must notice an edit of the file."""
     import os
     import shutil
     import subprocess
@@ -102,6 +103,6 @@ def test_editing_a_robot_constant_recompiles_the_kernels(tmp_path):
         return r.stdout.strip()
 
     assert sees() == "0"  # beyond the 5-pixel recognition range (0.92 m); this run fills the kernel cache
-    robot = tmp_path / "lifelong" / "arenas" / "robot.py"
-    robot.write_text(robot.read_text().replace("CAMERA_MIN_PIXELS = 5", "CAMERA_MIN_PIXELS = 2"))
+    robot = tmp_path / "lifelong" / "arenas" / "data" / "robots" / "e-puck.toml"
+    robot.write_text(robot.read_text().replace("min_pixels = 5 ", "min_pixels = 2 "))
     assert sees() == "1"  # 2.29 m: the cached kernels were dropped and compiled with the new range

@@ -19,11 +19,14 @@ BAD = {
 }
 
 
-def test_seven_builtin_arenas():
-    assert len(builtin_arena_names()) == 7
-    for name in builtin_arena_names():
-        spec = load_arena(name)
-        assert spec.size == (2.0, 2.0)
+def test_seven_builtin_arenas_of_the_e_puck_and_five_of_the_burger():
+    names = builtin_arena_names()
+    epuck = [n for n in names if load_arena(n).robot is None]
+    assert len(epuck) == 7 and len(names) == 12
+    for name in epuck:
+        assert load_arena(name).size == (2.0, 2.0)
+    for name in set(names) - set(epuck):
+        assert load_arena(name).robot == "turtlebot3-burger" and load_arena(name).size == (6.0, 6.0)
 
 
 def black_fraction(spec, resolution: float = 0.01) -> float:

@@ -116,7 +116,7 @@ def test_refusals_of_the_learner_issue(tmp_path):
     actor, critic = initial_networks(features_for(1, builtin_tasks()["p1"].features), 8, 0,
                                      gaussian(2, [-1, -1], [1, 1]))
     t = builtin_tasks()["p1"]
-    with pytest.raises(InputError, match="Gaussian head .* cannot train on this robot"):
+    with pytest.raises(InputError, match="Gaussian head .* cannot train on the e-puck"):
         A2C(t.reward_function(), t.arena(), features_for(1, t.features), A2CConfig(hidden=8),
             init=(actor.state_dict(), critic.state_dict()))
 

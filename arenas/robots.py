@@ -1,0 +1,350 @@
+"""Robots are data, like arenas: a TOML file holds a robot's body, drive limits, control period, actions and the
+sensors it carries, validated here by pydantic.
+
+Two files ship in ``arenas/data/robots``: the paper's ``e-puck`` (every arena's robot unless the arena names
+another; :mod:`lifelong.arenas.robot` reads its constants from its file) and the ``turtlebot3-burger``. A plugin
+adds one with :func:`register_robot`. The e-puck runs in :class:`lifelong.arenas.world.World`, whose fused kernel
+is the e-puck's own; every other robot runs in :class:`lifelong.arenas.robot_world.RobotWorld`, which simulates
+the sensor types a robot of your own may carry: ``lidar``, ``camera_bins``, ``reflectance`` and ``light``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+from lifelong.arenas.errors import ArenaError
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, ValidationError, model_validator
+
+EPUCK = "e-puck"
+"""The default robot: the paper's, and every arena's that names none."""
+Offset = tuple[float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class Body(_Strict):
+    """A disc-shaped differential-drive body, metres."""
+
+    radius: PositiveFloat
+    wheel_radius: PositiveFloat
+    axle_length: PositiveFloat
+
+
+class Drive(_Strict):
+    """Drive limits: the top wheel speed (rad/s), or the top forward speed (m/s) and turn rate (rad/s)."""
+
+    max_wheel_speed: PositiveFloat | None = None
+    max_speed: PositiveFloat | None = None
+    max_turn_rate: PositiveFloat | None = None
+    control_period: PositiveFloat
+    """Seconds one action is held."""
+
+    @model_validator(mode="after")
+    def _limits(self) -> Drive:
+        if self.max_wheel_speed is None and (self.max_speed is None or self.max_turn_rate is None):
+            raise ValueError("give max_wheel_speed (rad/s), or both max_speed (m/s) and max_turn_rate (rad/s)")
+        return self
+
+
+class DiscreteActions(_Strict):
+    """Named actions, each a fraction of the top forward speed and of the top turn rate (left positive)."""
+
+    kind: Literal["discrete"]
+    names: tuple[str, ...] = Field(min_length=2)
+    speed: tuple[Annotated[float, Field(ge=-1, le=1)], ...]
+    turn: tuple[Annotated[float, Field(ge=-1, le=1)], ...]
+
+    @model_validator(mode="after")
+    def _lengths(self) -> DiscreteActions:
+        if not len(self.names) == len(self.speed) == len(self.turn):
+            raise ValueError(f"names, speed and turn must have one entry per action, got {len(self.names)}, "
+                             f"{len(self.speed)} and {len(self.turn)}")
+        if len(set(self.names)) != len(self.names):
+            raise ValueError("two actions share a name")
+        return self
+
+
+class ContinuousActions(_Strict):
+    """(v, w) as fractions of the drive limits: a policy acts in [-1, 1] x [-1, 1]."""
+
+    kind: Literal["continuous"]
+
+
+Actions = Annotated[Union[DiscreteActions, ContinuousActions], Field(discriminator="kind")]
+
+
+class Ir(_Strict):
+    """The e-puck's IR proximity sensors (its fused kernel only)."""
+
+    type: Literal["ir"]
+    names: tuple[str, ...]
+    bearings: tuple[float, ...]
+    range: PositiveFloat
+    max_raw: PositiveFloat
+    threshold: float
+
+
+class Ground(_Strict):
+    """The e-puck's ground sensors (its fused kernel only)."""
+
+    type: Literal["ground"]
+    names: tuple[str, ...]
+    offsets: tuple[Offset, ...]
+    black_raw: float
+    white_raw: float
+    threshold: float
+
+
+class Camera(_Strict):
+    """The e-puck's camera: one bit, a blue robot recognised (its fused kernel only)."""
+
+    type: Literal["camera"]
+    names: tuple[str, ...]
+    fov: Annotated[float, Field(gt=0, lt=math.pi)]
+    width: PositiveInt
+    height: PositiveInt
+    min_pixels: PositiveInt
+
+
+class Lidar(_Strict):
+    """A planar scanner: ``beams`` evenly spaced rays from the centre, read as ``sectors`` features (``l00``...),
+    each its nearest beam's range normalized to [0, 1] between ``min_range`` and ``max_range``."""
+
+    type: Literal["lidar"]
+    beams: PositiveInt
+    sectors: PositiveInt
+    min_range: float = Field(ge=0)
+    max_range: PositiveFloat
+
+    @model_validator(mode="after")
+    def _check(self) -> Lidar:
+        if self.beams % self.sectors:
+            raise ValueError(f"beams ({self.beams}) must be a multiple of sectors ({self.sectors}), so that every "
+                             "sector holds the same number of beams")
+        if self.sectors > 100:
+            raise ValueError(f"at most 100 sectors (features l00..l99), got {self.sectors}")
+        if not self.min_range < self.max_range:
+            raise ValueError(f"min_range ({self.min_range}) must be below max_range ({self.max_range})")
+        return self
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(f"l{k:02d}" for k in range(self.sectors))
+
+
+class CameraBins(_Strict):
+    """A forward camera read as ``bins`` horizontal bins (``c0``... left to right): the share of each bin that a
+    recognised blue robot covers."""
+
+    type: Literal["camera_bins"]
+    fov: Annotated[float, Field(gt=0, lt=math.pi)]
+    bins: Annotated[int, Field(ge=1, le=64)]
+    width: PositiveInt
+    min_pixels: PositiveInt
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(f"c{k}" for k in range(self.bins))
+
+
+class Reflectance(_Strict):
+    """Downward reflectance sensors: 1 on black floor, 0 on white."""
+
+    type: Literal["reflectance"]
+    names: tuple[str, ...] = Field(min_length=1)
+    offsets: tuple[Offset, ...]
+
+
+class LightSensor(_Strict):
+    """Three sectors (left, front within 30 degrees, right), each the brightest light in clear line of sight."""
+
+    type: Literal["light"]
+    names: tuple[str, str, str] = ("lL", "lF", "lR")
+
+
+SensorSpec = Annotated[Union[Ir, Ground, Camera, Lidar, CameraBins, Reflectance, LightSensor],
+                       Field(discriminator="type")]
+EPUCK_KERNEL = ("ir", "ground", "camera")
+"""Sensor types only the e-puck's fused kernel simulates."""
+
+
+class BlueRobotDrive(_Strict):
+    """How the blue robot, a robot of the same kind, drives."""
+
+    speed_factor: Annotated[float, Field(gt=0, le=1)] = 0.5
+    probe: PositiveFloat
+    """It picks a new heading when an obstacle is this close ahead of its body (m)."""
+
+
+class RobotSpec(_Strict):
+    """A robot file, validated."""
+
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
+    description: str = ""
+    body: Body
+    drive: Drive
+    actions: Actions
+    sensors: tuple[SensorSpec, ...] = Field(min_length=1)
+    blue_robot: BlueRobotDrive
+
+    @model_validator(mode="after")
+    def _check(self) -> RobotSpec:
+        names = [n for s in self.sensors for n in s.names]
+        doubled = sorted({n for n in names if names.count(n) > 1})
+        if doubled:
+            raise ValueError(f"sensors: feature name(s) {', '.join(doubled)} appear twice")
+        for i, s in enumerate(self.sensors):
+            if isinstance(s, Ground | Reflectance) and len(s.offsets) != len(s.names):
+                raise ValueError(f"sensors.{i}: {len(s.names)} names but {len(s.offsets)} offsets")
+            if isinstance(s, Ir) and len(s.bearings) != len(s.names):
+                raise ValueError(f"sensors.{i}: {len(s.names)} names but {len(s.bearings)} bearings")
+            if isinstance(s, Ground | Reflectance) and any(math.hypot(*o) > self.body.radius for o in s.offsets):
+                raise ValueError(f"sensors.{i}: a downward sensor lies outside the body (radius "
+                                 f"{self.body.radius} m)")
+        types = [s.type for s in self.sensors]
+        if len(set(types)) != len(types):
+            raise ValueError("sensors: a robot carries at most one sensor of each type")
+        return self
+
+    @property
+    def max_speed(self) -> float:
+        """Top forward speed, m/s."""
+        if self.drive.max_speed is not None:
+            return self.drive.max_speed
+        return self.drive.max_wheel_speed * self.body.wheel_radius
+
+    @property
+    def max_turn_rate(self) -> float:
+        """Top turn rate in place, rad/s."""
+        if self.drive.max_turn_rate is not None:
+            return self.drive.max_turn_rate
+        return 2.0 * self.max_speed / self.body.axle_length
+
+    @property
+    def max_step(self) -> float:
+        """Largest forward displacement in one control period, metres."""
+        return self.max_speed * self.drive.control_period
+
+    @property
+    def continuous(self) -> bool:
+        return self.actions.kind == "continuous"
+
+    @property
+    def features(self) -> tuple[str, ...]:
+        """Every feature the robot's sensors provide, in sensor order (its representation #1)."""
+        return tuple(n for s in self.sensors for n in s.names)
+
+    def sensor(self, kind: str):
+        """The robot's sensor of type ``kind``, or None."""
+        return next((s for s in self.sensors if s.type == kind), None)
+
+    def sensor_of(self, feature: str):
+        """The sensor that provides ``feature``, or None."""
+        return next((s for s in self.sensors if feature in s.names), None)
+
+
+_REGISTERED: dict[str, RobotSpec] = {}
+
+
+def builtin_robot_names() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("lifelong.arenas.data.robots").iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def robot_names() -> list[str]:
+    """Every robot loadable by name: the built-in ones, then those registered by plugins."""
+    return builtin_robot_names() + sorted(_REGISTERED)
+
+
+def builtin_robot_file(name: str) -> Path:
+    return Path(str(resources.files("lifelong.arenas.data.robots").joinpath(f"{name}.toml")))
+
+
+_CACHE: dict[str, RobotSpec] = {}
+
+
+def load_robot(name_or_path: str | Path | None = None) -> RobotSpec:
+    """A robot by name (built-in or registered; None: the e-puck) or any robot file by path.
+
+    Raises:
+        ArenaError: unknown name, missing or unreadable file, bad TOML, or a field that fails validation (the
+            message names the file and the field).
+    """
+    key = EPUCK if name_or_path is None else str(name_or_path)
+    if key in _REGISTERED:
+        return _REGISTERED[key]
+    if key in _CACHE:
+        return _CACHE[key]
+    path = Path(key)
+    if path.suffix != ".toml" and not path.exists():
+        if key not in builtin_robot_names():
+            raise ArenaError(f"unknown robot {key!r}: use one of {', '.join(robot_names())} or the path of a "
+                             "robot .toml file (a plugin's robots need its --plugin)")
+        path, source = builtin_robot_file(key), f"built-in robot {key}"
+    else:
+        source = str(path)
+    spec = parse_robot(_read(path), source)
+    if spec.name == EPUCK and path != builtin_robot_file(EPUCK):
+        raise ArenaError(f"{source}: name: {EPUCK!r} is the built-in robot's; give yours another name")
+    if spec.name != EPUCK and any(s.type in EPUCK_KERNEL for s in spec.sensors):
+        kinds = ", ".join(sorted({s.type for s in spec.sensors if s.type in EPUCK_KERNEL}))
+        raise ArenaError(f"{source}: sensors: type {kinds} is simulated by the e-puck's own kernel only; a robot "
+                         "of your own carries lidar, camera_bins, reflectance or light sensors")
+    if key in builtin_robot_names():
+        _CACHE[key] = spec
+    return spec
+
+
+def _read(path: Path) -> str:
+    if not path.is_file():
+        raise ArenaError(f"{path}: no such robot file")
+    try:
+        return path.read_text()
+    except UnicodeDecodeError:
+        raise ArenaError(f"{path}: not a robot file (it is not UTF-8 text; a robot is a TOML file)") from None
+    except OSError as exc:
+        raise ArenaError(f"{path}: cannot read this robot file ({exc.strerror or type(exc).__name__})") from None
+
+
+def parse_robot(text: str, source: str = "<robot>") -> RobotSpec:
+    """Validate TOML text into a :class:`RobotSpec`; errors name ``source``, the field and the problem."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ArenaError(f"{source}: not valid TOML: {exc}") from None
+    try:
+        return RobotSpec.model_validate(data)
+    except ValidationError as exc:
+        problems = "; ".join(_problem(e) for e in exc.errors())
+        raise ArenaError(f"{source}: {problems}") from None
+
+
+def _problem(err: dict) -> str:
+    kinds = {"discrete", "continuous", "ir", "ground", "camera", "lidar", "camera_bins", "reflectance", "light"}
+    where = ".".join(str(p) for p in err["loc"] if str(p) not in kinds)
+    message = err["msg"].removeprefix("Value error, ")
+    if err["type"] == "union_tag_invalid":
+        message = f"unknown type {err['input'].get('type', err['input'].get('kind'))!r}: " + message.split(": ", 1)[-1]
+    return f"{where}: {message}" if where else message
+
+
+def register_robot(robot: str | Path | RobotSpec) -> RobotSpec:
+    """Make a robot loadable by name (``robot = "NAME"`` in an arena file, ``--robot NAME``), as the built-in
+    ones are: a plugin calls this for the robot files it ships.
+
+    Raises:
+        ArenaError: the file is invalid, or its name is a built-in robot's or another robot's.
+    """
+    spec = robot if isinstance(robot, RobotSpec) else load_robot(Path(robot))
+    if spec.name in builtin_robot_names():
+        raise ArenaError(f"robot name {spec.name!r} is a built-in robot's; give yours another name")
+    if spec.name in _REGISTERED and _REGISTERED[spec.name] != spec:
+        raise ArenaError(f"another robot is already registered as {spec.name!r}; give this one another name")
+    _REGISTERED[spec.name] = spec
+    return spec

@@ -1,0 +1,138 @@
+"""The second robot's sensor kernels against brute force: every beam cast against every shape."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from lifelong.arenas import load_arena
+from lifelong.arenas.robot_world import RobotWorld, make_world
+from lifelong.arenas.scanners import beam_directions, lidar_scan
+from lifelong.arenas.spec import parse_arena
+
+ARENA = """
+name = "scan"
+robot = "turtlebot3-burger"
+size = [5.0, 4.0]
+[[obstacles]]
+kind = "box"
+center = [1.5, 1.5]
+size = [0.6, 0.4]
+[[obstacles]]
+kind = "box"
+center = [3.6, 2.8]
+size = [0.3, 0.9]
+[[obstacles]]
+kind = "circle"
+center = [2.6, 1.2]
+radius = 0.25
+[[black_regions]]
+kind = "circle"
+center = [4.0, 1.0]
+radius = 0.4
+[[blue_robot]]
+[[blue_robot]]
+"""
+
+
+def _brute_force(x, y, th, beams, max_range, segments, discs, blue, radius):
+    """Each beam's nearest hit by plain numpy algebra, every shape tested."""
+    angles = th + np.arange(beams) * (2 * np.pi / beams)
+    dx, dy = np.cos(angles), np.sin(angles)
+    best = np.full(beams, max_range)
+    for x0, y0, x1, y1 in segments:
+        ex, ey = x1 - x0, y1 - y0
+        denom = dx * ey - dy * ex
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((x0 - x) * ey - (y0 - y) * ex) / denom
+            u = ((x0 - x) * dy - (y0 - y) * dx) / denom
+        hit = (denom != 0) & (t >= 0) & (u >= 0) & (u <= 1)
+        best = np.where(hit, np.minimum(best, t), best)
+    for cx, cy, r in [*discs, *[(bx, by, radius) for bx, by in blue]]:
+        fx, fy = x - cx, y - cy
+        b = fx * dx + fy * dy
+        c = fx * fx + fy * fy - r * r
+        disc = b * b - c
+        root = np.sqrt(np.maximum(disc, 0))
+        t = -b - root
+        hit = (disc >= 0) & (t >= 0)
+        best = np.where(hit, np.minimum(best, t), best)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_lidar_matches_a_brute_force_ray_cast(seed):
+    world = make_world(parse_arena(ARENA), 16)
+    assert isinstance(world, RobotWorld)
+    world.reset_all([seed * 100 + i for i in range(16)])
+    rng = np.random.default_rng(seed)
+    for _ in range(30):  # drive about, so that robots meet walls, obstacles and their blue robots
+        world.step(rng.uniform(-1, 1, (16, 2)))
+    lidar = world.lidar
+    g = world.geometry
+    ranges = world.ray_ranges()
+    for i in range(16):
+        x, y, th = world.poses[i]
+        expected = _brute_force(x, y, th, lidar.beams, lidar.max_range, g.segments, g.discs, world.blue[i],
+                                world.radius)
+        np.testing.assert_allclose(ranges[i], expected, rtol=0, atol=1e-9)
+
+
+def test_lidar_sees_a_wall_at_the_distance_geometry_says():
+    arena = parse_arena('name = "empty"\nrobot = "turtlebot3-burger"\nsize = [4.0, 4.0]')
+    world = make_world(arena, 1)
+    world.reset_all([0])
+    world.poses[0] = (1.0, 2.0, 0.0)  # facing +x: the wall is 3 m ahead, 1 m behind
+    cb, sb = beam_directions(360)
+    out = np.empty((1, 360))
+    lidar_scan(world.poses, cb, sb, 3.5, world.geometry.segments, 4, world.geometry.discs, world.blue, 0.1126, out)
+    assert out[0, 0] == pytest.approx(3.0, abs=1e-12)
+    assert out[0, 180] == pytest.approx(1.0, abs=1e-12)
+    assert out[0, 45] == pytest.approx(2.0 * math.sqrt(2), abs=1e-12)  # the corner-ward beam meets the top wall
+    readings = world.readings(np.zeros((1, 2)), np.zeros(1))
+    assert readings.feature("l00")[0] == pytest.approx((3.0 - 0.12) / (3.5 - 0.12), abs=1e-6)
+    assert readings.feature("l12")[0] == pytest.approx((1.0 - 0.12) / (3.5 - 0.12), abs=1e-6)
+
+
+def test_camera_bins_cover_a_blue_robot_straight_ahead():
+    arena = parse_arena('name = "cam"\nrobot = "turtlebot3-burger"\nsize = [6.0, 6.0]\n[blue_robot]')
+    world = make_world(arena, 1)
+    world.reset_all([0])
+    world.poses[0] = (1.0, 3.0, 0.0)
+    world.blue[0, 0] = (3.0, 3.0)
+    bins = world.readings(np.zeros((1, 2)), np.zeros(1)).sensor("camera_bins")[0]
+    assert bins[3] > 0 and bins[4] > 0 and bins[0] == bins[7] == 0  # centred: the two middle bins
+    assert bins[3] == pytest.approx(bins[4], abs=1e-6)
+    half = math.asin(0.1126 / (2.0 - 0.1126))  # the angle it subtends from the camera at the robot's front
+    assert bins.sum() * (1.0856 / 8) == pytest.approx(2 * half, abs=1e-6)
+    world.poses[0, 2] = math.pi  # facing away: nothing
+    assert world.readings(np.zeros((1, 2)), np.zeros(1)).sensor("camera_bins").sum() == 0
+
+
+def test_reflectance_reads_black_floor():
+    arena = parse_arena('name = "floor"\nrobot = "turtlebot3-burger"\nsize = [4.0, 4.0]\n'
+                        '[[black_regions]]\nkind = "box"\ncenter = [3.0, 2.0]\nsize = [1.0, 4.0]')
+    world = make_world(arena, 1)
+    world.reset_all([0])
+    world.poses[0] = (2.45, 2.0, 0.0)  # sensors 8 cm ahead, at x = 2.53: on black
+    readings = world.readings(np.zeros((1, 2)), np.zeros(1))
+    assert readings.sensor("reflectance")[0].tolist() == [1.0, 1.0, 1.0]
+    world.poses[0, 2] = math.pi
+    assert world.readings(np.zeros((1, 2)), np.zeros(1)).sensor("reflectance")[0].tolist() == [0.0, 0.0, 0.0]
+
+
+def test_drive_limits_clip_the_command():
+    world = make_world(parse_arena('name = "d"\nrobot = "turtlebot3-burger"\nsize = [4.0, 4.0]'), 3)
+    velocity, taken = world.velocities(np.array([[2.0, 0.0], [0.0, -1.0], [1.0, 1.0]]))
+    assert velocity[0].tolist() == pytest.approx([0.22, 0.0])
+    assert velocity[1].tolist() == pytest.approx([0.0, -2.84])
+    left, right = velocity[2, 0] - velocity[2, 1] * 0.08, velocity[2, 0] + velocity[2, 1] * 0.08
+    assert max(abs(left), abs(right)) <= 0.08 * 2.84 + 1e-12  # each wheel within what the limits allow
+    assert np.all(np.abs(taken) <= 1)
+
+
+def test_the_e_puck_arenas_still_build_the_e_puck_world():
+    from lifelong.arenas import World
+
+    assert type(make_world(load_arena("Test_Arena_4"), 2)) is World
