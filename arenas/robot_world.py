@@ -14,7 +14,14 @@ from gymnasium import spaces
 from lifelong.arenas.dynamics import step_velocities
 from lifelong.arenas.features import SensorError
 from lifelong.arenas.robots import EPUCK, CameraBins, Lidar, LightSensor, Reflectance
-from lifelong.arenas.scanners import beam_directions, camera_bins, lidar_scan, lidar_sectors, reflectance
+from lifelong.arenas.scanners import (
+    beam_directions,
+    camera_bins,
+    drive_limits,
+    lidar_scan,
+    lidar_sectors,
+    reflectance,
+)
 from lifelong.arenas.sensors import blue_clearance, sense_light
 from lifelong.arenas.spec import ArenaSpec
 from lifelong.arenas.world import Facts, World
@@ -108,7 +115,6 @@ class RobotWorld(World):
         if self.downward is not None:
             self._offsets = np.array(self.downward.offsets, dtype=np.float64)
         self._light_out = np.empty((self.num_robots, 3))
-        self._walls = 4
         drive, body = robot.drive, robot.body
         self.limits = np.array([robot.max_speed, robot.max_turn_rate])
         self._wheel_limit = max(robot.max_speed, robot.max_turn_rate * body.axle_length / 2.0)
@@ -136,16 +142,13 @@ class RobotWorld(World):
     def velocities(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The (m/s, rad/s) each robot drives at for ``actions``, and the actions as the robot takes them
         (clipped to [-1, 1] and to what the wheels allow together)."""
-        if not self.robot.continuous:
-            index = np.asarray(actions, dtype=np.int64).reshape(self.num_robots)
-            velocity = self._velocities[index]
-        else:
-            command = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_robots, 2), -1.0, 1.0)
-            velocity = command * self.limits
-        left = np.clip(velocity[:, 0] - velocity[:, 1] * self._half_axle, -self._wheel_limit, self._wheel_limit)
-        right = np.clip(velocity[:, 0] + velocity[:, 1] * self._half_axle, -self._wheel_limit, self._wheel_limit)
-        velocity = np.stack([(left + right) / 2.0, (right - left) / (2.0 * self._half_axle)], axis=1)
-        return velocity, velocity / self.limits
+        if self.robot.continuous:
+            command = np.asarray(actions, dtype=np.float64).reshape(self.num_robots, 2)
+        else:  # a named action is a command too: its fractions of the limits
+            command = self._velocities[np.asarray(actions, dtype=np.int64).reshape(self.num_robots)] / self.limits
+        velocity, taken = np.empty((self.num_robots, 2)), np.empty((self.num_robots, 2))
+        drive_limits(command, self.limits, self._half_axle, self._wheel_limit, velocity, taken)
+        return velocity, taken
 
     def step(self, actions: np.ndarray) -> RobotReadings:
         """Drive each robot at its action for one control period and return the new readings."""
@@ -178,11 +181,12 @@ class RobotWorld(World):
     def readings(self, actions: np.ndarray, forward: np.ndarray) -> RobotReadings:
         """Run every sensor the robot carries on the current poses."""
         g, n = self.geometry, self.num_robots
-        state = np.empty((n, len(self.features_)))
+        state = np.empty((n, len(self.features_)), np.float32)
         if self.lidar is not None:
             lidar = self.lidar
-            lidar_scan(self.poses, self._cb, self._sb, lidar.max_range, g.segments, self._walls, g.discs, self.blue,
-                       self.radius, self._ranges)
+            width, height = self.spec.size
+            lidar_scan(self.poses, self._cb, self._sb, lidar.max_range, width, height, g.obstacle_segments, g.discs,
+                       self.blue, self.radius, self._ranges)
             lidar_sectors(self._ranges, lidar.sectors, lidar.min_range, lidar.max_range, state,
                           self.slices["lidar"].start)
         if self.camera is not None:
@@ -194,7 +198,7 @@ class RobotWorld(World):
         if self.light is not None:
             sense_light(self.poses, g.lights, g.obstacle_segments, g.discs, self._light_out)
             state[:, self.slices["light"]] = np.minimum(self._light_out, 1.0)
-        return RobotReadings(state.astype(np.float32), actions, forward, self)
+        return RobotReadings(state, actions, forward, self)
 
     def ray_ranges(self) -> np.ndarray:
         """(N, beams) the last scan's beam ranges from each robot's centre (m)."""

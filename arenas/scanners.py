@@ -2,10 +2,11 @@
 
 The lidar is the costly one (360 beams per robot per step). A beam's range is its nearest hit among walls,
 obstacle edges, disc obstacles and the robot's blue robots, exactly as a brute-force cast against every shape
-(``tests/arenas/test_scanners.py`` holds the two to 1e-9). It gets there in far fewer casts: a shape can only be
-hit by the beams inside the angle it subtends, so each shape is cast against those beams alone (with one beam of
-margin each side), a shape beyond the maximum range is skipped, and an obstacle edge seen from behind is
-skipped too (a ray reaches it only through the box's front face, which is hit no farther away).
+(``tests/arenas/test_scanners.py`` holds the two to 1e-9). It gets there in far fewer casts: the walls are a
+rectangle, which a beam leaves through the nearer of two slabs; any other shape can only be hit by the beams
+inside the angle it subtends, so it is cast against those beams alone (with one beam of margin each side), a
+shape beyond the maximum range is skipped, and an obstacle edge seen from behind is skipped too (a ray reaches
+it only through the box's front face, which is hit no farther away).
 """
 
 from __future__ import annotations
@@ -28,25 +29,29 @@ def _beam_index(angle, beams):
 
 
 @njit(cache=True, inline="always")
-def _cast_segment_beams(out, i, x, y, c, s, cb, sb, first, count, x0, y0, x1, y1):
-    beams = cb.shape[0]
-    for j in range(count):
-        b = (first + j) % beams
-        dx, dy = c * cb[b] - s * sb[b], s * cb[b] + c * sb[b]
-        t = _ray_segment(x, y, dx, dy, x0, y0, x1, y1)
+def _cast_segment_beams(out, i, x, y, dxs, dys, first, count, x0, y0, x1, y1):
+    beams = dxs.shape[0]
+    b = first
+    for _ in range(count):
+        t = _ray_segment(x, y, dxs[b], dys[b], x0, y0, x1, y1)
         if t < out[i, b]:
             out[i, b] = t
+        b += 1
+        if b == beams:  # cheaper than a modulo per beam
+            b = 0
 
 
 @njit(cache=True, inline="always")
-def _cast_disc_beams(out, i, x, y, c, s, cb, sb, first, count, cx, cy, r):
-    beams = cb.shape[0]
-    for j in range(count):
-        b = (first + j) % beams
-        dx, dy = c * cb[b] - s * sb[b], s * cb[b] + c * sb[b]
-        t = _ray_disc(x, y, dx, dy, cx, cy, r)
+def _cast_disc_beams(out, i, x, y, dxs, dys, first, count, cx, cy, r):
+    beams = dxs.shape[0]
+    b = first
+    for _ in range(count):
+        t = _ray_disc(x, y, dxs[b], dys[b], cx, cy, r)
         if t < out[i, b]:
             out[i, b] = t
+        b += 1
+        if b == beams:
+            b = 0
 
 
 @njit(cache=True, inline="always")
@@ -67,32 +72,37 @@ def _segment_span(x, y, th, beams, x0, y0, x1, y1):
     return first % beams, count
 
 
-@njit(cache=True)
-def lidar_scan(poses, cb, sb, max_range, segments, walls, discs, blue, blue_radius, out):
+@njit(cache=True, error_model="numpy")
+def lidar_scan(poses, cb, sb, max_range, width, height, edges, discs, blue, blue_radius, out):
     """``out[i, b]``: range of robot i's beam b from its centre to the nearest hit, at most ``max_range``.
 
     Args:
         cb, sb: (B,) cosine and sine of each beam's direction in the robot frame (beam 0 ahead).
-        segments: (S, 4) walls first (``walls`` of them, seen from inside), then box obstacle edges
-            (counter-clockwise, seen from outside).
+        width, height: the walls, the rectangle from (0, 0): a beam leaves it where it crosses the nearer of its
+            two slabs, so the walls cost two divisions a beam and no search.
+        edges: (S, 4) box obstacle edges, counter-clockwise (seen from outside).
         discs: (D, 3) disc obstacles; ``blue`` (N, K, 2) each robot's blue robots, discs of ``blue_radius``.
     """
     beams = cb.shape[0]
     cull = max_range + 1e-9
+    dxs, dys = np.empty(beams), np.empty(beams)
     for i in range(poses.shape[0]):
         x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
         c, s = math.cos(th), math.sin(th)
-        for b in range(beams):
-            out[i, b] = max_range
-        for k in range(segments.shape[0]):
-            x0, y0, x1, y1 = segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3]
+        for b in range(beams):  # the beams' world directions, and where each leaves the walls (x/0 is +-inf)
+            dx, dy = c * cb[b] - s * sb[b], s * cb[b] + c * sb[b]
+            dxs[b], dys[b] = dx, dy
+            wall = min(max(-x / dx, (width - x) / dx), max(-y / dy, (height - y) / dy))
+            out[i, b] = min(wall, max_range)
+        for k in range(edges.shape[0]):
+            x0, y0, x1, y1 = edges[k, 0], edges[k, 1], edges[k, 2], edges[k, 3]
             if (x - cull > max(x0, x1) or x + cull < min(x0, x1) or y - cull > max(y0, y1)
                     or y + cull < min(y0, y1)):
                 continue
-            if k >= walls and (x1 - x0) * (y - y0) - (y1 - y0) * (x - x0) > 0.0:
+            if (x1 - x0) * (y - y0) - (y1 - y0) * (x - x0) > 0.0:
                 continue  # the inside of a box edge: its front face is nearer along any beam through it
             first, count = _segment_span(x, y, th, beams, x0, y0, x1, y1)
-            _cast_segment_beams(out, i, x, y, c, s, cb, sb, first, count, x0, y0, x1, y1)
+            _cast_segment_beams(out, i, x, y, dxs, dys, first, count, x0, y0, x1, y1)
         for k in range(discs.shape[0] + blue.shape[1]):
             if k < discs.shape[0]:
                 cx, cy, r = discs[k, 0], discs[k, 1], discs[k, 2]
@@ -109,7 +119,7 @@ def lidar_scan(poses, cb, sb, max_range, segments, walls, discs, blue, blue_radi
                 first = int(math.floor(centre - half)) - 1
                 count = min(int(math.ceil(2.0 * half)) + 3, beams)
                 first = first % beams
-            _cast_disc_beams(out, i, x, y, c, s, cb, sb, first, count, cx, cy, r)
+            _cast_disc_beams(out, i, x, y, dxs, dys, first, count, cx, cy, r)
 
 
 @njit(cache=True)
@@ -122,12 +132,15 @@ def lidar_sectors(ranges, sectors, min_range, max_range, out, offset):
     start = -(per // 2)
     span = max_range - min_range
     for i in range(ranges.shape[0]):
+        b = start % beams  # sector 0 starts half a sector right of ahead, so it wraps round beam 0
         for k in range(sectors):
             best = max_range
-            for j in range(per):
-                b = (k * per + start + j) % beams
+            for _ in range(per):
                 if ranges[i, b] < best:
                     best = ranges[i, b]
+                b += 1
+                if b == beams:
+                    b = 0
             out[i, offset + k] = min(max((best - min_range) / span, 0.0), 1.0)
 
 
@@ -159,6 +172,21 @@ def camera_bins(poses, blue, body_radius, fov, visible_range, obstacle_segments,
                 overlap = min(left, top) - max(right, top - width)
                 if overlap > 0.0:
                     out[i, offset + k] = min(out[i, offset + k] + overlap / width, 1.0)
+
+
+@njit(cache=True)
+def drive_limits(actions, limits, half_axle, wheel_limit, velocity, taken):
+    """Continuous commands in [-1, 1]^2 (clipped) as (m/s, rad/s) within ``limits``, each wheel then clipped to
+    +/- ``wheel_limit`` m/s; ``taken`` gets the driven velocity as fractions of the limits."""
+    for i in range(actions.shape[0]):
+        v = min(max(actions[i, 0], -1.0), 1.0) * limits[0]
+        w = min(max(actions[i, 1], -1.0), 1.0) * limits[1]
+        left = min(max(v - w * half_axle, -wheel_limit), wheel_limit)
+        right = min(max(v + w * half_axle, -wheel_limit), wheel_limit)
+        velocity[i, 0] = (left + right) / 2.0
+        velocity[i, 1] = (right - left) / (2.0 * half_axle)
+        taken[i, 0] = velocity[i, 0] / limits[0]
+        taken[i, 1] = velocity[i, 1] / limits[1]
 
 
 @njit(cache=True)

@@ -231,10 +231,12 @@ def train(task: str = typer.Argument(..., help="Task name."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
           arena: str | None = typer.Option(None, help="Train here instead (built-in name or .toml path)."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
-          learner: str = typer.Option("a2c", "--learner", help="a2c | ppo | a learner a plugin registered "
-                                      "(lifelong.register_learner)."),
+          learner: str | None = typer.Option(None, "--learner", help="a2c | ppo | a learner a plugin registered "
+                                             "(lifelong.register_learner). Default: the task's robot's, a2c on "
+                                             "the e-puck, ppo on another robot."),
           hidden: list[int] = typer.Option([], "--hidden", help="Units of a hidden layer (repeat for several: "
-                                           "--hidden 64 --hidden 64; default one layer of 32, the paper's)."),
+                                           "--hidden 64 --hidden 64; default one layer of 32, the paper's, on "
+                                           "the e-puck, two of 64 on another robot)."),
           n_steps: int | None = typer.Option(None, "--n-steps", help="Steps per robot between updates (default "
                                              "the learner's: A2C 8, which suits the quick 100k steps, 32 suiting "
                                              "1M; PPO 64 per rollout)."),
@@ -260,8 +262,10 @@ def train(task: str = typer.Argument(..., help="Task name."),
     start = time.perf_counter()
     budget = _budget(episodes, steps)
     lib = _library()
-    config = lifelong.learner_config(learner, n_steps=n_steps, gamma=gamma,
-                                     hidden=(hidden[0] if len(hidden) == 1 else tuple(hidden)) if hidden else None)
+    from lifelong.agents.learners import robot_defaults
+
+    config = robot_defaults(lib.task(task).robot, learner, n_steps=n_steps, gamma=gamma,
+                            hidden=(hidden[0] if len(hidden) == 1 else tuple(hidden)) if hidden else None)
     same = lib.same_runs(task, representation, budget, seed, not non_scaffolded, config, trials, arena)
     seeds = [seed + i for i, skill in enumerate(same) if not (reuse and skill is not None)]
     if any(same) and not reuse:
@@ -678,8 +682,12 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                    None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart."),
                fine_tune_robots: FineTuneRobots = None,
                fine_tune_lr: FineTuneLr = None,
-               learner: str = typer.Option("a2c", "--learner", help="Who trains every run: a2c (the paper's) or "
-                                           "ppo; runs are stored apart (tags quick-ppo/...)."),
+               learner: str | None = typer.Option(None, "--learner", help="Who trains every run: a2c (the paper's) "
+                                                  "or ppo; runs are stored apart (tags quick-ppo/...). Default: the "
+                                                  "robot's (a2c on the e-puck, ppo on the Burger)."),
+               robot: str = typer.Option("e-puck", "--robot", help="Whose tasks: e-puck (the paper's p1-p3, C1-C4) "
+                                         "or turtlebot3-burger (b1-b3, B1-B4 for the tables; the burger stream; "
+                                         "the b1-b6 limit); runs are stored apart (tags quick-turtlebot3-burger/...)."),
                ) -> None:
     """Run an experiment: table2, table3, finetune, stream or limit. Table II: primitives, scaffolded vs
     non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
@@ -689,8 +697,12 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     Finished runs in the knowledge base are reused, so an interrupted experiment resumes. Runs are stored in
     out/experiments.db unless --db (or LIFELONG_DB) names another knowledge base, so that yours stays yours.
 
-    Example: lifelong experiment table3 --scale quick --markdown out/table3.md
+    Example: lifelong experiment table3 --scale quick --markdown out/table3.md ; lifelong experiment stream
+    --robot turtlebot3-burger
     """
+    from lifelong.arenas.robots import load_robot
+
+    load_robot(robot)  # an unknown robot is refused before anything runs
     runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3,
                "finetune": lifelong.experiments.finetune_cost}
     for name, flag, given, run in (("stream", "--stream", stream_file, lifelong.experiments.stream),
@@ -720,7 +732,8 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
 
     err.print(f"running {table} at scale {scale} in {shown_url(db) if '://' in str(db) else db} "
               "(finished runs there are reused)...")
-    result = runners[table](_library(db), scale, executor, workers, gamma, learner=learner)
+    result = runners[table](_library(db), scale, executor, workers, gamma, learner=learner,
+                            robot=None if robot == "e-puck" and table in ("stream", "limit") else robot)
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)
     if markdown is not None:
@@ -783,11 +796,18 @@ def bench_db(skills: int = typer.Option(1000, min=1, help="Skills in the tempora
 def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing round."),
               arena: str | None = typer.Option(None, "--arena", help="Also time this arena (name or .toml path), "
                                                "as ratios to Test_Arena_4 in the same run."),
+              robot: str | None = typer.Option(None, "--robot", help="Also time this robot in its built-in test "
+                                               "arena (turtlebot3-burger: Burger_Test_Arena), as --arena does."),
               as_json: Json = False) -> None:
     """Simulator speed: pymunk floor, single env, batched env at 1/16/64/128 robots.
 
-    Example: lifelong bench env --arena examples/plugins/lifelong-extras/lifelong_extras/arenas/Crowd_Arena.toml
+    Example: lifelong bench env --robot turtlebot3-burger ; lifelong bench env --arena
+    examples/plugins/lifelong-extras/lifelong_extras/arenas/Crowd_Arena.toml
     """
+    if robot is not None:
+        if arena is not None:
+            raise InputError("give --robot or --arena, not both: --robot times its robot's built-in test arena")
+        arena = lifelong.bench.robot_arena(robot)
     result = lifelong.bench.bench_env(steps, arena=arena)
     if as_json:
         print(json.dumps(result))
@@ -800,7 +820,8 @@ def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing ro
                   f"({result['batched_over_single'][n]:.1f}x the single env)")
     other = result.get("other")
     if other:
-        out.print(f"{other['arena']} ({other['blue_robots']} blue robots, {other['lights']} lights): single env "
+        out.print(f"{other['arena']} ({other['robot']}, {other['blue_robots']} blue robots, {other['lights']} "
+                  "lights): single env "
                   f"{other['single_us_per_step']:.1f} us/step ({other['single_over_default']:.2f}x Test_Arena_4's)")
         for n, rate in other["batched"].items():
             out.print(f"  batched, {n:>3} robots: {rate:>10,.0f} robot-steps/s "
@@ -831,21 +852,27 @@ def bench_train(robots: int = typer.Option(64, min=1, help="Parallel robots."),
                 steps: int = typer.Option(100_000, min=1000, help="Training steps for our A2C."),
                 log_overhead: bool = typer.Option(False, "--log-overhead",
                                                   help="Also measure training with logs (train --log-dir)."),
-                learner: str = typer.Option("a2c", "--learner", help="a2c | ppo: against Stable-Baselines3's same "
-                                            "algorithm, network and batch."),
+                learner: str | None = typer.Option(None, "--learner", help="a2c | ppo: against Stable-Baselines3's "
+                                                   "same algorithm, network and batch (default: the robot's, a2c "
+                                                   "on the e-puck, ppo on another robot)."),
+                robot: str | None = typer.Option(None, "--robot", help="Time this robot's b1 instead of the "
+                                                 "e-puck's p1 (turtlebot3-burger)."),
                 as_json: Json = False) -> None:
     """Trainer speed: our learner vs Stable-Baselines3's (the 'bench' extra) on the same env and robots.
 
-    Example: lifelong bench train --robots 64 --json ; lifelong bench train --learner ppo
+    Example: lifelong bench train --robots 64 --json ; lifelong bench train --learner ppo ; lifelong bench train
+    --robot turtlebot3-burger
     """
+    learner = learner or ("a2c" if robot in (None, "e-puck") else "ppo")
     if learner not in ("a2c", "ppo"):
         raise InputError(f"bench train compares a2c or ppo with Stable-Baselines3's, got {learner!r}")
-    result = lifelong.bench.bench_train(robots, steps, log_overhead=log_overhead, learner=learner)
+    result = lifelong.bench.bench_train(robots, steps, log_overhead=log_overhead, learner=learner, robot=robot)
     if as_json:
         print(json.dumps(result))
         return
     name = learner.upper()
-    out.print(f"our {name}, {robots} robots: {result['steps_per_s']:,.0f} training steps/s")
+    out.print(f"our {name}, {robots} robots, {result['task']} on the {result['robot']} (hidden "
+              f"{'x'.join(map(str, result['hidden']))}): {result['steps_per_s']:,.0f} training steps/s")
     if log_overhead:
         out.print(f"with training logs: {result['logged_steps_per_s']:,.0f} steps/s "
                   f"({result['log_overhead']:.1%} slower: median of 5 alternating rounds)")

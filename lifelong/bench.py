@@ -16,6 +16,8 @@ import numpy as np
 from lifelong.arenas import EPuckEnv, World, load_arena
 from lifelong.arenas.pymunk_reference import build_space
 from lifelong.arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
+from lifelong.arenas.robot_world import make_world
+from lifelong.arenas.robots import EPUCK
 
 BENCH_ARENA = "Test_Arena_4"
 
@@ -61,22 +63,40 @@ def _stepper(world: World, actions: np.ndarray) -> Callable[[], None]:
     return lambda: world.step(actions[next(counter) % len(actions)])
 
 
+def _actions(world: World, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """Random actions that mostly drive forward: the e-puck's 60 % forward, a continuous robot's (v, w) drawn
+    around half speed ahead."""
+    if world.robot.continuous:
+        return np.clip(rng.normal([0.5, 0.0], [0.4, 0.5], (*shape, 2)), -1, 1)
+    return rng.choice(3, shape, p=[0.2, 0.6, 0.2])
+
+
 def _env_speed(arena, steps: int, robots: tuple[int, ...]) -> tuple[float, dict[int, float]]:
     """Seconds per step of a single env, and robot-steps/s of the batched world at each size, in ``arena``."""
     env = EPuckEnv(arena)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    actions = rng.choice(3, 4096, p=[0.2, 0.6, 0.2]).tolist()
+    actions = list(_actions(env.world, rng, (4096,)))
     counter = iter(range(10**12))
     single = _timed(lambda: env.step(actions[next(counter) % 4096]), steps)
     batched = {}
     for n in robots:
-        world = World(env.spec_arena, n)
+        world = make_world(env.spec_arena, n)
         world.reset_all(list(range(n)))
-        batch_actions = rng.choice(3, (64, n), p=[0.2, 0.6, 0.2])
+        batch_actions = _actions(world, rng, (64, n))
         per_step = _timed(_stepper(world, batch_actions), max(steps // n, 50))
         batched[n] = n / per_step
     return single, batched
+
+
+def robot_arena(robot: str) -> str:
+    """The arena ``bench env --robot`` times: the robot's built-in test arena."""
+    from lifelong.tasks import builtin_tasks
+
+    if robot == EPUCK:
+        return BENCH_ARENA
+    tasks = builtin_tasks(robot)  # refuses a robot without built-in tasks, naming the ones that have them
+    return next(t for t in tasks.values() if t.kind == "and").test_arena["name"]
 
 
 def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128), arena: str | Path | None = None) -> dict:
@@ -95,7 +115,8 @@ def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128), are
     if arena is not None:
         spec = load_arena(arena)
         other_single, other_batched = _env_speed(spec, steps, robots)
-        result["other"] = {"arena": spec.name, "blue_robots": len(spec.blue_robots), "lights": len(spec.lights or ()),
+        result["other"] = {"arena": spec.name, "robot": spec.robot_name, "blue_robots": len(spec.blue_robots),
+                           "lights": len(spec.lights or ()),
                            "single_us_per_step": other_single * 1e6, "single_over_default": other_single / single,
                            "batched": other_batched,
                            "batched_over_default": {n: other_batched[n] / batched[n] for n in robots}}
@@ -103,10 +124,11 @@ def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128), are
 
 
 def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000, log_overhead: bool = False,
-                learner: str = "a2c") -> dict:
+                learner: str = "a2c", robot: str | None = None) -> dict:
     """Our learner's training steps/s (learning included) vs Stable-Baselines3's same algorithm on the same env
-    (p1 in its scaffold), the same network, robots and batch, in one run on one core: A2C (n_steps 8) or PPO
-    (n_steps 64 a robot, minibatches of 64, 10 epochs, Adam).
+    (p1 in its scaffold; for ``robot="turtlebot3-burger"`` b1 in its scaffold, with that robot's default
+    network), the same network, robots and batch, in one run on one core: A2C (n_steps 8) or PPO (n_steps 64 a
+    robot, minibatches of 64, 10 epochs, Adam).
 
     With ``log_overhead``, also the same steps in episodes of 5,000 with and without training logs (CSV, and
     TensorBoard if installed), five rounds alternating; the overhead is the median of the rounds' ratios: what
@@ -114,18 +136,20 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
     import torch
 
     from lifelong.agents.a2c import Budget
-    from lifelong.agents.learners import learner_config, learner_for
+    from lifelong.agents.learners import learner_config, learner_for, robot_defaults
     from lifelong.agents.networks import hidden_layers
     from lifelong.representation import features_for
     from lifelong.tasks import builtin_tasks
 
     torch.set_num_threads(1)
-    task = builtin_tasks()["p1"]
-    config = learner_config(learner, robots=robots)
+    if robot in (None, EPUCK):
+        task, config = builtin_tasks()["p1"], learner_config(learner, robots=robots)
+    else:
+        task, config = builtin_tasks(robot)["b1"], robot_defaults(robot, learner, robots=robots)
     A2C = learner_for(config)  # noqa: N806  (the class of the learner measured)
 
     def rate(budget: Budget, logger=None) -> float:
-        agent = A2C(task.reward_function(), task.arena(), features_for(1, task.features), config, seed=0)
+        agent = A2C(task.reward_function(), task.arena(), features_for(1, task.features, task.robot), config, seed=0)
         start = time.perf_counter()
         result = agent.learn(budget, logger=logger)
         if logger is not None:
@@ -133,7 +157,8 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
         return result.steps / (time.perf_counter() - start)
 
     ours = rate(Budget(1, steps))
-    out = {"robots": robots, "steps_per_s": ours, "sb3_steps_per_s": None, "speedup": None}
+    out = {"robots": robots, "robot": task.robot, "task": task.name, "hidden": list(hidden_layers(config.hidden)),
+           "steps_per_s": ours, "sb3_steps_per_s": None, "speedup": None}
     if log_overhead:
         import tempfile
 

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from lifelong.agents.a2c import A2CConfig, Budget
+from lifelong.agents.learners import robot_defaults
 from lifelong.composition import OPERATORS
 from lifelong.errors import InputError, plural
 from lifelong.evaluation import RANDOM, evaluate_trials
@@ -28,7 +29,7 @@ from lifelong.representation import FULL
 from lifelong.scheduler import TrainJob
 from lifelong.store import CompositionScore, Store
 from lifelong.tasks import TaskSpec
-from lifelong.training import FineTuneRun, Trainer
+from lifelong.training import FEW_ROBOTS, FineTuneRun, FineTuning, Trainer
 
 if TYPE_CHECKING:
     from lifelong.composer import Composer
@@ -68,7 +69,11 @@ class Limits:
     increment: int = 5_000
     cap: int = 100_000
     fine_tune_cap: int | None = None
-    config: A2CConfig = field(default_factory=A2CConfig)
+    config: A2CConfig | None = None
+    """None: each task's robot's default (:func:`~lifelong.agents.learners.robot_defaults`)."""
+    tuning: FineTuning = FEW_ROBOTS
+    """How a start is fine-tuned (the e-puck's measured default; ``FineTuning()``: with the skill's own
+    settings, as the Burger's PPO skills are)."""
 
     def __post_init__(self) -> None:
         if self.increment <= 0 or self.cap <= 0:
@@ -396,13 +401,13 @@ class Solver:
                 continue
             seed = a.request.seed + len(a.history)
             if a.current is None:
-                if self.store.find_task(a.spec.name) is None:  # a paper task used for the first time
-                    self.catalog.add_builtin()
-                job = self.trainer.job(a.spec, FULL, Budget(1, inc), a.request.seed, True, lim.config,
+                self.catalog.stored(a.spec)  # a built-in task used for the first time is stored
+                job = self.trainer.job(a.spec, FULL, Budget(1, inc), a.request.seed, True,
+                                       lim.config or robot_defaults(a.spec.robot),
                                             a.tag("scratch"))
                 fresh.append((a, job))
             else:
-                run = FineTuneRun(a.current, Budget(1, inc), seed, a.tag(a.mode))
+                run = FineTuneRun(a.current, Budget(1, inc), seed, a.tag(a.mode), lim.tuning)
                 further.append((a, self.trainer.fine_tune_job(run)))
         made: list[tuple[_Attempt, int]] = []
         for batch, origin in ((fresh, "trained"), (further, "fine-tuned")):

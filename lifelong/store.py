@@ -20,7 +20,7 @@ from sqlalchemy.orm import Session
 from lifelong import skills_db
 from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
 from lifelong.agents.learners import config_from_stored
-from lifelong.agents.networks import architecture, initial_networks, state_architecture
+from lifelong.agents.networks import architecture, initial_networks, robot_head, state_architecture
 from lifelong.arenas.robots import EPUCK
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
@@ -135,14 +135,15 @@ class Store:
 
     # --- skills ---------------------------------------------------------------------------------------------
 
-    def add_initialization(self, features: Sequence[str], hidden: int, seed: int) -> int:
-        """Record the initial networks a run with ``seed`` starts from (once per distinct weights)."""
+    def add_initialization(self, features: Sequence[str], hidden: int, seed: int, robot: str = EPUCK) -> int:
+        """Record the initial networks a run with ``seed`` starts from (once per distinct weights); their head is
+        ``robot``'s (a Gaussian one for continuous actions)."""
         with self.write() as s:
-            return self._initialization(s, features, hidden, seed)
+            return self._initialization(s, features, hidden, seed, robot)
 
     @staticmethod
-    def _initialization(session, features: Sequence[str], hidden: int, seed: int) -> int:
-        actor, critic = initial_networks(features, hidden, seed)
+    def _initialization(session, features: Sequence[str], hidden: int, seed: int, robot: str = EPUCK) -> int:
+        actor, critic = initial_networks(features, hidden, seed, robot_head(robot))
         return repo.add_initialization(session, list(features), architecture(actor), seed, actor.state_dict(),
                                        critic.state_dict()).id
 
@@ -157,7 +158,7 @@ class Store:
             with self.write() as s:
                 init_id = job.init_id
                 if init_id is None and job.init is None:
-                    init_id = self._initialization(s, job.features, job.config.hidden, job.seed)
+                    init_id = self._initialization(s, job.features, job.config.hidden, job.seed, job.task.robot)
                 skill = NewSkill(origin=origin, representation=job.representation, features=list(job.features),
                                  architecture=result.architecture, hyperparameters=job.config.stored(),
                                  arena=job.task.arena(job.scaffolded).name, actor=result.actor,

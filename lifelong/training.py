@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
+from lifelong.agents.learners import robot_defaults
 from lifelong.catalog import Catalog
 from lifelong.errors import InputError, Interrupted, LifelongError, plural, positive_integer
 from lifelong.paths import output_folder
@@ -105,7 +106,7 @@ class Trainer:
         self.store, self.catalog = store, catalog
 
     def train(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
-              scaffolded: bool = True, config: A2CConfig = A2CConfig(), trials: int = 1,
+              scaffolded: bool = True, config: A2CConfig | None = None, trials: int = 1,
               executor: str = "process", workers: int | None = None, checkpoint_dir: str | Path | None = None,
               on_job: OnJob | None = None, on_episode: ProgressCallback | None = None,
               arena: str | None = None, log_dir: str | Path | None = None, reuse: bool = False) -> list[int]:
@@ -116,7 +117,8 @@ class Trainer:
         built-in name or .toml path) replaces the task's scaffolded arena for these runs. With ``log_dir``,
         each run logs its losses, entropy, explained variance, episode rewards and throughput to
         ``log_dir/<run name>/`` (:mod:`lifelong.agents.logger`). With ``reuse``, a seed already trained with
-        exactly these settings is not trained again: its stored skill is returned instead.
+        exactly these settings is not trained again: its stored skill is returned instead. ``config`` None: the
+        task's robot's default (:func:`~lifelong.agents.learners.robot_defaults`).
         """
         jobs = self._jobs(task, representation, budget, seed, scaffolded, config, trials, arena)
         done = {i: self.store.same_run(j) for i, j in enumerate(jobs)} if reuse else {}
@@ -130,17 +132,18 @@ class Trainer:
         return [done[i] if i in done else next(trained) for i in range(trials)]
 
     def same_runs(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
-                  scaffolded: bool = True, config: A2CConfig = A2CConfig(), trials: int = 1,
+                  scaffolded: bool = True, config: A2CConfig | None = None, trials: int = 1,
                   arena: str | None = None) -> list[int | None]:
         """For each run ``train`` would start, the stored skill already trained with exactly its settings."""
         return [self.store.same_run(j)
                 for j in self._jobs(task, representation, budget, seed, scaffolded, config, trials, arena, False)]
 
-    def _jobs(self, task: str, representation: int, budget: Budget, seed: int, scaffolded: bool, config: A2CConfig,
-              trials: int, arena: str | None, record: bool = True) -> list[TrainJob]:
+    def _jobs(self, task: str, representation: int, budget: Budget, seed: int, scaffolded: bool,
+              config: A2CConfig | None, trials: int, arena: str | None, record: bool = True) -> list[TrainJob]:
         """The runs of ``train``: seeds ``seed`` ... ``seed + trials - 1``, in ``arena`` if given. ``record``
         stores their initial networks (a job to run needs them; a lookup does not)."""
         spec = self.catalog.task(task)
+        config = config or robot_defaults(spec.robot)
         if record:
             self.catalog.stored(spec)
         if arena is not None:
@@ -154,11 +157,13 @@ class Trainer:
 
     def train_many(self, tasks: Sequence[str], budget: Budget = Budget(20, 5000), representation: int = FULL,
                    seed: int = 0, executor: str = "process", workers: int | None = None,
-                   config: A2CConfig = A2CConfig()) -> list[int]:
+                   config: A2CConfig | None = None) -> list[int]:
         """Train one skill for each task, in parallel; returns the skill ids. With one seed and representation
-        #1 they all start from one stored initial network (what task arithmetic needs)."""
-        jobs = [self.job(self.catalog.stored(self.catalog.task(t)), representation, budget, seed, True, config)
-                for t in tasks]
+        #1 they all start from one stored initial network (what task arithmetic needs). ``config`` None: each
+        task's robot's default."""
+        specs = [self.catalog.stored(self.catalog.task(t)) for t in tasks]
+        jobs = [self.job(spec, representation, budget, seed, True, config or robot_defaults(spec.robot))
+                for spec in specs]
         return self.run(jobs, executor, workers)
 
     def train_tagged(self, runs: Sequence[TrainRun], budget: Budget, executor: str = "process",

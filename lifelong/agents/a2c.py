@@ -18,15 +18,21 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import ClassVar, NamedTuple
 
-import gymnasium as gym
 import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 
 from lifelong.agents.callbacks import Callback, CallbackList, Checkpoint, LogTo, ProgressBar, StopWhen
 from lifelong.agents.logger import EpisodeRecord, TrainingLogger, UpdateRecord
-from lifelong.agents.networks import NumpyForward, architecture, copy_into, initial_networks, sample_policy
-from lifelong.agents.spec import LOG_STD, categorical, gaussian
+from lifelong.agents.networks import (
+    NumpyForward,
+    architecture,
+    copy_into,
+    initial_networks,
+    robot_head,
+    sample_policy,
+)
+from lifelong.agents.spec import LOG_STD
 from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
 from lifelong.arenas import ArenaSpec, EPuckVectorEnv
 from lifelong.errors import InputError, Interrupted, TrainingFailed
@@ -173,11 +179,9 @@ class A2C:
         self.config, self.seed, self.features = config, seed, features
         self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn)
         self.columns = feature_indices(features, self.env.world.features)
-        space = self.env.single_action_space
-        self.continuous = isinstance(space, gym.spaces.Box)
-        head = (gaussian(space.shape[0], space.low, space.high) if self.continuous
-                else categorical(int(space.n)))
         robot = arena.robot_name
+        head = robot_head(robot)
+        self.continuous = head.kind == "gaussian"
         if init is not None and (LOG_STD in init[0]) != self.continuous:
             kind = "a Gaussian head (continuous actions)" if LOG_STD in init[0] else "discrete actions"
             raise InputError(f"a skill with {kind} cannot train on the {robot}, whose actions are "

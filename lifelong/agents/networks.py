@@ -17,7 +17,7 @@ from numba import njit
 from torch import nn
 
 from lifelong.agents import spec as spec_module
-from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, value
+from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, gaussian, value
 from lifelong.arenas.features import PAPER_FEATURES
 from lifelong.arenas.kernel_cache import forget_if_changed
 
@@ -67,6 +67,17 @@ def initial_networks(features: Sequence[str], hidden: int | Sequence[int], seed:
                 if key != HIDDEN_WEIGHT:
                     target[key].copy_(origin[key])
     return nets
+
+
+def robot_head(robot: str | None) -> Head:
+    """The actor head of a skill of ``robot``: the e-puck's three discrete actions, a diagonal Gaussian over
+    (v, w) in [-1, 1]^2 for a robot with continuous actions, else a softmax over its robot file's actions."""
+    from lifelong.arenas.robots import load_robot
+
+    spec = load_robot(robot)
+    if spec.continuous:
+        return gaussian(2, (-1.0, -1.0), (1.0, 1.0))
+    return categorical(len(spec.actions.names))
 
 
 def _extra_column(name: str, role: str, hidden: int, seed: int) -> torch.Tensor:

@@ -9,14 +9,15 @@ from dataclasses import asdict
 import numpy as np
 
 from lifelong.agents.a2c import Budget
+from lifelong.arenas.robots import EPUCK
 from lifelong.composition import OPERATORS
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
-from lifelong.experiments.runner import COMPOUNDS, PRIMITIVES, Experiment
+from lifelong.experiments.runner import Experiment
 from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import one_sided_mwu, over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL, TASK_SPECIFIC
-from lifelong.training import FEW_ROBOTS, FineTuneRun
+from lifelong.training import FineTuneRun
 
 FINE_TUNE_SHARES = (0.1, 0.2)
 """Fine-tuning budgets of the method-1 skill, as shares of the scratch budget's episodes."""
@@ -25,19 +26,20 @@ FINE_TUNED = "m1"
 
 
 def table3(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-           gamma: float | None = None, *, learner: str = "a2c") -> dict:
+           gamma: float | None = None, *, learner: str | None = None, robot: str = EPUCK) -> dict:
     """C1-C4 learned from scratch in their training arenas vs composed from primitives learned in their
     scaffolds (every registered operator), all tested in Test_Arena_4 on the same seeds, with a random policy,
     each constituent alone and the method-1 skill fine-tuned with 10 % and 20 % of the scratch budget.
     Mann-Whitney as the paper frames it (H1: the policy scores lower than scratch)."""
-    exp, start = Experiment(lib, scale_named(scale, gamma, learner), executor, workers), time.perf_counter()
+    exp, start = Experiment(lib, scale_named(scale, gamma, learner, robot), executor, workers), time.perf_counter()
     s, trials = exp.scale, range(exp.scale.trials)
-    prim = exp.primitives(PRIMITIVES, (FULL, TASK_SPECIFIC))
-    scratch = exp.scratch(COMPOUNDS)
+    compounds, tuning = exp.suite.compounds, exp.suite.fine_tuning
+    prim = exp.primitives(None, (FULL, TASK_SPECIFIC))
+    scratch = exp.scratch(compounds)
     refused: dict[tuple[str, str], str] = {}  # an operator that cannot compose these skills is a finding, not a stop
-    composed = exp.composed_many([(c, op) for c in COMPOUNDS for op in OPERATORS.values()], prim, refused)
+    composed = exp.composed_many([(c, op) for c in compounds for op in OPERATORS.values()], prim, refused)
     groups: dict[CompoundKey, Group] = {}
-    for c in COMPOUNDS:
+    for c in compounds:
         parts = lib.task(c).constituent_names
         groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])
         groups[CompoundKey(c, "random", "random")] = Group(c, [None] * s.trials)
@@ -48,22 +50,22 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
             if (c, op.label) not in refused:
                 groups[CompoundKey(c, "variant", op.label)] = Group(c, composed[(c, op.label)])
     todo = []
-    for c in COMPOUNDS:
+    for c in compounds:
         for share in FINE_TUNE_SHARES:
             episodes = max(1, round(share * s.episodes))
             for i, base in enumerate(groups[CompoundKey(c, "variant", FINE_TUNED)].skills):
-                tag = exp.tag(RunTag.fine_tuned(s.name, c, share, i, FEW_ROBOTS.suffix))
+                tag = exp.tag(RunTag.fine_tuned(s.name, c, share, i, tuning.suffix))
                 if lib.skill_id_by_tag(tag) is None:
-                    todo.append(FineTuneRun(base, Budget(episodes, s.steps), i, tag, FEW_ROBOTS))
+                    todo.append(FineTuneRun(base, Budget(episodes, s.steps), i, tag, tuning))
     lib.fine_tune_many(todo, executor, workers)
-    for c in COMPOUNDS:
+    for c in compounds:
         for share in FINE_TUNE_SHARES:
-            tags = [exp.tag(RunTag.fine_tuned(s.name, c, share, i, FEW_ROBOTS.suffix)) for i in trials]
+            tags = [exp.tag(RunTag.fine_tuned(s.name, c, share, i, tuning.suffix)) for i in trials]
             groups[CompoundKey(c, "variant", f"{FINE_TUNED} + fine-tune {share:.0%}")] = Group(
                 c, [lib.skill_id_by_tag(t) for t in tags])
     tested = {key: summary(rewards) for key, rewards in exp.test(groups).items()}
     rows = []
-    for c in COMPOUNDS:
+    for c in compounds:
         mine = {key: value for key, value in tested.items() if key.task == c}
         scr, rand = tested[CompoundKey(c, "scratch", "scratch")], tested[CompoundKey(c, "random", "random")]
         alone = {key.label: value for key, value in mine.items() if key.role == "alone"}
@@ -80,4 +82,5 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
                      "refused": {label: reason for (task, label), reason in refused.items() if task == c},
                      "best_constituent_over_random_ratio": over_random(best_alone["mean"], scr["mean"],
                                                                        rand["mean"])})
-    return {"experiment": "table3", "scale": asdict(s), "rows": rows, "wall_time_s": time.perf_counter() - start}
+    return {"experiment": "table3", "scale": asdict(s), "robot": robot, "rows": rows,
+            "wall_time_s": time.perf_counter() - start}

@@ -13,9 +13,10 @@ import time
 from dataclasses import asdict
 
 from lifelong.agents.a2c import Budget
+from lifelong.arenas.robots import EPUCK
 from lifelong.composition import operator
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
-from lifelong.experiments.runner import COMPOUNDS, PRIMITIVES, Experiment
+from lifelong.experiments.runner import Experiment
 from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import over_scratch, summary
 from lifelong.library import Library
@@ -26,6 +27,8 @@ FRACTIONS = (0.01, 0.02, 0.04, 0.06, 0.10)
 """Fine-tuning budgets as fractions of scratch's steps."""
 TARGET = 0.95
 DEFAULT_STARTS = ("1", "ensemble", "task-arithmetic", "arbitration", "and-min")
+GAUSSIAN_STARTS = ("1", "ensemble", "task-arithmetic", "product-of-experts")
+"""The default starts on a robot with continuous actions, where the distilling operators refuse."""
 
 
 def _steps(fraction: float, total: int) -> int:
@@ -33,27 +36,31 @@ def _steps(fraction: float, total: int) -> int:
 
 
 def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-                  gamma: float | None = None, starts: tuple[str, ...] = DEFAULT_STARTS,
-                  fractions: tuple[float, ...] = FRACTIONS, settings: FineTuning = FEW_ROBOTS, *,
-                  learner: str = "a2c") -> dict:
+                  gamma: float | None = None, starts: tuple[str, ...] | None = None,
+                  fractions: tuple[float, ...] = FRACTIONS, settings: FineTuning | None = None, *,
+                  learner: str | None = None, robot: str = EPUCK) -> dict:
     """The experiment of the module docstring; ``starts`` names operators (``lifelong compose --method``).
     ``settings`` sets the fine-tunings' robots and learning rate (``FineTuning()``: the skills' own); each
-    setting's runs are stored under tags of their own."""
-    exp, start_time = Experiment(lib, scale_named(scale, gamma, learner), executor, workers), time.perf_counter()
+    setting's runs are stored under tags of their own. None: the robot's (the e-puck: :data:`DEFAULT_STARTS`
+    and ``FEW_ROBOTS``; the Burger: :data:`GAUSSIAN_STARTS` and its skills' own settings)."""
+    exp, start_time = Experiment(lib, scale_named(scale, gamma, learner, robot), executor, workers), time.perf_counter()
     s, trials = exp.scale, range(exp.scale.trials)
+    compounds, epuck = exp.suite.compounds, robot == EPUCK
+    starts = starts or (DEFAULT_STARTS if epuck else GAUSSIAN_STARTS)
+    settings = settings or exp.suite.fine_tuning
     ops = [operator(name) for name in starts]
     total = s.episodes * s.steps
     reps = sorted({op.representation for op in ops} | {FULL})
-    prim = exp.primitives(PRIMITIVES, reps)
-    scratch = exp.scratch(COMPOUNDS)
-    composed_all = exp.composed_many([(c, op) for c in COMPOUNDS for op in ops], prim)
+    prim = exp.primitives(None, reps)
+    scratch = exp.scratch(compounds)
+    composed_all = exp.composed_many([(c, op) for c in compounds for op in ops], prim)
     groups: dict[CompoundKey, Group] = {}
     fine_tunes: list[FineTuneRun] = []
 
     def tuned(c: str, op_label: str, f: float, i: int) -> str:
         return exp.tag(RunTag(s.name, c, f"fine-tuned-{op_label}{settings.suffix}-{f:.0%}", i))
 
-    for c in COMPOUNDS:
+    for c in compounds:
         groups[CompoundKey(c, "scratch", "scratch")] = Group(c, [scratch[RunTag.scratch(s.name, c, i)] for i in trials])
         groups[CompoundKey(c, "random", "random")] = Group(c, [None] * s.trials)
         for op in ops:
@@ -67,9 +74,9 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     lib.fine_tune_many(fine_tunes, executor, workers)
     for f in fractions:  # learning from scratch with the same steps, on the same seeds
         runs = [TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i)), c, FULL, True, i)
-                for c in COMPOUNDS for i in trials]
+                for c in compounds for i in trials]
         lib.train_tagged(runs, Budget(1, _steps(f, total)), executor, workers, s.config)
-    for c in COMPOUNDS:
+    for c in compounds:
         for f in fractions:
             groups[CompoundKey(c, "scratch", f"scratch @ {f:.0%}")] = Group(
                 c, [lib.skill_id_by_tag(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i))) for i in trials])
@@ -78,7 +85,7 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
                     c, [lib.skill_id_by_tag(tuned(c, op.label, f, i)) for i in trials])
     tested = {key: summary(rewards) for key, rewards in exp.test(groups).items()}
     rows = []
-    for c in COMPOUNDS:
+    for c in compounds:
         scr, rand = tested[CompoundKey(c, "scratch", "scratch")], tested[CompoundKey(c, "random", "random")]
 
         def normalized(label: str, role: str = "variant", c=c) -> float | None:
@@ -91,7 +98,7 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
         rows.append({"task": c, "scratch": scr, "random": rand, "curves": curves, "reaches_target_at": reach})
     return {"experiment": "finetune", "scale": asdict(s), "fractions": [0.0, *fractions], "target": TARGET,
             "starts": [op.label for op in ops], "fine_tuning": asdict(settings), "variant": _variant(settings),
-            "rows": rows,
+            "robot": robot, "rows": rows,
             "wall_time_s": time.perf_counter() - start_time}
 
 

@@ -26,18 +26,19 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from lifelong.arenas import ArenaError, ArenaSpec, load_arena
 from lifelong.arenas.features import sensor_of
+from lifelong.arenas.robots import EPUCK
 from lifelong.composition import OPERATORS, operator
 from lifelong.errors import InputError
 from lifelong.experiments.files import experiment_file
 from lifelong.experiments.keys import Group, RunTag
-from lifelong.experiments.runner import Experiment
+from lifelong.experiments.runner import Experiment, suite
 from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import over_random, summary
-from lifelong.experiments.stream import settings
+from lifelong.experiments.stream import plan_robot, settings
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.solve import Limits, SolveRequest, reward_at
-from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, read_toml, task_from_file
+from lifelong.solve import SolveRequest, reward_at
+from lifelong.tasks import TaskSpec, conjunction, every_builtin_task, read_toml, task_from_file
 
 TEST_EPISODES = {"paper": 10}
 """The limit's test phase at the paper scale: 10 x 20,000 steps per trial instead of Table III's 50 (about 70
@@ -81,9 +82,21 @@ class LimitPlan:
     target: float
 
 
+NEEDS = {"reflectance": "black floor", "camera_bins": "a blue robot", "light": "a light"}
+"""What an arena must hold for another robot's sensor of each type to read anything (the lidar always does)."""
+
+
 def arena_lacks(arena: ArenaSpec, features: tuple[str, ...]) -> list[str]:
     """What ``arena`` lacks for these features ever to fire, one entry per sensor (``black floor (gL, gR)``)."""
     by_sensor: dict[str, tuple[str, list[str]]] = {}
+    if arena.robot_name != EPUCK:
+        holds = {"reflectance": bool(arena.black_regions), "camera_bins": bool(arena.blue_robots),
+                 "light": bool(arena.lights)}
+        for feature in features:
+            kind = arena.robot_spec.sensor_of(feature).type
+            if not holds.get(kind, True):
+                by_sensor.setdefault(kind, (NEEDS[kind], []))[1].append(feature)
+        return [f"{what} ({', '.join(names)})" for what, names in by_sensor.values()]
     for feature in features:
         sensor = sensor_of(feature)
         if sensor.name == "ground" and not arena.black_regions:
@@ -129,7 +142,7 @@ def read_limit(path: str | Path | None, lib: Library) -> LimitPlan:
         arena = load_arena(local if data.arena.endswith(".toml") else data.arena)
     except ArenaError as exc:
         raise InputError(f"{path}: arena: {exc}") from None
-    stored = {frozenset(t.constituent_names): t for t in (*builtin_tasks().values(), *lib.tasks())
+    stored = {frozenset(t.constituent_names): t for t in (*every_builtin_task().values(), *lib.tasks())
               if t.kind == "and"}
     draw = random.Random(data.seed)
     compounds = []
@@ -158,16 +171,21 @@ def _same_constituents(task: TaskSpec, parts: tuple[TaskSpec, ...]) -> bool:
 
 
 def limit(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-          gamma: float | None = None, *, learner: str = "a2c", path: str | Path | None = None) -> dict:
-    """The experiment of the module docstring, on the limit file at ``path``."""
+          gamma: float | None = None, *, learner: str | None = None, path: str | Path | None = None,
+          robot: str | None = None) -> dict:
+    """The experiment of the module docstring, on the limit file at ``path`` (default: ``robot``'s built-in
+    limit file, p1-p3 on the e-puck)."""
     started = time.perf_counter()
+    if path is None and robot is not None:
+        path = suite(robot).limit
     plan = read_limit(path, lib)  # a bad file stops here, with nothing stored
-    base = scale_named(scale, gamma, learner)
+    robot = plan_robot(plan.primitives, robot, experiment_file("limit", path))
+    base = scale_named(scale, gamma, learner, robot)
     exp = Experiment(lib, replace(base, test_episodes=TEST_EPISODES.get(base.name, base.test_episodes)), executor,
                      workers)
     s, trials = exp.scale, range(exp.scale.trials)
     for p in plan.primitives:
-        if p.name not in builtin_tasks():
+        if p.name not in every_builtin_task():
             lib.add_task(p, exist_ok=True)
     for c in plan.compounds:
         if c.new:
@@ -177,7 +195,7 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
     prim = exp.primitives([p.name for p in plan.primitives], reps)
     scratch = exp.scratch([c.task.name for c in plan.compounds])
     check, limits = settings(s)
-    limits = Limits(limits.increment, limits.cap, limits.cap, limits.config)  # fine-tune only: no scratch fallback
+    limits = replace(limits, fine_tune_cap=limits.cap)  # fine-tune only: no scratch fallback
     solver = lib.solver(check, limits, executor, workers)
     refused: dict[tuple[str, str], str] = {}  # an operator that does not apply to a compound is a finding, not a stop
     composed = exp.composed_many([(c.task.name, op) for c in plan.compounds for op in ops], prim, refused)
@@ -231,7 +249,7 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
                      "fine_tune": {"steps": float(np.mean([x.steps for x in mine])),
                                    "fraction": float(np.mean([x.steps for x in mine])) / limits.cap,
                                    "met": sum(x.met for x in mine), "normalized": norm("fine-tuned")}})
-    return {"experiment": "limit", "limit": plan.name, "path": str(path), "scale": asdict(s),
+    return {"experiment": "limit", "robot": robot, "limit": plan.name, "path": str(path), "scale": asdict(s),
             "operators": [op.label for op in ops], "target": plan.target, "rows": rows, "by_size": by_size(rows),
             "wall_time_s": time.perf_counter() - started}
 

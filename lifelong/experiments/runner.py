@@ -11,6 +11,9 @@ import numpy as np
 
 from lifelong.agents.networks import state_arrays
 from lifelong.arenas import ArenaSpec, load_arena
+from lifelong.arenas.robots import EPUCK
+from lifelong.burger import ROBOT as BURGER
+from lifelong.burger import TEST_ARENA as BURGER_TEST_ARENA
 from lifelong.composition import Operator
 from lifelong.errors import InputError
 from lifelong.evaluation import RANDOM, Policy, score_trials
@@ -20,10 +23,39 @@ from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.scheduler import parallel_map
 from lifelong.tasks import NON_SCAFFOLDED_ARENA, TaskSpec
-from lifelong.training import ComposeRun, TrainRun
+from lifelong.training import FEW_ROBOTS, ComposeRun, FineTuning, TrainRun
 
 PRIMITIVES = ("p1", "p2", "p3")
 COMPOUNDS = ("C1", "C2", "C3", "C4")
+
+
+class Suite(NamedTuple):
+    """What the paper's tables run on for one robot: its three primitives, its four compounds (C1-C4's
+    pattern: 1^3, 2^3, 1^2, 1^2^3), where compounds are tested, how fine-tunings run, and its built-in stream
+    and limit files."""
+
+    primitives: tuple[str, ...]
+    compounds: tuple[str, ...]
+    test_arena: str
+    fine_tuning: FineTuning
+    stream: str
+    limit: str
+
+
+SUITES = {
+    EPUCK: Suite(PRIMITIVES, COMPOUNDS, NON_SCAFFOLDED_ARENA, FEW_ROBOTS, "paper", "p1-p3"),
+    BURGER: Suite(("b1", "b2", "b3"), ("B1", "B2", "B3", "B4"), BURGER_TEST_ARENA, FineTuning(), "burger", "b1-b6"),
+}
+"""The e-puck's fine-tunings use 4 robots at lr 0.005 (measured for A2C, docs/results.md); the Burger's PPO
+skills fine-tune with their own settings (PPO's lr 3e-4: 0.005 would undo a Gaussian skill)."""
+
+
+def suite(robot: str) -> Suite:
+    if robot not in SUITES:
+        raise InputError(f"the experiments run on the {' and the '.join(SUITES)}, not on {robot!r}")
+    return SUITES[robot]
+
+
 EVAL_SEED = 50_000
 """Test-phase seeds: trial i starts from seed 50,000 + i, for every policy compared (same starts)."""
 
@@ -35,7 +67,8 @@ class Experiment:
 
     def __init__(self, lib: Library, scale: Scale, executor: str, workers: int | None) -> None:
         self.lib, self.scale, self.executor, self.workers = lib, scale, executor, workers
-        lib.add_builtin_tasks()
+        self.suite = suite(scale.robot)
+        lib.add_builtin_tasks(scale.robot)
 
     def tag(self, tag: RunTag) -> str:
         if tag.scale != self.scale.name:
@@ -52,16 +85,18 @@ class Experiment:
         """A run from scratch, seeded by its trial."""
         return tag, TrainRun(self.tag(tag), tag.task, representation, scaffolded, tag.trial)
 
-    def primitives(self, names: Sequence[str] = PRIMITIVES, representations: Sequence[int] = (FULL,)
+    def primitives(self, names: Sequence[str] | None = None, representations: Sequence[int] = (FULL,)
                    ) -> dict[RunTag, int]:
-        """Each primitive learned in its scaffold in every representation, trial i with seed i (:meth:`train`)."""
-        trials = range(self.scale.trials)
+        """Each primitive (default: the suite's) learned in its scaffold in every representation, trial i with
+        seed i (:meth:`train`)."""
+        trials, names = range(self.scale.trials), names or self.suite.primitives
         return self.train([self.run(RunTag.primitive(self.scale.name, p, True, rep, i), rep)
                            for rep in representations for p in names for i in trials])
 
-    def scratch(self, compounds: Sequence[str] = COMPOUNDS) -> dict[RunTag, int]:
-        """Each compound learned from scratch in its training arena, trial i with seed i (:meth:`train`)."""
-        trials = range(self.scale.trials)
+    def scratch(self, compounds: Sequence[str] | None = None) -> dict[RunTag, int]:
+        """Each compound (default: the suite's) learned from scratch in its training arena, trial i with seed i
+        (:meth:`train`)."""
+        trials, compounds = range(self.scale.trials), compounds or self.suite.compounds
         return self.train([self.run(RunTag.scratch(self.scale.name, c, i), FULL) for c in compounds for i in trials])
 
     def composed(self, task: str, op: Operator, primitives: dict[RunTag, int]) -> list[int]:
@@ -98,10 +133,11 @@ class Experiment:
             out[(task, op.label)] = skills
         return out
 
-    def test(self, groups: dict[K, Group], arena: str | ArenaSpec = NON_SCAFFOLDED_ARENA) -> dict[K, np.ndarray]:
+    def test(self, groups: dict[K, Group], arena: str | ArenaSpec | None = None) -> dict[K, np.ndarray]:
         """Test-phase per-episode rewards (trials x episodes) of every group, in the order of ``groups``, in
-        ``arena`` (a name, or a task's own arena). Stored evaluations are reused; new ones are stored."""
-        s = self.scale
+        ``arena`` (a name, or a task's own arena; default the suite's test arena). Stored evaluations are reused;
+        new ones are stored."""
+        s, arena = self.scale, arena or self.suite.test_arena
         name = arena.name if isinstance(arena, ArenaSpec) else arena
         seeds = [EVAL_SEED + i for i in range(s.trials)]
         out: dict[K, np.ndarray] = {}

@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from lifelong.agents.a2c import A2CConfig, Budget
-from lifelong.agents.learners import learner_config
+from lifelong.agents.learners import robot_defaults
+from lifelong.arenas.robots import EPUCK
 from lifelong.errors import InputError
 
 
@@ -27,6 +28,9 @@ class Scale:
     learner: str = "a2c"
     """Who trains every run (``lifelong experiment --learner ppo``): A2C's updates take ``n_steps`` per robot,
     PPO's rollouts keep its own (64 per robot)."""
+    robot: str = EPUCK
+    """Whose tasks the experiment runs (``--robot``); another robot than the e-puck learns with
+    :func:`~lifelong.agents.learners.robot_defaults` (PPO, two hidden layers of 64)."""
 
     @property
     def budget(self) -> Budget:
@@ -34,7 +38,8 @@ class Scale:
 
     @property
     def config(self) -> A2CConfig:
-        return learner_config(self.learner, gamma=self.gamma, n_steps=self.n_steps if self.learner == "a2c" else None)
+        n_steps = self.n_steps if self.learner == "a2c" else None
+        return robot_defaults(self.robot, self.learner, gamma=self.gamma, n_steps=n_steps)
 
 
 SCALES = {
@@ -43,12 +48,16 @@ SCALES = {
 }
 
 
-def scale_named(name: str, gamma: float | None = None, learner: str = "a2c") -> Scale:
-    """The scale ``name``; with another ``gamma`` or learner, renamed (``paper-gamma0.97``, ``quick-ppo``) so
-    that its runs are stored apart from the scale's own and all can share one knowledge base."""
+def scale_named(name: str, gamma: float | None = None, learner: str | None = None, robot: str = EPUCK) -> Scale:
+    """The scale ``name``; with another ``gamma``, learner or robot, renamed (``paper-gamma0.97``, ``quick-ppo``,
+    ``quick-turtlebot3-burger``) so that its runs are stored apart from the scale's own and all can share one
+    knowledge base. ``learner`` None is the robot's default (a2c on the e-puck, ppo on another robot)."""
     if name not in SCALES:
         raise InputError(f"unknown scale {name!r}: choose one of {', '.join(SCALES)}")
-    scale = SCALES[name]
+    scale, own = SCALES[name], "a2c" if robot == EPUCK else "ppo"
+    if robot != EPUCK:  # another robot's runs are named for it (quick-turtlebot3-burger), with its own learner
+        scale = replace(scale, name=f"{scale.name}-{robot}", robot=robot, learner=own)
+    learner = learner or own
     if gamma is not None and gamma != scale.gamma:
         scale = replace(scale, name=f"{scale.name}-gamma{gamma:g}", gamma=gamma)
     if learner != scale.learner:

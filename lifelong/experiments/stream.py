@@ -16,6 +16,7 @@ curves (clipped to [0, 1], best skill so far, held after solve stops) over the t
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -25,13 +26,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from lifelong.errors import InputError
 from lifelong.experiments.files import experiment_file
 from lifelong.experiments.keys import Group, RunTag
-from lifelong.experiments.runner import Experiment
+from lifelong.experiments.runner import Experiment, suite
 from lifelong.experiments.scales import Scale, scale_named
 from lifelong.experiments.stats import over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.solve import Check, Limits, Solution, SolveRequest, Strategy, reward_at
-from lifelong.tasks import TaskSpec, builtin_tasks, read_toml, task_from_file
+from lifelong.tasks import TaskSpec, every_builtin_task, read_toml, task_from_file
 
 CHECKS = {"quick": Check(trials=3, episodes=2, steps=1_000), "paper": Check(trials=5, episodes=2, steps=2_000)}
 """Solve's check at each scale (scales with another gamma use their base scale's)."""
@@ -70,8 +71,8 @@ def read_stream(path: str | Path | None, lib: Library) -> Stream:
         try:
             return lib.task(name)
         except InputError:
-            raise InputError(f"{path}: unknown task {name!r}; the stream knows the paper's "
-                             f"({', '.join(builtin_tasks())}), the library's and task files (*.toml)") from None
+            raise InputError(f"{path}: unknown task {name!r}; the stream knows the built-in tasks "
+                             f"({', '.join(every_builtin_task())}), the library's and task files (*.toml)") from None
 
     for position, entry in enumerate(data.tasks):
         spec = task_from_file(path.parent / entry, lookup) if entry.endswith(".toml") else lookup(entry)
@@ -87,21 +88,39 @@ def read_stream(path: str | Path | None, lib: Library) -> Stream:
 
 
 def settings(scale: Scale) -> tuple[Check, Limits]:
-    """Solve's check and limits at ``scale``: increments of one training episode, capped at the full budget."""
+    """Solve's check and limits at ``scale``: increments of one training episode, capped at the full budget,
+    fine-tuning as the robot's experiments do."""
     base = scale.name.split("-")[0]
     check = CHECKS.get(base, CHECKS["quick"])
-    return check, Limits(increment=scale.steps, cap=scale.episodes * scale.steps, config=scale.config)
+    return check, Limits(increment=scale.steps, cap=scale.episodes * scale.steps, config=scale.config,
+                         tuning=suite(scale.robot).fine_tuning)
+
+
+def plan_robot(tasks: Sequence[TaskSpec], robot: str | None, where: Path) -> str:
+    """The one robot a stream's or limit's tasks are for; ``robot`` (``--robot``), when given, must be it."""
+    robots = sorted({t.robot for t in tasks})
+    if len(robots) > 1:
+        raise InputError(f"{where}: its tasks are for different robots ({', '.join(robots)}); an experiment runs "
+                         "on one")
+    if robot is not None and robots[0] != robot:
+        raise InputError(f"{where}: its tasks are for the {robots[0]}, not the {robot} that --robot names")
+    return robots[0]
 
 
 def stream(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
-           gamma: float | None = None, *, learner: str = "a2c", path: str | Path | None = None) -> dict:
-    """The experiment of the module docstring, on the stream file at ``path``."""
+           gamma: float | None = None, *, learner: str | None = None, path: str | Path | None = None,
+           robot: str | None = None) -> dict:
+    """The experiment of the module docstring, on the stream file at ``path`` (default: ``robot``'s built-in
+    stream, the paper's on the e-puck)."""
     started = time.perf_counter()
+    if path is None and robot is not None:
+        path = suite(robot).stream
     plan = read_stream(path, lib)  # a bad stream stops here, with nothing stored
-    exp = Experiment(lib, scale_named(scale, gamma, learner), executor, workers)
+    robot = plan_robot(plan.tasks, robot, experiment_file("stream", path))
+    exp = Experiment(lib, scale_named(scale, gamma, learner, robot), executor, workers)
     s, trials = exp.scale, range(exp.scale.trials)
     for spec in plan.tasks:  # every check passed: only now is anything stored
-        if spec.name not in builtin_tasks():
+        if spec.name not in every_builtin_task():
             lib.add_task(spec, exist_ok=True)
     names = list(dict.fromkeys(t.name for t in plan.tasks))
     specs = {t.name: t for t in plan.tasks}
@@ -153,7 +172,7 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
     cumulative = {arm: np.cumsum([r["steps"][arm] for r in rows]).tolist() for arm in totals}
     fts = [r["forward_transfer"] for r in rows if r["forward_transfer"] is not None]
     worst = min((r["normalized"]["library"] for r in rows if r["normalized"]["library"] is not None), default=None)
-    return {"experiment": "stream", "stream": plan.name, "path": str(path), "scale": asdict(s),
+    return {"experiment": "stream", "stream": plan.name, "robot": robot, "path": str(path), "scale": asdict(s),
             "target": plan.target, "check": asdict(check), "limits": {"increment": limits.increment,
                                                                       "cap": limits.cap,
                                                                       "fine_tune_cap": limits.fine_tuning},

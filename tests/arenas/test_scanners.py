@@ -86,7 +86,8 @@ def test_lidar_sees_a_wall_at_the_distance_geometry_says():
     world.poses[0] = (1.0, 2.0, 0.0)  # facing +x: the wall is 3 m ahead, 1 m behind
     cb, sb = beam_directions(360)
     out = np.empty((1, 360))
-    lidar_scan(world.poses, cb, sb, 3.5, world.geometry.segments, 4, world.geometry.discs, world.blue, 0.1126, out)
+    lidar_scan(world.poses, cb, sb, 3.5, 4.0, 4.0, world.geometry.obstacle_segments, world.geometry.discs, world.blue,
+               0.1126, out)
     assert out[0, 0] == pytest.approx(3.0, abs=1e-12)
     assert out[0, 180] == pytest.approx(1.0, abs=1e-12)
     assert out[0, 45] == pytest.approx(2.0 * math.sqrt(2), abs=1e-12)  # the corner-ward beam meets the top wall

@@ -1,0 +1,103 @@
+"""The TurtleBot3 Burger end to end: its tasks train (PPO, Gaussian head), compose, evaluate and run an
+experiment; and every refusal the second robot brings, each one line, exit 2, the knowledge base unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lifelong import Budget, Library
+from lifelong.agents.spec import LOG_STD
+from lifelong.errors import InputError
+from lifelong.experiments import SCALES
+from lifelong.tasks import builtin_tasks, conjunction, primitive
+from tests.helpers import invoke, snapshot, tiny_scale
+
+TINY = Budget(1, 2048)  # one PPO rollout of 32 robots x 64 steps
+
+
+@pytest.fixture(scope="module")
+def burger_lib(tmp_path_factory):
+    lib = Library(str(tmp_path_factory.mktemp("burger") / "kb.db"))
+    lib.train_many(["b1", "b3"], TINY, executor="inline")
+    yield lib
+    lib.close()
+
+
+def test_burger_skills_are_ppo_gaussian_networks_of_two_hidden_layers(burger_lib):
+    skill = burger_lib.store.latest_skill_id("b1")
+    policy = burger_lib.policy(skill)
+    assert LOG_STD in policy.actor and policy.robot == "turtlebot3-burger"
+    shapes = sorted(tuple(v.shape) for k, v in policy.actor.items() if k.endswith("weight"))
+    assert shapes == [(2, 64), (64, 38), (64, 64)]
+
+
+def test_compose_and_evaluate_a_burger_compound(burger_lib):
+    composed = burger_lib.compose("B1", method="1")
+    result = burger_lib.evaluate(composed, trials=2, episodes=1, steps=50)
+    assert result.arena == "Burger_Test_Arena" and np.isfinite(result.mean_reward_per_episode)
+    with pytest.raises(InputError, match="does not compose skills with continuous actions"):
+        burger_lib.compose("B1", method="arbitration")
+
+
+def test_a_burger_skill_is_refused_in_an_e_puck_arena(burger_lib):
+    skill = burger_lib.store.latest_skill_id("b1")
+    with pytest.raises(InputError, match="a skill of the turtlebot3-burger cannot act in an arena of the e-puck"):
+        burger_lib.evaluate(skill, arena="Test_Arena_4", trials=1, episodes=1, steps=10)
+
+
+def test_a_task_reading_a_sensor_its_robot_lacks_is_refused(tmp_path):
+    with pytest.raises(InputError, match="the turtlebot3-burger carries no sensor that provides them"):
+        primitive("bad", "lifelong.burger:avoid_obstacles", ["pFR"], "Burger_Training_Arena_1", "Burger_Test_Arena")
+    with pytest.raises(InputError, match="a task's arenas are for one robot"):
+        primitive("bad", "lifelong.burger:avoid_obstacles", ["l00"], "Burger_Training_Arena_1", "Test_Arena_4")
+
+
+def test_an_and_of_two_robots_tasks_is_refused():
+    with pytest.raises(InputError, match="an AND of tasks of different robots"):
+        conjunction("mixed", [builtin_tasks()["p1"], builtin_tasks("turtlebot3-burger")["b1"]])
+
+
+def test_cli_refusals_leave_the_knowledge_base_byte_identical(tmp_path):
+    db = tmp_path / "kb.db"
+    assert invoke(db, "add-task", "p9", "--reward", "lifelong.rewards:avoid_obstacles", "--features", "pFR",
+                  "--arena", "Training_Arena_1").exit_code == 0
+    before = snapshot(tmp_path)
+    for args, message in (
+            (("add-task", "x1", "--reward", "lifelong.burger:avoid_obstacles", "--features", "pFR", "--arena",
+              "Burger_Training_Arena_1"), "carries no sensor that provides them"),
+            (("add-task", "x2", "--and", "p9", "--and", "b1"), "an AND of tasks of different robots"),
+            (("experiment", "table3", "--robot", "hexapod"), "unknown robot 'hexapod'"),
+            (("bench", "env", "--robot", "turtlebot3-burger", "--arena", "Test_Arena_4"), "not both")):
+        r = invoke(db, *args)
+        assert r.exit_code == 2 and message in r.output and "Traceback" not in r.output, r.output
+        assert len(r.output.strip().splitlines()) == 1, r.output
+    assert snapshot(tmp_path) == before
+
+
+def test_table3_runs_on_the_burger(tmp_path, monkeypatch):
+    monkeypatch.setitem(SCALES, "tiny", tiny_scale(steps=2048, test_steps=20))
+    from lifelong.experiments import table3
+
+    with Library(str(tmp_path / "kb.db")) as lib:
+        result = table3(lib, "tiny", executor="inline", robot="turtlebot3-burger")
+    assert result["robot"] == "turtlebot3-burger" and result["scale"]["name"] == "tiny-turtlebot3-burger"
+    assert [r["task"] for r in result["rows"]] == ["B1", "B2", "B3", "B4"]
+    refused = result["rows"][0]["refused"]
+    assert {"arbitration", "arbitration-hard", "and-min", "m1-matched"} <= set(refused)
+    assert {"m1", "m2", "ensemble", "task-arithmetic", "poe"} <= set(result["rows"][0]["variants"])
+
+
+@pytest.mark.slow
+def test_stable_baselines3_ppo_trains_on_the_registered_burger_env():
+    sb3 = pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    import lifelong  # noqa: F401  (registers the ids)
+
+    task = builtin_tasks("turtlebot3-burger")["b1"]
+    env = gym.make("lifelong/Burger_Training_Arena_1-v0", reward_fn=task.reward_function(), max_episode_steps=200)
+    model = sb3.PPO("MlpPolicy", env, n_steps=256, batch_size=64, seed=0, device="cpu")
+    model.learn(total_timesteps=512)
+    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+    assert action.shape == (2,)
