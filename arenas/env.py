@@ -42,6 +42,14 @@ def _resolve(arena: ArenaSpec | str | Path) -> ArenaSpec:
     return arena if isinstance(arena, ArenaSpec) else load_arena(arena)
 
 
+def _observed(world, full_state: bool) -> tuple[tuple[str, ...], np.ndarray | None]:
+    """The features an environment observes, and their columns in the world's state (None: all of them)."""
+    features = world.features if full_state else world.observed_features
+    if features == world.features:
+        return features, None
+    return features, np.array([world.features.index(f) for f in features], dtype=np.int64)
+
+
 class EPuckEnv(gym.Env):
     """The arena's robot in a walled arena: by default an e-puck in one of the paper's 2 m x 2 m arenas.
 
@@ -58,7 +66,9 @@ class EPuckEnv(gym.Env):
     ``Discrete(3)``: 0 turn left in place, 1 step forward (8.2 mm), 2 turn right in place (18 degrees).
 
     ## Observation Space
-    ``MultiBinary(F)``: one bit per feature of every registered sensor, named by ``env.world.features``. The
+    ``MultiBinary(F)``: one bit per feature of every registered sensor that reads something in this arena,
+    named by ``env.features`` (a paper arena: the paper's 12; the light sensor's three where there are lights;
+    ``full_state=True``: every registered feature, ``env.world.features``, as the trainer reads them). The
     paper's 12 come first, ``[pFR pRD pR pRR pRL pL pLD pFL gL gC gR c]``: IR bits are raw > 500, ground bits
     raw > 300 (black), ``c`` is 1 when at least one blue robot is recognised. Raw readings are in ``info``.
 
@@ -79,17 +89,19 @@ class EPuckEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 15}
 
     def __init__(self, arena: ArenaSpec | str | Path = "Test_Arena_4", reward_fn: RewardFn | None = None,
-                 max_episode_steps: int | None = None, render_mode: str | None = None) -> None:
+                 max_episode_steps: int | None = None, render_mode: str | None = None,
+                 full_state: bool = False) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.spec_arena = _resolve(arena)
         self.world = make_world(self.spec_arena, 1, record_trajectories=True)
+        self.features, self._columns = _observed(self.world, full_state)
         self.reward_fn = reward_fn or _zero_reward
         self._reset_reward = _reset_hook(self.reward_fn)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
         self.action_space = self.world.single_action_space
-        self.observation_space = self.world.single_observation_space
+        self.observation_space = self.world.single_observation_space(len(self.features))
         self._steps = 0
         self._last: Readings | None = None
 
@@ -101,7 +113,10 @@ class EPuckEnv(gym.Env):
         if self._reset_reward is not None:
             self._reset_reward(np.ones(1, dtype=bool))
         self._steps, self._last = 0, readings
-        return readings.state[0].copy(), _info(readings, 0)
+        return self._obs(readings.state)[0], _info(readings, 0)
+
+    def _obs(self, state: np.ndarray) -> np.ndarray:
+        return state.copy() if self._columns is None else state[:, self._columns]
 
     def step(self, action: int | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         readings = self.world.step(np.asarray(action)[None] if np.ndim(action) else np.array([int(action)]))
@@ -109,7 +124,7 @@ class EPuckEnv(gym.Env):
         self._last = readings
         reward = float(self.reward_fn(readings)[0])
         truncated = self.max_episode_steps is not None and self._steps >= self.max_episode_steps
-        return readings.state[0].copy(), reward, False, truncated, _info(readings, 0)
+        return self._obs(readings.state)[0], reward, False, truncated, _info(readings, 0)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -130,16 +145,17 @@ class EPuckVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int, arena: ArenaSpec | str | Path = "Test_Arena_4",
                  reward_fn: RewardFn | None = None, max_episode_steps: int | None = None,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, full_state: bool = False) -> None:
         self.spec_arena = _resolve(arena)
         self.num_envs = num_envs
         self.world = make_world(self.spec_arena, num_envs)
+        self.features, self._columns = _observed(self.world, full_state)
         self.reward_fn = reward_fn or _zero_reward
         self._reset_reward = _reset_hook(self.reward_fn)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
         self.single_action_space = self.world.single_action_space
-        self.single_observation_space = self.world.single_observation_space
+        self.single_observation_space = self.world.single_observation_space(len(self.features))
         self.action_space = batch_space(self.single_action_space, num_envs)
         single = self.single_observation_space
         self.observation_space = (spaces.MultiBinary((num_envs, single.n)) if isinstance(single, spaces.MultiBinary)
@@ -157,13 +173,16 @@ class EPuckVectorEnv(VectorEnv):
             self._reset_reward(np.ones(self.num_envs, dtype=bool))
         self._steps[:] = 0
         self.last_readings = readings
-        return readings.state.copy(), {}
+        return self._obs(readings.state), {}
+
+    def _obs(self, state: np.ndarray) -> np.ndarray:
+        return state.copy() if self._columns is None else state[:, self._columns]
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         readings = self.world.step(actions)
         self.last_readings = readings
         rewards = np.asarray(self.reward_fn(readings), dtype=np.float64)
-        obs = readings.state.copy()
+        obs = self._obs(readings.state)
         self._steps += 1
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = (self._steps >= self.max_episode_steps if self.max_episode_steps is not None
@@ -180,7 +199,7 @@ class EPuckVectorEnv(VectorEnv):
                 self._steps[i] = 0
             if self._reset_reward is not None:
                 self._reset_reward(truncated.copy())
-            obs = self.world.readings(readings.action, readings.forward).state
+            obs = self._obs(self.world.readings(readings.action, readings.forward).state)
         return obs, rewards, terminated, truncated, infos
 
     def render(self) -> np.ndarray | None:

@@ -128,9 +128,14 @@ class RobotWorld(World):
         return self.features_
 
     @property
-    def single_observation_space(self) -> spaces.Space:
-        """Every feature in [0, 1]."""
-        return spaces.Box(0.0, 1.0, (len(self.features_),), np.float32)
+    def observed_features(self) -> tuple[str, ...]:
+        """Every feature but a light sensor's in an arena without lights."""
+        idle = () if self.light is None or self.spec.lights else self.light.names
+        return tuple(f for f in self.features_ if f not in idle)
+
+    def single_observation_space(self, features: int | None = None) -> spaces.Space:
+        """Every observed feature in [0, 1] (``features`` of them, if given)."""
+        return spaces.Box(0.0, 1.0, (len(self.observed_features) if features is None else features,), np.float32)
 
     @property
     def single_action_space(self) -> spaces.Space:

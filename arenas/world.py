@@ -92,6 +92,9 @@ class _Layout:
                 bits.extend([1] * int((lows > thresholds).sum()))
         if bits_cols:
             self.constant = (np.array(bits_cols, np.int64), np.array(bits, np.int8))
+        observed = set(PAPER_FEATURES) | {f for sensor, _, _ in self.active for f in sensor.feature_names}
+        self.observed = tuple(f for f in self.features if f in observed)
+        """The features of the sensors that read something here: what an environment observes."""
         self.sensors = (*PAPER_SENSORS, *extra_sensors())
         self.owner = {f: (sensor.name, k) for sensor in self.sensors for k, f in enumerate(sensor.feature_names)}
         """Feature -> (its sensor, its column in that sensor's raw readings): what ``Readings.raw`` looks up."""
@@ -245,9 +248,14 @@ class World:
         return self.layout.features
 
     @property
-    def single_observation_space(self) -> spaces.Space:
-        """What one robot observes: a bit per feature."""
-        return spaces.MultiBinary(len(self.features))
+    def observed_features(self) -> tuple[str, ...]:
+        """The state's columns an environment observes: the features of the sensors that read something in
+        this arena (a paper arena: the paper's 12; a light sensor only where there are lights)."""
+        return self.layout.observed
+
+    def single_observation_space(self, features: int | None = None) -> spaces.Space:
+        """What one robot observes: a bit per feature (``features`` of them; default the observed ones)."""
+        return spaces.MultiBinary(len(self.observed_features) if features is None else features)
 
     @property
     def single_action_space(self) -> spaces.Space:

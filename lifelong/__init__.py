@@ -39,15 +39,20 @@ _EXPORTS = {
     "Feature": "lifelong.arenas.features", "Sensor": "lifelong.arenas.features",
     "register_sensor": "lifelong.arenas.features",
     "Readings": "lifelong.arenas.world", "Facts": "lifelong.arenas.world", "register_arena": "lifelong.arenas.spec",
+    "register_robot": "lifelong.arenas.robots", "load_robot": "lifelong.arenas.robots",
+    "RobotSpec": "lifelong.arenas.robots", "RobotReadings": "lifelong.arenas.robot_world",
+    "robot_defaults": "lifelong.agents.learners",
 }
 _MODULES = ("bench", "demo", "experiments")
 __all__ = ["A2C", "A2CConfig", "Budget", "Check", "Constituent", "FEW_ROBOTS", "Facts", "Feature", "FineTuneRun",
            "FineTuning", "InputError", "Interrupted", "LEARNERS", "Library", "LifelongError", "Limits",
-           "NetworkSpec", "OPERATORS", "Operator", "PPO", "PPOConfig", "Readings", "Sensor", "Solution",
+           "NetworkSpec", "OPERATORS", "Operator", "PPO", "PPOConfig", "Readings", "RobotReadings", "RobotSpec",
+           "Sensor", "Solution",
            "StatefulReward", "TaskSpec", "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks",
-           "compose", "conjunction", "demo", "experiments", "learner_config", "load_plugins", "method_1", "method_2",
+           "compose", "conjunction", "demo", "experiments", "learner_config", "load_plugins", "load_robot", "method_1",
+           "method_2",
            "plugin_names", "primitive", "register_arena", "register_learner", "register_operator", "register_reward",
-           "register_sensor", "__version__"]
+           "register_robot", "register_sensor", "robot_defaults", "__version__"]
 
 
 def __getattr__(name: str) -> Any:
@@ -84,10 +89,12 @@ _register_environments()
 if TYPE_CHECKING:
     from lifelong import bench, demo, experiments
     from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
-    from lifelong.agents.learners import LEARNERS, learner_config, register_learner
+    from lifelong.agents.learners import LEARNERS, learner_config, register_learner, robot_defaults
     from lifelong.agents.ppo import PPO, PPOConfig
     from lifelong.agents.spec import NetworkSpec
     from lifelong.arenas.features import Feature, Sensor, register_sensor
+    from lifelong.arenas.robot_world import RobotReadings
+    from lifelong.arenas.robots import RobotSpec, load_robot, register_robot
     from lifelong.arenas.spec import register_arena
     from lifelong.arenas.world import Facts, Readings
     from lifelong.composition import OPERATORS, Constituent, Operator, compose, method_1, method_2, register_operator

@@ -25,7 +25,7 @@ import numpy as np
 from lifelong.agents.networks import HIDDEN_WEIGHT
 from lifelong.arenas import EPuckVectorEnv, save_png
 from lifelong.composition import widen
-from lifelong.evaluation import Policy, StackedActors, TrialDraws, evaluate_trials, numpy_actor
+from lifelong.evaluation import Policy, TrialDraws, actors_for, evaluate_trials, numpy_actor
 from lifelong.representation import canonical
 from lifelong.tasks import TaskSpec
 from lifelong.views import Record
@@ -87,13 +87,13 @@ def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict
              top: int = 5) -> Diagnosis:
     """Run ``composed`` for ``trials`` x ``steps`` in ``arena`` and explain what it does (module docstring)."""
     starts = [seed + i for i in range(trials)]
-    env = EPuckVectorEnv(trials, arena, reward_fn=task.reward_function())
+    env = EPuckVectorEnv(trials, arena, reward_fn=task.reward_function(), full_state=True)
     parts = {c.name: c.reward_function() for c in task.constituents}
     obs, _ = env.reset(seed=starts)
     for reward in parts.values():
         if hasattr(reward, "reset"):
             reward.reset(np.ones(trials, dtype=bool))
-    draws, actor = TrialDraws(starts), StackedActors([composed] * trials, env.world.features)
+    draws, actor = TrialDraws(starts), actors_for([composed] * trials, env.world)
     visited, failing = [], {name: 0 for name in parts}
     cells: list[list[tuple[int, int]]] = [[] for _ in range(trials)]
     for _ in range(steps):

@@ -62,7 +62,7 @@ def sb3(task: str, seed: int, steps: int) -> dict:
              "2.weight": p.action_net.weight.detach().clone(), "2.bias": p.action_net.bias.detach().clone()}
     # the single env observes every registered feature in order; our features for the task are a prefix-free
     # selection of the same columns, so SB3's input columns are the env's
-    env_features = EPuckEnv(spec.arena()).world.features
+    env_features = EPuckEnv(spec.arena()).features
     keep = [env_features.index(f) for f in features]
     actor["0.weight"] = actor["0.weight"][:, keep]
     arch = {"type": "mlp-leakyrelu", "inputs": len(features), "hidden": c.hidden, "outputs": 3}

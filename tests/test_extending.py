@@ -61,3 +61,23 @@ def test_without_the_plugin_the_tutorials_tasks_name_the_flag(tmp_path):
     r = subprocess.run([str(EXE), "add-task", "p7", "--from-file", "p7.toml"], cwd=tmp_path, env=env,
                        capture_output=True, text=True)
     assert r.returncode == 2 and "--plugin my_sonar" in r.stderr and "unknown feature(s) echo" in r.stderr
+
+
+def test_a_robot_of_your_own_runs_as_written(tmp_path):
+    """The "A robot of your own" section: its files, then its ``sh`` block's commands in order."""
+    for name, body in files().items():
+        (tmp_path / name).write_text(body)
+    assert {"my_rover.toml", "rover_room.toml", "my_rover.py", "r1.toml"} <= set(files())
+    env = {k: v for k, v in os.environ.items() if k not in ("LIFELONG_DB", "LIFELONG_PLUGINS", "PYTHONPATH")}
+    block = re.search(r"```sh\n(.*?)```", DOC, re.S)
+    outputs = []
+    for line in (x for x in block.group(1).splitlines() if x.strip()):
+        if line.startswith("export "):
+            key, value = line[len("export "):].split("=", 1)
+            env[key] = value.replace("$PWD", str(tmp_path))
+            continue
+        args = shlex.split(line)
+        r = subprocess.run([str(EXE), *args[1:]], cwd=tmp_path, env=env, capture_output=True, text=True)
+        assert r.returncode == 0 and "Traceback" not in r.stderr, f"{line}\n{r.stderr}"
+        outputs.append(r.stdout + r.stderr)
+    assert any("Rover_Room" in o and "my-rover" in o for o in outputs), outputs[-1]

@@ -177,7 +177,7 @@ class A2C:
         torch.set_num_threads(1)
         torch.manual_seed(seed)
         self.config, self.seed, self.features = config, seed, features
-        self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn)
+        self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn, full_state=True)
         self.columns = feature_indices(features, self.env.world.features)
         robot = arena.robot_name
         head = robot_head(robot)

@@ -3,6 +3,8 @@ Running an experiment is elsewhere; this only reads its plain-data result (what 
 
 from __future__ import annotations
 
+from lifelong.arenas.robots import EPUCK
+from lifelong.experiments.runner import suite
 from lifelong.experiments.stats import over_random
 
 
@@ -22,12 +24,13 @@ def _num(value: float | None) -> str:
 def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     """The experiment's table as (caption, header, rows) of text."""
     s = result["scale"]
+    where = suite(s.get("robot", EPUCK)).test_arena
     caption = (f"Scale {s['name']}: {s['episodes']} x {s['steps']} training steps, {s['trials']} trials; tests "
-               f"{s['test_episodes']} x {s['test_steps']} steps in Test_Arena_4. "
+               f"{s['test_episodes']} x {s['test_steps']} steps in {where}. "
                f"Wall time {result['wall_time_s']:.0f} s.")
     if result["experiment"] == "finetune":
         caption = (f"Scale {s['name']}: scratch {s['episodes']} x {s['steps']} steps, {s['trials']} trials; tests "
-                   f"{s['test_episodes']} x {s['test_steps']} steps in Test_Arena_4; normalized (x − random) / "
+                   f"{s['test_episodes']} x {s['test_steps']} steps in {where}; normalized (x − random) / "
                    f"(scratch − random) after fine-tuning with a fraction of scratch's steps"
                    f"{_fine_tuning(result.get('fine_tuning') or {})}. Wall time {result['wall_time_s']:.0f} s.")
         header = ["task", "start", *(f"{f:.0%}" for f in result["fractions"]), f"reaches {result['target']:.2f} at"]
@@ -43,9 +46,10 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     if result["experiment"] == "limit":
         return _limit_table(result)
     if result["experiment"] == "table2":
-        header = ["task", "rep", "training, scaffolded", "training, Test_Arena_4",
-                  "scaffolded trains better? (one-sided Mann-Whitney)", "test in TA4: scaffolded skill",
-                  "test in TA4: non-scaffolded skill"]
+        short = "TA4" if where == "Test_Arena_4" else where
+        header = ["task", "rep", "training, scaffolded", f"training, {where}",
+                  "scaffolded trains better? (one-sided Mann-Whitney)", f"test in {short}: scaffolded skill",
+                  f"test in {short}: non-scaffolded skill"]
         rows = [[r["task"], f"#{r['representation']}", _pm(r["scaffolded"]), _pm(r["non_scaffolded"]),
                  _test(r["mwu"]), _pm(r["test_scaffolded"]), _pm(r["test_non_scaffolded"])] for r in result["rows"]]
         return caption, header, rows

@@ -90,3 +90,16 @@ def test_paper_arenas_name_no_robot_and_stay_the_e_pucks():
     from lifelong.arenas import arena_to_dict
 
     assert "robot" not in arena_to_dict(arena)  # stored definitions, and so their identities, are unchanged
+
+
+def test_an_environment_observes_what_its_arena_lets_its_sensors_read():
+    from lifelong.arenas import EPuckEnv, RobotEnv
+    from lifelong.arenas import robot as epuck
+
+    env = EPuckEnv("Test_Arena_1")  # no lights: the light sensor reads nothing here, so it is not observed
+    assert env.features == epuck.FEATURES and env.observation_space.n == 12
+    assert env.reset(seed=0)[0].shape == (12,)
+    assert len(EPuckEnv("Test_Arena_1", full_state=True).features) == len(env.world.features)  # the trainer's
+    burger = RobotEnv("Burger_Training_Arena_1")
+    assert burger.observation_space.shape == (35,) and "lL" not in burger.features
+    assert RobotEnv("Burger_Test_Arena").observation_space.shape == (38,)

@@ -1,0 +1,139 @@
+"""Learning the Burger's compounds from scratch: our PPO against Stable-Baselines3's PPO and SAC, each trained
+in increments of the stream's size and checked after every increment, to find the steps each needs to reach the
+stream's target.
+
+Every learner trains on the task's reward in the task's training arena (Burger_Test_Arena for a compound)
+through the same environment class (``lifelong.arenas.RobotEnv``; SB3 sees it as a Gymnasium env), observing
+all 38 features, with two hidden layers of 64 LeakyReLU units. Our PPO and SB3's PPO share every setting (32
+robots or envs, 64 steps each per rollout, minibatches of 64, 10 epochs, lr 3e-4, clip 0.2, GAE 0.95, gamma
+0.9); SAC keeps SB3's defaults (one env, a gradient step per step, batch 256) with gamma 0.9 and the same net.
+After each increment the policy is checked exactly as the stream's solve checks a skill: its deterministic
+action (our and SB3 PPO's Gaussian mean, SAC's squashed mean) on the stream's check seeds (3 trials x 2 x
+1,000 steps from seed 30,000 at the quick scale) in the task's test arena. The target of each task is the one
+the stream used, read from its JSON (``lifelong experiment stream --robot turtlebot3-burger --json``).
+
+Backs: docs/results.md, "The second robot", the peers table.
+
+Run: python studies/burger_peers.py --stream-json out/stream_burger.json --tasks B1 B4 --learners ours sb3-ppo
+     --increment 5000 --cap 100000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import torch
+from lifelong.arenas import RobotEnv
+from lifelong.arenas.robot_world import make_world
+
+from lifelong import PPO, Budget, PPOConfig, builtin_tasks
+from lifelong.agents.networks import numpy_actor
+from lifelong.representation import FULL, features_for
+
+ROBOT = "turtlebot3-burger"
+CHECK_SEED, TRIALS, EPISODES, STEPS = 30_000, 3, 2, 1_000
+
+
+def check(act, task) -> float:
+    """Mean reward per check episode of the policy ``act`` (a batch of observations -> actions)."""
+    arena = task.resolve_arena(None)
+    world = make_world(arena, TRIALS)
+    readings = world.reset_all([CHECK_SEED + i for i in range(TRIALS)])
+    reward = task.reward_function()
+    if hasattr(reward, "reset"):
+        reward.reset(np.ones(TRIALS, dtype=bool))
+    total = np.zeros(TRIALS)
+    for _ in range(EPISODES * STEPS):
+        readings = world.step(act(readings.state))
+        total += reward(readings)
+    return float(total.mean() / EPISODES)
+
+
+def ours(task, seed: int, increment: int, cap: int, target: float) -> dict:
+    torch.set_num_threads(1)
+    features = features_for(FULL, task.features, ROBOT)
+    agent = PPO(task.reward_function(), task.arena(), features, PPOConfig(hidden=(64, 64)), seed=seed)
+    curve = []
+    for spent in range(increment, cap + 1, increment):
+        result = agent.learn(Budget(1, increment))
+        forward = numpy_actor(result.architecture, result.actor)
+        curve.append((spent, check(lambda x, f=forward: f(x.astype(np.float32)), task)))
+        if curve[-1][1] >= target:
+            break
+    return {"curve": curve}
+
+
+def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float) -> dict:
+    from stable_baselines3 import PPO as SB3PPO
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import Logger
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    torch.set_num_threads(1)
+    net = {"activation_fn": torch.nn.LeakyReLU}
+    if kind == "sb3-ppo":
+        c = PPOConfig(hidden=(64, 64))
+        venv = DummyVecEnv([lambda: RobotEnv(task.arena(), reward_fn=task.reward_function())
+                            for _ in range(c.robots)])
+        model = SB3PPO("MlpPolicy", venv, n_steps=c.n_steps, batch_size=c.batch_size, n_epochs=c.n_epochs,
+                       learning_rate=c.learning_rate, clip_range=c.clip_range, gae_lambda=c.gae_lambda,
+                       gamma=c.gamma, ent_coef=c.entropy_coef, device="cpu", seed=seed,
+                       policy_kwargs=net | {"net_arch": {"pi": [64, 64], "vf": [64, 64]}})
+    else:
+        env = RobotEnv(task.arena(), reward_fn=task.reward_function())
+        model = SAC("MlpPolicy", env, gamma=0.9, device="cpu", seed=seed, policy_kwargs=net | {"net_arch": [64, 64]})
+    model.set_logger(Logger(None, []))
+    curve = []
+    for spent in range(increment, cap + 1, increment):
+        model.learn(total_timesteps=increment, reset_num_timesteps=False)
+        curve.append((spent, check(lambda x: model.predict(x, deterministic=True)[0], task)))
+        if curve[-1][1] >= target:
+            break
+    return {"curve": curve}
+
+
+def run(job: tuple) -> dict:
+    who, name, seed, increment, cap, target = job
+    task = builtin_tasks(ROBOT)[name]
+    start = time.perf_counter()
+    out = (ours(task, seed, increment, cap, target) if who == "ours"
+           else sb3(who, task, seed, increment, cap, target))
+    reached = next((steps for steps, reward in out["curve"] if reward >= target), None)
+    return {"learner": who, "task": name, "seed": seed, "target": target, "reached_at": reached,
+            "best": max(r for _, r in out["curve"]), "curve": out["curve"], "wall_s": time.perf_counter() - start}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--stream-json", required=True, help="the stream experiment's --json output")
+    parser.add_argument("--tasks", nargs="+", default=["B1", "B2", "B3", "B4", "B5", "B6", "B7"])
+    parser.add_argument("--learners", nargs="+", default=["ours", "sb3-ppo", "sb3-sac"])
+    parser.add_argument("--seeds", type=int, default=1)
+    parser.add_argument("--increment", type=int, default=5_000)
+    parser.add_argument("--cap", type=int, default=100_000)
+    parser.add_argument("--sac-cap", type=int, default=None, help="a lower cap for SAC, which is slow on CPU")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", default="out/burger_peers.json")
+    args = parser.parse_args()
+    stream = json.loads(open(args.stream_json).read())
+    targets = {row["task"]: row["target"] for row in stream["rows"]}
+    jobs = [(who, t, seed, args.increment, args.sac_cap if who == "sb3-sac" and args.sac_cap else args.cap,
+             targets[t]) for t in args.tasks for who in args.learners for seed in range(args.seeds)]
+    with ProcessPoolExecutor(args.workers) as pool:
+        rows = list(pool.map(run, jobs))
+    for r in rows:
+        print(f"{r['task']} {r['learner']:8s} seed {r['seed']}: target {r['target']:.1f}, reached at "
+              f"{r['reached_at'] if r['reached_at'] else 'not within the cap'}, best {r['best']:.1f}, "
+              f"{r['wall_s']:.0f} s")
+    from pathlib import Path
+
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(rows))
+
+
+if __name__ == "__main__":
+    main()
