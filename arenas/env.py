@@ -42,12 +42,16 @@ def _resolve(arena: ArenaSpec | str | Path) -> ArenaSpec:
     return arena if isinstance(arena, ArenaSpec) else load_arena(arena)
 
 
-def _observed(world, full_state: bool) -> tuple[tuple[str, ...], np.ndarray | None]:
-    """The features an environment observes, and their columns in the world's state (None: all of them)."""
+def _observed(world, full_state: bool) -> tuple[tuple[str, ...], np.ndarray | slice | None]:
+    """The features an environment observes, and their columns in the world's state (None: all of them; a
+    slice where they are a run of columns, as the paper's 12 are: cheaper to copy on every step)."""
     features = world.features if full_state else world.observed_features
     if features == world.features:
         return features, None
-    return features, np.array([world.features.index(f) for f in features], dtype=np.int64)
+    columns = [world.features.index(f) for f in features]
+    if columns == list(range(columns[0], columns[0] + len(columns))):
+        return features, slice(columns[0], columns[0] + len(columns))
+    return features, np.array(columns, dtype=np.int64)
 
 
 class EPuckEnv(gym.Env):
@@ -116,15 +120,20 @@ class EPuckEnv(gym.Env):
         return self._obs(readings.state)[0], _info(readings, 0)
 
     def _obs(self, state: np.ndarray) -> np.ndarray:
-        return state.copy() if self._columns is None else state[:, self._columns]
+        return state.copy() if self._columns is None else state[:, self._columns].copy()
 
     def step(self, action: int | np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        readings = self.world.step(np.asarray(action)[None] if np.ndim(action) else np.array([int(action)]))
+        if isinstance(action, int | np.integer):  # the e-puck's: the common case, kept cheap
+            readings = self.world.step(np.array([action]))
+        else:
+            readings = self.world.step(np.asarray(action)[None] if np.ndim(action) else np.array([int(action)]))
         self._steps += 1
         self._last = readings
         reward = float(self.reward_fn(readings)[0])
         truncated = self.max_episode_steps is not None and self._steps >= self.max_episode_steps
-        return self._obs(readings.state)[0], reward, False, truncated, _info(readings, 0)
+        row = readings.state[0]
+        return (row.copy() if self._columns is None else row[self._columns].copy()), reward, False, truncated, \
+            readings.info(0)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -176,7 +185,7 @@ class EPuckVectorEnv(VectorEnv):
         return self._obs(readings.state), {}
 
     def _obs(self, state: np.ndarray) -> np.ndarray:
-        return state.copy() if self._columns is None else state[:, self._columns]
+        return state.copy() if self._columns is None else state[:, self._columns].copy()
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         readings = self.world.step(actions)

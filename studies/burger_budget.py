@@ -33,15 +33,16 @@ def run(job: tuple[str, int, int, int]) -> dict:
     name, seed, steps, every = job
     torch.set_num_threads(1)
     task = builtin_tasks(ROBOT)[name]
-    agent = PPO(task.reward_function(), task.arena(), features_for(FULL, task.features, ROBOT),
-                PPOConfig(hidden=(64, 64)), seed=seed)
+    features = features_for(FULL, task.features, ROBOT)
+    agent = PPO(task.reward_function(), task.arena(), features, PPOConfig(hidden=(64, 64)), seed=seed)
     start, curve, training = time.perf_counter(), [], []
     for spent in range(every, steps + 1, every):
         result = agent.learn(Budget(max(1, every // 10_000), min(every, 10_000)))
         training += result.episode_rewards
         forward = numpy_actor(result.architecture, result.actor)
-        curve.append((spent, check(lambda x, f=forward: f(x.astype(np.float32)), task)))
-    random = check(lambda x: np.random.default_rng(0).uniform(-1, 1, (len(x), 2)), task)
+        curve.append((spent, check(lambda x, f=forward: f(x.astype(np.float32)), task, features)))
+    rng = np.random.default_rng(0)
+    random = check(lambda x: rng.uniform(-1, 1, (len(x), 2)), task, features)
     best = max(r for _, r in curve)
     goal = random + 0.95 * (best - random)
     reached = next((s for s, r in curve if r >= goal), None) if best > random else None  # None: never above random

@@ -38,17 +38,19 @@ ROBOT = "turtlebot3-burger"
 CHECK_SEED, TRIALS, EPISODES, STEPS = 30_000, 3, 2, 1_000
 
 
-def check(act, task) -> float:
-    """Mean reward per check episode of the policy ``act`` (a batch of observations -> actions)."""
+def check(act, task, features) -> float:
+    """Mean reward per check episode of the policy ``act`` (a batch of observations of ``features``, in that
+    order -> actions)."""
     arena = task.resolve_arena(None)
     world = make_world(arena, TRIALS)
+    columns = [world.features.index(f) for f in features]
     readings = world.reset_all([CHECK_SEED + i for i in range(TRIALS)])
     reward = task.reward_function()
     if hasattr(reward, "reset"):
         reward.reset(np.ones(TRIALS, dtype=bool))
     total = np.zeros(TRIALS)
     for _ in range(EPISODES * STEPS):
-        readings = world.step(act(readings.state))
+        readings = world.step(act(readings.state[:, columns]))
         total += reward(readings)
     return float(total.mean() / EPISODES)
 
@@ -61,7 +63,7 @@ def ours(task, seed: int, increment: int, cap: int, target: float) -> dict:
     for spent in range(increment, cap + 1, increment):
         result = agent.learn(Budget(1, increment))
         forward = numpy_actor(result.architecture, result.actor)
-        curve.append((spent, check(lambda x, f=forward: f(x.astype(np.float32)), task)))
+        curve.append((spent, check(lambda x, f=forward: f(x.astype(np.float32)), task, features)))
         if curve[-1][1] >= target:
             break
     return {"curve": curve}
@@ -75,6 +77,7 @@ def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float) -> 
 
     torch.set_num_threads(1)
     net = {"activation_fn": torch.nn.LeakyReLU}
+    observed = RobotEnv(task.arena()).features  # what SB3 sees: the env's observation, in its order
     if kind == "sb3-ppo":
         c = PPOConfig(hidden=(64, 64))
         venv = DummyVecEnv([lambda: RobotEnv(task.arena(), reward_fn=task.reward_function())
@@ -90,7 +93,7 @@ def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float) -> 
     curve = []
     for spent in range(increment, cap + 1, increment):
         model.learn(total_timesteps=increment, reset_num_timesteps=False)
-        curve.append((spent, check(lambda x: model.predict(x, deterministic=True)[0], task)))
+        curve.append((spent, check(lambda x: model.predict(x, deterministic=True)[0], task, observed)))
         if curve[-1][1] >= target:
             break
     return {"curve": curve}

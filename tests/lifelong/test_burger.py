@@ -101,3 +101,32 @@ def test_stable_baselines3_ppo_trains_on_the_registered_burger_env():
     model.learn(total_timesteps=512)
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert action.shape == (2,)
+
+
+def test_the_stream_and_the_limit_run_on_the_burger(tmp_path, monkeypatch):
+    monkeypatch.setitem(SCALES, "tiny", tiny_scale(steps=2048, test_steps=20))
+    from lifelong.experiments import limit, stream
+
+    (tmp_path / "s.toml").write_text('name = "short"\ntasks = ["b1", "b3", "B1"]\n')
+    (tmp_path / "l.toml").write_text('name = "two"\nprimitives = ["b1", "b3"]\narena = "Burger_Test_Arena"\n'
+                                     'operators = ["1", "product-of-experts"]\n')
+    with Library(str(tmp_path / "kb.db")) as lib:
+        result = stream(lib, "tiny", "inline", path=tmp_path / "s.toml")
+        assert result["robot"] == "turtlebot3-burger" and [r["task"] for r in result["rows"]] == ["b1", "b3", "B1"]
+        with pytest.raises(InputError, match="its tasks are for the turtlebot3-burger, not the e-puck"):
+            stream(lib, "tiny", "inline", path=tmp_path / "s.toml", robot="e-puck")
+        bounded = limit(lib, "tiny", "inline", path=tmp_path / "l.toml")
+    assert bounded["robot"] == "turtlebot3-burger" and [r["task"] for r in bounded["rows"]] == ["B1"]
+
+
+@pytest.mark.slow
+def test_table2_and_the_fine_tuning_cost_run_on_the_burger(tmp_path, monkeypatch):
+    monkeypatch.setitem(SCALES, "tiny", tiny_scale(steps=2048, test_steps=20))
+    from lifelong.experiments import finetune_cost, markdown, table2
+
+    with Library(str(tmp_path / "kb.db")) as lib:
+        primitives = table2(lib, "tiny", executor="inline", robot="turtlebot3-burger")
+        cost = finetune_cost(lib, "tiny", executor="inline", robot="turtlebot3-burger", fractions=(0.5,))
+    assert [r["task"] for r in primitives["rows"]] == ["b1", "b1", "b2", "b2", "b3", "b3"]
+    assert "Burger_Test_Arena" in markdown(primitives)
+    assert cost["starts"] == ["m1", "ensemble", "task-arithmetic", "poe"] and cost["variant"] == "-own"
