@@ -80,11 +80,20 @@ TEST_ARENA = "Burger_Test_Arena"
 
 
 @functools.cache
-def _specs() -> dict:
-    from lifelong.tasks import conjunction, primitive, register_reward
+def register_rewards() -> None:
+    """Register b1-b6's rewards (each checked once on the Burger's readings): what a process does before it
+    resolves one, whenever a stored Burger task is loaded (``lifelong.tasks.resolve_reward``)."""
+    from lifelong.tasks import register_reward
 
     for fn in REWARDS:
         register_reward(fn, robot=ROBOT)
+
+
+@functools.cache
+def _specs() -> dict:
+    from lifelong.tasks import conjunction, primitive
+
+    register_rewards()
     b1 = primitive("b1", avoid_obstacles, LIDAR, "Burger_Training_Arena_1", TEST_ARENA,
                    "Avoid obstacles (TurtleBot3, lidar)")
     b2 = primitive("b2", follow_blue, CAMERA, "Burger_Training_Arena_2", TEST_ARENA,

@@ -238,3 +238,18 @@ def test_superset_start_study_runs(tmp_path, monkeypatch, capsys):
     via = lib.skill_info(lib.skill_id_by_tag("tiny/C4/ft-default-1%/t0"))
     assert routed.task == "C3" and via.task == "C4"
     assert [(q.task, q.role) for q in routed.parents] == [("C4", "fine-tuned-from")]
+
+
+def test_the_burger_studies_run(monkeypatch):
+    """studies/burger_budget.py and burger_peers.py at a tiny scale: a curve, a random baseline, a step count."""
+    monkeypatch.syspath_prepend(str(STUDIES))  # burger_budget imports the check of burger_peers, beside it
+    peers = _study("burger_peers")
+    monkeypatch.setattr(peers, "STEPS", 20)
+    budget = _study("burger_budget")
+    row = budget.run(("b1", 0, 4096, 2048))
+    assert len(row["curve"]) == 2 and row["steps"] == 4096 and "random" in row
+    mine = peers.run(("ours", "B1", 0, 2048, 4096, -1e9))  # any check meets this target: one increment
+    assert mine["reached_at"] == 2048 and len(mine["curve"]) == 1
+    pytest.importorskip("stable_baselines3")
+    theirs = peers.run(("sb3-ppo", "B1", 0, 2048, 2048, 1e9))  # none does: the cap
+    assert theirs["reached_at"] is None and len(theirs["curve"]) == 1

@@ -130,3 +130,14 @@ def test_table2_and_the_fine_tuning_cost_run_on_the_burger(tmp_path, monkeypatch
     assert [r["task"] for r in primitives["rows"]] == ["b1", "b1", "b2", "b2", "b3", "b3"]
     assert "Burger_Test_Arena" in markdown(primitives)
     assert cost["starts"] == ["m1", "ensemble", "task-arithmetic", "poe"] and cost["variant"] == "-own"
+
+
+def test_a_fresh_process_resolves_the_burgers_rewards():
+    """A stored Burger task names lifelong.burger's rewards; a process that never built the Burger's tasks must
+    still resolve them (evaluating a stored b1 in a new `lifelong` process did not)."""
+    import subprocess
+    import sys
+
+    code = "from lifelong.tasks import resolve_reward; print(resolve_reward('lifelong.burger:avoid_black').__name__)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "avoid_black", r.stderr
