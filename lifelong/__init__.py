@@ -8,8 +8,15 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+# One BLAS thread per process, set before numpy loads: parallelism comes from processes, the networks are small,
+# and a process whose OpenBLAS pool has started can deadlock the workers it forks (an experiment on the Burger,
+# whose 64x64 networks are the first large enough to start that pool, hung so). A value set by the user stays.
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
 
 try:
     __version__ = importlib.metadata.version("lifelong")
