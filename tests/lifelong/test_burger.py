@@ -75,6 +75,7 @@ def test_cli_refusals_leave_the_knowledge_base_byte_identical(tmp_path):
     assert snapshot(tmp_path) == before
 
 
+@pytest.mark.slow
 def test_table3_runs_on_the_burger(tmp_path, monkeypatch):
     monkeypatch.setitem(SCALES, "tiny", tiny_scale(steps=2048, test_steps=20))
     from lifelong.experiments import table3
@@ -103,6 +104,7 @@ def test_stable_baselines3_ppo_trains_on_the_registered_burger_env():
     assert action.shape == (2,)
 
 
+@pytest.mark.slow
 def test_the_stream_and_the_limit_run_on_the_burger(tmp_path, monkeypatch):
     monkeypatch.setitem(SCALES, "tiny", tiny_scale(steps=2048, test_steps=20))
     from lifelong.experiments import limit, stream
