@@ -11,13 +11,13 @@ the sensor types a robot of your own may carry: ``lidar``, ``camera_bins``, ``re
 from __future__ import annotations
 
 import math
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
 from lifelong.arenas.errors import ArenaError
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, ValidationError, model_validator
+from lifelong.arenas.files import parse_toml, read_text, validated
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, model_validator
 
 EPUCK = "e-puck"
 """The default robot: the paper's, and every arena's that names none."""
@@ -289,7 +289,7 @@ def load_robot(name_or_path: str | Path | None = None) -> RobotSpec:
         path, source = builtin_robot_file(key), f"built-in robot {key}"
     else:
         source = str(path)
-    spec = parse_robot(_read(path), source)
+    spec = parse_robot(read_text(path, "robot"), source)
     if spec.name == EPUCK and path != builtin_robot_file(EPUCK):
         raise ArenaError(f"{source}: name: {EPUCK!r} is the built-in robot's; give yours another name")
     if spec.name != EPUCK and any(s.type in EPUCK_KERNEL for s in spec.sensors):
@@ -301,37 +301,14 @@ def load_robot(name_or_path: str | Path | None = None) -> RobotSpec:
     return spec
 
 
-def _read(path: Path) -> str:
-    if not path.is_file():
-        raise ArenaError(f"{path}: no such robot file")
-    try:
-        return path.read_text()
-    except UnicodeDecodeError:
-        raise ArenaError(f"{path}: not a robot file (it is not UTF-8 text; a robot is a TOML file)") from None
-    except OSError as exc:
-        raise ArenaError(f"{path}: cannot read this robot file ({exc.strerror or type(exc).__name__})") from None
-
-
 def parse_robot(text: str, source: str = "<robot>") -> RobotSpec:
     """Validate TOML text into a :class:`RobotSpec`; errors name ``source``, the field and the problem."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ArenaError(f"{source}: not valid TOML: {exc}") from None
-    try:
-        return RobotSpec.model_validate(data)
-    except ValidationError as exc:
-        problems = "; ".join(_problem(e) for e in exc.errors())
-        raise ArenaError(f"{source}: {problems}") from None
+    return validated(RobotSpec, parse_toml(text, source), source, KIND_TAGS, tag_field="type")
 
 
-def _problem(err: dict) -> str:
-    kinds = {"discrete", "continuous", "ir", "ground", "camera", "lidar", "camera_bins", "reflectance", "light"}
-    where = ".".join(str(p) for p in err["loc"] if str(p) not in kinds)
-    message = err["msg"].removeprefix("Value error, ")
-    if err["type"] == "union_tag_invalid":
-        message = f"unknown type {err['input'].get('type', err['input'].get('kind'))!r}: " + message.split(": ", 1)[-1]
-    return f"{where}: {message}" if where else message
+KIND_TAGS = frozenset({"discrete", "continuous", "ir", "ground", "camera", "lidar", "camera_bins", "reflectance",
+                       "light"})
+"""The tags of the actions and sensor unions, which pydantic puts in a field's path."""
 
 
 def register_robot(robot: str | Path | RobotSpec) -> RobotSpec:

@@ -7,15 +7,15 @@ paper ship in ``arenas/data``.
 from __future__ import annotations
 
 import math
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import numpy as np
 from lifelong.arenas.errors import ArenaError
+from lifelong.arenas.files import parse_toml, read_text, validated
 from lifelong.arenas.robots import EPUCK, RobotSpec, load_robot
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
 Point = tuple[float, float]
 START_CLEARANCE = 0.02
@@ -249,40 +249,22 @@ def load_arena(name_or_path: str | Path) -> ArenaSpec:
                              "or the path of an arena .toml file (a plugin's arenas need its --plugin)")
         return parse_arena(resources.files("lifelong.arenas.data").joinpath(f"{name_or_path}.toml").read_text(),
                            source=f"built-in arena {name_or_path}")
-    if not path.is_file():
-        raise ArenaError(f"{path}: no such arena file")
-    try:
-        text = path.read_text()
-    except UnicodeDecodeError:
-        raise ArenaError(f"{path}: not an arena file (it is not UTF-8 text; an arena is a TOML file)") from None
-    except OSError as exc:
-        raise ArenaError(f"{path}: cannot read this arena file ({exc.strerror or type(exc).__name__})") from None
+    text = read_text(path, "arena")
     return parse_arena(text, source=str(path))
 
 
 def parse_arena(text: str, source: str = "<arena>") -> ArenaSpec:
     """Validate TOML text into an :class:`ArenaSpec`; errors name ``source``, the field and the problem."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ArenaError(f"{source}: not valid TOML: {exc}") from None
-    return arena_from_dict(data, source)
+    return arena_from_dict(parse_toml(text, source), source)
 
 
 def arena_from_dict(data: dict, source: str = "<arena>") -> ArenaSpec:
     """Validate a plain dict (a parsed file, or a definition stored in the knowledge base)."""
-    try:
-        return ArenaSpec.model_validate(data)
-    except ValidationError as exc:
-        problems = "; ".join(_problem(err) for err in exc.errors())
-        raise ArenaError(f"{source}: {problems}") from None
+    return validated(ArenaSpec, data, source, SHAPE_TAGS)
 
 
-def _problem(err: dict) -> str:
-    """One validation error as ``field: message``; a whole-arena check's message names its field itself."""
-    where = ".".join(str(p) for p in err["loc"] if str(p) not in ("box", "circle"))
-    message = err["msg"].removeprefix("Value error, ")
-    return f"{where}: {message}" if where else message
+SHAPE_TAGS = frozenset({"box", "circle"})
+"""The tags of the obstacle and floor shapes, which pydantic puts in a field's path."""
 
 
 def arena_to_dict(spec: ArenaSpec) -> dict:
