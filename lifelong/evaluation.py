@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
+from gymnasium import spaces
 
 from lifelong.agents.networks import NumpyForward, categorical_draw, numpy_actor, stacked_policy_sample
 from lifelong.agents.spec import NetworkSpec
@@ -152,7 +153,7 @@ def actors_for(policies: Sequence[Policy], world: World) -> StackedActors | Gaus
             raise InputError(f"a skill of the {p.robot} cannot act in an arena of the {robot} "
                              f"({world.spec.name}): evaluate it in an arena of its own robot")
     space = world.single_action_space
-    if hasattr(space, "shape") and space.shape:  # a Box: continuous (v, w)
+    if isinstance(space, spaces.Box):  # continuous (v, w)
         return GaussianActors(policies, world.features, space.shape[0])
     return StackedActors(policies, world.features)
 
