@@ -190,8 +190,11 @@ def handled(fn: Callable) -> Callable:
     return wrapper
 
 
-def _fine_tuning(robots: int | None, learning_rate: float | None) -> lifelong.FineTuning:
-    """The default fine-tuning (``lifelong.FEW_ROBOTS``) with the options given replacing its fields."""
+def _fine_tuning(robots: int | None, learning_rate: float | None) -> lifelong.FineTuning | None:
+    """The e-puck's default fine-tuning (``lifelong.FEW_ROBOTS``) with the options given replacing its fields;
+    None, the skill's robot's default, when none is given."""
+    if robots is None and learning_rate is None:
+        return None
     default = lifelong.FEW_ROBOTS
     return lifelong.FineTuning(default.robots if robots is None else robots,
                                default.learning_rate if learning_rate is None else learning_rate)

@@ -17,7 +17,7 @@ from lifelong.errors import InputError
 from lifelong.evaluator import Evaluator
 from lifelong.scheduler import parallel_map
 from lifelong.store import Constituents, Store
-from lifelong.training import FEW_ROBOTS, ComposeRun, FineTuning, Trainer
+from lifelong.training import ComposeRun, FineTuning, Trainer
 
 
 class Composer:
@@ -29,10 +29,11 @@ class Composer:
     def compose(self, task: str, method: str = "1", coefficients: Sequence[float] | None = None,
                 train_missing: bool = False, fine_tune: Budget | None = None, budget: Budget = Budget(20, 5000),
                 seed: int = 0, executor: str = "process", workers: int | None = None,
-                representation: int | None = None, fine_tuning: FineTuning = FEW_ROBOTS) -> int:
+                representation: int | None = None, fine_tuning: FineTuning | None = None) -> int:
         """Compose ``task`` from its constituents' latest trained skills (training the missing ones first if
         allowed, in parallel), store it with its lineage, optionally fine-tune it (with ``fine_tuning``'s
-        changes to the skill's hyperparameters); returns the final skill id. A second call trains nothing.
+        changes to the skill's hyperparameters; None: the robot's default); returns the final skill id. A second
+        call trains nothing.
 
         ``method`` names an operator of ``lifelong.composition.OPERATORS``; ``representation`` defaults to the
         operator's own (2 for method 2, 1 for the others).

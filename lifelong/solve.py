@@ -29,7 +29,7 @@ from lifelong.representation import FULL
 from lifelong.scheduler import TrainJob
 from lifelong.store import CompositionScore, Store
 from lifelong.tasks import TaskSpec
-from lifelong.training import FEW_ROBOTS, FineTuneRun, FineTuning, Trainer
+from lifelong.training import FineTuneRun, FineTuning, Trainer
 
 if TYPE_CHECKING:
     from lifelong.composer import Composer
@@ -71,9 +71,9 @@ class Limits:
     fine_tune_cap: int | None = None
     config: A2CConfig | None = None
     """None: each task's robot's default (:func:`~lifelong.agents.learners.robot_defaults`)."""
-    tuning: FineTuning = FEW_ROBOTS
-    """How a start is fine-tuned (the e-puck's measured default; ``FineTuning()``: with the skill's own
-    settings, as the Burger's PPO skills are)."""
+    tuning: FineTuning | None = None
+    """How a start is fine-tuned; None: its robot's default (``FEW_ROBOTS`` on the e-puck, the skill's own
+    settings on another robot)."""
 
     def __post_init__(self) -> None:
         if self.increment <= 0 or self.cap <= 0:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
 from lifelong.agents.learners import robot_defaults
+from lifelong.arenas.robots import EPUCK
 from lifelong.catalog import Catalog
 from lifelong.errors import InputError, Interrupted, LifelongError, plural, positive_integer
 from lifelong.paths import output_folder
@@ -73,7 +74,14 @@ class FineTuning:
 
 
 FEW_ROBOTS = FineTuning(robots=4, learning_rate=0.005)
-"""The default fine-tuning: 4 robots per update at lr 0.005, whatever the start was trained with."""
+"""The e-puck's default fine-tuning: 4 robots per update at lr 0.005, whatever the start was trained with."""
+
+
+def default_fine_tuning(robot: str) -> FineTuning:
+    """How a skill of ``robot`` is fine-tuned unless told otherwise: :data:`FEW_ROBOTS` on the e-puck (measured
+    for its A2C skills); another robot's skills with their own settings (PPO's lr of 3e-4: 0.005 would undo a
+    Gaussian skill)."""
+    return FEW_ROBOTS if robot == EPUCK else FineTuning()
 
 
 @dataclass(frozen=True)
@@ -85,7 +93,8 @@ class FineTuneRun:
     budget: Budget
     seed: int = 0
     tag: str | None = None
-    settings: FineTuning = FEW_ROBOTS
+    settings: FineTuning | None = None
+    """None: the skill's robot's default (:func:`default_fine_tuning`)."""
 
 
 @dataclass(frozen=True)
@@ -196,10 +205,10 @@ class Trainer:
                 if self.store.latest_skill_id(c, origin="trained", representation=representation) is None]
 
     def fine_tune(self, skill_id: int, budget: Budget, seed: int = 0, tag: str | None = None,
-                  settings: FineTuning = FEW_ROBOTS) -> int:
+                  settings: FineTuning | None = None) -> int:
         """Continue training a (composed) skill in its task's training arena; the result's parent is it.
-        ``settings`` sets its robots and learning rate (default ``lifelong.FEW_ROBOTS``: 4 robots at lr 0.005;
-        ``FineTuning()`` keeps the skill's own)."""
+        ``settings`` sets its robots and learning rate (default: the robot's, ``lifelong.FEW_ROBOTS`` on the
+        e-puck, 4 robots at lr 0.005; ``FineTuning()`` keeps the skill's own)."""
         return self.fine_tune_many([FineTuneRun(skill_id, budget, seed, tag, settings)], "inline")[0]
 
     def fine_tune_many(self, runs: Sequence[FineTuneRun], executor: str = "process",
@@ -219,7 +228,8 @@ class Trainer:
     def fine_tune_job(self, run: FineTuneRun) -> TrainJob:
         start = self.store.starting_point(run.skill)
         start.task.reward_function()
-        config = run.settings.applied(start.config)
+        settings = run.settings if run.settings is not None else default_fine_tuning(start.task.robot)
+        config = settings.applied(start.config)
         return TrainJob(start.task, start.representation, run.budget, run.seed, True, config,
                         init=start.weights, init_features=start.features, init_id=start.init_id, tag=run.tag)
 

@@ -23,7 +23,7 @@ from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.scheduler import parallel_map
 from lifelong.tasks import NON_SCAFFOLDED_ARENA, TaskSpec
-from lifelong.training import FEW_ROBOTS, ComposeRun, FineTuning, TrainRun
+from lifelong.training import ComposeRun, FineTuning, TrainRun, default_fine_tuning
 
 PRIMITIVES = ("p1", "p2", "p3")
 COMPOUNDS = ("C1", "C2", "C3", "C4")
@@ -43,8 +43,9 @@ class Suite(NamedTuple):
 
 
 SUITES = {
-    EPUCK: Suite(PRIMITIVES, COMPOUNDS, NON_SCAFFOLDED_ARENA, FEW_ROBOTS, "paper", "p1-p3"),
-    BURGER: Suite(("b1", "b2", "b3"), ("B1", "B2", "B3", "B4"), BURGER_TEST_ARENA, FineTuning(), "burger", "b1-b6"),
+    EPUCK: Suite(PRIMITIVES, COMPOUNDS, NON_SCAFFOLDED_ARENA, default_fine_tuning(EPUCK), "paper", "p1-p3"),
+    BURGER: Suite(("b1", "b2", "b3"), ("B1", "B2", "B3", "B4"), BURGER_TEST_ARENA, default_fine_tuning(BURGER),
+                  "burger", "b1-b6"),
 }
 """The e-puck's fine-tunings use 4 robots at lr 0.005 (measured for A2C, docs/results.md); the Burger's PPO
 skills fine-tune with their own settings (PPO's lr 3e-4: 0.005 would undo a Gaussian skill)."""

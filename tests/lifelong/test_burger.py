@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lifelong import Budget, Library
+from lifelong import Budget, FineTuneRun, Library
 from lifelong.agents.spec import LOG_STD
 from lifelong.errors import InputError
 from lifelong.experiments import SCALES
@@ -143,3 +143,10 @@ def test_a_fresh_process_resolves_the_burgers_rewards():
     code = "from lifelong.tasks import resolve_reward; print(resolve_reward('lifelong.burger:avoid_black').__name__)"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == "avoid_black", r.stderr
+
+
+def test_a_burger_skill_fine_tunes_with_its_own_settings_by_default(burger_lib):
+    """FEW_ROBOTS (4 robots at lr 0.005) was measured for the e-puck's A2C skills; a PPO skill keeps its own."""
+    tuned = burger_lib.compose("B1", method="1", fine_tune=TINY)
+    job = burger_lib.trainer.fine_tune_job(FineTuneRun(tuned, TINY))
+    assert job.config.learner == "ppo" and job.config.learning_rate == 3e-4 and job.config.robots == 32
