@@ -13,6 +13,8 @@ Workers = Annotated[int | None, typer.Option(min=1, help="Worker processes (defa
 EvalSeed = Annotated[int, typer.Option(min=0, help="Seed of the first trial (trial i uses seed + i).")]
 Trials = Annotated[int, typer.Option(help="Trials: independent runs from their own random starts.")]
 FineTuneRobots = Annotated[int | None, typer.Option("--fine-tune-robots", min=1, help="Robots per update while "
-                                                    "fine-tuning (default 4; the paper's training uses 32).")]
+                                                    "fine-tuning (default 4 on the e-puck, where the paper's "
+                                                    "training uses 32; another robot's skills keep their own).")]
 FineTuneLr = Annotated[float | None, typer.Option("--fine-tune-lr", help="Learning rate while fine-tuning "
-                                                  "(default 0.005; the paper's: 0.01).")]
+                                                  "(default 0.005 on the e-puck, the paper's is 0.01; another "
+                                                  "robot's skills keep their own).")]
