@@ -81,8 +81,9 @@ TEST_ARENA = "Burger_Test_Arena"
 
 @functools.cache
 def register_rewards() -> None:
-    """Register b1-b6's rewards (each checked once on the Burger's readings): what a process does before it
-    resolves one, whenever a stored Burger task is loaded (``lifelong.tasks.resolve_reward``)."""
+    """Register b1-b6's rewards, each checked once on the Burger's readings, before the Burger's tasks are
+    built. A process that only loads a stored Burger task resolves them through the package's
+    ``lifelong.rewards`` entry points (pyproject.toml), as it would a plugin's."""
     from lifelong.tasks import register_reward
 
     for fn in REWARDS:

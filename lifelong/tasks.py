@@ -102,16 +102,9 @@ def _check_state(reward: StatefulReward, ref: str, robots: int) -> None:
 
 
 def resolve_reward(ref: str) -> RewardSource:
-    """The registered function or class behind ``ref``; never imports an arbitrary callable (only the built-in
-    robots' reward modules, which register their own)."""
+    """The registered function or class behind ``ref``; never imports an arbitrary callable."""
     if ref in _REWARDS:
         return _REWARDS[ref]
-    if ref.split(":")[0] == "lifelong.burger":
-        from lifelong.burger import register_rewards
-
-        register_rewards()
-        if ref in _REWARDS:
-            return _REWARDS[ref]
     for ep in entry_points(group="lifelong.rewards"):
         if ep.value.replace(" ", "") == ref:
             fn = ep.load()
