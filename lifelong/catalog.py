@@ -1,5 +1,5 @@
 """The tasks a library knows: its stored ones and the paper's, which every library has, and the identity rule
-that two ANDs of the same set of primitives are one task."""
+that two ANDs (or two ORs) of the same set of primitives are one task."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from lifelong.store import Store
 from lifelong.tasks import (
     TaskSpec,
     builtin_tasks,
-    conjunction,
+    compound,
     constituent_names,
     every_builtin_task,
     primitive,
@@ -28,8 +28,8 @@ class Catalog:
         self.store = store
 
     def add(self, spec: TaskSpec, exist_ok: bool = False) -> TaskSpec:
-        """Store a task; a compound's constituents must already be known. An AND's identity is its set of
-        primitives, so a second AND of the same set is refused, naming the first. With ``exist_ok``, a task
+        """Store a task; a compound's constituents must already be known. An AND's (an OR's) identity is its set
+        of primitives, so a second AND (OR) of the same set is refused, naming the first. With ``exist_ok``, a task
         already stored with this very definition is returned as it is (a script can run twice); one stored
         under the name with another definition is still refused."""
         if exist_ok:
@@ -39,11 +39,11 @@ class Catalog:
             if stored is not None:
                 raise InputError(f"a task named {spec.name!r} is already stored with another definition; choose "
                                  "another name")
-        if spec.kind == "and":
+        if spec.compound:
             same = self.same_set(spec)
             if same:
-                raise InputError(f"task {spec.name} would be {' AND '.join(spec.constituent_names)}, which is task "
-                                 f"{same} already; use {same}")
+                raise InputError(f"task {spec.name} would be {f' {spec.connective} '.join(spec.constituent_names)}, "
+                                 f"which is task {same} already; use {same}")
             for part in spec.constituents:
                 self.stored(part)
         self.store.add_task(spec)
@@ -51,34 +51,39 @@ class Catalog:
 
     def define(self, name: str, constituents: Sequence[str] = (), reward: str | None = None,
                features: Sequence[str] = (), arena: str | None = None, description: str = "",
-               from_file: str | Path | None = None, test_arena: str | None = None) -> TaskSpec:
-        """Store the task ``lifelong add-task`` describes: a task file, an AND of ``constituents``, or a primitive
-        (``reward``, ``features`` and ``arena`` all given); ``test_arena`` is where it is tested (default
-        Test_Arena_4)."""
+               from_file: str | Path | None = None, test_arena: str | None = None,
+               alternatives: Sequence[str] = ()) -> TaskSpec:
+        """Store the task ``lifelong add-task`` describes: a task file, an AND of ``constituents``, an OR of
+        ``alternatives``, or a primitive (``reward``, ``features`` and ``arena`` all given); ``test_arena`` is
+        where it is tested (default Test_Arena_4)."""
         tested = {} if test_arena is None else {"test_arena": test_arena}
+        if constituents and alternatives:
+            raise InputError("a task is an AND or an OR: give --and or --or, not both (define the other as a task "
+                             "of its own)")
         if from_file is not None and test_arena is not None:
             raise InputError("a task file names its own test_arena; give --test-arena or --from-file, not both")
         if from_file is not None:
             spec = task_from_file(from_file, self.task)
             if spec.name != name:
                 raise InputError(f"{from_file}: name is {spec.name!r} but the command names {name!r}")
-        elif constituents:
-            spec = conjunction(name, [self.task(t) for t in constituent_names(name, constituents)], arena, description,
-                               **tested)
+        elif constituents or alternatives:
+            kind, names = ("and", constituents) if constituents else ("or", alternatives)
+            spec = compound(kind, name, [self.task(t) for t in constituent_names(name, names, kind)], arena,
+                            description, **tested)
         elif reward and features and arena:
             spec = primitive(name, reward, list(features), arena, description=description, **tested)
         else:
             raise InputError("a primitive needs --reward module:function, --features and --arena "
-                             "(or give --and twice for an AND task)")
+                             "(or give --and twice for an AND task, --or twice for an OR task)")
         return self.add(spec)
 
     def same_set(self, spec: TaskSpec) -> str | None:
-        """The known AND, other than ``spec``, of the same set of constituents. The paper's compounds count too,
-        where this library's tasks of their constituents' names are theirs."""
+        """The known compound of ``spec``'s kind (AND or OR), other than ``spec``, of the same set of constituents.
+        The paper's compounds count too, where this library's tasks of their constituents' names are theirs."""
         stored = {t.name: t for t in self.store.tasks()}
-        builtin = [t for t in builtin_tasks().values() if t.kind == "and" and t.name not in stored
+        builtin = [t for t in builtin_tasks().values() if t.compound and t.name not in stored
                    and all(stored.get(c.name, c) == c for c in t.constituents)]
-        return next((t.name for t in (*builtin, *stored.values()) if t.kind == "and" and t.name != spec.name
+        return next((t.name for t in (*builtin, *stored.values()) if t.kind == spec.kind and t.name != spec.name
                      and set(t.constituent_names) == set(spec.constituent_names)), None)
 
     def add_file(self, path: str | Path, exist_ok: bool = False) -> TaskSpec:
@@ -125,7 +130,7 @@ class Catalog:
         view = next((t for t in self.store.report() if t.name == spec.name), None)
         return TaskInfo(spec.name, spec.kind, spec.description, spec.reward, list(spec.features),
                         spec.scaffold_arena["name"], spec.test_arena["name"], list(spec.constituent_names),
-                        view.skills if view else [])
+                        view.skills if view else [], view.measured_kind if view else None)
 
     def skill(self, reference: str | int) -> int:
         """The skill a reference names: an id, an experiment's run tag, or a task name (its newest skill)."""

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,8 +40,8 @@ class Composer:
         operator's own (2 for method 2, 1 for the others).
         """
         spec = self.catalog.task(task)
-        if spec.kind != "and":
-            raise InputError(f"task {task!r} is a primitive; only an AND task can be composed")
+        if not spec.compound:
+            raise InputError(f"task {task!r} is a primitive; only a compound (an AND or an OR) can be composed")
         op = operator(method)
         representation = op.representation if representation is None else representation
         if fine_tune is not None:
@@ -70,7 +71,7 @@ class Composer:
         every check runs first, here, and each result is stored as it comes back. Returns the composed
         skills' ids in the order of ``runs``. A run its operator refuses raises, before anything is composed;
         with ``refused`` it is skipped instead (None in the result), its reason kept under its index."""
-        jobs: dict[int, tuple] = {}
+        jobs: dict[int, CompositionJob] = {}
         for i, run in enumerate(runs):
             try:
                 jobs[i] = self._composition(run)
@@ -83,7 +84,7 @@ class Composer:
 
         def store(index: int, composed: Composed) -> None:
             i = order[index]
-            run, sources = runs[i], jobs[i][3]
+            run, sources = runs[i], jobs[i].sources
             if not all(np.isfinite(v).all() for net in (composed.actor, composed.critic) for v in net.values()):
                 raise InputError(f"{run.task}: composing with coefficients {list(composed.coefficients)} gives "
                                  "weights that are not finite (they overflow); a composed parameter is Σ c_i θ_i, "
@@ -92,16 +93,17 @@ class Composer:
             ids[i] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
 
         # numpy across processes (networks.state_arrays says why)
-        sent = [(jobs[i][0], [_portable(p) for p in jobs[i][1]], jobs[i][2]) for i in order]
+        sent = [jobs[i]._replace(parts=[_portable(p) for p in jobs[i].parts], sources=None) for i in order]
         parallel_map(_compose_job, sent, executor, workers, store)
         return [ids.get(i) for i in range(len(runs))]
 
-    def _composition(self, run: ComposeRun) -> tuple[str, list, Sequence[float] | None, Constituents]:
-        """What composing ``run`` needs, checked: (method, constituents, coefficients, their sources)."""
+    def _composition(self, run: ComposeRun) -> CompositionJob:
+        """What composing ``run`` needs, checked."""
         spec, op = self.catalog.task(run.task), operator(run.method)
         sources = self.store.constituents(run.skills)
+        op.function_for(spec.kind)  # an operator with no meaning for this kind of compound refuses it first
         if sorted(sources.tasks) != sorted(spec.constituent_names):
-            raise InputError(f"{run.task} is {' AND '.join(spec.constituent_names)}; got skills of "
+            raise InputError(f"{run.task} is {f' {spec.connective} '.join(spec.constituent_names)}; got skills of "
                              f"{', '.join(sorted(sources.tasks))}")
         coefficients = run.coefficients
         if coefficients is not None:  # numbers and finite, before any warning; the operator checks the rest
@@ -119,7 +121,7 @@ class Composer:
                           stacklevel=3)
         check_requirements(op, sources.parts)
         self.catalog.stored(spec)
-        return run.method, sources.parts, coefficients, sources
+        return CompositionJob(run.method, sources.parts, coefficients, spec.kind, sources)
 
     def _calibration(self, skill_ids: Sequence[int], tasks: Sequence[str]) -> list[float]:
         """Each skill's confidence (inverse temperature) from its newest stored evaluation on its own task; a
@@ -136,10 +138,20 @@ class Composer:
         return [confidence(r) for r in scores]
 
 
-def _compose_job(job: tuple[str, list[Constituent], Sequence[float] | None]) -> Composed:
+class CompositionJob(NamedTuple):
+    """One checked composition, as a worker runs it (``sources`` stays with the coordinator)."""
+
+    method: str
+    parts: list[Constituent]
+    coefficients: Sequence[float] | None
+    kind: str
+    """The compound's kind: ``and`` or ``or``."""
+    sources: Constituents | None
+
+
+def _compose_job(job: CompositionJob) -> Composed:
     """One composition, a pure function of the constituents, run in a worker: numpy in, numpy out."""
-    method, parts, coefficients = job
-    composed = compose(method, [_portable(p, state_tensors) for p in parts], coefficients)
+    composed = compose(job.method, [_portable(p, state_tensors) for p in job.parts], job.coefficients, job.kind)
     return composed._replace(actor=state_arrays(composed.actor), critic=state_arrays(composed.critic))
 
 

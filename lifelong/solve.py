@@ -146,18 +146,20 @@ class Solution:
         return replace(self, history=(*trained, *self.history), steps=self.steps + sum(t.steps for t in trained))
 
 
-def choose_operator(scores: Sequence[CompositionScore], constituents: int) -> tuple[str, str]:
-    """The operator for an AND of ``constituents`` skills and why: the one that scored best on the most stored
-    compounds of that size (m1 on a tie or with no evidence). Only operators of representation #1, which solve
-    trains its primitives in."""
+def choose_operator(scores: Sequence[CompositionScore], constituents: int, kind: str = "and") -> tuple[str, str]:
+    """The operator for an AND (``kind="or"``: an OR) of ``constituents`` skills and why: the one that scored best
+    on the most stored compounds of that kind and size (m1 on a tie or with no evidence). Only operators of
+    representation #1, which solve trains its primitives in."""
     per_task: dict[str, dict[str, list[float]]] = {}
     for s in scores:
         op = OPERATORS.get(s.method)
-        if s.constituents == constituents and op is not None and op.representation == FULL:
+        if (s.constituents == constituents and s.kind == kind and op is not None and op.representation == FULL
+                and kind in op.compounds):
             per_task.setdefault(s.task, {}).setdefault(s.method, []).append(s.reward_per_step)
     wins = Counter(max(methods, key=lambda m, ms=methods: np.mean(ms[m])) for methods in per_task.values())
     if not wins:
-        return "1", f"no stored evaluation of a composed AND of {constituents}: the paper's method #1"
+        return "1", (f"no stored evaluation of a composed {kind.upper()} of {constituents}: the paper's "
+                     "method #1")
     best = max(wins, key=lambda m: (wins[m], m == "1"))
     return best, f"best on {wins[best]} of {plural(len(per_task), 'stored compound')} of {constituents} skills"
 
@@ -277,7 +279,7 @@ class Solver:
         attempts = [_Attempt(r, self.catalog.task(r.task)) for r in requests]
         library = [a for a in attempts if a.request.strategy == "library"]
         self._reuse(library)
-        self._compose_all([a for a in library if a.verdict is None and a.spec.kind == "and"])
+        self._compose_all([a for a in library if a.verdict is None and a.spec.compound])
         for a in library:
             if a.verdict is None and a.best is not None:
                 a.mode, a.current = "fine-tune", a.best.skill
@@ -303,13 +305,13 @@ class Solver:
                     a.verdict = "met by a stored skill, at no training cost"
 
     def _compose_all(self, attempts: Sequence[_Attempt]) -> None:
-        """Compose each AND and check the composition and each constituent alone on it; a constituent that
+        """Compose each compound and check the composition and each constituent alone on it; a constituent that
         beats the composition is stored as a skill of the compound (m1 with a one-hot weight: its own network)."""
         scores = self.store.composition_scores()
         found: list[tuple[_Attempt, int, Action, str | None, str]] = []
         for a in attempts:
             parts = self._constituents(a)
-            chosen, why = choose_operator(scores, len(parts))
+            chosen, why = choose_operator(scores, len(parts), a.spec.kind)
             skill, method = self._compose(a, parts, chosen)
             if method != chosen:
                 why = f"{why}; {chosen} refuses these skills, so m1"

@@ -1,4 +1,4 @@
-"""Task definitions: primitives (a reward, features, arenas) and AND-compounds of primitives.
+"""Task definitions: primitives (a reward, features, arenas) and compounds of primitives: ANDs and ORs.
 
 A :class:`TaskSpec` is self-contained: it carries its arenas as full definitions and, for a compound, its
 constituents' specs, so a job can rebuild the task in a fresh process from the spec alone. Rewards are
@@ -124,16 +124,21 @@ for _fn in (builtin_rewards.avoid_obstacles, builtin_rewards.follow_blue, builti
 _TASK_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
 
 
+COMPOUND_KINDS = ("and", "or")
+"""A compound's reward per step is the mean of its constituents' (AND, the paper's) or their max (OR)."""
+
+
 class TaskSpec(BaseModel):
-    """A primitive task or an AND of primitives, validated and self-contained."""
+    """A primitive task or an AND or OR of primitives, validated and self-contained."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     name: str
-    kind: Literal["primitive", "and"]
+    kind: Literal["primitive", "and", "or"]
     description: str = ""
     reward: str | None = None
-    """``module:function`` of a primitive's reward; None for a compound (the mean of its constituents')."""
+    """``module:function`` of a primitive's reward; None for a compound (the mean of its constituents' for an
+    AND, their max for an OR)."""
     features: tuple[str, ...]
     """Task-specific state vector (representation #2); a compound's is its constituents' union."""
     scaffold_arena: dict
@@ -149,6 +154,16 @@ class TaskSpec(BaseModel):
             raise ValueError("a task name starts with a letter and holds only letters, digits, '_', '.' and '-' "
                              "(at most 64 characters)")
         return name
+
+    @property
+    def compound(self) -> bool:
+        """An AND or an OR (composed from constituents), not a primitive."""
+        return self.kind in COMPOUND_KINDS
+
+    @property
+    def connective(self) -> str:
+        """``AND`` or ``OR``, as the task is written (``p1 AND p3``)."""
+        return self.kind.upper()
 
     @property
     def constituent_names(self) -> tuple[str, ...]:
@@ -173,11 +188,12 @@ class TaskSpec(BaseModel):
             raise InputError(str(exc)) from None
 
     def reward_function(self) -> RewardFunction:
-        """The batched reward, fresh for one environment; a compound's is the mean of its constituents' (paper,
-        Section III)."""
+        """The batched reward, fresh for one environment; an AND's is the mean of its constituents' (paper,
+        Section III), an OR's their max (Boolean task algebra's OR: satisfied when any constituent is)."""
         if self.kind == "primitive":
             return make_reward(resolve_reward(self.reward))
-        return AndReward([c.reward_function() for c in self.constituents])
+        parts = [c.reward_function() for c in self.constituents]
+        return AndReward(parts) if self.kind == "and" else OrReward(parts)
 
 
 class AndReward:
@@ -200,6 +216,13 @@ class AndReward:
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         for i, part in self._stateful:
             part.set_state({k.split(".", 1)[1]: v for k, v in state.items() if k.split(".", 1)[0] == str(i)})
+
+
+class OrReward(AndReward):
+    """The max of the constituents' rewards, per robot and step (every constituent's memory still advances)."""
+
+    def __call__(self, readings: Readings) -> np.ndarray:
+        return np.max([p(readings) for p in self.parts], axis=0)
 
 
 def _arena_dict(arena: str | Path | ArenaSpec | dict) -> dict:
@@ -248,19 +271,36 @@ def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaS
                 description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA) -> TaskSpec:
     """Define ``part_1 AND part_2 AND ...``, trained in ``arena`` and tested in ``test_arena``. Nested ANDs
     flatten; identity is the set of primitives."""
+    return compound("and", name, parts, arena, description, test_arena)
+
+
+def disjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
+                description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA) -> TaskSpec:
+    """Define ``part_1 OR part_2 OR ...`` (its reward per step: the constituents' max), trained in ``arena`` and
+    tested in ``test_arena``. Nested ORs flatten; identity is the set of primitives."""
+    return compound("or", name, parts, arena, description, test_arena)
+
+
+def compound(kind: str, name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
+             description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA) -> TaskSpec:
+    """An AND or OR (``kind``) of ``parts``; :func:`conjunction` and :func:`disjunction` say more."""
+    word = kind.upper()
     flat: dict[str, TaskSpec] = {}
     for part in parts:
-        for p in (part.constituents if part.kind == "and" else (part,)):
+        if part.compound and part.kind != kind:
+            raise InputError(f"task {name}: {part.name} is an {part.connective}, and an {word} is built on "
+                             f"primitives (or on {word}s, which flatten); define the {word} over primitives")
+        for p in (part.constituents if part.kind == kind else (part,)):
             flat[p.name] = p
     if len(parts) != len({p.name for p in parts}):
-        raise InputError(f"task {name}: an AND cannot repeat a task ({', '.join(p.name for p in parts)})")
+        raise InputError(f"task {name}: an {word} cannot repeat a task ({', '.join(p.name for p in parts)})")
     if len(flat) < 2:
-        raise InputError(f"task {name}: an AND needs at least two distinct primitives, got {', '.join(flat)}")
+        raise InputError(f"task {name}: an {word} needs at least two distinct primitives, got {', '.join(flat)}")
     constituents = tuple(flat[k] for k in sorted(flat))
     robots = sorted({c.robot for c in constituents})
     if len(robots) > 1:
-        raise InputError(f"task {name}: an AND of tasks of different robots ({', '.join(robots)}) cannot be done by "
-                         "one robot; compose tasks of one robot")
+        raise InputError(f"task {name}: an {word} of tasks of different robots ({', '.join(robots)}) cannot be "
+                         "done by one robot; compose tasks of one robot")
     if robots[0] != EPUCK and arena is None:  # another robot's compound is done where its parts are tested
         arena, test_arena = constituents[0].test_arena, constituents[0].test_arena
     # a compound trains where it is meant to be done (the paper's C1-C4 train in their test arenas)
@@ -269,7 +309,7 @@ def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaS
         if (definition.get("robot") or EPUCK) != robots[0]:
             raise InputError(f"task {name}: its {which} {definition['name']} is for the "
                              f"{definition.get('robot') or EPUCK}, its constituents for the {robots[0]}")
-    return _make(name=name, kind="and", description=description or " AND ".join(flat),
+    return _make(name=name, kind=kind, description=description or f" {word} ".join(flat),
                  features=canonical(f for c in constituents for f in c.features), scaffold_arena=training,
                  test_arena=_arena_dict(test_arena), constituents=constituents)
 
@@ -289,7 +329,8 @@ def _problems(exc: ValueError) -> str:
 
 
 class TaskFile(BaseModel):
-    """A task written as TOML: a primitive (``reward``, ``features``, ``arena``) or an AND (``and``)."""
+    """A task written as TOML: a primitive (``reward``, ``features``, ``arena``), an AND (``and``) or an OR
+    (``or``)."""
 
     model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
 
@@ -301,6 +342,7 @@ class TaskFile(BaseModel):
     """Built-in arena name, or a .toml path (relative to the task file)."""
     test_arena: str = NON_SCAFFOLDED_ARENA
     and_: list[str] = Field(default=[], alias="and")
+    or_: list[str] = Field(default=[], alias="or")
 
 
 M = TypeVar("M", bound=BaseModel)
@@ -336,21 +378,24 @@ def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskS
         return local if ref.endswith(".toml") and local.exists() else ref
 
     try:
-        if data.and_:
-            return conjunction(data.name, [lookup(n) for n in constituent_names(data.name, data.and_)],
-                               arena(data.arena) if data.arena else None, data.description, arena(data.test_arena))
+        if data.and_ and data.or_:
+            raise InputError("a task is an AND or an OR: give 'and' or 'or', not both")
+        if data.and_ or data.or_:
+            kind, names = ("and", data.and_) if data.and_ else ("or", data.or_)
+            return compound(kind, data.name, [lookup(n) for n in constituent_names(data.name, names, kind)],
+                            arena(data.arena) if data.arena else None, data.description, arena(data.test_arena))
         if not (data.reward and data.features and data.arena):
-            raise InputError("a primitive needs reward, features and arena (or give 'and' for a compound)")
+            raise InputError("a primitive needs reward, features and arena (or give 'and' or 'or' for a compound)")
         return primitive(data.name, data.reward, data.features, arena(data.arena), arena(data.test_arena),
                          data.description)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
 
 
-def constituent_names(name: str, parts: Sequence[str]) -> list[str]:
-    """The names an AND task ``name`` is built on, refusing one that names the task itself."""
+def constituent_names(name: str, parts: Sequence[str], kind: str = "and") -> list[str]:
+    """The names an AND or OR task ``name`` is built on, refusing one that names the task itself."""
     if name in parts:
-        raise InputError(f"task {name} cannot be built on itself: an AND names other, existing tasks")
+        raise InputError(f"task {name} cannot be built on itself: an {kind.upper()} names other, existing tasks")
     return list(parts)
 
 

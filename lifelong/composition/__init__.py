@@ -23,6 +23,7 @@ from lifelong.composition.registry import (
     check_requirements,
     compose,
     operator,
+    operators_for,
     register_operator,
 )
 from lifelong.composition.value import confidence, match_hidden_units
@@ -30,4 +31,4 @@ from lifelong.composition.weights import checked_coefficients, stack, weighted_a
 
 __all__ = ["OPERATORS", "ComposeFunction", "Composed", "Constituent", "Operator", "check_requirements",
            "checked_coefficients", "compose", "confidence", "ensemble", "match_hidden_units", "method_1", "method_2",
-           "operator", "register_operator", "stack", "task_arithmetic", "weighted_average", "widen"]
+           "operator", "operators_for", "register_operator", "stack", "task_arithmetic", "weighted_average", "widen"]

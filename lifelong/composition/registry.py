@@ -78,6 +78,20 @@ class Operator:
     gaussian: str | None = None
     """None: it composes skills with a Gaussian head (continuous actions) too. Otherwise why it cannot, which
     the refusal says."""
+    or_function: ComposeFunction | None = None
+    """What it computes for an OR, where that differs from its AND (arbitration: for an AND the constituent most
+    in trouble acts, for an OR the one best placed). None: ``function`` for both, because it does not read the
+    compound's logic (parameter averages, ensembles) or composes only one kind."""
+    compounds: tuple[str, ...] = ("and", "or")
+    """The kinds of compound it has a meaning for; another is refused with ``refusal``."""
+    refusal: str = ""
+    """Why it refuses the kinds of compound it does not compose."""
+
+    def function_for(self, kind: str) -> ComposeFunction:
+        """What composes a compound of ``kind`` (``and`` or ``or``), refusing a kind it has no meaning for."""
+        if kind not in self.compounds:
+            raise InputError(f"method {self.name} does not compose an {kind.upper()}: {self.refusal}")
+        return self.or_function if kind == "or" and self.or_function is not None else self.function
 
 
 OPERATORS: dict[str, Operator] = {}
@@ -90,6 +104,11 @@ def register_operator(operator: Operator) -> Operator:
         raise InputError(f"a composition operator named {operator.name!r} is already registered")
     OPERATORS[operator.name] = operator
     return operator
+
+
+def operators_for(kind: str) -> list[Operator]:
+    """The registered operators that compose a compound of ``kind`` (``and`` or ``or``)."""
+    return [op for op in OPERATORS.values() if kind in op.compounds]
 
 
 def operator(name: str) -> Operator:
@@ -130,12 +149,15 @@ NO_INIT = ("method {} needs each constituent's initial network; these skills wer
             "them with this version of lifelong)")
 
 
-def compose(method: str, parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
-    """Compose with the registered operator ``method``, after checking its requirements."""
+def compose(method: str, parts: Sequence[Constituent], coefficients: Sequence[float] | None = None,
+            kind: str = "and") -> Composed:
+    """Compose an AND (``kind="or"``: an OR) with the registered operator ``method``, after checking its
+    requirements."""
     op = operator(method)
+    function = op.function_for(kind)
     need_two(parts)
     check_requirements(op, parts)
-    return op.function(parts, coefficients)
+    return function(parts, coefficients)
 
 
 def need_two(parts: Sequence[Constituent]) -> None:

@@ -10,6 +10,8 @@ stands on that constituent's own task, and the operators below let that decide t
   trouble.
 - ``and-min``: a Boolean-task-algebra AND (Nangue Tasse et al., 2020). With an entropy bonus, a policy is close
   to ``softmax(Q / β)``, so ``Q_i(s, a) ≈ V_i(s) + β log π_i(a | s)``; the AND acts on ``min_i Q_i(s, a)``.
+  ``or-max``, its OR, acts on ``max_i Q_i(s, a)``; for an OR, arbitration hands the action to the constituents
+  best placed (nearest their best state), since satisfying any one satisfies the OR.
 - ``product-of-experts``: ``Σ_i c_i logits_i`` with each expert's weight (its inverse temperature) taken from its
   stored evaluation on its own task, so a weak skill speaks softly.
 - ``weight-matching``: method #1 after each constituent's hidden units are permuted to match the first
@@ -131,12 +133,15 @@ def _distill(parts: Sequence[Constituent], out: _Outputs, target_logits: torch.T
     return {k: v.detach() for k, v in actor.items()}, {k: v.detach() for k, v in critic.items()}, agree
 
 
-def _composed_by_distillation(parts, coefficients, target) -> Composed:
+def _composed_by_distillation(parts, coefficients, target, kind: str = "and") -> Composed:
     need_two(parts)
     coef = torch.tensor(coefficients_for(len(parts), coefficients))
     out = _Outputs(parts)
     logits, _ = target(out, coef)
-    values = (coef[:, None] * out.values).sum(0) / coef.sum()  # the AND's reward is the mean of the parts'
+    if kind == "or":  # an OR's reward is the max of the parts': its value is (BTA) the max of theirs
+        values = (coef[:, None] * len(coef) * out.values).max(dim=0).values
+    else:  # an AND's reward is the mean of the parts'
+        values = (coef[:, None] * out.values).sum(0) / coef.sum()
     actor, critic, agree = _distill(parts, out, logits, values)
     return Composed(actor, critic, out.features, tuple(coef.tolist()), fidelity=agree)
 
@@ -160,6 +165,26 @@ def hard_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float]
     return arbitration(parts, coefficients, hard=True)
 
 
+def or_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None,
+                   hard: bool = False) -> Composed:
+    """Arbitration for an OR: the constituents best placed by their own critics (``1 − deficit``: nearest their
+    best state) get the most say, since satisfying any one satisfies the OR (``coefficients`` scale each one's
+    standing before the softmax)."""
+    def target(out: _Outputs, coef: torch.Tensor):
+        standing = (1.0 - out.deficits()) * (coef[:, None] * len(coef))
+        if hard:
+            weights = torch.nn.functional.one_hot(standing.argmax(0), len(coef)).T.float()
+        else:
+            weights = torch.softmax(standing / SOFT_TEMPERATURE, dim=0)
+        return (weights[..., None] * out.logits).sum(0), weights
+
+    return _composed_by_distillation(parts, coefficients, target, kind="or")
+
+
+def hard_or_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
+    return or_arbitration(parts, coefficients, hard=True)
+
+
 def and_min(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
     """Act on ``min_i Q_i(s, a)`` with ``Q_i ≈ V_i(s) + β log π_i(a | s)`` (coefficients scale each Q_i)."""
     betas = _betas(parts)
@@ -173,6 +198,22 @@ def and_min(parts: Sequence[Constituent], coefficients: Sequence[float] | None =
         return q.min(dim=0).values / temperature, None
 
     return _composed_by_distillation(parts, coefficients, target)
+
+
+def or_max(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
+    """Boolean-task-algebra OR: act on ``max_i Q_i(s, a)`` with ``Q_i ≈ V_i(s) + β log π_i(a | s)``
+    (coefficients scale each Q_i); its value is ``max_i V_i``."""
+    betas = _betas(parts)
+    one = len(set(betas)) == 1
+    beta = betas[0] if one else torch.tensor(betas)[:, None, None]
+    temperature = betas[0] if one else sum(betas) / len(betas)
+
+    def target(out: _Outputs, coef: torch.Tensor):
+        q = out.values[..., None] + beta * torch.log_softmax(out.logits, dim=2)
+        q = q * (coef[:, None, None] * len(coef))
+        return q.max(dim=0).values / temperature, None
+
+    return _composed_by_distillation(parts, coefficients, target, kind="or")
 
 
 def product_of_experts(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
@@ -253,12 +294,14 @@ def _betas(parts: Sequence[Constituent]) -> list[float]:
     return [ENTROPY_BETA if p.entropy_coef is None else float(p.entropy_coef) for p in parts]
 
 
-def _and_min_check(parts: Sequence[Constituent]) -> None:
-    if min(_betas(parts)) <= 0:
-        raise InputError("and-min reads each constituent's policy as softmax(Q / β), β its entropy weight; a "
-                         "skill trained without an entropy bonus (entropy_coef 0, PPO's default) has no such "
-                         "reading")
-    check_critic_scales(parts, "and-min")
+def _soft_q_check(name: str):
+    def check(parts: Sequence[Constituent]) -> None:
+        if min(_betas(parts)) <= 0:
+            raise InputError(f"{name} reads each constituent's policy as softmax(Q / β), β its entropy weight; a "
+                             "skill trained without an entropy bonus (entropy_coef 0, PPO's default) has no such "
+                             "reading")
+        check_critic_scales(parts, name)
+    return check
 
 
 def value_operator_check(name: str):
@@ -272,14 +315,23 @@ DISTILLS = ("it distils its target policy over every state of the binary feature
 
 for _op in (
     Operator("arbitration", "arbitration", arbitration, FULL, "the constituents most in trouble by their own "
-             "critics get the most say over the action (soft), distilled into one network",
-             same_architecture=False, check=value_operator_check("arbitration"), gaussian=DISTILLS),
+             "critics get the most say over the action (soft; for an OR, those best placed), distilled into one "
+             "network", same_architecture=False, check=value_operator_check("arbitration"), gaussian=DISTILLS,
+             or_function=or_arbitration),
     Operator("arbitration-hard", "arbitration-hard", hard_arbitration, FULL, "the constituent most in trouble "
-             "by its own critic decides the action, distilled into one network", same_architecture=False,
-             check=value_operator_check("arbitration-hard"), gaussian=DISTILLS),
+             "by its own critic decides the action (for an OR, the one best placed), distilled into one network",
+             same_architecture=False, check=value_operator_check("arbitration-hard"), gaussian=DISTILLS,
+             or_function=hard_or_arbitration),
     Operator("and-min", "and-min", and_min, FULL, "Boolean-task-algebra AND: act on min over constituents of "
              "V + β log π, distilled into one network", same_architecture=False, same_learner=True,
-             check=_and_min_check, gaussian=DISTILLS),
+             check=_soft_q_check("and-min"), gaussian=DISTILLS, compounds=("and",),
+             refusal="it is Boolean task algebra's AND (a min over the constituents' Q); an OR is their max: use "
+                     "--method or-max"),
+    Operator("or-max", "or-max", or_max, FULL, "Boolean-task-algebra OR: act on max over constituents of "
+             "V + β log π, distilled into one network", same_architecture=False, same_learner=True,
+             check=_soft_q_check("or-max"), gaussian=DISTILLS, compounds=("or",),
+             refusal="it is Boolean task algebra's OR (a max over the constituents' Q); an AND is their min: use "
+                     "--method and-min"),
     Operator("product-of-experts", "poe", product_of_experts, FULL, "the constituents' logits summed, each "
              "weighted by its confidence from its stored evaluation", same_architecture=False,
              calibrated=True),

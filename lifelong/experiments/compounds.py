@@ -10,7 +10,7 @@ import numpy as np
 
 from lifelong.agents.a2c import Budget
 from lifelong.arenas.robots import EPUCK
-from lifelong.composition import OPERATORS
+from lifelong.composition import operators_for
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
 from lifelong.experiments.runner import Experiment
 from lifelong.experiments.scales import scale_named
@@ -37,7 +37,8 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
     prim = exp.primitives(None, (FULL, TASK_SPECIFIC))
     scratch = exp.scratch(compounds)
     refused: dict[tuple[str, str], str] = {}  # an operator that cannot compose these skills is a finding, not a stop
-    composed = exp.composed_many([(c, op) for c in compounds for op in OPERATORS.values()], prim, refused)
+    ops = operators_for("and")
+    composed = exp.composed_many([(c, op) for c in compounds for op in ops], prim, refused)
     groups: dict[CompoundKey, Group] = {}
     for c in compounds:
         parts = lib.task(c).constituent_names
@@ -46,7 +47,7 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
         for p in parts:
             groups[CompoundKey(c, "alone", f"{p} alone")] = Group(
                 c, [prim[RunTag.primitive(s.name, p, True, FULL, i)] for i in trials])
-        for op in OPERATORS.values():
+        for op in ops:
             if (c, op.label) not in refused:
                 groups[CompoundKey(c, "variant", op.label)] = Group(c, composed[(c, op.label)])
     todo = []

@@ -127,12 +127,15 @@ def read_limit(path: str | Path | None, lib: Library) -> LimitPlan:
     names = [p.name for p in prims]
     for p in prims:
         if p.kind != "primitive":
-            raise InputError(f"{path}: {p.name} is an AND; a limit file lists primitives")
+            raise InputError(f"{path}: {p.name} is an {p.connective}; a limit file lists primitives")
     if len(set(names)) != len(names):
         raise InputError(f"{path}: a primitive is listed twice ({', '.join(names)})")
     for name in data.operators:
         if name not in OPERATORS:
             raise InputError(f"{path}: unknown operator {name!r}; choose among {', '.join(OPERATORS)}")
+        if "and" not in OPERATORS[name].compounds:
+            raise InputError(f"{path}: operator {name}: the limit experiment composes ANDs, and "
+                             f"{OPERATORS[name].refusal}")
     sizes = data.sizes or list(range(2, len(prims) + 1))
     bad = [n for n in sizes if not 2 <= n <= len(prims)]
     if bad:

@@ -185,7 +185,7 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
 
 def _reference_tag(s: Scale, spec: TaskSpec, trial: int) -> RunTag:
     """Table II/III's tag of the full-budget run from scratch (a primitive in its scaffold, representation #1)."""
-    if spec.kind == "and":
+    if spec.compound:
         return RunTag.scratch(s.name, spec.name, trial)
     return RunTag.primitive(s.name, spec.name, True, FULL, trial)
 

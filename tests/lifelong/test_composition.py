@@ -91,7 +91,9 @@ def test_the_operator_registry_holds_each_operators_facts():
     from lifelong.representation import FULL, TASK_SPECIFIC
 
     assert list(OPERATORS) == ["1", "2", "task-arithmetic", "ensemble", "arbitration", "arbitration-hard", "and-min",
-                               "product-of-experts", "weight-matching"]
+                               "or-max", "product-of-experts", "weight-matching"]
+    assert operator("and-min").compounds == ("and",) and operator("or-max").compounds == ("or",)
+    assert operator("arbitration").or_function is not None and operator("1").or_function is None
     assert [op.label for op in OPERATORS.values()][:4] == ["m1", "m2", "task-arithmetic", "ensemble"]
     assert operator("product-of-experts").calibrated and operator("arbitration").check is not None
     assert operator("2").representation == TASK_SPECIFIC and operator("ensemble").representation == FULL
