@@ -10,7 +10,9 @@ records every step's state bits, position and the constituents' rewards. From th
 - **failure share** of each constituent: the share of steps on which its own reward is negative;
 - **interpolation barrier**: the compound's reward along the straight line between two constituents' weights
   (lined up by feature name), and how far it sags below the line between its ends;
-- **dwell spots**: 5 cm cells where a robot stayed 100 steps or more in a row, drawn on a top view.
+- **dwell spots**: 5 cm cells where a robot stayed 100 steps or more in a row, drawn on a top view;
+- **kind**: complementary, contradictory or disjoint, from how the constituents' preferences relate on the
+  visited states (:mod:`lifelong.kinds`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,6 +29,7 @@ from lifelong.agents.networks import HIDDEN_WEIGHT
 from lifelong.arenas import EPuckVectorEnv, save_png
 from lifelong.composition import widen
 from lifelong.evaluation import Policy, TrialDraws, actors_for, evaluate_trials, numpy_actor
+from lifelong.kinds import CompoundKind, measure_kind, resting_state
 from lifelong.representation import canonical
 from lifelong.tasks import TaskSpec
 from lifelong.views import Record
@@ -74,6 +78,8 @@ class Diagnosis(Record):
     """"A|B" -> how far the reward sags below the straight line between the ends (0: no barrier)."""
     dwell: list[DwellSpot] = field(default_factory=list)
     figure: str | None = None
+    kind: CompoundKind | None = None
+    """Complementary, contradictory or disjoint, with the shares behind it (lifelong.kinds)."""
 
 
 def _greedy(policy: Policy, states: np.ndarray, features: Sequence[str]) -> np.ndarray:
@@ -82,10 +88,21 @@ def _greedy(policy: Policy, states: np.ndarray, features: Sequence[str]) -> np.n
     return numpy_actor(policy.architecture, policy.actor)(x).argmax(axis=1)
 
 
-def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict[str, Policy],
-             arena, trials: int = 5, steps: int = 2000, seed: int = 10_000, figure: str | Path | None = None,
-             top: int = 5) -> Diagnosis:
-    """Run ``composed`` for ``trials`` x ``steps`` in ``arena`` and explain what it does (module docstring)."""
+class Rollout(NamedTuple):
+    """What the composed robot did: every step's state bits, each constituent's failing steps, its cells."""
+
+    states: np.ndarray
+    """(trials x steps, features) over ``features``."""
+    features: tuple[str, ...]
+    failing: dict[str, int]
+    cells: list[list[tuple[int, int]]]
+    env: EPuckVectorEnv
+
+
+def rollout(task: TaskSpec, policy: Policy, arena, trials: int = 5, steps: int = 2000,
+            seed: int = 10_000) -> Rollout:
+    """Run ``policy`` for ``trials`` x ``steps`` in ``arena`` (trial i from seed ``seed + i``, as an evaluation)
+    and record what :func:`diagnose` reads."""
     starts = [seed + i for i in range(trials)]
     env = EPuckVectorEnv(trials, arena, reward_fn=task.reward_function(), full_state=True)
     parts = {c.name: c.reward_function() for c in task.constituents}
@@ -93,7 +110,7 @@ def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict
     for reward in parts.values():
         if hasattr(reward, "reset"):
             reward.reset(np.ones(trials, dtype=bool))
-    draws, actor = TrialDraws(starts), actors_for([composed] * trials, env.world)
+    draws, actor = TrialDraws(starts), actors_for([policy] * trials, env.world)
     visited, failing = [], {name: 0 for name in parts}
     cells: list[list[tuple[int, int]]] = [[] for _ in range(trials)]
     for _ in range(steps):
@@ -104,8 +121,14 @@ def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict
             failing[name] += int((np.asarray(reward(readings)) < 0).sum())
         for i, (x, y) in enumerate(env.world.poses[:, :2]):
             cells[i].append((int(x / DWELL_CELL), int(y / DWELL_CELL)))
-    states = np.concatenate(visited)
-    features = env.world.features
+    return Rollout(np.concatenate(visited), tuple(env.world.features), failing, cells, env)
+
+
+def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict[str, Policy],
+             arena, trials: int = 5, steps: int = 2000, seed: int = 10_000, figure: str | Path | None = None,
+             top: int = 5) -> Diagnosis:
+    """Run ``composed`` for ``trials`` x ``steps`` in ``arena`` and explain what it does (module docstring)."""
+    states, features, failing, cells, env = rollout(task, composed, arena, trials, steps, seed)
     names = list(constituents)
     wanted = np.stack([_greedy(constituents[n], states, features) for n in names])
     disagree = (wanted != wanted[0]).any(axis=0)
@@ -117,6 +140,7 @@ def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict
             [f for f, bit in zip(features, state) if bit], n / len(states),
             {name: ACTIONS[int(_greedy(constituents[name], row, features)[0])] for name in names},
             ACTIONS[int(_greedy(composed, row, features)[0])]))
+    kind = measure_kind(constituents, states, features, resting_state(features, task.robot))
     dwell = _dwell_spots(cells)
     path = None
     if figure is not None:
@@ -125,7 +149,8 @@ def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict
                                      f"{DWELL_CELL * 100:.0f} cm cell) over {trials} x {steps} steps"],
                             marks=[(d.x, d.y, d.steps) for d in dwell]))
     return Diagnosis(task.name, skill_id, env.spec_arena.name, len(states), float(disagree.mean()), conflicts,
-                     {name: failing[name] / len(states) for name in names}, dwell=dwell, figure=path)
+                     {name: failing[name] / len(states) for name in names}, dwell=dwell, figure=path,
+                     kind=kind)
 
 
 def _dwell_spots(cells: list[list[tuple[int, int]]]) -> list[DwellSpot]:

@@ -92,7 +92,7 @@ class Evaluator:
         positive_integer("steps", steps)
         figure = png_file(figure) if figure is not None else None
         spec = self.catalog.task(task)
-        if spec.kind != "and":
+        if not spec.compound:
             raise InputError(f"task {task!r} is a primitive; diagnose explains a compound's composition")
         if skill_id is None:
             skill_id = self.store.latest_skill_id(task, origin="composed")
@@ -109,6 +109,8 @@ class Evaluator:
         names = list(policies)
         curves = {f"{a}|{b}": interpolation_barrier(spec, policies[a], policies[b], arena_spec, trials, steps, seed)
                   for i, a in enumerate(names) for b in names[i + 1:]}
+        if result.kind is not None:
+            self.store.set_measured_kind(task, {**result.kind.to_dict(), "skill": skill_id, "arena": result.arena})
         return replace(result, barrier=curves, barrier_height={k: barrier_height(v) for k, v in curves.items()})
 
     def constituent_skills(self, skill_id: int, spec: TaskSpec) -> dict[str, int]:

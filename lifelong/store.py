@@ -52,6 +52,8 @@ class CompositionScore(NamedTuple):
     constituents: int
     method: str
     reward_per_step: float
+    kind: str = "and"
+    """The compound's kind: ``and`` or ``or``."""
 
 
 class StartingPoint(NamedTuple):
@@ -132,6 +134,17 @@ class Store:
     def tasks(self) -> list[TaskSpec]:
         with self.read() as s:
             return [TaskSpec.model_validate(t.spec) for t in repo.list_tasks(s)]
+
+    def set_measured_kind(self, task: str, kind: dict) -> None:
+        """Record a compound's kind as ``diagnose`` measured it (the report and ``show`` carry it); the task's
+        definition, and so its identity, is untouched."""
+        with self.write() as s:
+            repo.get_task(s, task).measured_kind = kind
+
+    def measured_kind(self, task: str) -> dict | None:
+        with self.read() as s:
+            row = repo.find_task(s, task)
+            return None if row is None else row.measured_kind
 
     # --- skills ---------------------------------------------------------------------------------------------
 
@@ -314,7 +327,7 @@ class Store:
                  .join(EvaluationRow, EvaluationRow.skill_id == SkillRow.id)
                  .where(SkillRow.origin == "composed"))
         with self.read() as s:
-            return [CompositionScore(name, len(spec.get("constituents") or ()), method, mean / steps)
+            return [CompositionScore(name, len(spec.get("constituents") or ()), method, mean / steps, spec["kind"])
                     for name, spec, method, task, arena, mean, steps in s.execute(query)
                     if task in (None, name) and arena == spec["test_arena"]["name"]]
 

@@ -58,6 +58,8 @@ class TaskView(Record):
     description: str
     constituents: list[str]
     skills: list[SkillView]
+    measured_kind: dict | None = None
+    """A compound's kind as ``diagnose`` last measured it (complementary, contradictory, disjoint, its shares)."""
 
 
 @dataclass(frozen=True, eq=True)
@@ -73,6 +75,8 @@ class TaskInfo(Record):
     test_arena: str
     constituents: list[str]
     skills: list[SkillView]
+    measured_kind: dict | None = None
+    """A compound's kind as ``diagnose`` last measured it, or None."""
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -194,7 +198,7 @@ def skill_view(k: SkillRow) -> SkillView:
 def task_views(rows: Sequence[TaskRow]) -> list[TaskView]:
     """The report's records from the eagerly loaded task rows of ``repository.report``."""
     return [TaskView(t.name, t.kind, t.description, [c.name for c in t.constituents],
-                     [skill_view(k) for k in t.skills]) for t in rows]
+                     [skill_view(k) for k in t.skills], t.measured_kind) for t in rows]
 
 
 def skill_info(k: SkillRow) -> SkillInfo:
