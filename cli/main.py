@@ -208,6 +208,8 @@ def _budget(episodes: int, steps: int) -> lifelong.Budget:
 @handled
 def add_task(name: str = typer.Argument(..., help="Task name."),
              and_: list[str] = typer.Option([], "--and", help="A constituent (repeat for an AND task)."),
+             or_: list[str] = typer.Option([], "--or", help="An alternative (repeat for an OR task: its reward "
+                                           "is the constituents' max)."),
              reward: str | None = typer.Option(None, help="module:function of a registered reward (primitive)."),
              features: list[str] = typer.Option([], "--features", help="Task-specific features (repeat)."),
              arena: str | None = typer.Option(None, help="Scaffolded arena: a built-in name or a .toml path."),
@@ -216,12 +218,13 @@ def add_task(name: str = typer.Argument(..., help="Task name."),
              test_arena: str | None = typer.Option(None, "--test-arena", help="Where the task is tested: a built-in "
                                                    "name or a .toml path (default Test_Arena_4).")
              ) -> None:
-    """Register a task: a primitive (--reward --features --arena), an AND (--and p1 --and p3), or a file.
+    """Register a task: a primitive (--reward --features --arena), an AND (--and p1 --and p3), an OR (--or p1
+    --or p3), or a file.
 
     Example: lifelong add-task C5 --and p1 --and p2 --arena Test_Arena_3
     """
-    spec = _library().define_task(name, and_, reward, features, arena, description, from_file, test_arena)
-    err.print(f"added {spec.kind} task {spec.name}")
+    spec = _library().define_task(name, and_, reward, features, arena, description, from_file, test_arena, or_)
+    err.print(f"added {spec.connective if spec.compound else spec.kind} task {spec.name}")
 
 
 @app.command()
@@ -438,8 +441,9 @@ def diagnose(task: str = typer.Argument(..., help="A compound task."),
              steps: int = typer.Option(2000, help="Steps per trial."),
              figure: Path | None = typer.Option(None, help="Write the dwell spots on a top view to this PNG."),
              as_json: Json = False) -> None:
-    """Why a composition fails: the constituents' conflicts, each one's failure share, the interpolation barrier
-    between their weights, and where the composed robot gets stuck. Nothing is stored.
+    """Why a composition fails: the compound's kind (complementary, contradictory or disjoint), the constituents'
+    conflicts, each one's failure share, the interpolation barrier between their weights, and where the composed
+    robot gets stuck. Only the kind is stored (the report and `show` carry it).
 
     Example: lifelong diagnose C1 --figure out/c1_dwell.png
     """
@@ -448,6 +452,14 @@ def diagnose(task: str = typer.Argument(..., help="A compound task."),
         print(json.dumps(result.to_dict()))
         return
     out.print(f"[bold]{result.task}[/bold] skill {result.skill} in {result.arena}, {result.steps:,} robot-steps")
+    if result.kind is not None:
+        k = result.kind
+        out.print(f"kind: [bold]{k.kind}[/bold] (agree {k.agree:.0%}, opposed {k.opposed:.0%}, one indifferent "
+                  f"{k.indifferent:.0%}, different {k.other:.0%} of visited states"
+                  + (f"; mean of {len(k.pairs)} pairs" if len(k.pairs) > 1 else "") + ")")
+        for pair in k.pairs if len(k.pairs) > 1 else ():
+            out.print(f"  {pair.a} & {pair.b}: {pair.kind} (agree {pair.agree:.0%}, opposed {pair.opposed:.0%}, "
+                      f"indifferent {pair.indifferent:.0%}, different {pair.other:.0%})")
     out.print(f"conflict rate: {result.conflict_rate:.0%} of visited states, weighted by visits, have the "
               "constituents wanting different actions")
     table = Table("features on", "share of steps", *result.failure_share, "composed skill")
@@ -507,7 +519,9 @@ def _report_tree(data: list[TaskView]) -> Tree:
     for task in sorted(data, key=lambda t: t.kind != "primitive"):
         label = f"[bold]{task.name}[/bold] ({task.kind}) {task.description}"
         if task.constituents:
-            label += f" = {' ∧ '.join(task.constituents)}"
+            label += f" = {(' ∧ ' if task.kind == 'and' else ' ∨ ').join(task.constituents)}"
+        if task.measured_kind:
+            label += f" [italic]{task.measured_kind['kind']}[/italic]"
         if users.get(task.name):
             label += f"  [dim]used by {', '.join(users[task.name])}[/dim]"
         node = tree.add(label)
@@ -669,7 +683,8 @@ def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experi
 def experiment(table: str = typer.Argument(..., help="table2 (primitives) | table3 (compound tasks) | finetune "
                                                    "(steps each start needs to reach 95 % of scratch) | stream (a "
                                                    "lifelong task stream, with the library vs from scratch) | limit "
-                                                   "(ANDs of n = 2 .. 6 primitives: where averaging stops working)."),
+                                                   "(ANDs of n = 2 .. 6 primitives: where averaging stops working) | "
+                                                   "kinds (complementary, contradictory, disjoint compounds, ORs)."),
                stream_file: str | None = typer.Option(None, "--stream", help="stream: a stream file (TOML) or a "
                                                      "built-in one by name (default: paper, the paper's tasks)."),
                limit_file: str | None = typer.Option(None, "--limit-file", help="limit: a limit file (TOML) or a "
@@ -688,14 +703,17 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                learner: str | None = typer.Option(None, "--learner", help="Who trains every run: a2c (the paper's) "
                                                   "or ppo; runs are stored apart (tags quick-ppo/...). Default: the "
                                                   "robot's (a2c on the e-puck, ppo on the Burger)."),
+               compound: list[str] = typer.Option([], "--compound", help="kinds: only this compound (repeat; "
+                                                  "default all 12)."),
                robot: str = typer.Option("e-puck", "--robot", help="Whose tasks: e-puck (the paper's p1-p3, C1-C4) "
                                          "or turtlebot3-burger (b1-b3, B1-B4 for the tables; the burger stream; "
                                          "the b1-b6 limit); runs are stored apart (tags quick-turtlebot3-burger/...)."),
                ) -> None:
-    """Run an experiment: table2, table3, finetune, stream or limit. Table II: primitives, scaffolded vs
+    """Run an experiment: table2, table3, finetune, stream, limit or kinds. Table II: primitives, scaffolded vs
     non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
     from scratch. finetune: each start fine-tuned with 1-10 % of scratch's steps. stream: a lifelong task
     stream, the library against scratch. limit: ANDs of n = 2 .. 6 primitives, where averaging stops working.
+    kinds: contradictory, complementary and disjoint compounds and ORs, every operator against scratch.
 
     Finished runs in the knowledge base are reused, so an interrupted experiment resumes. Runs are stored in
     out/experiments.db unless --db (or LIFELONG_DB) names another knowledge base, so that yours stays yours.
@@ -714,8 +732,12 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
             runners[name] = partial(run, path=given)
         elif given is not None:
             raise InputError(f"{flag} is an option of experiment {name}, not of {table}")
+    if table == "kinds":
+        runners["kinds"] = partial(lifelong.experiments.kinds, compounds=compound or None)
+    elif compound:
+        raise InputError(f"--compound is an option of experiment kinds, not of {table}")
     if table not in runners:
-        raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream or limit")
+        raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream, limit or kinds")
     if fine_tune_robots is not None or fine_tune_lr is not None:
         if table != "finetune":
             raise InputError("--fine-tune-robots and --fine-tune-lr are options of experiment finetune, "

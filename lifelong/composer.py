@@ -43,6 +43,7 @@ class Composer:
         if not spec.compound:
             raise InputError(f"task {task!r} is a primitive; only a compound (an AND or an OR) can be composed")
         op = operator(method)
+        op.function_for(spec.kind)  # an operator with no meaning for this kind refuses before anything trains
         representation = op.representation if representation is None else representation
         if fine_tune is not None:
             spec.reward_function()  # an unresolvable reward stops here, before a composed skill is stored

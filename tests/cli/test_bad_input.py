@@ -57,6 +57,37 @@ def test_an_and_that_repeats_a_task_or_names_itself(tmp_path):
     assert snapshot(tmp_path) == before
 
 
+@pytest.mark.parametrize(("args", "says"), [
+    (["add-task", "X", "--and", "p1", "--or", "p3"], "give --and or --or, not both"),
+    (["add-task", "X", "--or", "p1"], "an OR needs at least two distinct primitives"),
+    (["add-task", "X", "--or", "p1", "--or", "p1"], "an OR cannot repeat a task"),
+    (["add-task", "X", "--or", "X", "--or", "p1"], "cannot be built on itself: an OR"),
+    (["add-task", "X", "--or", "C1", "--or", "p2"], "C1 is an AND, and an OR is built on primitives"),
+    (["diagnose", "p1"], "p1' is a primitive; diagnose explains a compound"),
+    (["compose", "C1", "--method", "or-max"], "does not compose an AND"),
+], ids=["and-and-or", "single", "repeat", "itself", "or-of-and", "diagnose-primitive", "or-max-on-and"])
+def test_bad_ors_are_one_line_exit_2_and_store_nothing(tmp_path, args, says):
+    db = tmp_path / "kb.db"
+    assert invoke(db, "add-task", "O9", "--or", "p1", "--or", "p3").exit_code == 0
+    before = snapshot(tmp_path)
+    r = invoke(db, *args)
+    assert r.exit_code == 2 and says in r.output and len(r.output.strip().splitlines()) == 1, r.output
+    assert snapshot(tmp_path) == before
+
+
+def test_an_or_of_the_same_set_is_the_same_task_and_an_and_of_it_is_not(tmp_path):
+    db = tmp_path / "kb.db"
+    assert invoke(db, "add-task", "O9", "--or", "p1", "--or", "p3").exit_code == 0
+    r = invoke(db, "add-task", "O8", "--or", "p3", "--or", "p1")
+    assert r.exit_code == 2 and "which is task O9 already" in r.output
+    task = tmp_path / "both.toml"
+    task.write_text('name = "Y"\nand = ["p1", "p2"]\nor = ["p1", "p2"]\n')
+    r = invoke(db, "add-task", "Y", "--from-file", str(task))
+    assert r.exit_code == 2 and "give 'and' or 'or', not both" in r.output
+    task.write_text('name = "Y"\nor = ["p2", "p1"]\n')
+    assert invoke(db, "add-task", "Y", "--from-file", str(task)).exit_code == 0
+
+
 @pytest.mark.parametrize("name", ["Ç9", "a b", "", "9lives", "x" * 65, "p1\n"])
 def test_a_bad_task_name_is_one_line_that_says_the_rule(tmp_path, name):
     """Not pydantic's three lines and a link to its docs."""
