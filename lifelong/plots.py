@@ -83,6 +83,8 @@ def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
         return [stream_figure(result, out_dir)]
     if result["experiment"] == "limit":
         return [limit_figure(result, out_dir)]
+    if result["experiment"] == "kinds":
+        return [kinds_figure(result, out_dir)]
     plt = _pyplot()
     rows = result["rows"]
     table3 = result["experiment"] == "table3"
@@ -166,6 +168,32 @@ def limit_figure(result: dict, out_dir: str | Path) -> Path:
     ax.set_title(f"composition limit {result['limit']}, scale {result['scale']['name']}")
     ax.legend(fontsize=8)
     return _saved(fig, Path(out_dir) / f"limit_{result['limit']}_{result['scale']['name']}.png")
+
+
+def kinds_figure(result: dict, out_dir: str | Path) -> Path:
+    """Normalized score by kind of compound (groups on the x axis) and operator (a bar each, zero-shot), with
+    the best constituent alone beside them."""
+    plt = _pyplot()
+    groups = list(result["by_kind"])
+    labels = sorted({k for g in result["by_kind"].values() for k in g["normalized"] if "fine-tune" not in k})
+    labels = [*labels, "best constituent"]
+    fig, ax = plt.subplots(figsize=(11, 4.5))
+    width = 0.8 / len(labels)
+    colors = plt.get_cmap("tab20").colors
+    for j, label in enumerate(labels):
+        values = [result["by_kind"][g]["best_constituent"] if label == "best constituent"
+                  else result["by_kind"][g]["normalized"].get(label) for g in groups]
+        xs = [i + (j - len(labels) / 2 + 0.5) * width for i in range(len(groups))]
+        ax.bar([x for x, v in zip(xs, values) if v is not None], [v for v in values if v is not None], width,
+               color="black" if label == "best constituent" else colors[j % len(colors)], label=label)
+    ax.axhline(1.0, color="grey", lw=0.8)
+    ax.axhline(0.0, color="grey", lw=0.8, ls=":")
+    ax.set_xticks(range(len(groups)))
+    ax.set_xticklabels([f"{g}\n({', '.join(result['by_kind'][g]['compounds'])})" for g in groups], fontsize=8)
+    ax.set_ylabel("normalized: (x − random) / (scratch − random)")
+    ax.set_title(f"zero-shot composition by kind of compound, scale {result['scale']['name']}")
+    ax.legend(fontsize=7, ncol=2)
+    return _saved(fig, Path(out_dir) / f"kinds_{result['scale']['name']}.png")
 
 
 def _saved(fig, path: Path) -> Path:

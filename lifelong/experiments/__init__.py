@@ -11,7 +11,8 @@ one only re-renders.
 - :mod:`~lifelong.experiments.primitives` (Table II), :mod:`~lifelong.experiments.compounds` (Table III),
   :mod:`~lifelong.experiments.finetune` (the cost of fine-tuning each start),
   :mod:`~lifelong.experiments.stream` (a lifelong task stream, with the library vs from scratch),
-  :mod:`~lifelong.experiments.limit` (ANDs of n primitives: where averaging stops working).
+  :mod:`~lifelong.experiments.limit` (ANDs of n primitives: where averaging stops working),
+  :mod:`~lifelong.experiments.kinds` (complementary, contradictory and disjoint compounds, and ORs).
 - :mod:`~lifelong.experiments.render`: text, Markdown; figures are in :mod:`lifelong.plots`.
 """
 
@@ -22,6 +23,7 @@ from pathlib import Path
 from lifelong.experiments.compounds import FINE_TUNE_SHARES, table3
 from lifelong.experiments.finetune import finetune_cost
 from lifelong.experiments.keys import CompoundKey, Group, PrimitiveKey, RunTag
+from lifelong.experiments.kinds import kinds
 from lifelong.experiments.limit import limit, read_limit
 from lifelong.experiments.primitives import table2
 from lifelong.experiments.render import markdown, table
@@ -39,6 +41,6 @@ def figures(result: dict, out_dir: str | Path) -> list[Path]:
 
 
 __all__ = ["ALPHA", "COMPOUNDS", "EVAL_SEED", "FINE_TUNE_SHARES", "PRIMITIVES", "SCALES", "CompoundKey",
-           "Experiment", "Group", "PrimitiveKey", "RunTag", "Scale", "figures", "finetune_cost", "markdown",
+           "Experiment", "Group", "PrimitiveKey", "RunTag", "Scale", "figures", "finetune_cost", "kinds", "markdown",
            "limit", "one_sided_mwu", "over_random", "over_scratch", "read_limit", "read_stream", "scale_named",
            "stream", "summary", "table", "table2", "table3"]

@@ -45,6 +45,8 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
         return _stream_table(result)
     if result["experiment"] == "limit":
         return _limit_table(result)
+    if result["experiment"] == "kinds":
+        return _kinds_table(result)
     if result["experiment"] == "table2":
         short = "TA4" if where == "Test_Arena_4" else where
         header = ["task", "rep", "training, scaffolded", f"training, {where}",
@@ -117,6 +119,34 @@ def _limit_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
         rows.append([str(n["size"]), f"mean of {n['compounds']} [min, max]",
                      *(_band(lines[op]) for op in ops), _band(lines["best constituent"]),
                      f"{n['fine_tune_fraction']:.1%}", _band(lines["fine-tuned"])])
+    return caption, header, rows
+
+
+def _kinds_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
+    s = result["scale"]
+    caption = (f"Compounds by kind at scale {s['name']}: scratch {s['episodes']} x {s['steps']} steps, {s['trials']} "
+               f"trials; tests {s['test_episodes']} x {s['test_steps']} steps in each compound's test arena; "
+               "normalized (x − random) / (scratch − random); measured kind with its shares (agree / opposed / "
+               "indifferent or different); H: m1's action entropy (1 = uniform) and its normalized score on each "
+               f"constituent's own reward. Wall time {result['wall_time_s']:.0f} s.")
+    labels = list(dict.fromkeys(label for r in result["rows"] for label in r["variants"]))
+    header = ["compound", "built as", "measured kind", "scratch", "best constituent", *labels, "m1: H, own rewards"]
+    rows = []
+    for r in result["rows"]:
+        m, best = r["measured"], r["best_constituent"]
+        m1 = r["variants"].get("m1", {})
+        own = " ".join(f"{p} {_num(v)}" for p, v in m1.get("own", {}).items())
+        rows.append([f"{r['task']} = {(' ∧ ' if r['kind'] == 'and' else ' ∨ ').join(r['constituents'])}",
+                     r["built_as"], f"{m['kind']} ({m['agree']:.2f} / {m['opposed']:.2f} / "
+                     f"{m['indifferent'] + m['other']:.2f})", _pm(r["scratch"]),
+                     f"{best['task']} {_num(best['normalized'])}",
+                     *("refused" if label in r["refused"] else _num(r["variants"][label]["normalized"])
+                       if label in r["variants"] else "" for label in labels),
+                     f"H {_num(m1.get('entropy'))}; {own}"])
+    for group, g in result["by_kind"].items():
+        rows.append([f"mean, {group}", group, ", ".join(g["measured"]), "1.00", _num(g["best_constituent"]),
+                     *(_num(g["normalized"].get(label)) for label in labels),
+                     f"H {_num(g['m1_entropy'])}; own {_num(g['m1_own'])}"])
     return caption, header, rows
 
 
