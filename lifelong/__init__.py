@@ -41,7 +41,7 @@ _EXPORTS = {
     "FineTuneRun": "lifelong.training", "TrainRun": "lifelong.training", "FineTuning": "lifelong.training",
     "FEW_ROBOTS": "lifelong.training",
     "TaskSpec": "lifelong.tasks", "builtin_tasks": "lifelong.tasks", "conjunction": "lifelong.tasks",
-    "primitive": "lifelong.tasks", "register_reward": "lifelong.tasks",
+    "disjunction": "lifelong.tasks", "primitive": "lifelong.tasks", "register_reward": "lifelong.tasks",
     "StatefulReward": "lifelong.rewards",
     "Feature": "lifelong.arenas.features", "Sensor": "lifelong.arenas.features",
     "register_sensor": "lifelong.arenas.features",
@@ -56,8 +56,8 @@ __all__ = ["A2C", "A2CConfig", "Budget", "Check", "Constituent", "FEW_ROBOTS", "
            "NetworkSpec", "OPERATORS", "Operator", "PPO", "PPOConfig", "Readings", "RobotReadings", "RobotSpec",
            "Sensor", "Solution",
            "StatefulReward", "TaskSpec", "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks",
-           "compose", "conjunction", "demo", "experiments", "learner_config", "load_plugins", "load_robot", "method_1",
-           "method_2",
+           "compose", "conjunction", "demo", "disjunction", "experiments", "learner_config", "load_plugins",
+           "load_robot", "method_1", "method_2",
            "plugin_names", "primitive", "register_arena", "register_learner", "register_operator", "register_reward",
            "register_robot", "register_sensor", "robot_defaults", "__version__"]
 
@@ -110,5 +110,5 @@ if TYPE_CHECKING:
     from lifelong.plugins import load_plugins, plugin_names
     from lifelong.rewards import StatefulReward
     from lifelong.solve import Check, Limits, Solution
-    from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, primitive, register_reward
+    from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, disjunction, primitive, register_reward
     from lifelong.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun

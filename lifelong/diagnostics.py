@@ -29,7 +29,7 @@ from lifelong.agents.networks import HIDDEN_WEIGHT
 from lifelong.arenas import EPuckVectorEnv, save_png
 from lifelong.composition import widen
 from lifelong.evaluation import Policy, TrialDraws, actors_for, evaluate_trials, numpy_actor
-from lifelong.kinds import CompoundKind, measure_kind, resting_state
+from lifelong.kinds import CompoundKind, measure_kind
 from lifelong.representation import canonical
 from lifelong.tasks import TaskSpec
 from lifelong.views import Record
@@ -140,7 +140,7 @@ def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict
             [f for f, bit in zip(features, state) if bit], n / len(states),
             {name: ACTIONS[int(_greedy(constituents[name], row, features)[0])] for name in names},
             ACTIONS[int(_greedy(composed, row, features)[0])]))
-    kind = measure_kind(constituents, states, features, resting_state(features, task.robot))
+    kind = measure_kind(constituents, states, features)
     dwell = _dwell_spots(cells)
     path = None
     if figure is not None:

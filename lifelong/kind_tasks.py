@@ -67,13 +67,13 @@ def flee_light(readings: Readings) -> np.ndarray:
 
 
 def face_light(readings: Readings) -> np.ndarray:
-    """face-light: drive while facing the light, failing as the heading turns away from it (1 with the light
-    behind). A second way to the place seek-light reaches: they want the same actions."""
+    """face-light: drive, failing as the heading turns away from the light (x = 1 with the light behind). A
+    second way to the place seek-light reaches, so they want the same actions. Progress pays in full whatever
+    the heading: paid only while facing the light (``f (1 - x)``), its learner turned on the spot for good."""
     if _no_light(readings):
         return np.zeros(len(readings.state))
     _, bearing = _nearest_light(readings)
-    x = (1.0 - np.cos(bearing)) / 2.0
-    return PROGRESS * progress(readings) * (1.0 - x) - FAILING * x
+    return PROGRESS * progress(readings) - FAILING * (1.0 - np.cos(bearing)) / 2.0
 
 
 def flee_blue(readings: Readings) -> np.ndarray:

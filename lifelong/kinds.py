@@ -3,9 +3,9 @@ second point, defines the three; docs/composition.md states the thresholds and w
 
 For each pair of constituents, over the states the compound's test visits, each state is one of:
 
-- **indifferent**: one of the two has nothing at stake there. Either it senses nothing it reads (every one of
-  its features at rest: no IR echo, white floor, no blue robot, no light; a lidar at full range), or its policy
-  is near uniform (normalized entropy at least :data:`UNIFORM_ENTROPY`);
+- **indifferent**: one of the two has no preference there: its policy is near uniform (normalized entropy at
+  least :data:`UNIFORM_ENTROPY`), or the features it reads never vary over the visited states (it cannot
+  respond to anything that happens);
 - **agree**: both care and their preferred actions are the same (continuous actions: their means point the
   same way, cosine at least :data:`SAME_DIRECTION`);
 - **opposed**: both care and one's preferred action is the other's least preferred (continuous: the means
@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from lifelong.agents.spec import NetworkSpec
-from lifelong.arenas.robots import EPUCK, load_robot
 from lifelong.evaluation import Policy, numpy_actor
 from lifelong.views import Record
 
@@ -68,15 +67,6 @@ class CompoundKind(Record):
     pairs: list[PairShares]
 
 
-def resting_state(features: Sequence[str], robot: str = EPUCK) -> np.ndarray:
-    """Each feature's value when nothing is sensed: 0 (no echo, white floor, no blue robot, dark), a lidar
-    sector's 1 (nothing within range)."""
-    if robot == EPUCK:
-        return np.zeros(len(features))
-    spec = load_robot(robot)
-    return np.array([1.0 if getattr(spec.sensor_of(f), "type", None) == "lidar" else 0.0 for f in features])
-
-
 def kind_of(agree: float, opposed: float, neither: float) -> str:
     """The kind whose share is the largest; a tie goes to disjoint, the paper's default."""
     best = max(agree, opposed, neither)
@@ -88,12 +78,11 @@ def kind_of(agree: float, opposed: float, neither: float) -> str:
 class _Preferences:
     """One constituent's preferences on every visited state: what it wants, and where it is indifferent."""
 
-    def __init__(self, policy: Policy, states: np.ndarray, features: Sequence[str], rest: np.ndarray) -> None:
-        columns = [list(features).index(n) for n in policy.features]
-        x = states[:, columns].astype(np.float32)
+    def __init__(self, policy: Policy, states: np.ndarray, features: Sequence[str]) -> None:
+        x = states[:, [list(features).index(n) for n in policy.features]].astype(np.float32)
         out = numpy_actor(policy.architecture, policy.actor)(x).astype(np.float64)
         self.continuous = NetworkSpec.from_dict(policy.architecture, "categorical").head.kind == "gaussian"
-        idle = np.all(x == rest[columns].astype(np.float32), axis=1)
+        idle = np.full(len(x), bool(np.all(x == x[:1], axis=0).all()))  # its inputs never vary: it cannot respond
         if self.continuous:
             self.mean = out
             self.indifferent = idle
@@ -132,16 +121,14 @@ def _pair(a: _Preferences, b: _Preferences) -> tuple[np.ndarray, np.ndarray, np.
 
 
 def measure_kind(constituents: Mapping[str, Policy], states: np.ndarray, features: Sequence[str],
-                 rest: np.ndarray | None = None, weights: np.ndarray | None = None) -> CompoundKind:
+                 weights: np.ndarray | None = None) -> CompoundKind:
     """The compound's kind over ``states`` (rows over ``features``; each row counted ``weights`` times, default
-    once), from its ``constituents``' policies. ``rest`` is each feature's value when nothing is sensed (default
-    0 for every feature)."""
+    once), from its ``constituents``' policies."""
     if len(constituents) < 2:
         raise ValueError("a compound's kind relates two constituents or more")
-    rest = np.zeros(len(features)) if rest is None else np.asarray(rest)
     w = np.ones(len(states)) if weights is None else np.asarray(weights, dtype=np.float64)
     w = w / w.sum()
-    prefs = {name: _Preferences(p, states, features, rest) for name, p in constituents.items()}
+    prefs = {name: _Preferences(p, states, features) for name, p in constituents.items()}
     pairs = []
     for a, b in itertools.combinations(prefs, 2):
         agree, opposed, indifferent = _pair(prefs[a], prefs[b])

@@ -27,7 +27,7 @@ from lifelong.experiments.runner import EVAL_SEED, Experiment
 from lifelong.experiments.scales import Scale, scale_named
 from lifelong.experiments.stats import over_random, summary
 from lifelong.kind_tasks import COMPOUNDS, ORS, register_rewards, task_file, task_names
-from lifelong.kinds import KINDS, action_entropy, kind_of, measure_kind, resting_state
+from lifelong.kinds import KINDS, action_entropy, kind_of, measure_kind
 from lifelong.library import Library
 from lifelong.representation import FULL, TASK_SPECIFIC
 from lifelong.training import FineTuneRun
@@ -154,7 +154,7 @@ def _kind_and_entropy(lib, exp, spec, alone, variants) -> tuple[dict, dict[str, 
     for i in range(s.trials):
         states, features, *_ = rollout(spec, lib.policy(variants[FINE_TUNED][i]), arena, 2, s.test_steps, EVAL_SEED)
         constituents = {p: lib.policy(skills[i]) for p, skills in alone.items()}
-        per_trial.append(measure_kind(constituents, states, features, resting_state(features, spec.robot)))
+        per_trial.append(measure_kind(constituents, states, features))
         for label, skills in variants.items():
             entropy[label].append(action_entropy(lib.policy(skills[i]), states, features))
     shares = {k: float(np.mean([getattr(m, k) for m in per_trial])) for k in ("agree", "opposed", "indifferent",

@@ -11,7 +11,7 @@ from lifelong.composition import Constituent, compose, operators_for
 from lifelong.composition.value import _mlp, binary_states
 from lifelong.errors import InputError
 from lifelong.evaluation import Policy
-from lifelong.kinds import kind_of, measure_kind, resting_state
+from lifelong.kinds import action_entropy, kind_of, measure_kind
 
 FEATURES = ("pFR", "gL")
 PAPER = {"type": "mlp-leakyrelu", "inputs": 2, "hidden": 1, "outputs": 3}
@@ -43,11 +43,20 @@ def test_two_skills_with_opposite_preferences_are_contradictory():
     assert kind.pairs[0].a == "a" and kind.pairs[0].b == "b"
 
 
-def test_skills_reading_different_sensors_are_disjoint():
-    # a reads pFR only, b gL only: in each state one of them senses nothing (its features at rest)
+def test_a_skill_whose_features_never_vary_is_indifferent():
+    # a reads pFR only, which stays off over the visited states: it cannot respond to anything there
     a, b = discrete(LEFT, ("pFR",)), discrete(RIGHT, ("gL",))
-    kind = measure_kind({"a": a, "b": b}, np.array([[1, 0], [0, 1]], dtype=np.float32), FEATURES)
+    kind = measure_kind({"a": a, "b": b}, np.array([[0, 0], [0, 1]], dtype=np.float32), FEATURES)
     assert kind.kind == "disjoint" and kind.indifferent == 1.0
+
+
+def test_wanting_different_but_not_opposite_actions_is_disjoint():
+    # where pFR is on, a wants left (least right) and b forward (least right): different, not opposite; where it
+    # is off both want forward. Half and half: a tie, which goes to disjoint
+    a = discrete(LEFT, ("pFR",))
+    b = discrete((0.0, 0.0, 0.0), ("gL",), bias=(0.5, 3.0, 0.0))
+    kind = measure_kind({"a": a, "b": b}, np.array([[1, 0], [0, 1]], dtype=np.float32), FEATURES)
+    assert kind.other == 0.5 and kind.agree == 0.5 and kind.kind == "disjoint"
 
 
 def test_a_near_uniform_policy_is_indifferent():
@@ -58,8 +67,9 @@ def test_a_near_uniform_policy_is_indifferent():
 
 def test_visits_weigh_the_shares():
     a, b = discrete(LEFT, ("pFR",)), discrete(RIGHT)
-    states = np.array([[1, 0], [0, 1]], dtype=np.float32)  # opposed where pFR is on; a at rest elsewhere
-    assert measure_kind({"a": a, "b": b}, states, FEATURES, weights=np.array([3, 1])).opposed == 0.75
+    states = np.array([[1, 0], [0, 0]], dtype=np.float32)  # opposed where pFR is on, both forward elsewhere
+    kind = measure_kind({"a": a, "b": b}, states, FEATURES, weights=np.array([3, 1]))
+    assert kind.opposed == 0.75 and kind.agree == 0.25
 
 
 def test_three_constituents_average_their_pairs():
@@ -85,19 +95,19 @@ def gaussian_policy(mean) -> Policy:
 def test_continuous_actions_compare_the_directions_of_their_means():
     states = np.array([[0.5, 0.5], [0.2, 0.9]], dtype=np.float32)
     features = ("l00", "l01")
-    same = measure_kind({"a": gaussian_policy((0.5, 0.2)), "b": gaussian_policy((0.6, 0.3))}, states, features,
-                        rest=np.ones(2))
+    same = measure_kind({"a": gaussian_policy((0.5, 0.2)), "b": gaussian_policy((0.6, 0.3))}, states, features)
     opposite = measure_kind({"a": gaussian_policy((0.5, 0.2)), "b": gaussian_policy((-0.5, -0.1))}, states,
-                            features, rest=np.ones(2))
+                            features)
+    apart = measure_kind({"a": gaussian_policy((0.5, 0.0)), "b": gaussian_policy((0.0, 0.5))}, states, features)
     assert same.kind == "complementary" and opposite.kind == "contradictory"
-    at_rest = measure_kind({"a": gaussian_policy((0.5, 0.2)), "b": gaussian_policy((-0.5, -0.1))},
-                           np.ones((2, 2), dtype=np.float32), features, rest=np.ones(2))
-    assert at_rest.indifferent == 1.0  # a lidar at full range senses nothing
+    assert apart.other == 1.0 and apart.kind == "disjoint"  # at right angles: neither the same nor opposite
 
 
-def test_a_lidar_rests_at_full_range():
-    assert resting_state(["l00", "c0", "gL"], "turtlebot3-burger").tolist() == [1.0, 0.0, 0.0]
-    assert resting_state(["pFR", "gL"]).tolist() == [0.0, 0.0]
+def test_action_entropy_is_one_for_a_uniform_policy():
+    flat = discrete((0.0, 0.0, 0.0), bias=(0.0, 0.0, 0.0))
+    assert action_entropy(flat, ENGAGED, FEATURES) == pytest.approx(1.0)
+    assert action_entropy(discrete(LEFT), ENGAGED, FEATURES) < 0.5
+    assert action_entropy(gaussian_policy((0.5, 0.2)), ENGAGED, ("l00", "l01")) is None
 
 
 # --- OR operators ------------------------------------------------------------------------------------------
