@@ -492,11 +492,12 @@ def _sparkline(values: list[float]) -> str:
 @handled
 def report(tasks: list[str] = typer.Option([], "--task", help="Only these tasks (repeat)."),
            as_json: Json = False) -> None:
-    """The skill library as a tree: compounds under their constituents' names, skills with lineage.
+    """The skill library as a tree: compounds under their constituents' names, skills with lineage; the built-in
+    tasks not stored yet are listed too, marked as built in.
 
     Example: lifelong report ; lifelong report --task C1 --task p1
     """
-    data = _library().report()
+    data = _library().report(builtin=True)
     unknown = set(tasks) - {t.name for t in data}
     if unknown:
         raise InputError(f"no task named {', '.join(sorted(unknown))} in the library")
@@ -522,6 +523,8 @@ def _report_tree(data: list[TaskView]) -> Tree:
             label += f" = {(' ∧ ' if task.kind == 'and' else ' ∨ ').join(task.constituents)}"
         if task.measured_kind:
             label += f" [italic]{task.measured_kind['kind']}[/italic]"
+        if task.builtin:
+            label += "  [dim](built in)[/dim]"
         if users.get(task.name):
             label += f"  [dim]used by {', '.join(users[task.name])}[/dim]"
         node = tree.add(label)

@@ -3,6 +3,7 @@ that two ANDs (or two ORs) of the same set of primitives are one task."""
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,7 +19,7 @@ from lifelong.tasks import (
     primitive,
     task_from_file,
 )
-from lifelong.views import TaskInfo
+from lifelong.views import TaskInfo, TaskView
 
 
 class Catalog:
@@ -116,7 +117,20 @@ class Catalog:
         builtin = every_builtin_task()
         if name in builtin:
             return builtin[name]
-        return self.store.get_task(name)
+        names = [*(t.name for t in self.store.tasks()), *builtin]
+        close = difflib.get_close_matches(name, names, n=3)
+        hint = f"did you mean {', '.join(close)}?" if close else f"known tasks: {', '.join(dict.fromkeys(names))}"
+        raise InputError(f"no task named {name!r}; {hint}")
+
+    def report(self, builtin: bool = False) -> list[TaskView]:
+        """The stored tasks with their skills; with ``builtin``, then the built-in tasks not stored yet (every
+        library has them: the first run of one stores it), marked ``builtin``."""
+        stored = self.store.report()
+        if not builtin:
+            return stored
+        have = {t.name for t in stored}
+        return [*stored, *(TaskView(t.name, t.kind, t.description, list(t.constituent_names), [], builtin=True)
+                           for t in every_builtin_task().values() if t.name not in have)]
 
     def stored(self, spec: TaskSpec) -> TaskSpec:
         """``spec``, making sure the knowledge base holds it (a paper task used for the first time)."""

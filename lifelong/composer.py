@@ -16,8 +16,10 @@ from lifelong.catalog import Catalog
 from lifelong.composition import Composed, Constituent, check_requirements, checked_coefficients, compose, operator
 from lifelong.errors import InputError
 from lifelong.evaluator import Evaluator
+from lifelong.representation import validate_features
 from lifelong.scheduler import parallel_map
 from lifelong.store import Constituents, Store
+from lifelong.tasks import TaskSpec
 from lifelong.training import ComposeRun, FineTuning, Trainer
 
 
@@ -45,8 +47,7 @@ class Composer:
         op = operator(method)
         op.function_for(spec.kind)  # an operator with no meaning for this kind refuses before anything trains
         representation = op.representation if representation is None else representation
-        if fine_tune is not None:
-            spec.reward_function()  # an unresolvable reward stops here, before a composed skill is stored
+        runnable(spec)
         missing = self.trainer.missing_primitives(task, representation)
         if missing and not train_missing:
             raise InputError(f"{task}: no trained skill (representation {representation}) for "
@@ -101,6 +102,7 @@ class Composer:
     def _composition(self, run: ComposeRun) -> CompositionJob:
         """What composing ``run`` needs, checked."""
         spec, op = self.catalog.task(run.task), operator(run.method)
+        runnable(spec)
         sources = self.store.constituents(run.skills)
         op.function_for(spec.kind)  # an operator with no meaning for this kind of compound refuses it first
         if sorted(sources.tasks) != sorted(spec.constituent_names):
@@ -137,6 +139,14 @@ class Composer:
                 score = summary.mean_reward_per_episode / 2000
             scores.append(score)
         return [confidence(r) for r in scores]
+
+
+def runnable(spec: TaskSpec) -> None:
+    """Refuse a compound whose sensors or rewards this process lacks (a plugin not loaded), as evaluate and train
+    do: the composed skill's feature columns are ordered by the registered sensors, so composing without them
+    would store a different skill."""
+    validate_features(spec.features, spec.robot)
+    spec.reward_function()
 
 
 class CompositionJob(NamedTuple):

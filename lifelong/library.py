@@ -118,4 +118,4 @@ class Library:
     skill_info = _to("store", Store.skill_info)
     export_skills = _to("store", Store.export_bundle)
     import_skills = _to("store", Store.import_bundle)
-    report = _to("store", Store.report)
+    report = _to("catalog", Catalog.report)

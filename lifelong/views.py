@@ -60,6 +60,8 @@ class TaskView(Record):
     skills: list[SkillView]
     measured_kind: dict | None = None
     """A compound's kind as ``diagnose`` last measured it (complementary, contradictory, disjoint, its shares)."""
+    builtin: bool = False
+    """A built-in task this knowledge base has not stored yet: every library has it, the first run stores it."""
 
 
 @dataclass(frozen=True, eq=True)

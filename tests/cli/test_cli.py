@@ -37,7 +37,9 @@ def test_primitive_to_report_end_to_end(run):
     assert {"task", "skill", "arena", "trials", "episodes", "mean_reward_per_episode", "std_reward_per_episode",
             "per_trial"} <= data.keys() and data["arena"] == "Test_Arena_4"
     r = run("report", "--json")
-    assert [t["name"] for t in json.loads(r.stdout)] == ["p1", "p3", "C1"]
+    tasks = json.loads(r.stdout)
+    assert [t["name"] for t in tasks if not t["builtin"]] == ["p1", "p3", "C1"]
+    assert {t["name"] for t in tasks if t["builtin"]} >= {"p2", "C2", "C4", "b1", "B7"}  # listed, not stored
     assert run("report").exit_code == 0
     assert [t["name"] for t in json.loads(run("report", "--task", "C1", "--json").stdout)] == ["C1"]
     assert run("report", "--task", "C9").exit_code == 2
@@ -46,7 +48,7 @@ def test_primitive_to_report_end_to_end(run):
 def test_the_papers_tasks_need_no_registration(run):
     r = run("train", "p2", "--episodes", "1", "--steps", "64", "--executor", "inline")
     assert r.exit_code == 0, r.output
-    names = [t["name"] for t in json.loads(run("report", "--json").stdout)]
+    names = [t["name"] for t in json.loads(run("report", "--json").stdout) if not t["builtin"]]
     assert names == ["p1", "p2", "p3", "C1", "C2", "C3", "C4"]
 
 
@@ -106,7 +108,9 @@ def test_installed_entry_point(tmp_path):
     exe = Path(sys.executable).with_name("lifelong")
     r = subprocess.run([str(exe), "--db", str(tmp_path / "e.db"), "report", "--json"], capture_output=True,
                        text=True)
-    assert r.returncode == 0 and json.loads(r.stdout) == []
+    tasks = json.loads(r.stdout)  # a fresh library: nothing stored, the built-in tasks listed as such
+    assert r.returncode == 0 and tasks and all(t["builtin"] and not t["skills"] for t in tasks)
+    assert {"p1", "C4", "b1", "B7"} <= {t["name"] for t in tasks}
 
 
 def test_show_and_plot(run, tmp_path):

@@ -53,6 +53,7 @@ def test_the_plugins_tasks_train_compose_and_evaluate(knowledge_base):
 @pytest.mark.parametrize("command", [
     ["train", "p4", *TINY], ["evaluate", "p5", "--trials", "1", "--episodes", "1", "--steps", "50"],
     ["compose", "C5", "--fine-tune", "1", "--steps", "800"], ["evaluate", "C5", "--random", "--trials", "1"],
+    ["compose", "C5", "--method", "ensemble"], ["compose", "C5", "--method", "arbitration"],
 ])
 def test_without_the_plugin_every_command_names_the_flag_and_stores_nothing(knowledge_base, command):
     before = digest(knowledge_base)
