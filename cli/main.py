@@ -598,7 +598,19 @@ def import_(bundle: Path = typer.Argument(..., help="A bundle written by `lifelo
 
     Example: lifelong --db other.db import out/c1.lifelong.zip
     """
-    result = _library().import_skills(bundle)
+    from lifelong.bundle_check import check_bundle
+
+    check_bundle(bundle)  # before the knowledge base is opened: a refused bundle leaves no new file behind
+    target = _state["db"] or os.environ.get("LIFELONG_DB") or lifelong.skills_db.DEFAULT_PATH
+    new_file = None if "://" in str(target) or Path(target).exists() else Path(target)
+    try:
+        result = _library().import_skills(bundle)
+    except BaseException:
+        if new_file is not None:  # the import made the file (its schema only): remove it with the refusal
+            _close_libraries()
+            for leftover in (new_file, *(new_file.with_name(new_file.name + x) for x in ("-wal", "-shm"))):
+                leftover.unlink(missing_ok=True)
+        raise
     added = len(result.skills) - len(result.reused_skills)
     err.print(f"imported {plural(added, 'skill')} ({len(result.reused_skills)} already here), "
               f"{plural(len(result.tasks_added), 'new task')}")

@@ -345,7 +345,11 @@ class Store:
         """Read a bundle in one transaction (a bundle that is refused leaves nothing behind): every part
         verified, ids mapped, lineage kept, tasks of the same name and definition reused (another definition is
         refused). Rewards are never imported as code: ``missing_rewards`` names those this process cannot
-        resolve, which a plugin must register before those tasks are trained or evaluated."""
+        resolve, which a plugin must register before those tasks are trained or evaluated. The content is
+        checked first (lifelong.bundle_check): a bundle that fails is refused with the reason."""
+        from lifelong.bundle_check import check_bundle
+
+        check_bundle(path)
         with self.write() as s:
             done = skills_db.import_bundle(s, path)
         missing = []

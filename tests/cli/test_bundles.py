@@ -143,3 +143,90 @@ def test_export_to_a_folder_or_an_unwritable_place(bundle, tmp_path):
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["a-file", "out"]
     r = invoke(db, "export", "1", "--to", str(out / "deeper" / "p1.zip"))
     assert r.exit_code == 0 and [p.name for p in (out / "deeper").iterdir()] == ["p1.zip"], r.output
+
+
+# --- content: a manifest recomputed after the change proves nothing, so the content itself is checked ----------
+
+
+def recomputed(edit):
+    """A damage that edits the parts and recomputes every sha256, as a careless (or hostile) tool would."""
+    def change(parts):
+        edit(parts)
+        return {"format": 1, "parts": {n: hashlib.sha256(b).hexdigest() for n, b in parts.items()
+                                       if n != "manifest.json"}}
+    return change
+
+
+def edit_skill(field, value, which=-1):
+    def edit(parts):
+        skills = json.loads(parts["skills.json"])
+        if value is KeyError:
+            del skills[which][field]
+        else:
+            skills[which][field] = value(skills[which][field]) if callable(value) else value
+        parts["skills.json"] = json.dumps(skills).encode()
+    return edit
+
+
+def nan_weight(parts):
+    import torch
+    from safetensors.torch import load, save
+
+    name = next(n for n in sorted(parts) if n.endswith("-actor.safetensors") and "init" not in n)
+    state = load(parts[name])
+    key = sorted(state)[0]
+    state[key].view(-1)[0] = float("nan")
+    parts[name] = save({k: v.contiguous() for k, v in state.items()})
+    assert not torch.isfinite(load(parts[name])[key]).all()
+
+
+def broken_header(parts):
+    name = next(n for n in sorted(parts) if n.endswith("-actor.safetensors"))
+    parts[name] = b"\xff" * 8 + parts[name][8:]
+
+
+def garbage_weights(parts):
+    name = next(n for n in sorted(parts) if n.endswith("-critic.safetensors") and "init" not in n)
+    parts[name] = b"garbage instead of weights"
+
+
+@pytest.mark.parametrize("damage,needle", [
+    (nan_weight, "hold NaN or infinite values"),
+    (broken_header, "is not valid safetensors"),
+    (garbage_weights, "is not valid safetensors"),
+    (edit_skill("architecture", lambda a: a | {"inputs": 13}), "the network reads 13 inputs"),
+    (edit_skill("features", lambda f: f[:-1]), "distinct features"),
+    (edit_skill("seed", "abc"), "seed: Input should be a valid integer"),
+    (edit_skill("parents", [[999, "constituent"]]), "lineage names skills [999]"),
+    (edit_skill("task", "C9"), "a task the bundle does not hold"),
+    (edit_skill("origin", KeyError), "origin: Field required"),
+    (edit_skill("representation", "1"), "representation: Input should be 1 or 2"),
+], ids=["nan", "header", "garbage", "inputs-13", "short-features", "seed-abc", "lineage", "task", "no-origin",
+        "representation-str"])
+def test_a_bundle_whose_content_is_wrong_is_refused_even_with_a_recomputed_manifest(bundle, tmp_path, damage,
+                                                                                     needle):
+    bad = rewritten(bundle, tmp_path / "bad.zip", recomputed(damage))
+    target = tmp_path / "target"
+    target.mkdir()
+    Library(str(target / "kb.db")).close()
+    before = snapshot(target)
+    r = invoke(target / "kb.db", "import", str(bad))
+    assert r.exit_code == 2 and needle in r.output and "nothing was imported" in r.output, r.output
+    assert len(r.output.strip().splitlines()) == 1 and snapshot(target) == before
+    fresh = tmp_path / "fresh"  # a knowledge base that did not exist is not created by a refused import
+    fresh.mkdir()
+    assert invoke(fresh / "new.db", "import", str(bad)).exit_code == 2 and not any(fresh.iterdir())
+
+
+def test_a_corrupt_deflate_stream_is_bad_input(bundle, tmp_path):
+    data = bytearray(bundle.read_bytes())
+    with zipfile.ZipFile(bundle) as zf:
+        info = next(i for i in zf.infolist() if i.filename == "skills.json")
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra)
+    for k in range(start + 4, start + 40):
+        data[k] ^= 0x5A
+    bad = tmp_path / "deflate.zip"
+    bad.write_bytes(bytes(data))
+    r = invoke(tmp_path / "kb.db", "import", str(bad))
+    assert r.exit_code == 2 and "not a readable bundle" in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "kb.db").exists()
