@@ -350,8 +350,15 @@ class Store:
         from lifelong.bundle_check import check_bundle
 
         check_bundle(path)
-        with self.write() as s:
-            done = skills_db.import_bundle(s, path)
+        for attempt in range(3):
+            try:
+                with self.write() as s:
+                    done = skills_db.import_bundle(s, path)
+                break
+            except sqlalchemy.exc.IntegrityError:  # another import stored one of its tasks meanwhile: retry,
+                if attempt == 2:                    # and the task it stored is now reused (same definition)
+                    raise InputError(f"{path}: other imports kept storing the same tasks at the same time; "
+                                     "import it again") from None
         missing = []
         for ref in done.rewards:
             try:

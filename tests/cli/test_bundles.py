@@ -230,3 +230,21 @@ def test_a_corrupt_deflate_stream_is_bad_input(bundle, tmp_path):
     r = invoke(tmp_path / "kb.db", "import", str(bad))
     assert r.exit_code == 2 and "not a readable bundle" in r.output and "Traceback" not in r.output
     assert not (tmp_path / "kb.db").exists()
+
+
+@pytest.mark.slow
+def test_imports_at_once_into_one_empty_knowledge_base_all_succeed(bundle, database_url):
+    """Three coordinators import the same bundle at once: one stores it, the others retry and reuse it."""
+    import subprocess
+    import sys
+
+    Library(database_url).close()  # the schema, made once (opening migrates it)
+    exe = Path(sys.executable).with_name("lifelong")
+    runs = [subprocess.Popen([str(exe), "--db", database_url, "import", str(bundle)], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True) for _ in range(3)]
+    outs = [(p.wait(timeout=120), *p.communicate()) for p in runs]
+    assert all(code == 0 for code, _, _ in outs), [err for _, _, err in outs]
+    lib = Library(database_url)
+    tasks = {t.name: t for t in lib.report()}
+    assert len(tasks["C1"].skills) == 2 and len(tasks["p1"].skills) == 1  # each skill once
+    lib.close()
