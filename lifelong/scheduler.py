@@ -4,11 +4,15 @@ parallel training."""
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import multiprocessing
 import os
 import platform
 import signal
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
@@ -71,13 +75,38 @@ _STOP = None
 """In a pool worker: the coordinator's shared stop flag (a one-byte shared value; 1 means stop)."""
 
 
-def _worker_init(stop) -> None:
+def _die_with(coordinator: int) -> None:
+    """A pool worker dies with its coordinator, on ``kill -9`` too: Linux's parent-death signal (``prctl``), and
+    elsewhere a daemon thread that checks the parent every second. Without it an orphaned worker ran on, then
+    hung holding its memory."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL) != 0:
+            raise OSError(ctypes.get_errno(), "prctl")
+    except (OSError, AttributeError):
+        def watch() -> None:
+            while os.getppid() == coordinator:
+                time.sleep(1.0)
+            os._exit(1)
+
+        threading.Thread(target=watch, daemon=True).start()
+    if os.getppid() != coordinator:  # the coordinator died before the signal was armed
+        os._exit(1)
+
+
+PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(stop, coordinator: int) -> None:
     """Pool workers leave signals to the coordinator: SIGINT is ignored (a Ctrl-C at the terminal reaches every
     process, ``kill -INT`` only the coordinator, and either way the coordinator raises the stop flag), and
     SIGTERM, which a scheduler sends before preempting, raises the flag itself. Each run then checkpoints at its
     next update, whichever process the signal reached."""
     global _STOP
+    _die_with(coordinator)
     _STOP = stop
+    if stop is None:
+        return
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def request_stop(*_) -> None:
@@ -176,7 +205,7 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "proc
     workers = workers or min(len(items), multiprocessing.cpu_count())
     context = multiprocessing.get_context("fork")
     stop = context.RawValue("b", 0)
-    init = {"initializer": _worker_init, "initargs": (stop,)} if stoppable else {}
+    init = {"initializer": _worker_init, "initargs": (stop if stoppable else None, os.getpid())}
     with ProcessPoolExecutor(workers, mp_context=context, **init) as pool:
         futures = {pool.submit(fn, x): i for i, x in enumerate(items)}
         pending = set(futures)

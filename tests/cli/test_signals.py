@@ -60,3 +60,37 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
     assert len(skills) == 2 and not list((tmp_path / "kb.db.checkpoints").glob("*.safetensors"))
     lib = Library(str(db))
     assert all(len(lib.training_curve(k)) == 200 for k in skills)
+
+
+def children(pid: int) -> list[int]:
+    """The live child processes of ``pid`` (Linux /proc)."""
+    try:
+        found = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    except OSError:
+        return []
+    return [int(c) for c in found]
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_pool_workers_die_with_their_coordinator_on_kill_9(tmp_path):
+    """kill -9 leaves the coordinator no chance to clean up: its workers must go by themselves (before, they ran
+    on for 30 s, then hung for minutes holding their memory)."""
+    proc = lifelong(tmp_path / "kb.db", *TRAIN, "--executor", "process", "--log-dir", str(tmp_path / "logs"))
+    deadline = time.monotonic() + 120
+    while not started(tmp_path / "logs", 2) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    workers = children(proc.pid)
+    assert len(workers) >= 2, proc.stderr.read() if proc.poll() is not None else workers
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while any(alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(w) for w in workers), [w for w in workers if alive(w)]
