@@ -298,9 +298,10 @@ def train(task: str = typer.Argument(..., help="Task name."),
             where = (f"{plural(len(left), 'checkpoint')} in {lib.checkpoint_dir}" if left
                      else "no checkpoint was written")
             done = f"{str(exc).removeprefix('training interrupted; ')}; " if isinstance(exc, Interrupted) else ""
-            # the runs that finished are stored: --reuse returns them on the rerun instead of training them again
-            again = [*sys.argv[1:], *([] if "--reuse" in sys.argv else ["--reuse"])]
-            err.print(f"interrupted: {done}{where}; resume with:\n  lifelong " + " ".join(map(shlex.quote, again)))
+            # the same command resumes exactly: the runs that finished are recorded beside the checkpoints, and
+            # the rerun returns them instead of training them again
+            err.print(f"interrupted: {done}{where}; resume with the same command:\n  lifelong "
+                      + " ".join(map(shlex.quote, sys.argv[1:])))
             raise typer.Exit(_interrupted_exit()) from None
     took = f"trained {plural(len(seeds), 'run')}" + (f", reused {trials - len(seeds)}" if len(seeds) < trials else "")
     err.print(f"{task}: {took}; skill(s) {', '.join(map(str, ids))} in {time.perf_counter() - start:.1f}s"

@@ -6,6 +6,9 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
+import hashlib
+import json
 import multiprocessing
 import os
 import platform
@@ -19,6 +22,8 @@ from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
 from typing import TypeVar
+
+import numpy as np
 
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.learners import learner_for
@@ -64,11 +69,34 @@ class TrainJob:
         return self.init_features or features_for(self.representation, self.task.features, self.task.robot)
 
     @property
+    def identity(self) -> str:
+        """A digest of every setting that changes the run: the task's whole definition (its arenas and robot
+        included), representation and features, budget, seed, scaffold, learner configuration, the networks it
+        starts from, and this package's version. A checkpoint is resumed only by a run of the same identity."""
+        digest = hashlib.sha256(json.dumps({
+            "task": self.task.model_dump(mode="json"), "representation": self.representation,
+            "features": list(self.features), "budget": [self.budget.episodes, self.budget.steps], "seed": self.seed,
+            "scaffolded": self.scaffolded, "config": self.config.stored(), "version": _version()},
+            sort_keys=True).encode())
+        for net in self.init or ():
+            for key in sorted(net):
+                digest.update(key.encode())
+                digest.update(np.ascontiguousarray(np.asarray(net[key], dtype=np.float32)).tobytes())
+        return digest.hexdigest()[:16]
+
+    @property
     def name(self) -> str:
-        """The run's settings as a file name (checkpoints are named by it, so a rerun finds its own)."""
+        """The run's settings as a readable name (its log folder; its checkpoint adds :attr:`identity`)."""
         where = "scaffold" if self.scaffolded else "test"
         return (f"{self.task.name}-rep{self.representation}-{where}-seed{self.seed}-{self.budget.episodes}x"
                 f"{self.budget.steps}-n{self.config.n_steps}-g{self.config.gamma:g}")
+
+
+@functools.cache
+def _version() -> str:
+    from importlib.metadata import version
+
+    return version("lifelong")
 
 
 _STOP = None

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from lifelong import checkpoints
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
 from lifelong.agents.learners import robot_defaults
 from lifelong.arenas.robots import EPUCK
@@ -129,16 +131,55 @@ class Trainer:
         exactly these settings is not trained again: its stored skill is returned instead. ``config`` None: the
         task's robot's default (:func:`~lifelong.agents.learners.robot_defaults`).
         """
-        jobs = self._jobs(task, representation, budget, seed, scaffolded, config, trials, arena)
-        done = {i: self.store.same_run(j) for i, j in enumerate(jobs)} if reuse else {}
+        every = self._jobs(task, representation, budget, seed, scaffolded, config, trials, arena)
+        done = {i: self.store.same_run(j) for i, j in enumerate(every)} if reuse else {}
         done = {i: skill for i, skill in done.items() if skill is not None}
-        jobs = [j for i, j in enumerate(jobs) if i not in done]
+        record = None
+        if checkpoint_dir is not None:  # what an interrupted run of this very batch had stored comes back
+            record = checkpoints.batch_record(checkpoint_dir, [j.identity for j in every])
+            finished = checkpoints.read_finished(record)
+            done |= {i: finished[j.identity] for i, j in enumerate(every)
+                     if j.identity in finished and self.store.skill_exists(finished[j.identity])}
+        jobs = [j for i, j in enumerate(every) if i not in done]
+        locks = []
         if checkpoint_dir is not None:  # made only when a run checkpoints, and removed once it is empty again
-            jobs = [replace(j, checkpoint=str(Path(checkpoint_dir) / f"{j.name}.safetensors")) for j in jobs]
+            jobs, locks = self._claimed(jobs, Path(checkpoint_dir))
         if log_dir is not None:
             jobs = [replace(j, log_dir=str(output_folder(log_dir, "training logs"))) for j in jobs]
-        trained = iter(self.run(jobs, executor, workers, on_job=on_job, on_episode=on_episode) if jobs else [])
+        stored: dict[int, int] = {}
+        try:
+            trained = iter(self.run(jobs, executor, workers, on_job=on_job, on_episode=on_episode, stored=stored)
+                           if jobs else [])
+        except Interrupted:
+            if record is not None:
+                checkpoints.write_finished(record, {every[i].identity: k for i, k in done.items()}
+                                           | {jobs[i].identity: k for i, k in stored.items()})
+            raise
+        finally:
+            for lock in locks:
+                lock.release()
+        if record is not None:
+            checkpoints.forget(record)
         return [done[i] if i in done else next(trained) for i in range(trials)]
+
+    @staticmethod
+    def _claimed(jobs: Sequence[TrainJob], folder: Path) -> tuple[list[TrainJob], list[checkpoints.Lock]]:
+        """Each job with its checkpoint (named by its settings and identity) where this coordinator holds the
+        checkpoint's lock; a job whose checkpoint another live coordinator holds trains without one."""
+        out, locks = [], []
+        for job in jobs:
+            path = folder / f"{job.name}-{job.identity}.safetensors"
+            lock = checkpoints.Lock(path)
+            if lock.acquire():
+                out.append(replace(job, checkpoint=str(path)))
+                locks.append(lock)
+                continue
+            holder = lock.holder or {}
+            warnings.warn(f"{job.name}: another coordinator (pid {holder.get('pid', '?')} on "
+                          f"{holder.get('host', '?')}) holds this run's checkpoint; this one trains from the start "
+                          "and leaves no checkpoint", stacklevel=3)
+            out.append(job)
+        return out, locks
 
     def same_runs(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
                   scaffolded: bool = True, config: A2CConfig | None = None, trials: int = 1,
@@ -235,10 +276,11 @@ class Trainer:
 
     def run(self, jobs: Sequence[TrainJob], executor: str, workers: int | None, origin: str = "trained",
             lineage: Sequence[Sequence[tuple[int, str]]] | None = None, on_job: OnJob | None = None,
-            on_episode: ProgressCallback | None = None) -> list[int]:
+            on_episode: ProgressCallback | None = None, stored: dict[int, int] | None = None) -> list[int]:
         """Run jobs and store each result as soon as it comes back (so an interrupted batch keeps what
-        finished); ``lineage[i]`` are job i's parents. Returns the stored skill ids in job order."""
-        stored: dict[int, int] = {}
+        finished); ``lineage[i]`` are job i's parents. Returns the stored skill ids in job order; ``stored``,
+        where given, is filled with job index -> skill id as they are stored (an interrupted batch's too)."""
+        stored = {} if stored is None else stored
 
         def store(index: int, outcome: JobOutcome) -> None:
             if outcome.result is not None:

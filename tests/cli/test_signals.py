@@ -4,6 +4,7 @@ schedulers send), SIGTERM to the group."""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -51,13 +52,13 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
     expected = 2 if executor == "process" else 1  # inline: the second run had not started
     assert len(checkpoints) == expected, err
     assert f"{expected} checkpoint" in err  # the message names the checkpoints that exist, and how many
-    printed = err.split("resume with:")[1].split()
-    assert printed[0] == "lifelong" and "--reuse" in printed  # the finished runs are returned, not retrained
+    printed = err.split("resume with the same command:")[1].split()
+    assert printed[0] == "lifelong" and printed[3:] == args  # the same command resumes, no --reuse needed
     resumed = lifelong(db, *printed[3:])  # the printed command, less "lifelong --db DB"
     out, err = resumed.communicate()
     assert resumed.returncode == 0, err
     skills = json.loads(out)["skills"]
-    assert len(skills) == 2 and not list((tmp_path / "kb.db.checkpoints").glob("*.safetensors"))
+    assert len(skills) == 2 and not (tmp_path / "kb.db.checkpoints").exists()  # no lock, record or folder left
     lib = Library(str(db))
     assert all(len(lib.training_curve(k)) == 200 for k in skills)
 
@@ -94,3 +95,31 @@ def test_pool_workers_die_with_their_coordinator_on_kill_9(tmp_path):
     while any(alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(alive(w) for w in workers), [w for w in workers if alive(w)]
+
+
+def test_a_resume_after_some_runs_finished_ends_with_exactly_the_runs_asked_for(tmp_path):
+    """Interrupted after the first of three inline runs finished: the same command, without --reuse, returns
+    that run's skill and trains the other two, and every skill equals an uninterrupted run's."""
+    db, logs = tmp_path / "kb.db", tmp_path / "logs"
+    args = ["train", "p3", "--episodes", "20", "--steps", "20000", "--trials", "3", "--executor", "inline",
+            "--log-dir", str(logs)]
+    proc = lifelong(db, *args)
+    while not started(logs, 2):  # inline: the second run starts once the first is stored
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate()
+    finished = re.search(r"(\d) finished runs? stored", err)
+    assert proc.returncode == 130 and finished and 1 <= int(finished[1]) <= 2, err
+    resumed = lifelong(db, *args)
+    out, err = resumed.communicate()
+    assert resumed.returncode == 0, err
+    lib = Library(str(db))
+    skills = json.loads(out)["skills"]
+    stored = lib.store.task_skill_ids("p3", newest=100)
+    assert len(skills) == 3 and sorted(stored) == sorted(skills)  # three asked, three stored: none twice
+    reference = Library(str(tmp_path / "ref.db"))
+    from lifelong import Budget
+
+    again = reference.train("p3", budget=Budget(20, 20000), trials=3, executor="inline")
+    assert [lib.skill_info(k).actor_sha256 for k in skills] == [reference.skill_info(k).actor_sha256 for k in again]

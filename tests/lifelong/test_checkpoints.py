@@ -1,0 +1,59 @@
+"""A checkpoint's identity and its owner: a run resumes only its own checkpoint, held by one coordinator."""
+
+import json
+import os
+import subprocess
+import sys
+from dataclasses import replace
+
+from lifelong import A2CConfig, Budget
+from lifelong.checkpoints import Lock, batch_record, read_finished, write_finished
+from lifelong.scheduler import TrainJob
+from lifelong.tasks import builtin_tasks
+
+
+def job(**change) -> TrainJob:
+    base = TrainJob(builtin_tasks()["p1"], 1, Budget(2, 64), 0)
+    return replace(base, **change)
+
+
+def test_every_setting_that_changes_a_run_changes_its_identity():
+    from lifelong.arenas import arena_to_dict, load_arena
+
+    p1 = builtin_tasks()["p1"]
+    elsewhere = p1.model_copy(update={"scaffold_arena": arena_to_dict(load_arena("Test_Arena_1"))})
+    variants = [job(), job(seed=1), job(budget=Budget(3, 64)), job(representation=2), job(scaffolded=False),
+                job(config=A2CConfig(learning_rate=0.005)), job(task=elsewhere),
+                job(init=({"w": [[1.0]]}, {"w": [[0.0]]})), job(init=({"w": [[2.0]]}, {"w": [[0.0]]}))]
+    identities = [v.identity for v in variants]
+    assert len(set(identities)) == len(identities)
+    assert job().identity == job().identity  # and only those: the same settings, the same identity
+
+
+def test_a_checkpoint_has_one_coordinator_and_a_dead_ones_lock_is_taken_over(tmp_path):
+    folder = tmp_path / "kb.db.checkpoints"
+    first, second = Lock(folder / "run.safetensors"), Lock(folder / "run.safetensors")
+    assert first.acquire()
+    assert not second.acquire() and second.holder["pid"] == os.getpid()
+    first.release()
+    assert second.acquire()
+    second.release()
+    assert not folder.exists()  # the folder goes with its last file
+    folder.mkdir()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    import socket
+
+    first.path.write_text(json.dumps({"pid": int(dead.stdout), "host": socket.gethostname()}))
+    assert Lock(folder / "run.safetensors").acquire()  # its holder is gone
+    other_host = Lock(folder / "b.safetensors")
+    other_host.path.write_text(json.dumps({"pid": 1, "host": "elsewhere"}))
+    assert not Lock(folder / "b.safetensors").acquire()  # a holder on another host may be alive
+
+
+def test_a_batch_records_what_it_finished(tmp_path):
+    record = batch_record(tmp_path / "ck", ["a", "b"])
+    assert record != batch_record(tmp_path / "ck", ["a", "c"]) and read_finished(record) == {}
+    write_finished(record, {"a": 7})
+    assert read_finished(record) == {"a": 7}
+    record.write_text("not json")
+    assert read_finished(record) == {}
