@@ -12,7 +12,7 @@ from lifelong.agents.a2c import Budget
 from lifelong.arenas.robots import EPUCK
 from lifelong.composition import operators_for
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
-from lifelong.experiments.runner import Experiment
+from lifelong.experiments.runner import EVAL_SEED, Experiment
 from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import one_sided_mwu, over_random, summary
 from lifelong.library import Library
@@ -81,6 +81,8 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
                      "scratch_training": summary(np.array(curves)), "scratch": scr, "random": rand, "alone": alone,
                      "variants": variants,
                      "refused": {label: reason for (task, label), reason in refused.items() if task == c},
+                     "seeds": [EVAL_SEED + i for i in trials],
+                     "skills": {key.label: groups[key].skills for key in groups if key.task == c},
                      "best_constituent_over_random_ratio": over_random(best_alone["mean"], scr["mean"],
                                                                        rand["mean"])})
     return {"experiment": "table3", "scale": asdict(s), "robot": robot, "rows": rows,

@@ -110,6 +110,7 @@ def kinds(lib: Library, scale: str = "quick", executor: str = "process", workers
         }
         tested = {key: summary(rewards) for key, rewards in exp.test(groups, spec.resolve_arena(None)).items()}
         rows.append(_row(lib, exp, spec, tested, alone, variants, refused, kinds_of[t]))
+        rows[-1]["skills"]["scratch"] = groups[CompoundKey(t, "scratch", "scratch")].skills
     return {"experiment": "kinds", "scale": asdict(s), "robot": robot, "rows": rows, "by_kind": _by_kind(rows),
             "wall_time_s": time.perf_counter() - start}
 
@@ -143,7 +144,8 @@ def _row(lib, exp, spec, tested, alone, variants, refused, built) -> dict:
             "best_constituent": {"task": best, "normalized": out_alone[best]["normalized"]},
             "variants": out_variants, "best_operator": {"label": best_op, "normalized": zero_shot[best_op]},
             "refused": {label: reason for (task, label), reason in refused.items() if task == t},
-            "seeds": [EVAL_SEED + i for i in range(exp.scale.trials)]}
+            "seeds": [EVAL_SEED + i for i in range(exp.scale.trials)],
+            "skills": {**{f"{p} alone": k for p, k in alone.items()}, **variants}}
 
 
 def _kind_and_entropy(lib, exp, spec, alone, variants) -> tuple[dict, dict[str, float | None]]:

@@ -24,11 +24,12 @@ def one_sided_mwu(lower: Sequence[float], higher: Sequence[float]) -> dict:
 
 
 def summary(per_trial: np.ndarray) -> dict:
-    """Mean and std over trials of each trial's average reward per episode; the per-episode points averaged
-    over trials (what the paper's tests compare)."""
+    """Mean and std over trials of each trial's average reward per episode, and those per-trial rewards (raw,
+    for whoever checks a table); the per-episode points averaged over trials (what the paper's tests compare)."""
     trial_means = per_trial.mean(axis=1)
     return {"mean": float(trial_means.mean()), "std": float(trial_means.std()),
-            "points": per_trial.mean(axis=0).tolist(), "band": per_trial.std(axis=0).tolist()}
+            "points": per_trial.mean(axis=0).tolist(), "band": per_trial.std(axis=0).tolist(),
+            "per_trial": trial_means.tolist()}
 
 
 def over_random(value: float, reference: float, random: float) -> float | None:

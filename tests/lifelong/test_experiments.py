@@ -30,6 +30,9 @@ def test_table3_runs_resumes_and_renders(tmp_path, tiny):
     assert {"m1", "m2", "task-arithmetic", "ensemble", "m1 + fine-tune 10%", "m1 + fine-tune 20%"} <= set(
         rows["C1"]["variants"])
     assert set(rows["C4"]["alone"]) == {"p1 alone", "p2 alone", "p3 alone"}
+    # what a careful reader checks a cell with: each trial's raw reward, its test seed, the skill tested
+    assert rows["C1"]["seeds"] == [50_000, 50_001] and len(rows["C1"]["scratch"]["per_trial"]) == 2
+    assert len(rows["C1"]["skills"]["m1"]) == 2 and rows["C1"]["skills"]["random"] == [None, None]
     skills = len(lib.report()[0].skills)
     again = experiments.table3(lib, tiny, executor="inline")  # resumes: nothing retrained or re-evaluated
     assert len(lib.report()[0].skills) == skills

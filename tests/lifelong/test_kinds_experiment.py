@@ -30,6 +30,8 @@ def test_kinds_runs_every_compound_resumes_and_renders(tmp_path, monkeypatch):
         bta = "or-max" if row["kind"] == "or" else "and-min"
         assert bta in row["variants"] and ({"or-max", "and-min"} - {bta}).isdisjoint(row["variants"])
     assert rows["O1"]["kind"] == "or" and rows["X-light"]["built_as"] == "contradictory"
+    assert rows["O1"]["seeds"] == [50_000] and len(rows["O1"]["skills"]["scratch"]) == 1
+    assert len(rows["O1"]["variants"]["or-max"]["per_trial"]) == 1
     assert set(result["by_kind"]) == {"contradictory", "complementary", "disjoint", "or"}
     assert (tmp_path / "fig" / "kinds_tiny.png").exists() and "| O1 = p1 ∨ p3 |" in (tmp_path / "k.md").read_text()
     skills = sum(len(t.skills) for t in Library(str(db)).report())
