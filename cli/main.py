@@ -311,7 +311,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
 
 @app.command()
 @handled
-def compose(task: str = typer.Argument(..., help="An AND task."),
+def compose(task: str = typer.Argument(..., help="A compound task (an AND or an OR)."),
             method: str = typer.Option("1", help="A composition operator (the list is filled in as compose starts)."),
             weights: list[float] = typer.Option([], "--weights", help="One coefficient per constituent (method 1: "
                                                  "the composed parameters are Σ c_i θ_i; default 1/n each)."),
@@ -323,11 +323,20 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
             episodes: int = typer.Option(20, help="Episodes for missing constituents."),
             steps: int = typer.Option(5000, help="Steps per episode (training and fine-tuning)."),
             seed: int = typer.Option(0, min=0,
-                                     help="Seed of the missing constituents' training and of fine-tuning.")) -> None:
-    """Compose an AND task's skill from its constituents' skills.
+                                     help="Seed of the missing constituents' training and of fine-tuning."),
+            skill: list[str] = typer.Option([], "--skill", help="CONSTITUENT=SKILL: compose from this skill (an "
+                                            "id or run tag) of that constituent instead of its newest (repeat).")
+            ) -> None:
+    """Compose a compound task's skill from its constituents' skills (each one's newest, or those --skill names).
 
-    Example: lifelong compose C1 --method 1 --train-missing --fine-tune 2
+    Example: lifelong compose C1 --method 1 --train-missing --fine-tune 2 ; lifelong compose C1 --skill p1=7
     """
+    chosen = {}
+    for item in skill:
+        name, sep, ref = item.partition("=")
+        if not sep or not name or not ref:
+            raise InputError(f"--skill takes CONSTITUENT=SKILL (e.g. --skill p1=7), got {item!r}")
+        chosen[name] = ref
     if fine_tune is None and (fine_tune_robots is not None or fine_tune_lr is not None):
         raise InputError("--fine-tune-robots and --fine-tune-lr change a fine-tuning: give --fine-tune EPISODES too")
     settings = _fine_tuning(fine_tune_robots, fine_tune_lr)
@@ -336,13 +345,14 @@ def compose(task: str = typer.Argument(..., help="An AND task."),
     missing = lib.missing_primitives(task, operator.representation) if train_missing and operator else []
     skill = lib.compose(task, method, weights or None, train_missing,
                         _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps), seed,
-                        fine_tuning=settings)
+                        fine_tuning=settings, skills=chosen or None)
     fidelity = lib.skill_info(skill).fidelity
     kept = ("" if fidelity is None
             else f" (distilled into one network: it keeps the most likely action in {fidelity:.1%} of states)")
     if missing:
         err.print(f"trained the missing constituents first: {', '.join(missing)} ({episodes} x {steps:,} steps each)")
-    err.print(f"composed {task} by method {method}: skill {skill}{kept}")
+    parents = ", ".join(f"{p.task} skill {p.skill}" for p in lib.skill_info(skill).parents if p.role == "constituent")
+    err.print(f"composed {task} by method {method} from {parents or 'its constituents'}: skill {skill}{kept}")
     print(json.dumps({"task": task, "skill": skill}))
 
 
@@ -409,20 +419,24 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
              seed: EvalSeed = 10_000,
              random: bool = typer.Option(False, "--random", help="Evaluate the uniform random policy on the task "
                                                                 "instead (a baseline on the same seeds; not stored)."),
+             on: str | None = typer.Option(None, "--on", help="Score the skill on this task's reward instead of "
+                                           "its own (a constituent on its compound's), in that task's arena."),
              as_json: Json = False) -> None:
     """Evaluate a skill: average reward per episode +/- std over trials; stored in the knowledge base.
 
     Example: lifelong evaluate C1 --trials 10 --json ; lifelong evaluate C1 --random ;
-    lifelong evaluate quick/C1/scratch/t1 --trials 1 --seed 50001
+    lifelong evaluate quick/C1/scratch/t1 --trials 1 --seed 50001 ; lifelong evaluate p1 --on C1
     """
     lib = _library()
     kw = {"arena": arena, "trials": trials, "episodes": episodes, "steps": steps, "seed": seed}
     if random:
         if lib.skill_reference(target) is not None:
             raise InputError("--random takes a task name, not a skill")
+        if on is not None:
+            raise InputError("--on scores a skill on another task's reward; --random already takes the task")
         result = lib.evaluate_random(lib.task(target).name, **kw)
     else:
-        result = lib.evaluate(target, **kw)
+        result = lib.evaluate(target, lib.task(on).name if on is not None else None, **kw)
     if as_json:
         print(json.dumps(result.to_dict()))
     else:

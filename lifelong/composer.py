@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -32,14 +32,16 @@ class Composer:
     def compose(self, task: str, method: str = "1", coefficients: Sequence[float] | None = None,
                 train_missing: bool = False, fine_tune: Budget | None = None, budget: Budget = Budget(20, 5000),
                 seed: int = 0, executor: str = "process", workers: int | None = None,
-                representation: int | None = None, fine_tuning: FineTuning | None = None) -> int:
+                representation: int | None = None, fine_tuning: FineTuning | None = None,
+                skills: Mapping[str, int | str] | None = None) -> int:
         """Compose ``task`` from its constituents' latest trained skills (training the missing ones first if
         allowed, in parallel), store it with its lineage, optionally fine-tune it (with ``fine_tuning``'s
         changes to the skill's hyperparameters; None: the robot's default); returns the final skill id. A second
         call trains nothing.
 
         ``method`` names an operator of ``lifelong.composition.OPERATORS``; ``representation`` defaults to the
-        operator's own (2 for method 2, 1 for the others).
+        operator's own (2 for method 2, 1 for the others). ``skills`` names the skill (an id or run tag) to use
+        for some constituents, by name, instead of their newest.
         """
         spec = self.catalog.task(task)
         if not spec.compound:
@@ -48,18 +50,34 @@ class Composer:
         op.function_for(spec.kind)  # an operator with no meaning for this kind refuses before anything trains
         representation = op.representation if representation is None else representation
         runnable(spec)
-        missing = self.trainer.missing_primitives(task, representation)
+        chosen = self._chosen(spec, skills or {})
+        missing = [m for m in self.trainer.missing_primitives(task, representation) if m not in chosen]
         if missing and not train_missing:
             raise InputError(f"{task}: no trained skill (representation {representation}) for "
                              f"{', '.join(missing)}; train them or pass --train-missing")
         if missing:
             self.trainer.train_many(missing, budget, representation, seed, executor, workers)
-        skills = [self.store.latest_skill_id(c, origin="trained", representation=representation)
-                  for c in spec.constituent_names]
-        composed = self.compose_skills(task, skills, method, coefficients)
+        ids = [chosen.get(c) or self.store.latest_skill_id(c, origin="trained", representation=representation)
+               for c in spec.constituent_names]
+        composed = self.compose_skills(task, ids, method, coefficients)
         if fine_tune is None:
             return composed
         return self.trainer.fine_tune(composed, fine_tune, seed, settings=fine_tuning)
+
+    def _chosen(self, spec: TaskSpec, skills: Mapping[str, int | str]) -> dict[str, int]:
+        """The skills named for constituents, checked: each name a constituent, each skill one of its skills."""
+        out = {}
+        for name, ref in skills.items():
+            if name not in spec.constituent_names:
+                raise InputError(f"{name} is not a constituent of {spec.name} "
+                                 f"({', '.join(spec.constituent_names)})")
+            found = self.store.skill_reference(ref)
+            if found is None:
+                raise InputError(f"no skill {ref!r} (give a skill id or an experiment's run tag)")
+            if self.store.skill_task(found) != name:
+                raise InputError(f"skill {found} is a skill of {self.store.skill_task(found)}, not of {name}")
+            out[name] = found
+        return out
 
     def compose_skills(self, task: str, skill_ids: Sequence[int], method: str = "1",
                        coefficients: Sequence[float] | None = None, tag: str | None = None) -> int:

@@ -121,6 +121,8 @@ class StoredEvaluation(Record):
     steps: int
     mean: float
     std: float
+    seeds: list[int] | None = None
+    """Trial i started from seeds[i] (None: stored before seeds were kept)."""
 
 
 @dataclass(frozen=True, eq=True)
@@ -214,7 +216,7 @@ def skill_info(k: SkillRow) -> SkillInfo:
         parents=[Parent(p.parent_id, p.parent.task.name, p.parent.version, p.role) for p in k.parents],
         run=None if run is None else RunView(run.episodes, run.steps_per_episode, run.episode_rewards,
                                              run.wall_time, run.package_version, run.machine),
-        evaluations=[StoredEvaluation(e.task, e.arena, e.trials, e.episodes, e.steps_per_episode, e.mean, e.std)
-                     for e in k.evaluations],
+        evaluations=[StoredEvaluation(e.task, e.arena, e.trials, e.episodes, e.steps_per_episode, e.mean, e.std,
+                                      e.seeds) for e in k.evaluations],
         created_at=k.created_at.isoformat())
 

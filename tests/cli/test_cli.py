@@ -261,3 +261,28 @@ def test_a_bundle_whose_deflate_stream_is_corrupt_is_bad_input(run, tmp_path):
     bundle.write_bytes(bytes(data))
     r = run("import", str(bundle))
     assert r.exit_code == 2 and "not a readable bundle" in r.output and "Traceback" not in r.output, r.output
+
+
+def test_compose_takes_the_constituent_skills_named_and_evaluate_scores_one_on_a_compound(run, tmp_path):
+    from lifelong import Budget, Library, TrainRun
+
+    lib = Library(str(tmp_path / "kb.db"))
+    ids = lib.train_tagged([TrainRun("t/p1a", "p1"), TrainRun("t/p1b", "p1", seed=1), TrainRun("t/p3", "p3")],
+                           Budget(1, 64), "inline")
+    lib.close()
+    r = run("compose", "C1", "--skill", "p1=t/p1a")  # not the newest p1
+    assert r.exit_code == 0, r.output
+    assert f"from p1 skill {ids['t/p1a']}, p3 skill {ids['t/p3']}" in r.output
+    parents = json.loads(run("show", str(json.loads(r.stdout.splitlines()[-1])["skill"]), "--json").stdout)["parents"]
+    assert [p["skill"] for p in parents] == [ids["t/p1a"], ids["t/p3"]]
+    for bad, says in ((["--skill", "p2=1"], "p2 is not a constituent of C1"),
+                      (["--skill", f"p1={ids['t/p3']}"], "is a skill of p3, not of p1"),
+                      (["--skill", "p1"], "--skill takes CONSTITUENT=SKILL")):
+        r = run("compose", "C1", *bad)
+        assert r.exit_code == 2 and says in r.output, r.output
+    r = run("evaluate", "t/p1a", "--on", "C1", "--trials", "2", "--episodes", "1", "--steps", "30", "--json")
+    data = json.loads(r.stdout)
+    assert data["task"] == "C1" and data["skill"] == ids["t/p1a"] and data["arena"] == "Test_Arena_4"
+    evaluations = json.loads(run("show", "t/p1a", "--json").stdout)["evaluations"]
+    assert evaluations[-1]["task"] == "C1" and evaluations[-1]["seeds"] == [10_000, 10_001]
+    assert run("evaluate", "C1", "--random", "--on", "C1").exit_code == 2
