@@ -11,7 +11,8 @@ import sys
 import threading
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from functools import partial, wraps
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
@@ -787,8 +788,10 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
 
     err.print(f"running {table} at scale {scale} in {shown_url(db) if '://' in str(db) else db} "
               "(finished runs there are reused)...")
-    result = runners[table](_library(db), scale, executor, workers, gamma, learner=learner,
-                            robot=None if robot == "e-puck" and table in ("stream", "limit") else robot)
+    lib = _library(db)
+    with heartbeat(f"experiment {table}", lib):
+        result = runners[table](lib, scale, executor, workers, gamma, learner=learner,
+                                robot=None if robot == "e-puck" and table in ("stream", "limit") else robot)
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)
     if markdown is not None:
@@ -803,6 +806,35 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
             rich_table.add_row(*row)
         out.print(rich_table)
     err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
+
+
+HEARTBEAT_S = 60.0
+"""How often a long command says it is still going when stderr is not a terminal (a log, a CI job)."""
+
+
+@contextmanager
+def heartbeat(what: str, lib: lifelong.Library) -> Iterator[None]:
+    """While a long command runs with stderr not a terminal (where no progress bar shows), a line about once a
+    minute: the time so far and the skills the knowledge base holds."""
+    if err.is_terminal:
+        yield
+        return
+    done, start = threading.Event(), time.monotonic()
+
+    def beat() -> None:
+        while not done.wait(HEARTBEAT_S):
+            try:
+                held = f"; {plural(lib.store.skill_count(), 'skill')} in the knowledge base"
+            except Exception:  # a read that fails now and then (a busy database) must not stop the command
+                held = ""
+            err.print(f"{what}: still running, {(time.monotonic() - start) / 60:.0f} min so far{held}")
+
+    thread = threading.Thread(target=beat, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
 
 
 @bench_app.command("update")

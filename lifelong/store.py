@@ -230,6 +230,10 @@ class Store:
                                 job.config.stored(), job.budget.episodes, job.budget.steps)
             return None if row is None else row.id
 
+    def skill_count(self) -> int:
+        with self.read() as s:
+            return int(s.scalar(select(sqlalchemy.func.count(SkillRow.id))))
+
     def skill_exists(self, skill_id: int) -> bool:
         with self.read() as s:
             return s.get(SkillRow, skill_id) is not None

@@ -13,11 +13,15 @@ pytestmark = pytest.mark.slow  # a minute of training and composing
 
 
 def test_kinds_runs_every_compound_resumes_and_renders(tmp_path, monkeypatch):
+    from lifelong.cli import main
+
     monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 128, 1, 1, 50))
+    monkeypatch.setattr(main, "HEARTBEAT_S", 1.0)  # stderr is not a terminal here: a line a second
     db = tmp_path / "kb.db"
     r = invoke(db, "experiment", "kinds", "--scale", "tiny", "--json", "--markdown", str(tmp_path / "k.md"),
                "--figures", str(tmp_path / "fig"))
     assert r.exit_code == 0, r.output
+    assert "experiment kinds: still running" in r.output and "skills in the knowledge base" in r.output
     result = json.loads(r.stdout)
     rows = {row["task"]: row for row in result["rows"]}
     assert set(rows) == set(built_as()) and len(rows) == 12
