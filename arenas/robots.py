@@ -32,16 +32,22 @@ class Body(_Strict):
     """A disc-shaped differential-drive body, metres."""
 
     radius: PositiveFloat
+    """Radius of the body's enclosing disc."""
     wheel_radius: PositiveFloat
+    """Wheel radius."""
     axle_length: PositiveFloat
+    """Distance between the wheels."""
 
 
 class Drive(_Strict):
     """Drive limits: the top wheel speed (rad/s), or the top forward speed (m/s) and turn rate (rad/s)."""
 
     max_wheel_speed: PositiveFloat | None = None
+    """Top wheel speed (rad/s): top forward speed and turn rate follow from the body."""
     max_speed: PositiveFloat | None = None
+    """Top forward speed (m/s), with `max_turn_rate`, instead of `max_wheel_speed`."""
     max_turn_rate: PositiveFloat | None = None
+    """Top turn rate in place (rad/s)."""
     control_period: PositiveFloat
     """Seconds one action is held."""
 
@@ -56,9 +62,13 @@ class DiscreteActions(_Strict):
     """Named actions, each a fraction of the top forward speed and of the top turn rate (left positive)."""
 
     kind: Literal["discrete"]
+    """Actions from a fixed set."""
     names: tuple[str, ...] = Field(min_length=2)
+    """The actions' names, in the policy's output order."""
     speed: tuple[Annotated[float, Field(ge=-1, le=1)], ...]
+    """Each action's forward speed, a fraction of the top speed in [-1, 1]."""
     turn: tuple[Annotated[float, Field(ge=-1, le=1)], ...]
+    """Each action's turn rate, a fraction of the top turn rate in [-1, 1] (left positive)."""
 
     @model_validator(mode="after")
     def _lengths(self) -> DiscreteActions:
@@ -74,6 +84,7 @@ class ContinuousActions(_Strict):
     """(v, w) as fractions of the drive limits: a policy acts in [-1, 1] x [-1, 1]."""
 
     kind: Literal["continuous"]
+    """Actions (v, w) in [-1, 1]², fractions of the top speed and turn rate."""
 
 
 Actions = Annotated[Union[DiscreteActions, ContinuousActions], Field(discriminator="kind")]
@@ -83,33 +94,51 @@ class Ir(_Strict):
     """The e-puck's IR proximity sensors (its fused kernel only)."""
 
     type: Literal["ir"]
+    """The e-puck's IR kernel."""
     names: tuple[str, ...]
+    """Feature names, one per sensor."""
     bearings: tuple[float, ...]
+    """Each sensor's bearing from the heading (rad, left positive)."""
     range: PositiveFloat
+    """Reach beyond the body (m)."""
     max_raw: PositiveFloat
+    """Raw reading at contact."""
     threshold: float
+    """Raw reading above which the feature is 1."""
 
 
 class Ground(_Strict):
     """The e-puck's ground sensors (its fused kernel only)."""
 
     type: Literal["ground"]
+    """The e-puck's ground kernel."""
     names: tuple[str, ...]
+    """Feature names, one per sensor."""
     offsets: tuple[Offset, ...]
+    """Each sensor's (forward, left) offset from the centre (m)."""
     black_raw: float
+    """Raw reading on black."""
     white_raw: float
+    """Raw reading on white."""
     threshold: float
+    """Raw reading above which the feature is 1 (black)."""
 
 
 class Camera(_Strict):
     """The e-puck's camera: one bit, a blue robot recognised (its fused kernel only)."""
 
     type: Literal["camera"]
+    """The e-puck's camera kernel."""
     names: tuple[str, ...]
+    """The feature's name (one)."""
     fov: Annotated[float, Field(gt=0, lt=math.pi)]
+    """Field of view (rad)."""
     width: PositiveInt
+    """Image width (pixels)."""
     height: PositiveInt
+    """Image height (pixels)."""
     min_pixels: PositiveInt
+    """Blue pixels needed to recognise the blue robot."""
 
 
 class Lidar(_Strict):
@@ -117,10 +146,15 @@ class Lidar(_Strict):
     each its nearest beam's range normalized to [0, 1] between ``min_range`` and ``max_range``."""
 
     type: Literal["lidar"]
+    """A planar scanner."""
     beams: PositiveInt
+    """Rays per scan, evenly spaced over 360 degrees."""
     sectors: PositiveInt
+    """Features (`l00`, `l01`...): each the nearest beam's range in its sector."""
     min_range: float = Field(ge=0)
+    """Range read as 0 (m)."""
     max_range: PositiveFloat
+    """Range read as 1, and the farthest it sees (m)."""
 
     @model_validator(mode="after")
     def _check(self) -> Lidar:
@@ -143,10 +177,15 @@ class CameraBins(_Strict):
     recognised blue robot covers."""
 
     type: Literal["camera_bins"]
+    """A forward camera in bins."""
     fov: Annotated[float, Field(gt=0, lt=math.pi)]
+    """Field of view (rad)."""
     bins: Annotated[int, Field(ge=1, le=64)]
+    """Features (`c0`... left to right): the share of each bin a blue robot covers."""
     width: PositiveInt
+    """Image width (pixels)."""
     min_pixels: PositiveInt
+    """Blue pixels needed to recognise a blue robot."""
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -157,15 +196,20 @@ class Reflectance(_Strict):
     """Downward reflectance sensors: 1 on black floor, 0 on white."""
 
     type: Literal["reflectance"]
+    """Downward sensors: 1 on black."""
     names: tuple[str, ...] = Field(min_length=1)
+    """Feature names, one per sensor."""
     offsets: tuple[Offset, ...]
+    """Each sensor's (forward, left) offset from the centre (m), inside the body."""
 
 
 class LightSensor(_Strict):
     """Three sectors (left, front within 30 degrees, right), each the brightest light in clear line of sight."""
 
     type: Literal["light"]
+    """Three light sectors."""
     names: tuple[str, str, str] = ("lL", "lF", "lR")
+    """The three features' names (left, front, right)."""
 
 
 SensorSpec = Annotated[Union[Ir, Ground, Camera, Lidar, CameraBins, Reflectance, LightSensor],
@@ -178,6 +222,7 @@ class BlueRobotDrive(_Strict):
     """How the blue robot, a robot of the same kind, drives."""
 
     speed_factor: Annotated[float, Field(gt=0, le=1)] = 0.5
+    """Its speed, a fraction of the robot's top speed."""
     probe: PositiveFloat
     """It picks a new heading when an obstacle is this close ahead of its body (m)."""
 
@@ -186,12 +231,19 @@ class RobotSpec(_Strict):
     """A robot file, validated."""
 
     name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
+    """The robot's name: what an arena's `robot` says."""
     description: str = ""
+    """One line for people."""
     body: Body
+    """Its body."""
     drive: Drive
+    """Its drive limits and control period."""
     actions: Actions
+    """Its action space (`kind` discrete or continuous)."""
     sensors: tuple[SensorSpec, ...] = Field(min_length=1)
+    """Its sensors (`[[sensors]]`, each with `type`); at most one of each type."""
     blue_robot: BlueRobotDrive
+    """How blue robots of its kind drive."""
 
     @model_validator(mode="after")
     def _check(self) -> RobotSpec:

@@ -33,8 +33,11 @@ class Box(_Strict):
     """An axis-aligned rectangle given by its centre and size (x, y), metres."""
 
     kind: Literal["box"] = "box"
+    """Which shape: a box."""
     center: Point
+    """Centre (x, y)."""
     size: tuple[PositiveFloat, PositiveFloat]
+    """Width and height (x, y)."""
 
     def bounds(self) -> tuple[float, float, float, float]:
         """(xmin, ymin, xmax, ymax)."""
@@ -53,8 +56,11 @@ class Circle(_Strict):
     """A disc given by its centre and radius, metres."""
 
     kind: Literal["circle"] = "circle"
+    """Which shape: a disc."""
     center: Point
+    """Centre (x, y)."""
     radius: PositiveFloat
+    """Radius."""
 
     def bounds(self) -> tuple[float, float, float, float]:
         """(xmin, ymin, xmax, ymax)."""
@@ -73,7 +79,8 @@ class BlueRobot(_Strict):
     """The randomly moving blue robot: drives straight, turns to a random new heading at an obstacle."""
 
     speed: PositiveFloat | None = None
-    """m/s; default ``BLUE_SPEED_FACTOR`` times the e-puck's top speed."""
+    """m/s; default the robot file's `blue_robot.speed_factor` times the robot's top speed (half, for the
+    e-puck)."""
 
 
 class Light(_Strict):
@@ -81,6 +88,7 @@ class Light(_Strict):
     when closer. It is no obstacle: robots drive over it."""
 
     center: Point
+    """Where it stands (x, y)."""
     intensity: float = Field(1.0, gt=0.0, le=1.0)
     """Brightness at the source, in (0, 1]; the light sensor reads ``intensity / (1 + (d / 0.5 m)^2)``."""
 
@@ -98,12 +106,19 @@ class ArenaSpec(_Strict):
     """
 
     name: str = Field(min_length=1)
+    """The arena's name: what tasks and commands call it."""
     description: str = ""
+    """One line for people."""
     size: tuple[Annotated[float, Field(gt=0, le=MAX_SIDE)], Annotated[float, Field(gt=0, le=MAX_SIDE)]] = (2.0, 2.0)
+    """Width and height of the walled floor (x, y); at most 20 m a side."""
     obstacles: tuple[Shape, ...] = ()
+    """Boxes and discs the robots collide with and the IR or lidar sees (`[[obstacles]]`, each with `kind`)."""
     black_regions: tuple[Shape, ...] = ()
+    """Boxes and discs of black floor, seen by the ground (reflectance) sensors; no obstacle."""
     blue_robot: BlueRobot | tuple[BlueRobot, ...] | None = None
+    """The randomly moving blue robot(s): `[blue_robot]` for one, `[[blue_robot]]` for several; none if absent."""
     lights: tuple[Light, ...] | None = None
+    """Light sources (`[[lights]]`) for the light sensor; none if absent."""
     robot: str | None = None
     """The robot that drives here, by name (:mod:`lifelong.arenas.robots`); None: the e-puck. Blue robots are
     robots of the same kind."""

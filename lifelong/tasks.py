@@ -335,14 +335,21 @@ class TaskFile(BaseModel):
     model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
 
     name: str
+    """The task's name (a letter, then letters, digits, `_`, `.`, `-`; at most 64)."""
     description: str = ""
+    """One line for people."""
     reward: str | None = None
+    """A primitive's reward: `module:function` (or `module:Class`) of a registered reward."""
     features: list[str] = []
+    """A primitive's task-specific features (representation #2), by name."""
     arena: str | None = None
     """Built-in arena name, or a .toml path (relative to the task file)."""
     test_arena: str = NON_SCAFFOLDED_ARENA
+    """Where the task is tested: a built-in name or a .toml path (relative to the task file)."""
     and_: list[str] = Field(default=[], alias="and")
+    """An AND's constituents, by name (each already known); give `and` or `or`, not both."""
     or_: list[str] = Field(default=[], alias="or")
+    """An OR's constituents, by name: its reward per step is their max."""
 
 
 M = TypeVar("M", bound=BaseModel)

@@ -50,7 +50,9 @@ class LimitFile(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: str | None = None
+    """The experiment's name (default: the file's)."""
     description: str = ""
+    """One line for people."""
     primitives: list[str] = Field(min_length=2)
     """Names (the paper's or stored) or task files (``*.toml``, relative to this file)."""
     arena: str
@@ -62,7 +64,9 @@ class LimitFile(BaseModel):
     seed: int = 0
     """Seed of the draw of the sample."""
     operators: list[str] = ["1", "2", "arbitration", "and-min"]
+    """The composition operators measured zero-shot (`lifelong compose --help` lists them)."""
     target: float = Field(0.95, gt=0, le=2)
+    """Fine-tuning stops at this share of scratch's normalized score."""
 
 
 @dataclass(frozen=True)
@@ -76,10 +80,13 @@ class Compound:
 @dataclass(frozen=True)
 class LimitPlan:
     name: str
+    """The experiment's name (default: the file's)."""
     primitives: tuple[TaskSpec, ...]
     compounds: tuple[Compound, ...]
     operators: tuple[str, ...]
+    """The composition operators measured zero-shot (`lifelong compose --help` lists them)."""
     target: float
+    """Fine-tuning stops at this share of scratch's normalized score."""
 
 
 NEEDS = {"reflectance": "black floor", "camera_bins": "a blue robot", "light": "a light"}

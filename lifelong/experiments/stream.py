@@ -44,15 +44,21 @@ class StreamFile(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: str | None = None
+    """The stream's name (default: the file's)."""
     description: str = ""
+    """One line for people."""
     target: float = Field(0.95, gt=0, le=2)
+    """Each task counts as done at this share of its scratch skill's normalized score."""
     tasks: list[str] = Field(min_length=1)
+    """The tasks in arrival order: names (built-in or stored) or task files (`*.toml`, relative to this file)."""
 
 
 @dataclass(frozen=True)
 class Stream:
     name: str
+    """The stream's name (default: the file's)."""
     target: float
+    """Each task counts as done at this share of its scratch skill's normalized score."""
     tasks: tuple[TaskSpec, ...]
     """In arrival order; a task may come again (the library then reuses what it made)."""
 

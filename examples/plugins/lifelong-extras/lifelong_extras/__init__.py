@@ -2,8 +2,9 @@
 paper's primitives. Written only against lifelong's public API, as any user's plugin would be.
 
 Load it with ``lifelong --plugin lifelong_extras ...`` (or ``LIFELONG_PLUGINS=lifelong_extras``): importing it
-registers its rewards and its arenas (by name: ``Light_Arena``, ``Explore_Arena``, ``Wall_Arena`` and the
-compounds' test arenas). ``tasks/`` holds a task file per task for ``lifelong add-task NAME --from-file``.
+registers its rewards and its arenas (by name: ``Light_Arena``, ``Explore_Arena``, ``Wall_Arena``, the
+compounds' test arenas and ``Crowd_Arena``, a benchmark arena). ``tasks/`` holds a task file per task for
+``lifelong add-task NAME --from-file``.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ import lifelong
 from lifelong_extras import rewards
 
 ARENAS = ("Light_Arena", "Explore_Arena", "Wall_Arena", "Light_Obstacles_Arena", "Light_Black_Arena",
-          "Wall_Black_Arena")
+          "Wall_Black_Arena", "Crowd_Arena")
+"""Crowd_Arena (a light, three blue robots, obstacles) is no task's: `lifelong bench env --arena` times it."""
 PRIMITIVES = ("p4", "p5", "p6")
 COMPOUNDS = ("C5", "C6", "C7")
 """C5 = p1 AND p4, C6 = p3 AND p6, C7 = p3 AND p4."""
