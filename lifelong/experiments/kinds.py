@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +32,10 @@ from lifelong.library import Library
 from lifelong.representation import FULL, TASK_SPECIFIC
 from lifelong.training import FineTuneRun
 
+TEST_STEPS = 100_000
+"""Test steps per trial at most: the paper scale's 50 x 20,000 become 5 x 20,000. Table III keeps the paper's
+protocol; here twelve compounds, each policy also scored on its constituents' rewards, would take two hours on
+two cores, and a trial's mean over 100,000 steps already varies little (the rows' std is over trials)."""
 FINE_TUNE_SHARES = (0.02, 0.10)
 """Fine-tuning budgets of the method-1 skill, as shares of scratch's steps."""
 FINE_TUNED = "m1"
@@ -66,7 +70,9 @@ def kinds(lib: Library, scale: str = "quick", executor: str = "process", workers
     if robot != EPUCK:
         raise InputError("experiment kinds runs on the e-puck's compounds of each kind (lifelong.kind_tasks); "
                          f"the {robot} has none yet")
-    exp, start = Experiment(lib, scale_named(scale, gamma, learner, robot), executor, workers), time.perf_counter()
+    chosen = scale_named(scale, gamma, learner, robot)
+    chosen = replace(chosen, test_episodes=min(chosen.test_episodes, max(1, TEST_STEPS // chosen.test_steps)))
+    exp, start = Experiment(lib, chosen, executor, workers), time.perf_counter()
     kinds_of = built_as()
     tasks = list(compounds) if compounds else list(kinds_of)
     unknown = [t for t in tasks if t not in kinds_of]
