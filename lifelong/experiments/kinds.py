@@ -117,7 +117,10 @@ def kinds(lib: Library, scale: str = "quick", executor: str = "process", workers
         tested = {key: summary(rewards) for key, rewards in exp.test(groups, spec.resolve_arena(None)).items()}
         rows.append(_row(lib, exp, spec, tested, alone, variants, refused, kinds_of[t]))
         rows[-1]["skills"]["scratch"] = groups[CompoundKey(t, "scratch", "scratch")].skills
-    return {"experiment": "kinds", "scale": asdict(s), "robot": robot, "rows": rows, "by_kind": _by_kind(rows),
+    ands = [r for r in rows if r["kind"] == "and"]
+    return {"experiment": "kinds", "scale": asdict(s), "robot": robot, "rows": rows,
+            "by_kind": _by_kind(rows, lambda r: r["built_as"]),
+            "by_measured_kind": _by_kind(ands, lambda r: r["measured"]["kind"]),
             "wall_time_s": time.perf_counter() - start}
 
 
@@ -172,12 +175,13 @@ def _kind_and_entropy(lib, exp, spec, alone, variants) -> tuple[dict, dict[str, 
     return measured, {k: None if None in v else float(np.mean(v)) for k, v in entropy.items()}
 
 
-def _by_kind(rows: list[dict]) -> dict:
-    """Per group of compounds (built as contradictory, complementary, disjoint; the ORs): the mean normalized
-    score of each variant and of the best constituent, method 1's entropy and own-reward scores."""
+def _by_kind(rows: list[dict], group_of) -> dict:
+    """Per group of compounds (``group_of(row)``: the kind each was built to be, the ORs apart; or the ANDs'
+    measured kind): the mean normalized score of each variant and of the best constituent, method 1's entropy
+    and own-reward scores."""
     out = {}
     for group in GROUPS:
-        mine = [r for r in rows if r["built_as"] == group]
+        mine = [r for r in rows if group_of(r) == group]
         if not mine:
             continue
         labels = sorted({label for r in mine for label in r["variants"]})

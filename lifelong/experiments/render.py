@@ -143,10 +143,11 @@ def _kinds_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                      *("refused" if label in r["refused"] else _num(r["variants"][label]["normalized"])
                        if label in r["variants"] else "" for label in labels),
                      f"H {_num(m1.get('entropy'))}; {own}"])
-    for group, g in result["by_kind"].items():
-        rows.append([f"mean, {group}", group, ", ".join(g["measured"]), "1.00", _num(g["best_constituent"]),
-                     *(_num(g["normalized"].get(label)) for label in labels),
-                     f"H {_num(g['m1_entropy'])}; own {_num(g['m1_own'])}"])
+    for title, groups in (("built as", result["by_kind"]), ("measured", result.get("by_measured_kind", {}))):
+        for group, g in groups.items():
+            rows.append([f"mean, {title} {group}", f"{', '.join(g['compounds'])}", ", ".join(g["measured"]), "1.00",
+                         _num(g["best_constituent"]), *(_num(g["normalized"].get(label)) for label in labels),
+                         f"H {_num(g['m1_entropy'])}; own {_num(g['m1_own'])}"])
     return caption, header, rows
 
 
