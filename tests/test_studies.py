@@ -253,3 +253,19 @@ def test_the_burger_studies_run(monkeypatch):
     pytest.importorskip("stable_baselines3")
     theirs = peers.run(("sb3-ppo", "B1", 0, 2048, 2048, 1e9))  # none does: the cap
     assert theirs["reached_at"] is None and len(theirs["curve"]) == 1
+
+
+def test_kinds_readings_runs_on_a_finished_kinds_experiment(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    from lifelong import Library, experiments
+
+    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 128, 1, 1, 30))
+    experiments.kinds(Library(str(tmp_path / "k.db")), "tiny", "inline", compounds=["X-black", "C1"])
+    spec = importlib.util.spec_from_file_location("kinds_readings", STUDIES / "kinds_readings.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    monkeypatch.setattr(sys, "argv", ["kinds_readings.py", str(tmp_path / "k.db"), "--scale", "tiny"])
+    study.main()
+    out = capsys.readouterr().out
+    assert "| X-black | contradictory |" in out and "| C1 | disjoint |" in out and "never vary, mutual" in out
