@@ -208,12 +208,25 @@ def test_compose_help_lists_the_operator_registry(run):
     assert all(f"{op.name}:" in text for op in OPERATORS.values())
 
 
-@pytest.mark.slow
 def test_table3_printed_to_a_pipe_keeps_every_cell_whole(run, tmp_path, monkeypatch):
+    """What the CLI prints of a Table III result (the experiment itself is tested in test_experiments.py: here a
+    result of its shape, every operator's row in it, so the test renders in a second)."""
     from lifelong import experiments
+    from lifelong.composition import operators_for
 
-    monkeypatch.setitem(experiments.SCALES, "tiny", tiny_scale(1, 128, 2, 1, 20))
-    r = run("experiment", "table3", "--scale", "tiny", "--executor", "inline", "--figures", str(tmp_path))
+    def cell(mean: float) -> dict:
+        return {"mean": mean, "std": 1.0, "points": [mean, mean], "band": [1.0, 1.0], "per_trial": [mean, mean],
+                "mwu": {"u": 1.0, "p_value": 0.5, "reject_h0": False, "effect_a": 0.5}, "ratio": 0.9,
+                "over_random_ratio": 0.8}
+
+    labels = [op.label for op in operators_for("and")] + ["m1 + fine-tune 10%", "m1 + fine-tune 20%"]
+    rows = [{"task": c, "constituents": ["p1", "p3"], "scratch_training": cell(1.0), "scratch": cell(100.0),
+             "random": cell(-50.0), "alone": {"p1 alone": cell(20.0)}, "variants": {k: cell(80.0) for k in labels},
+             "refused": {}, "best_constituent_over_random_ratio": 0.5} for c in ("C1", "C2", "C3", "C4")]
+    result = {"experiment": "table3", "scale": vars(tiny_scale(1, 128, 2, 1, 20)) | {"robot": "e-puck"},
+              "robot": "e-puck", "rows": rows, "wall_time_s": 1.0}
+    monkeypatch.setattr(experiments, "table3", lambda *args, **kwargs: result)
+    r = run("experiment", "table3", "--scale", "quick", "--figures", str(tmp_path))
     assert r.exit_code == 0, r.output
     assert "task-arithmetic" in r.stdout and "…" not in r.stdout and "normalized" in r.stdout
 
