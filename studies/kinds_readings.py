@@ -2,7 +2,7 @@
 
 docs/notes/2026-12-18-kinds.md: which reading of the issue's definition recovers the kinds the compounds were
 built to be. For each AND compound, on the states its method-1 skills visit (two robots from the test seeds,
-one test episode, every trial), a constituent is indifferent where its policy is near uniform and either
+2,000 steps each, every trial), a constituent is indifferent where its policy is near uniform and either
 (at rest) every feature it reads is 0 there, or (never vary, what lifelong.kinds ships) its features never
 vary over the visits; a pair is opposed where one's best action is the other's worst (one-sided, shipped) or
 both ways (mutual).
@@ -21,7 +21,7 @@ import lifelong
 from lifelong.diagnostics import rollout
 from lifelong.evaluation import numpy_actor
 from lifelong.experiments.keys import RunTag
-from lifelong.experiments.kinds import built_as
+from lifelong.experiments.kinds import KIND_STEPS, built_as
 from lifelong.experiments.runner import EVAL_SEED
 from lifelong.experiments.scales import scale_named
 from lifelong.kind_tasks import register_rewards
@@ -55,8 +55,8 @@ def main() -> None:
         shares = {name: [] for name in READINGS}
         for i in range(scale.trials):
             m1 = lib.skill_id_by_tag(str(RunTag.composed(scale.name, task, "m1", i)))
-            states, features, *_ = rollout(spec, lib.policy(m1), spec.resolve_arena(None), 2, scale.test_steps,
-                                           EVAL_SEED)
+            states, features, *_ = rollout(spec, lib.policy(m1), spec.resolve_arena(None), 2,
+                                           min(scale.test_steps, KIND_STEPS), EVAL_SEED)
             a, b = (preferences(lib.policy(lib.skill_id_by_tag(str(RunTag.primitive(scale.name, p, True, 1, i)))),
                                 states, features) for p in spec.constituent_names)
             agree = a["best"] == b["best"]

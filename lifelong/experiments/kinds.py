@@ -157,13 +157,17 @@ def _row(lib, exp, spec, tested, alone, variants, refused, built) -> dict:
             "skills": {**{f"{p} alone": k for p, k in alone.items()}, **variants}}
 
 
+KIND_STEPS = 2_000
+"""Steps of each of the two robots whose visits the kind is measured on, per trial (diagnose's default)."""
+
+
 def _kind_and_entropy(lib, exp, spec, alone, variants) -> tuple[dict, dict[str, float | None]]:
-    """The compound's kind on the states each trial's method-1 skill visits (two robots from the test seeds, one
-    test episode long), averaged over trials; and each variant's mean action entropy on those states."""
+    """The compound's kind on the states each trial's method-1 skill visits (two robots from the test seeds,
+    :data:`KIND_STEPS` steps each), averaged over trials; and each variant's mean action entropy there."""
     s, per_trial, entropy = exp.scale, [], {label: [] for label in variants}
-    arena = spec.resolve_arena(None)
+    arena, steps = spec.resolve_arena(None), min(exp.scale.test_steps, KIND_STEPS)
     for i in range(s.trials):
-        states, features, *_ = rollout(spec, lib.policy(variants[FINE_TUNED][i]), arena, 2, s.test_steps, EVAL_SEED)
+        states, features, *_ = rollout(spec, lib.policy(variants[FINE_TUNED][i]), arena, 2, steps, EVAL_SEED)
         constituents = {p: lib.policy(skills[i]) for p, skills in alone.items()}
         per_trial.append(measure_kind(constituents, states, features))
         for label, skills in variants.items():
