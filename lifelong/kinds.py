@@ -48,11 +48,6 @@ class PairShares(Record):
     other: float
     kind: str
 
-    @property
-    def neither(self) -> float:
-        """The disjoint share: indifferent or wanting different, not opposite, actions."""
-        return self.indifferent + self.other
-
 
 @dataclass(frozen=True)
 class CompoundKind(Record):
@@ -79,19 +74,28 @@ class _Preferences:
     """One constituent's preferences on every visited state: what it wants, and where it is indifferent."""
 
     def __init__(self, policy: Policy, states: np.ndarray, features: Sequence[str]) -> None:
-        x = states[:, [list(features).index(n) for n in policy.features]].astype(np.float32)
-        out = numpy_actor(policy.architecture, policy.actor)(x).astype(np.float64)
-        self.continuous = NetworkSpec.from_dict(policy.architecture, "categorical").head.kind == "gaussian"
+        x, out = outputs(policy, states, features)
+        self.continuous = _continuous(policy)
         idle = np.full(len(x), bool(np.all(x == x[:1], axis=0).all()))  # its inputs never vary: it cannot respond
         if self.continuous:
             self.mean = out
             self.indifferent = idle
             return
         self.best, self.worst = out.argmax(axis=1), out.argmin(axis=1)
-        self.indifferent = idle | (_entropy(out) >= UNIFORM_ENTROPY)
+        self.indifferent = idle | (normalized_entropy(out) >= UNIFORM_ENTROPY)
 
 
-def _entropy(logits: np.ndarray) -> np.ndarray:
+def outputs(policy: Policy, states: np.ndarray, features: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(the columns of ``states`` the policy reads, its actor's outputs there: logits, or a Gaussian's means)."""
+    x = states[:, [list(features).index(n) for n in policy.features]].astype(np.float32)
+    return x, numpy_actor(policy.architecture, policy.actor)(x).astype(np.float64)
+
+
+def _continuous(policy: Policy) -> bool:
+    return NetworkSpec.from_dict(policy.architecture, "categorical").head.kind == "gaussian"
+
+
+def normalized_entropy(logits: np.ndarray) -> np.ndarray:
     """Each row's action entropy as a share of the maximum, log(actions): 1 is the uniform policy."""
     z = np.exp(logits - logits.max(axis=1, keepdims=True))
     p = z / z.sum(axis=1, keepdims=True)
@@ -101,10 +105,9 @@ def _entropy(logits: np.ndarray) -> np.ndarray:
 def action_entropy(policy: Policy, states: np.ndarray, features: Sequence[str]) -> float | None:
     """A discrete policy's mean normalized action entropy over ``states`` (1: it acts uniformly at random, the
     "neutral" policy the paper expects of contradictory tasks averaged); None for continuous actions."""
-    if NetworkSpec.from_dict(policy.architecture, "categorical").head.kind == "gaussian":
+    if _continuous(policy):
         return None
-    x = states[:, [list(features).index(n) for n in policy.features]].astype(np.float32)
-    return float(_entropy(numpy_actor(policy.architecture, policy.actor)(x).astype(np.float64)).mean())
+    return float(normalized_entropy(outputs(policy, states, features)[1]).mean())
 
 
 def _pair(a: _Preferences, b: _Preferences) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -19,22 +19,20 @@ import numpy as np
 
 import lifelong
 from lifelong.diagnostics import rollout
-from lifelong.evaluation import numpy_actor
 from lifelong.experiments.keys import RunTag
 from lifelong.experiments.kinds import KIND_STEPS, built_as
 from lifelong.experiments.runner import EVAL_SEED
 from lifelong.experiments.scales import scale_named
 from lifelong.kind_tasks import register_rewards
-from lifelong.kinds import UNIFORM_ENTROPY, _entropy, kind_of
+from lifelong.kinds import UNIFORM_ENTROPY, kind_of, normalized_entropy, outputs
 
 READINGS = {"at rest, one-sided": ("rest", "one"), "never vary, one-sided (shipped)": ("vary", "one"),
             "never vary, mutual": ("vary", "mutual"), "at rest, mutual": ("rest", "mutual")}
 
 
 def preferences(policy, states, features) -> dict:
-    x = states[:, [list(features).index(n) for n in policy.features]].astype(np.float32)
-    out = numpy_actor(policy.architecture, policy.actor)(x).astype(np.float64)
-    uniform = _entropy(out) >= UNIFORM_ENTROPY
+    x, out = outputs(policy, states, features)
+    uniform = normalized_entropy(out) >= UNIFORM_ENTROPY
     return {"best": out.argmax(1), "worst": out.argmin(1), "rest": uniform | np.all(x == 0, axis=1),
             "vary": uniform | bool(np.all(x == x[:1], axis=0).all())}
 
