@@ -3,6 +3,7 @@ folders named ``cli``, ``arenas`` or ``skills_db`` on the Python path shadowing 
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -78,4 +79,8 @@ def test_the_wheel_installs_one_import_root_and_runs_beside_a_users_folders(tmp_
             cwd=project)
     assert r.returncode == 0 and str(site) in r.stdout, r.stderr
     r = run(env_dir / "bin" / "lifelong", "--db", "kb.db", "report", "--json", cwd=project)
-    assert r.returncode == 0 and r.stdout.strip() == "[]" and "Traceback" not in r.stderr, r.stderr
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    tasks = json.loads(r.stdout)  # a fresh library stores nothing: the built-in tasks are listed as such
+    assert {"p1", "C4", "b1"} <= {t["name"] for t in tasks} and all(t["builtin"] for t in tasks)
+    r = run(python, "-c", "from lifelong.kind_tasks import task_file; print(task_file('O1').read_text())", cwd=project)
+    assert r.returncode == 0 and 'or = ["p1", "p3"]' in r.stdout, r.stderr  # the kinds' task files ship
