@@ -1,9 +1,9 @@
 """Who may use a checkpoint, and what an interrupted batch had finished.
 
 - A checkpoint belongs to one coordinator at a time: ``<checkpoint>.lock`` holds its pid and host. A second
-  coordinator of the same run on the same knowledge base neither resumes it nor deletes it; it trains its own
-  copy from the start without checkpointing, and says so. A lock whose holder died (same host, no such
-  process) is taken over.
+  coordinator of the same run on the same knowledge base neither resumes it nor deletes it (the run's lease in
+  the knowledge base makes it wait for the first's result: :meth:`lifelong.training.Trainer.run`). A lock whose
+  holder died (same host, no such process) is taken over.
 - An interrupted ``train`` records, beside its checkpoints, the runs of the batch that had finished and were
   stored (``batch-<digest>.json``). The same command reads it back and returns those skills instead of
   training them again, so the rerun ends with exactly the runs asked for, with or without ``--reuse``.

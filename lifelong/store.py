@@ -6,6 +6,9 @@ records), never an ORM row, so no caller holds a session open.
 from __future__ import annotations
 
 import hashlib
+import os
+import socket
+import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from importlib.metadata import version as package_version
@@ -28,7 +31,7 @@ from lifelong.evaluation import DRAWS, Policy
 from lifelong.scheduler import TrainJob
 from lifelong.skills_db import NewRun, NewSkill
 from lifelong.skills_db import repository as repo
-from lifelong.skills_db.models import EvaluationRow, SkillRow, TaskRow
+from lifelong.skills_db.models import EvaluationRow, LeaseRow, SkillRow, TaskRow
 from lifelong.tasks import TaskSpec, resolve_reward
 from lifelong.views import ImportedBundle, SkillInfo, TaskView, skill_info, task_views
 
@@ -230,6 +233,43 @@ class Store:
                                 job.config.stored(), job.budget.episodes, job.budget.steps)
             return None if row is None else row.id
 
+    # --- leases: one coordinator trains a run, the others wait for it ---------------------------------------
+
+    def take_lease(self, key: str) -> bool:
+        """Claim the run ``key`` for this process; False where a live coordinator holds it (one whose lease was
+        renewed within ``LEASE_TTL`` seconds and, on this host, whose process still runs)."""
+        mine = LeaseRow(key=key, host=socket.gethostname(), pid=os.getpid(), renewed_at=time.time())
+        for _ in range(2):
+            try:
+                with self.write() as s:
+                    s.add(LeaseRow(**{c: getattr(mine, c) for c in ("key", "host", "pid", "renewed_at")}))
+                return True
+            except sqlalchemy.exc.IntegrityError:
+                with self.write() as s:
+                    held = s.get(LeaseRow, key)
+                    if held is not None and _live(held):
+                        return False
+                    if held is not None:
+                        s.delete(held)  # expired, or its holder died: take it over
+        return False
+
+    def renew_leases(self, keys: Sequence[str]) -> None:
+        with self.write() as s:
+            for row in s.scalars(select(LeaseRow).where(LeaseRow.key.in_(list(keys)))):
+                row.renewed_at = time.time()
+
+    def release_leases(self, keys: Sequence[str]) -> None:
+        with self.write() as s:
+            for row in s.scalars(select(LeaseRow).where(LeaseRow.key.in_(list(keys)))):
+                if row.pid == os.getpid() and row.host == socket.gethostname():
+                    s.delete(row)
+
+    def lease_held(self, key: str) -> bool:
+        """Whether a live coordinator other than this one holds ``key``."""
+        with self.read() as s:
+            row = s.get(LeaseRow, key)
+            return row is not None and _live(row) and not (row.pid == os.getpid() and row.host == socket.gethostname())
+
     def skill_count(self) -> int:
         with self.read() as s:
             return int(s.scalar(select(sqlalchemy.func.count(SkillRow.id))))
@@ -384,6 +424,24 @@ class Store:
     def skill_info(self, skill_id: int) -> SkillInfo:
         with self.read() as s:
             return skill_info(repo.get_skill(s, skill_id))
+
+
+LEASE_TTL = 60.0
+"""Seconds after its last renewal at which a lease expires (its holder renews it every ``LEASE_TTL / 6``)."""
+
+
+def _live(row: LeaseRow) -> bool:
+    if time.time() - row.renewed_at > LEASE_TTL:
+        return False
+    if row.host != socket.gethostname():
+        return True
+    try:
+        os.kill(row.pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _cannot_open(db: str | None, exc: BaseException) -> InputError:

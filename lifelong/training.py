@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import threading
+import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -110,6 +112,28 @@ class ComposeRun:
     tag: str | None = None
 
 
+LEASE_POLL_S = 1.0
+"""How often a coordinator waiting for another's run looks whether it is stored."""
+
+
+def _renewing(store: Store, keys: Sequence[str]) -> threading.Event:
+    """Renew ``keys``' leases every ``LEASE_TTL / 6`` seconds until the returned event is set."""
+    from lifelong.store import LEASE_TTL
+
+    done = threading.Event()
+
+    def renew() -> None:
+        while not done.wait(LEASE_TTL / 6):
+            try:
+                store.renew_leases(keys)
+            except Exception:  # a busy database now and then: the next renewal comes well before expiry
+                pass
+
+    if keys:
+        threading.Thread(target=renew, daemon=True).start()
+    return done
+
+
 class Trainer:
     """Turns run requests into jobs, runs them and stores what they return."""
 
@@ -165,7 +189,8 @@ class Trainer:
     @staticmethod
     def _claimed(jobs: Sequence[TrainJob], folder: Path) -> tuple[list[TrainJob], list[checkpoints.Lock]]:
         """Each job with its checkpoint (named by its settings and identity) where this coordinator holds the
-        checkpoint's lock; a job whose checkpoint another live coordinator holds trains without one."""
+        checkpoint's lock; a job whose checkpoint another live coordinator holds goes without one (its lease
+        then makes this coordinator wait for that one's result)."""
         out, locks = [], []
         for job in jobs:
             path = folder / f"{job.name}-{job.identity}.safetensors"
@@ -176,8 +201,9 @@ class Trainer:
                 continue
             holder = lock.holder or {}
             warnings.warn(f"{job.name}: another coordinator (pid {holder.get('pid', '?')} on "
-                          f"{holder.get('host', '?')}) holds this run's checkpoint; this one trains from the start "
-                          "and leaves no checkpoint", stacklevel=3)
+                          f"{holder.get('host', '?')}) holds this run's checkpoint; this one waits for its result, "
+                          "and trains the run without a checkpoint only if that one stops without a result",
+                          stacklevel=3)
             out.append(job)
         return out, locks
 
@@ -210,11 +236,12 @@ class Trainer:
                    config: A2CConfig | None = None) -> list[int]:
         """Train one skill for each task, in parallel; returns the skill ids. With one seed and representation
         #1 they all start from one stored initial network (what task arithmetic needs). ``config`` None: each
-        task's robot's default."""
+        task's robot's default. These are runs that fill a gap: one another coordinator stores meanwhile, with
+        the same settings, is returned instead of trained again."""
         specs = [self.catalog.stored(self.catalog.task(t)) for t in tasks]
         jobs = [self.job(spec, representation, budget, seed, True, config or robot_defaults(spec.robot))
                 for spec in specs]
-        return self.run(jobs, executor, workers)
+        return self.run(jobs, executor, workers, missing_only=True)
 
     def train_tagged(self, runs: Sequence[TrainRun], budget: Budget, executor: str = "process",
                      workers: int | None = None, config: A2CConfig = A2CConfig()) -> dict[str, int]:
@@ -276,11 +303,65 @@ class Trainer:
 
     def run(self, jobs: Sequence[TrainJob], executor: str, workers: int | None, origin: str = "trained",
             lineage: Sequence[Sequence[tuple[int, str]]] | None = None, on_job: OnJob | None = None,
-            on_episode: ProgressCallback | None = None, stored: dict[int, int] | None = None) -> list[int]:
+            on_episode: ProgressCallback | None = None, stored: dict[int, int] | None = None,
+            missing_only: bool = False) -> list[int]:
         """Run jobs and store each result as soon as it comes back (so an interrupted batch keeps what
         finished); ``lineage[i]`` are job i's parents. Returns the stored skill ids in job order; ``stored``,
-        where given, is filled with job index -> skill id as they are stored (an interrupted batch's too)."""
+        where given, is filled with job index -> skill id as they are stored (an interrupted batch's too).
+
+        A run from scratch is trained by one coordinator at a time: this one takes a lease on the run's identity
+        in the knowledge base, and a run whose lease another live coordinator holds is not trained here; its
+        result is waited for and reused (trained here after all if that coordinator stops without one). With
+        ``missing_only`` (runs that fill a gap, as ``compose --train-missing``), a run another coordinator
+        stored while this one got its lease is reused too."""
         stored = {} if stored is None else stored
+        if origin != "trained" or lineage or any(j.init is not None for j in jobs):
+            return self._run_now(jobs, executor, workers, origin, lineage, on_job, on_episode, stored)
+        mine, theirs = [], []
+        for i, job in enumerate(jobs):
+            (mine if self.store.take_lease(job.identity) else theirs).append(i)
+        for i in list(mine) if missing_only else ():
+            found = self.store.same_run(jobs[i])
+            if found is not None:  # stored by another coordinator since this one found it missing
+                stored[i] = found
+                mine.remove(i)
+                self.store.release_leases([jobs[i].identity])
+        keys = [jobs[i].identity for i in mine]
+        renewing = _renewing(self.store, keys)
+        try:
+            done: dict[int, int] = {}
+
+            def mine_done(index: int, outcome: JobOutcome) -> None:
+                if on_job is not None:
+                    on_job(mine[index], outcome)
+
+            try:
+                if mine:
+                    self._run_now([jobs[i] for i in mine], executor, workers, origin, None, mine_done, on_episode,
+                                  done)
+            finally:
+                stored.update({mine[k]: v for k, v in done.items()})
+        finally:
+            renewing.set()
+            self.store.release_leases(keys)
+        for i in theirs:
+            stored[i] = self._awaited(jobs[i], executor, workers, on_episode)
+        return [stored[i] for i in range(len(jobs))]
+
+    def _awaited(self, job: TrainJob, executor: str, workers: int | None,
+                 on_episode: ProgressCallback | None) -> int:
+        """The skill another coordinator is training for ``job``, once it is stored; trained here if that
+        coordinator's lease ends without one."""
+        while self.store.lease_held(job.identity):
+            time.sleep(LEASE_POLL_S)
+        found = self.store.same_run(job)
+        return found if found is not None else self.run([job], executor, workers, on_episode=on_episode,
+                                                        missing_only=True)[0]
+
+    def _run_now(self, jobs: Sequence[TrainJob], executor: str, workers: int | None, origin: str,
+                 lineage: Sequence[Sequence[tuple[int, str]]] | None, on_job: OnJob | None,
+                 on_episode: ProgressCallback | None, stored: dict[int, int]) -> list[int]:
+        """:meth:`run`'s work, without leases."""
 
         def store(index: int, outcome: JobOutcome) -> None:
             if outcome.result is not None:

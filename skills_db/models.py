@@ -143,3 +143,15 @@ class EvaluationRow(Base):
     """How the evaluator drew actions (its own label); empty for rows stored before it said."""
     created_at: Mapped[datetime] = mapped_column(default=_now)
     skill: Mapped[SkillRow] = relationship(back_populates="evaluations")
+
+
+class LeaseRow(Base):
+    """A coordinator's claim on a run it is training (the run's identity), renewed while it trains: another
+    coordinator of the same run waits for its result. A lease not renewed for ``LEASE_TTL`` seconds, or whose
+    holder is gone from this host, has expired."""
+
+    __tablename__ = "leases"
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    host: Mapped[str] = mapped_column(String(255))
+    pid: Mapped[int]
+    renewed_at: Mapped[float]

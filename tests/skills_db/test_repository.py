@@ -189,7 +189,7 @@ def test_migrations_match_the_models(engine):
     assert diff == [], f"models and migrations differ: add a migration for {diff}"
 
 
-REVISIONS = ["0001", "0002", "0003", "0004", "0005"]
+REVISIONS = ["0001", "0002", "0003", "0004", "0005", "0006"]
 
 
 @pytest.mark.parametrize("start", [None, *REVISIONS[:-1]], ids=["empty", *REVISIONS[:-1]])
@@ -245,3 +245,38 @@ def test_coordinators_train_and_compose_the_same_tasks_at_once(database_url):
         assert sorted(k.version for k in repo.get_task(s, "C1").skills) == list(range(1, 101))
         assert sorted(t.name for t in repo.list_tasks(s)) == ["C1", "C2", "C3", "C4", "p1", "p2", "p3"]
     engine.dispose()
+
+
+@pytest.mark.slow
+def test_two_coordinators_train_the_same_runs_once(database_url):
+    """Two `compose C1 --train-missing` at once on one fresh knowledge base: p1 and p3 are trained once (one
+    coordinator holds each run's lease, the other waits and reuses the result), and both compositions are built
+    from those skills. Then two identical `train p2` at once store one skill each, not two."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from lifelong import Library
+
+    Library(database_url).close()
+    exe = str(Path(sys.executable).with_name("lifelong"))
+
+    def at_once(*args: str) -> list[str]:
+        procs = [subprocess.Popen([exe, "--db", database_url, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True) for _ in range(2)]
+        outs = [p.communicate(timeout=600) for p in procs]
+        assert [p.returncode for p in procs] == [0, 0], [err for _, err in outs]
+        return [out for out, _ in outs]
+
+    at_once("compose", "C1", "--train-missing", "--episodes", "3", "--steps", "20000")
+    lib = Library(database_url)
+    report = {t.name: t for t in lib.report()}
+    assert len(report["p1"].skills) == 1 and len(report["p3"].skills) == 1
+    composed = [k.id for k in report["C1"].skills]
+    parents = {tuple(p.skill for p in lib.skill_info(k).parents) for k in composed}
+    assert len(composed) == 2 and parents == {(report["p1"].skills[0].id, report["p3"].skills[0].id)}
+    outs = at_once("train", "p2", "--episodes", "3", "--steps", "20000", "--trials", "2", "--executor", "inline")
+    assert len({tuple(json.loads(o)["skills"]) for o in outs}) == 1  # both return the same two skills
+    assert len({t.name: t for t in lib.report()}["p2"].skills) == 2
+    lib.close()
