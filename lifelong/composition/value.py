@@ -147,46 +147,37 @@ def _composed_by_distillation(parts, coefficients, target, kind: str = "and") ->
 
 
 def arbitration(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None,
-                hard: bool = False) -> Composed:
+                hard: bool = False, kind: str = "and") -> Composed:
     """The constituents most in trouble by their own critics get the most say (``coefficients`` scale each
-    one's deficit before the softmax; default equal)."""
+    one's deficit before the softmax; default equal). For an OR (``kind="or"``) the mirror: those best placed
+    (``1 − deficit``, nearest their best state), since satisfying any one satisfies the OR."""
     def target(out: _Outputs, coef: torch.Tensor):
-        deficit = out.deficits() * (coef[:, None] * len(coef))
+        deficit = out.deficits()
+        score = (deficit if kind == "and" else 1.0 - deficit) * (coef[:, None] * len(coef))
         if hard:
-            weights = torch.nn.functional.one_hot(deficit.argmax(0), len(coef)).T.float()
+            weights = torch.nn.functional.one_hot(score.argmax(0), len(coef)).T.float()
         else:
-            weights = torch.softmax(deficit / SOFT_TEMPERATURE, dim=0)  # (n, S)
+            weights = torch.softmax(score / SOFT_TEMPERATURE, dim=0)  # (n, S)
         return (weights[..., None] * out.logits).sum(0), weights
 
-    return _composed_by_distillation(parts, coefficients, target)
+    return _composed_by_distillation(parts, coefficients, target, kind)
 
 
 def hard_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
     return arbitration(parts, coefficients, hard=True)
 
 
-def or_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None,
-                   hard: bool = False) -> Composed:
-    """Arbitration for an OR: the constituents best placed by their own critics (``1 − deficit``: nearest their
-    best state) get the most say, since satisfying any one satisfies the OR (``coefficients`` scale each one's
-    standing before the softmax)."""
-    def target(out: _Outputs, coef: torch.Tensor):
-        standing = (1.0 - out.deficits()) * (coef[:, None] * len(coef))
-        if hard:
-            weights = torch.nn.functional.one_hot(standing.argmax(0), len(coef)).T.float()
-        else:
-            weights = torch.softmax(standing / SOFT_TEMPERATURE, dim=0)
-        return (weights[..., None] * out.logits).sum(0), weights
-
-    return _composed_by_distillation(parts, coefficients, target, kind="or")
+def or_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
+    return arbitration(parts, coefficients, kind="or")
 
 
 def hard_or_arbitration(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
-    return or_arbitration(parts, coefficients, hard=True)
+    return arbitration(parts, coefficients, hard=True, kind="or")
 
 
-def and_min(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
-    """Act on ``min_i Q_i(s, a)`` with ``Q_i ≈ V_i(s) + β log π_i(a | s)`` (coefficients scale each Q_i)."""
+def _soft_q(parts: Sequence[Constituent], coefficients: Sequence[float] | None, kind: str) -> Composed:
+    """Act on ``min_i`` (AND) or ``max_i`` (OR) of ``Q_i(s, a) ≈ V_i(s) + β log π_i(a | s)`` (coefficients
+    scale each Q_i)."""
     betas = _betas(parts)
     one = len(set(betas)) == 1  # every skill of one learner: β a scalar, exactly as the operator was first written
     beta = betas[0] if one else torch.tensor(betas)[:, None, None]
@@ -195,25 +186,19 @@ def and_min(parts: Sequence[Constituent], coefficients: Sequence[float] | None =
     def target(out: _Outputs, coef: torch.Tensor):
         q = out.values[..., None] + beta * torch.log_softmax(out.logits, dim=2)
         q = q * (coef[:, None, None] * len(coef))
-        return q.min(dim=0).values / temperature, None
+        return (q.min(dim=0) if kind == "and" else q.max(dim=0)).values / temperature, None
 
-    return _composed_by_distillation(parts, coefficients, target)
+    return _composed_by_distillation(parts, coefficients, target, kind)
+
+
+def and_min(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
+    """Boolean-task-algebra AND: act on ``min_i Q_i(s, a)``."""
+    return _soft_q(parts, coefficients, "and")
 
 
 def or_max(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:
-    """Boolean-task-algebra OR: act on ``max_i Q_i(s, a)`` with ``Q_i ≈ V_i(s) + β log π_i(a | s)``
-    (coefficients scale each Q_i); its value is ``max_i V_i``."""
-    betas = _betas(parts)
-    one = len(set(betas)) == 1
-    beta = betas[0] if one else torch.tensor(betas)[:, None, None]
-    temperature = betas[0] if one else sum(betas) / len(betas)
-
-    def target(out: _Outputs, coef: torch.Tensor):
-        q = out.values[..., None] + beta * torch.log_softmax(out.logits, dim=2)
-        q = q * (coef[:, None, None] * len(coef))
-        return q.max(dim=0).values / temperature, None
-
-    return _composed_by_distillation(parts, coefficients, target, kind="or")
+    """Boolean-task-algebra OR: act on ``max_i Q_i(s, a)``; its value is ``max_i V_i``."""
+    return _soft_q(parts, coefficients, "or")
 
 
 def product_of_experts(parts: Sequence[Constituent], coefficients: Sequence[float] | None = None) -> Composed:

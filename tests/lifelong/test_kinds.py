@@ -12,6 +12,7 @@ from lifelong.composition.value import _mlp, binary_states
 from lifelong.errors import InputError
 from lifelong.evaluation import Policy
 from lifelong.kinds import action_entropy, kind_of, measure_kind
+from tests.lifelong.test_value_composition import constant_actor, critic_reading, net
 
 FEATURES = ("pFR", "gL")
 PAPER = {"type": "mlp-leakyrelu", "inputs": 2, "hidden": 1, "outputs": 3}
@@ -111,24 +112,6 @@ def test_action_entropy_is_one_for_a_uniform_policy():
 
 
 # --- OR operators ------------------------------------------------------------------------------------------
-
-
-def net(hidden_weight, hidden_bias, output_weight, output_bias) -> dict:
-    return {"0.weight": torch.tensor(hidden_weight, dtype=torch.float32),
-            "0.bias": torch.tensor(hidden_bias, dtype=torch.float32),
-            "2.weight": torch.tensor(output_weight, dtype=torch.float32),
-            "2.bias": torch.tensor(output_bias, dtype=torch.float32)}
-
-
-def constant_actor(logits) -> dict:
-    return net([[0.0, 0.0]], [0.0], [[0.0]] * 3, logits)
-
-
-def critic_reading(column: int) -> dict:
-    """V(s) = s[column]: the constituent is satisfied where its feature is on."""
-    w = [[0.0, 0.0]]
-    w[0][column] = 1.0
-    return net(w, [0.0], [[1.0]], [0.0])
 
 
 def chosen(composed) -> dict[tuple[int, int], int]:
