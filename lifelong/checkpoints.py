@@ -1,4 +1,5 @@
-"""Who may use a checkpoint, and what an interrupted batch had finished.
+"""Who may use a checkpoint (or, for a SQLite knowledge base, train a run), and what an interrupted batch
+had finished.
 
 - A checkpoint belongs to one coordinator at a time: ``<checkpoint>.lock`` holds its pid and host. A second
   coordinator of the same run on the same knowledge base neither resumes it nor deletes it (the run's lease in
@@ -50,6 +51,8 @@ class Lock:
                     held = json.loads(self.path.read_text())
                 except (OSError, ValueError):
                     held = {}
+                if held == mine:  # this process holds it already (another job of one batch): still ours
+                    return True
                 if held.get("host") == mine["host"] and not _alive(int(held.get("pid", 0))):
                     self.path.unlink(missing_ok=True)  # its holder died: take it over
                     continue
@@ -59,6 +62,17 @@ class Lock:
                 json.dump(mine, f)
             return True
         return False
+
+    def held_by_another(self) -> bool:
+        """Whether a live process other than this one holds the lock."""
+        try:
+            held = json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return False
+        if held.get("host") != socket.gethostname():
+            return True
+        pid = int(held.get("pid", 0))
+        return pid != os.getpid() and _alive(pid)
 
     def release(self) -> None:
         self.path.unlink(missing_ok=True)

@@ -51,12 +51,13 @@ class Composer:
         representation = op.representation if representation is None else representation
         runnable(spec)
         chosen = self._chosen(spec, skills or {})
+        mark = self.store.last_skill_id()  # what another coordinator stores after this is reused, not retrained
         missing = [m for m in self.trainer.missing_primitives(task, representation) if m not in chosen]
         if missing and not train_missing:
             raise InputError(f"{task}: no trained skill (representation {representation}) for "
                              f"{', '.join(missing)}; train them or pass --train-missing")
         if missing:
-            self.trainer.train_many(missing, budget, representation, seed, executor, workers)
+            self.trainer.train_many(missing, budget, representation, seed, executor, workers, reuse_after=mark)
         ids = [chosen.get(c) or self.store.latest_skill_id(c, origin="trained", representation=representation)
                for c in spec.constituent_names]
         composed = self.compose_skills(task, ids, method, coefficients)

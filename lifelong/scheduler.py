@@ -85,6 +85,14 @@ class TrainJob:
         return digest.hexdigest()[:16]
 
     @property
+    def lease_key(self) -> str:
+        """What one coordinator at a time may train: the run's identity, and its tag where it has one (two
+        tagged runs of the same settings, as an experiment's two arms, are two runs)."""
+        if self.tag is None:
+            return self.identity
+        return hashlib.sha256(f"{self.identity}\n{self.tag}".encode()).hexdigest()[:16]
+
+    @property
     def name(self) -> str:
         """The run's settings as a readable name (its log folder; its checkpoint adds :attr:`identity`)."""
         where = "scaffold" if self.scaffolded else "test"

@@ -25,6 +25,7 @@ from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
 from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import architecture, initial_networks, robot_head, state_architecture
 from lifelong.arenas.robots import EPUCK
+from lifelong.checkpoints import Lock
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
 from lifelong.evaluation import DRAWS, Policy
@@ -103,6 +104,17 @@ class Store:
             return database.with_name(database.name + ".checkpoints")
         digest = hashlib.sha256(url.render_as_string(hide_password=True).encode()).hexdigest()[:16]
         return Path.home() / ".cache" / "lifelong" / "checkpoints" / digest
+
+    @property
+    def lease_dir(self) -> Path | None:
+        """For a SQLite file, where the leases are (``skills.db`` → ``skills.db.leases/``): coordinators of one
+        SQLite file share its machine, and a lease file leaves the database itself untouched, byte for byte,
+        by a run that fails. None for a server, whose leases are rows of its ``leases`` table."""
+        url = self.engine.url
+        if url.get_backend_name() == "sqlite" and url.database and url.database != ":memory:":
+            database = Path(url.database).expanduser().resolve()
+            return database.with_name(database.name + ".leases")
+        return None
 
     @contextmanager
     def write(self) -> Iterator[Session]:
@@ -238,6 +250,8 @@ class Store:
     def take_lease(self, key: str) -> bool:
         """Claim the run ``key`` for this process; False where a live coordinator holds it (one whose lease was
         renewed within ``LEASE_TTL`` seconds and, on this host, whose process still runs)."""
+        if self.lease_dir is not None:
+            return Lock(self.lease_dir / key).acquire()
         mine = LeaseRow(key=key, host=socket.gethostname(), pid=os.getpid(), renewed_at=time.time())
         for _ in range(2):
             try:
@@ -247,6 +261,8 @@ class Store:
             except sqlalchemy.exc.IntegrityError:
                 with self.write() as s:
                     held = s.get(LeaseRow, key)
+                    if held is not None and held.pid == mine.pid and held.host == mine.host:
+                        return True  # this process holds it already (another job of one batch): still ours
                     if held is not None and _live(held):
                         return False
                     if held is not None:
@@ -254,11 +270,19 @@ class Store:
         return False
 
     def renew_leases(self, keys: Sequence[str]) -> None:
+        if self.lease_dir is not None:
+            return  # a lease file lives as long as its holder's process
         with self.write() as s:
             for row in s.scalars(select(LeaseRow).where(LeaseRow.key.in_(list(keys)))):
                 row.renewed_at = time.time()
 
     def release_leases(self, keys: Sequence[str]) -> None:
+        if self.lease_dir is not None:
+            for key in keys:
+                Lock(self.lease_dir / key).release()
+            return
+        if not keys:
+            return
         with self.write() as s:
             for row in s.scalars(select(LeaseRow).where(LeaseRow.key.in_(list(keys)))):
                 if row.pid == os.getpid() and row.host == socket.gethostname():
@@ -266,9 +290,16 @@ class Store:
 
     def lease_held(self, key: str) -> bool:
         """Whether a live coordinator other than this one holds ``key``."""
+        if self.lease_dir is not None:
+            return Lock(self.lease_dir / key).held_by_another()
         with self.read() as s:
             row = s.get(LeaseRow, key)
             return row is not None and _live(row) and not (row.pid == os.getpid() and row.host == socket.gethostname())
+
+    def last_skill_id(self) -> int:
+        """The newest skill's id (0 in an empty library): a watermark for what is stored after it."""
+        with self.read() as s:
+            return int(s.scalar(select(sqlalchemy.func.max(SkillRow.id))) or 0)
 
     def skill_count(self) -> int:
         with self.read() as s:

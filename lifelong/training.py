@@ -233,15 +233,15 @@ class Trainer:
 
     def train_many(self, tasks: Sequence[str], budget: Budget = Budget(20, 5000), representation: int = FULL,
                    seed: int = 0, executor: str = "process", workers: int | None = None,
-                   config: A2CConfig | None = None) -> list[int]:
+                   config: A2CConfig | None = None, reuse_after: int | None = None) -> list[int]:
         """Train one skill for each task, in parallel; returns the skill ids. With one seed and representation
         #1 they all start from one stored initial network (what task arithmetic needs). ``config`` None: each
-        task's robot's default. These are runs that fill a gap: one another coordinator stores meanwhile, with
-        the same settings, is returned instead of trained again."""
+        task's robot's default. ``reuse_after`` (the newest skill id when the caller found these missing): a run
+        of the same settings another coordinator stored since is returned instead of trained again."""
         specs = [self.catalog.stored(self.catalog.task(t)) for t in tasks]
         jobs = [self.job(spec, representation, budget, seed, True, config or robot_defaults(spec.robot))
                 for spec in specs]
-        return self.run(jobs, executor, workers, missing_only=True)
+        return self.run(jobs, executor, workers, reuse_after=reuse_after)
 
     def train_tagged(self, runs: Sequence[TrainRun], budget: Budget, executor: str = "process",
                      workers: int | None = None, config: A2CConfig = A2CConfig()) -> dict[str, int]:
@@ -304,29 +304,32 @@ class Trainer:
     def run(self, jobs: Sequence[TrainJob], executor: str, workers: int | None, origin: str = "trained",
             lineage: Sequence[Sequence[tuple[int, str]]] | None = None, on_job: OnJob | None = None,
             on_episode: ProgressCallback | None = None, stored: dict[int, int] | None = None,
-            missing_only: bool = False) -> list[int]:
+            reuse_after: int | None = None) -> list[int]:
         """Run jobs and store each result as soon as it comes back (so an interrupted batch keeps what
         finished); ``lineage[i]`` are job i's parents. Returns the stored skill ids in job order; ``stored``,
         where given, is filled with job index -> skill id as they are stored (an interrupted batch's too).
 
         A run from scratch is trained by one coordinator at a time: this one takes a lease on the run's identity
-        in the knowledge base, and a run whose lease another live coordinator holds is not trained here; its
-        result is waited for and reused (trained here after all if that coordinator stops without one). With
-        ``missing_only`` (runs that fill a gap, as ``compose --train-missing``), a run another coordinator
-        stored while this one got its lease is reused too."""
+        in the knowledge base for the whole batch, and a run whose lease another live coordinator holds is not
+        trained here; its result is waited for and reused (trained here after all if that coordinator stops
+        without one). So two commands of the same runs at once train them once; one started after the other
+        has finished trains its own (``--reuse`` returns the stored ones instead). With
+        ``reuse_after`` (a skill id: runs that fill a gap found then, as ``compose --train-missing``), a run of
+        the same settings stored since that skill, by another coordinator, is reused too."""
         stored = {} if stored is None else stored
         if origin != "trained" or lineage or any(j.init is not None for j in jobs):
             return self._run_now(jobs, executor, workers, origin, lineage, on_job, on_episode, stored)
+        mark = self.store.last_skill_id() if reuse_after is None else reuse_after
         mine, theirs = [], []
         for i, job in enumerate(jobs):
-            (mine if self.store.take_lease(job.identity) else theirs).append(i)
-        for i in list(mine) if missing_only else ():
-            found = self.store.same_run(jobs[i])
-            if found is not None:  # stored by another coordinator since this one found it missing
+            (mine if self.store.take_lease(job.lease_key) else theirs).append(i)
+        for i in list(mine) if reuse_after is not None else ():
+            found = self._stored_run(jobs[i])
+            if found is not None and found > reuse_after:  # stored by another coordinator since the gap was found
                 stored[i] = found
                 mine.remove(i)
-                self.store.release_leases([jobs[i].identity])
-        keys = [jobs[i].identity for i in mine]
+                self.store.release_leases([jobs[i].lease_key])
+        keys = [jobs[i].lease_key for i in mine]
         renewing = _renewing(self.store, keys)
         try:
             done: dict[int, int] = {}
@@ -345,18 +348,23 @@ class Trainer:
             renewing.set()
             self.store.release_leases(keys)
         for i in theirs:
-            stored[i] = self._awaited(jobs[i], executor, workers, on_episode)
+            stored[i] = self._awaited(jobs[i], executor, workers, on_episode, mark)
         return [stored[i] for i in range(len(jobs))]
 
-    def _awaited(self, job: TrainJob, executor: str, workers: int | None,
-                 on_episode: ProgressCallback | None) -> int:
+    def _awaited(self, job: TrainJob, executor: str, workers: int | None, on_episode: ProgressCallback | None,
+                 mark: int) -> int:
         """The skill another coordinator is training for ``job``, once it is stored; trained here if that
-        coordinator's lease ends without one."""
-        while self.store.lease_held(job.identity):
+        coordinator's lease ends with no run of these settings stored."""
+        while self.store.lease_held(job.lease_key):
             time.sleep(LEASE_POLL_S)
-        found = self.store.same_run(job)
-        return found if found is not None else self.run([job], executor, workers, on_episode=on_episode,
-                                                        missing_only=True)[0]
+        found = self._stored_run(job)  # the holder's result (or, had it stopped without one, an older equal run)
+        if found is not None:
+            return found
+        return self.run([job], executor, workers, on_episode=on_episode, reuse_after=mark)[0]
+
+    def _stored_run(self, job: TrainJob) -> int | None:
+        """The newest stored skill of ``job``: by its tag where it has one, else by its settings."""
+        return self.store.skill_id_by_tag(job.tag) if job.tag is not None else self.store.same_run(job)
 
     def _run_now(self, jobs: Sequence[TrainJob], executor: str, workers: int | None, origin: str,
                  lineage: Sequence[Sequence[tuple[int, str]]] | None, on_job: OnJob | None,

@@ -1,7 +1,6 @@
 """A checkpoint's identity and its owner: a run resumes only its own checkpoint, held by one coordinator."""
 
 import json
-import os
 import subprocess
 import sys
 from dataclasses import replace
@@ -33,10 +32,20 @@ def test_every_setting_that_changes_a_run_changes_its_identity():
 def test_a_checkpoint_has_one_coordinator_and_a_dead_ones_lock_is_taken_over(tmp_path):
     folder = tmp_path / "kb.db.checkpoints"
     first, second = Lock(folder / "run.safetensors"), Lock(folder / "run.safetensors")
-    assert first.acquire()
-    assert not second.acquire() and second.holder["pid"] == os.getpid()
+    assert first.acquire() and second.acquire()  # one process holds it once, whoever asks
+    assert not first.held_by_another()
     first.release()
-    assert second.acquire()
+    import socket
+
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        folder.mkdir(exist_ok=True)
+        first.path.write_text(json.dumps({"pid": other.pid, "host": socket.gethostname()}))
+        assert not second.acquire() and second.holder["pid"] == other.pid and second.held_by_another()
+    finally:
+        other.kill()
+        other.wait()
+    assert second.acquire()  # its holder is gone
     second.release()
     assert not folder.exists()  # the folder goes with its last file
     folder.mkdir()

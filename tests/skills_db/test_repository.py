@@ -255,6 +255,8 @@ def test_two_coordinators_train_the_same_runs_once(database_url):
     import json
     import subprocess
     import sys
+    import time
+    from functools import partial
     from pathlib import Path
 
     from lifelong import Library
@@ -262,21 +264,40 @@ def test_two_coordinators_train_the_same_runs_once(database_url):
     Library(database_url).close()
     exe = str(Path(sys.executable).with_name("lifelong"))
 
+    def leased() -> bool:
+        store = Library(database_url).store
+        try:
+            if store.lease_dir is not None:
+                return store.lease_dir.is_dir() and any(store.lease_dir.iterdir())
+            from lifelong.skills_db.models import LeaseRow
+
+            with store.read() as s:
+                return s.query(LeaseRow).count() > 0
+        finally:
+            store.close()
+
     def at_once(*args: str) -> list[str]:
-        procs = [subprocess.Popen([exe, "--db", database_url, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                  text=True) for _ in range(2)]
+        """The second coordinator starts once the first holds a lease, so that they overlap however loaded the
+        machine is (each run trains for seconds, far longer than a command takes to start)."""
+        start = partial(subprocess.Popen, [exe, "--db", database_url, *args], stdout=subprocess.PIPE,
+                        stderr=subprocess.PIPE, text=True)
+        first = start()
+        while not leased():
+            assert first.poll() is None, first.communicate()
+            time.sleep(0.05)
+        procs = [first, start()]
         outs = [p.communicate(timeout=600) for p in procs]
         assert [p.returncode for p in procs] == [0, 0], [err for _, err in outs]
         return [out for out, _ in outs]
 
-    at_once("compose", "C1", "--train-missing", "--episodes", "3", "--steps", "20000")
+    at_once("compose", "C1", "--train-missing", "--episodes", "10", "--steps", "20000")
     lib = Library(database_url)
     report = {t.name: t for t in lib.report()}
     assert len(report["p1"].skills) == 1 and len(report["p3"].skills) == 1
     composed = [k.id for k in report["C1"].skills]
     parents = {tuple(p.skill for p in lib.skill_info(k).parents) for k in composed}
     assert len(composed) == 2 and parents == {(report["p1"].skills[0].id, report["p3"].skills[0].id)}
-    outs = at_once("train", "p2", "--episodes", "3", "--steps", "20000", "--trials", "2", "--executor", "inline")
+    outs = at_once("train", "p2", "--episodes", "50", "--steps", "20000", "--trials", "2", "--executor", "inline")
     assert len({tuple(json.loads(o)["skills"]) for o in outs}) == 1  # both return the same two skills
     assert len({t.name: t for t in lib.report()}["p2"].skills) == 2
     lib.close()
