@@ -26,6 +26,7 @@ from rich.tree import Tree
 
 import lifelong
 from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, plural, raised
+from lifelong.stop import STOP_REQUESTED
 
 if TYPE_CHECKING:
     from lifelong.views import TaskView
@@ -97,7 +98,9 @@ def main(ctx: typer.Context,
     if not os.environ.get(TRACEBACK_ENVIRONMENT):
         warnings.showwarning = _show_warning
     if threading.current_thread() is threading.main_thread():  # signal handlers can only be set there
+        STOP_REQUESTED.clear()
         signal.signal(signal.SIGTERM, _terminated)
+        signal.signal(signal.SIGINT, _interrupt)
     _state["db"] = db
     if ctx.invoked_subcommand == "compose":
         _describe_operators(ctx.command.get_command(ctx, "compose"))
@@ -116,6 +119,13 @@ def _terminated(*_) -> None:
     """SIGTERM (what a job scheduler sends before it preempts) stops a command the way Ctrl-C does, so that
     training checkpoints every run; the command then exits 143, as the convention for SIGTERM is."""
     _stopped_by[0] = signal.SIGTERM
+    _interrupt()
+
+
+def _interrupt(*_) -> None:
+    """Ctrl-C (and SIGTERM): raise KeyboardInterrupt, and set the stop flag that inline training checks at every
+    update, in case Python swallows the exception (it does when one is raised while a ``__del__`` runs)."""
+    STOP_REQUESTED.set()
     raise KeyboardInterrupt
 
 

@@ -31,6 +31,7 @@ from lifelong.agents.logger import run_logger
 from lifelong.agents.networks import state_arrays
 from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised, seed_checked
 from lifelong.representation import features_for
+from lifelong.stop import STOP_REQUESTED
 from lifelong.tasks import TaskSpec
 
 EXECUTORS = ("inline", "process", "ray")
@@ -152,7 +153,7 @@ def _worker_init(stop, coordinator: int) -> None:
 
 
 def _stop_requested() -> bool:
-    return bool(_STOP.value)
+    return bool(_STOP.value) if _STOP is not None else STOP_REQUESTED.is_set()
 
 
 def run_job(job: TrainJob, callback: ProgressCallback | None = None) -> TrainResult:
@@ -161,7 +162,7 @@ def run_job(job: TrainJob, callback: ProgressCallback | None = None) -> TrainRes
     agent = learner(job.task.reward_function(), job.task.arena(job.scaffolded), job.features, job.config, job.seed,
                     init=job.init)
     logger = run_logger(Path(job.log_dir) / job.name) if job.log_dir else None
-    stop = _stop_requested if _STOP is not None else None
+    stop = _stop_requested
     try:
         result = agent.learn(job.budget, callback=callback, checkpoint=job.checkpoint, logger=logger, stop=stop)
     finally:
@@ -307,7 +308,7 @@ def _lost(job: TrainJob, error: Exception) -> JobOutcome:
 
 
 def _guarded(job: TrainJob, callback: ProgressCallback | None = None) -> JobOutcome:
-    if _STOP is not None and _STOP.value:  # stopped before it started: it has nothing to checkpoint
+    if _stop_requested():  # stopped before it started: it has nothing to checkpoint
         return JobOutcome(replace(job, checkpoint=None), None, f"{job.task.name}: not started", interrupted=True)
     try:
         return JobOutcome(job, run_job(job, callback), None)

@@ -66,3 +66,21 @@ def test_a_batch_records_what_it_finished(tmp_path):
     assert read_finished(record) == {"a": 7}
     record.write_text("not json")
     assert read_finished(record) == {}
+
+
+def test_the_stop_flag_stops_an_inline_run_at_its_next_update_with_a_checkpoint(tmp_path):
+    """What the CLI's signal handlers set beside the KeyboardInterrupt they raise, for when Python swallows it."""
+    import pytest
+
+    from lifelong import Interrupted, Library
+    from lifelong.stop import STOP_REQUESTED
+
+    lib = Library(str(tmp_path / "kb.db"))
+    try:
+        with pytest.raises(Interrupted, match="0 finished runs stored, 1 checkpoint left"):
+            lib.train("p3", budget=Budget(3, 512), trials=2, executor="inline", checkpoint_dir=tmp_path / "ck",
+                      on_episode=lambda *_: STOP_REQUESTED.set())
+    finally:
+        STOP_REQUESTED.clear()
+    assert len(list((tmp_path / "ck").glob("*.safetensors"))) == 1  # the second run never started
+    assert not [k for t in lib.report() for k in t.skills]  # nothing half-trained was stored
