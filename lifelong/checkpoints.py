@@ -21,7 +21,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs on this host (another user's counts)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -53,7 +54,7 @@ class Lock:
                     held = {}
                 if held == mine:  # this process holds it already (another job of one batch): still ours
                     return True
-                if held.get("host") == mine["host"] and not _alive(int(held.get("pid", 0))):
+                if held.get("host") == mine["host"] and not process_alive(int(held.get("pid", 0))):
                     self.path.unlink(missing_ok=True)  # its holder died: take it over
                     continue
                 self.holder = held
@@ -72,7 +73,7 @@ class Lock:
         if held.get("host") != socket.gethostname():
             return True
         pid = int(held.get("pid", 0))
-        return pid != os.getpid() and _alive(pid)
+        return pid != os.getpid() and process_alive(pid)
 
     def release(self) -> None:
         self.path.unlink(missing_ok=True)

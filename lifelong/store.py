@@ -25,7 +25,7 @@ from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
 from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import architecture, initial_networks, robot_head, state_architecture
 from lifelong.arenas.robots import EPUCK
-from lifelong.checkpoints import Lock
+from lifelong.checkpoints import Lock, process_alive
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
 from lifelong.evaluation import DRAWS, Policy
@@ -464,15 +464,7 @@ LEASE_TTL = 60.0
 def _live(row: LeaseRow) -> bool:
     if time.time() - row.renewed_at > LEASE_TTL:
         return False
-    if row.host != socket.gethostname():
-        return True
-    try:
-        os.kill(row.pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+    return row.host != socket.gethostname() or process_alive(row.pid)
 
 
 def _cannot_open(db: str | None, exc: BaseException) -> InputError:
