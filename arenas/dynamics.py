@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import sys
 
+from lifelong.arenas import portable_math as pm
 from lifelong.arenas import robot
 from lifelong.arenas.kernel_cache import forget_if_changed
 from lifelong.arenas.robot import ACTION_VELOCITIES, BODY_RADIUS
@@ -47,7 +48,7 @@ def _push_out_box(x, y, r, x0, y0, x1, y1):
 @njit(cache=True, inline="always")
 def _push_out_disc(x, y, r, cx, cy, cr):
     dx, dy = x - cx, y - cy
-    d = math.hypot(dx, dy)
+    d = pm.hypot(dx, dy)
     reach = r + cr
     if d >= reach:
         return x, y
@@ -79,14 +80,14 @@ def _move(i, lin, ang, poses, blue, blue_heading, blue_speed, dt, width, height,
     """Robot ``i`` (a disc of radius ``r``, as are its blue robots) driven at (``lin``, ``ang``) for ``dt``."""
     two_r = 2.0 * r
     x0, y0, th = poses[i, 0], poses[i, 1], poses[i, 2]
-    c, s = math.cos(th), math.sin(th)
+    c, s = pm.cos(th), pm.sin(th)
     x, y = _resolve_static(x0 + lin * c * dt, y0 + lin * s * dt, r, width, height, boxes, discs)
     for k in range(blue.shape[1]):
-        bx = blue[i, k, 0] + blue_speed[k] * math.cos(blue_heading[i, k]) * dt
-        by = blue[i, k, 1] + blue_speed[k] * math.sin(blue_heading[i, k]) * dt
+        bx = blue[i, k, 0] + blue_speed[k] * pm.cos(blue_heading[i, k]) * dt
+        by = blue[i, k, 1] + blue_speed[k] * pm.sin(blue_heading[i, k]) * dt
         bx, by = _resolve_static(bx, by, r, width, height, boxes, discs)
         dx, dy = x - bx, y - by
-        d = math.hypot(dx, dy)
+        d = pm.hypot(dx, dy)
         if 0.0 < d < two_r:
             half = (two_r - d) / 2.0
             x, y = x + dx / d * half, y + dy / d * half
@@ -97,7 +98,7 @@ def _move(i, lin, ang, poses, blue, blue_heading, blue_speed, dt, width, height,
     for k in range(blue.shape[1]):  # blue robots push each other apart as they push the robot
         for m in range(k):
             dx, dy = blue[i, k, 0] - blue[i, m, 0], blue[i, k, 1] - blue[i, m, 1]
-            d = math.hypot(dx, dy)
+            d = pm.hypot(dx, dy)
             if 0.0 < d < two_r:
                 half = (two_r - d) / 2.0
                 kx, ky = _resolve_static(blue[i, k, 0] + dx / d * half, blue[i, k, 1] + dy / d * half, r,
@@ -106,7 +107,7 @@ def _move(i, lin, ang, poses, blue, blue_heading, blue_speed, dt, width, height,
                                          width, height, boxes, discs)
                 blue[i, k, 0], blue[i, k, 1], blue[i, m, 0], blue[i, m, 1] = kx, ky, mx, my
     poses[i, 0], poses[i, 1] = x, y
-    poses[i, 2] = math.atan2(math.sin(th + ang * dt), math.cos(th + ang * dt))
+    poses[i, 2] = pm.atan2(pm.sin(th + ang * dt), pm.cos(th + ang * dt))
     forward[i] = (x - x0) * c + (y - y0) * s
 
 
@@ -133,4 +134,4 @@ def step_velocities(velocities, poses, blue, blue_heading, blue_speed, dt, width
               boxes, discs, radius, forward)
 
 
-forget_if_changed(sys.modules[__name__], robot)  # kernels above compile robot.py's constants in
+forget_if_changed(sys.modules[__name__], robot, pm)  # kernels compile robot.py's constants and pm in

@@ -12,8 +12,12 @@ it only through the box's front face, which is hit no farther away).
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
+from lifelong.arenas import portable_math as pm
+from lifelong.arenas import sensors
+from lifelong.arenas.kernel_cache import forget_if_changed
 from lifelong.arenas.sensors import _on_black, _ray_disc, _ray_segment, cast_ray
 from numba import njit
 
@@ -61,8 +65,8 @@ def _segment_span(x, y, th, beams, x0, y0, x1, y1):
     cross = (x0 - x) * (y1 - y) - (y0 - y) * (x1 - x)
     if abs(cross) < 1e-12:
         return 0, beams
-    f0 = _beam_index(math.atan2(y0 - y, x0 - x) - th, beams)
-    f1 = _beam_index(math.atan2(y1 - y, x1 - x) - th, beams)
+    f0 = _beam_index(pm.atan2(y0 - y, x0 - x) - th, beams)
+    f1 = _beam_index(pm.atan2(y1 - y, x1 - x) - th, beams)
     lo, hi = (f0, f1) if cross > 0.0 else (f1, f0)  # counter-clockwise from lo to hi
     width = hi - lo
     if width < 0.0:
@@ -88,7 +92,7 @@ def lidar_scan(poses, cb, sb, max_range, width, height, edges, discs, blue, blue
     dxs, dys = np.empty(beams), np.empty(beams)
     for i in range(poses.shape[0]):
         x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
-        c, s = math.cos(th), math.sin(th)
+        c, s = pm.cos(th), pm.sin(th)
         for b in range(beams):  # the beams' world directions, and where each leaves the walls (x/0 is +-inf)
             dx, dy = c * cb[b] - s * sb[b], s * cb[b] + c * sb[b]
             dxs[b], dys[b] = dx, dy
@@ -108,14 +112,14 @@ def lidar_scan(poses, cb, sb, max_range, width, height, edges, discs, blue, blue
                 cx, cy, r = discs[k, 0], discs[k, 1], discs[k, 2]
             else:
                 cx, cy, r = blue[i, k - discs.shape[0], 0], blue[i, k - discs.shape[0], 1], blue_radius
-            d = math.hypot(cx - x, cy - y)
+            d = pm.hypot(cx - x, cy - y)
             if d - r > cull:
                 continue
             if d <= r:
                 first, count = 0, beams
             else:
-                centre = _beam_index(math.atan2(cy - y, cx - x) - th, beams)
-                half = math.asin(r / d) * (beams / TWO_PI)
+                centre = _beam_index(pm.atan2(cy - y, cx - x) - th, beams)
+                half = pm.asin(r / d) * (beams / TWO_PI)
                 first = int(math.floor(centre - half)) - 1
                 count = min(int(math.ceil(2.0 * half)) + 3, beams)
                 first = first % beams
@@ -152,16 +156,16 @@ def camera_bins(poses, blue, body_radius, fov, visible_range, obstacle_segments,
     width = fov / bins
     for i in range(poses.shape[0]):
         x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
-        cx, cy = x + math.cos(th) * body_radius, y + math.sin(th) * body_radius
+        cx, cy = x + pm.cos(th) * body_radius, y + pm.sin(th) * body_radius
         for k in range(bins):
             out[i, offset + k] = 0.0
         for m in range(blue.shape[1]):
             vx, vy = blue[i, m, 0] - cx, blue[i, m, 1] - cy
-            dist = math.hypot(vx, vy)
+            dist = pm.hypot(vx, vy)
             if dist > visible_range or dist < 1e-9:
                 continue
-            bearing = (math.atan2(vy, vx) - th + math.pi) % TWO_PI - math.pi
-            half = math.asin(min(1.0, body_radius / dist))
+            bearing = (pm.atan2(vy, vx) - th + math.pi) % TWO_PI - math.pi
+            half = pm.asin(min(1.0, body_radius / dist))
             if abs(bearing) - half > fov / 2.0:
                 continue
             if cast_ray(cx, cy, vx / dist, vy / dist, dist, obstacle_segments, discs, 0.0, 0.0, 0.0) < dist:
@@ -194,7 +198,7 @@ def reflectance(poses, offsets, black_boxes, black_discs, out, offset):
     """``out[i, offset + g]``: 1.0 where downward sensor g of robot i is over black floor, else 0.0."""
     for i in range(poses.shape[0]):
         x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
-        c, s = math.cos(th), math.sin(th)
+        c, s = pm.cos(th), pm.sin(th)
         for g in range(offsets.shape[0]):
             gx = x + c * offsets[g, 0] - s * offsets[g, 1]
             gy = y + s * offsets[g, 0] + c * offsets[g, 1]
@@ -204,4 +208,7 @@ def reflectance(poses, offsets, black_boxes, black_discs, out, offset):
 def beam_directions(beams: int) -> tuple[np.ndarray, np.ndarray]:
     """Cosine and sine of each of ``beams`` evenly spaced directions, beam 0 ahead, counter-clockwise."""
     angles = np.arange(beams) * (2.0 * np.pi / beams)
-    return np.cos(angles), np.sin(angles)
+    return pm.cos_array(angles), pm.sin_array(angles)
+
+
+forget_if_changed(sys.modules[__name__], sensors, pm)  # kernels compile the sensors' kernels and pm in

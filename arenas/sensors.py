@@ -11,6 +11,7 @@ import math
 import sys
 
 import numpy as np
+from lifelong.arenas import portable_math as pm
 from lifelong.arenas import robot
 from lifelong.arenas.kernel_cache import forget_if_changed
 from lifelong.arenas.robot import (
@@ -104,7 +105,7 @@ def _point_segment_distance(px, py, x0, y0, x1, y1):
     ex, ey = x1 - x0, y1 - y0
     length2 = ex * ex + ey * ey
     u = 0.0 if length2 == 0.0 else min(max(((px - x0) * ex + (py - y0) * ey) / length2, 0.0), 1.0)
-    return math.hypot(px - (x0 + u * ex), py - (y0 + u * ey))
+    return pm.hypot(px - (x0 + u * ex), py - (y0 + u * ey))
 
 
 @njit(cache=True)
@@ -130,7 +131,8 @@ def _on_black(x, y, black_boxes, black_discs):
         if black_boxes[k, 0] <= x <= black_boxes[k, 2] and black_boxes[k, 1] <= y <= black_boxes[k, 3]:
             return True
     for k in range(black_discs.shape[0]):
-        if (x - black_discs[k, 0]) ** 2 + (y - black_discs[k, 1]) ** 2 <= black_discs[k, 2] ** 2:
+        dx, dy, r = x - black_discs[k, 0], y - black_discs[k, 1], black_discs[k, 2]
+        if dx * dx + dy * dy <= r * r:  # products, not ** 2: numba's ** calls the C library's pow
             return True
     return False
 
@@ -165,12 +167,12 @@ def sense(poses, blue, segments, discs, obstacle_segments, black_boxes, black_di
                 n_seg += 1
         n_disc = 0
         for k in range(discs.shape[0]):
-            if math.hypot(x - discs[k, 0], y - discs[k, 1]) < reach + discs[k, 2]:
+            if pm.hypot(x - discs[k, 0], y - discs[k, 1]) < reach + discs[k, 2]:
                 disc_idx[n_disc] = k
                 n_disc += 1
         for k in range(n_blue):
             bx, by = blue[i, k, 0], blue[i, k, 1]
-            if math.hypot(x - bx, y - by) < reach + BODY_RADIUS:
+            if pm.hypot(x - bx, y - by) < reach + BODY_RADIUS:
                 j = discs.shape[0] + k
                 local_discs[j, 0], local_discs[j, 1], local_discs[j, 2] = bx, by, BODY_RADIUS
                 disc_idx[n_disc] = j
@@ -178,12 +180,12 @@ def sense(poses, blue, segments, discs, obstacle_segments, black_boxes, black_di
         # IR: rays leave the centre radially, so distance past the body surface is t - radius.
         for s in range(IR_BEARINGS.shape[0]):
             a = th + IR_BEARINGS[s]
-            t = _cast_ray_near(x, y, math.cos(a), math.sin(a), reach, segments, seg_idx, n_seg, local_discs,
+            t = _cast_ray_near(x, y, pm.cos(a), pm.sin(a), reach, segments, seg_idx, n_seg, local_discs,
                                disc_idx, n_disc)
             d = max(t - BODY_RADIUS, 0.0)
             ir_raw[i, s] = IR_MAX_RAW * (1.0 - d / IR_RANGE) if d < IR_RANGE else 0.0
             state[i, s] = ir_raw[i, s] > IR_THRESHOLD
-        c, sn = math.cos(th), math.sin(th)
+        c, sn = pm.cos(th), pm.sin(th)
         for g in range(GROUND_OFFSETS.shape[0]):
             gx = x + c * GROUND_OFFSETS[g, 0] - sn * GROUND_OFFSETS[g, 1]
             gy = y + sn * GROUND_OFFSETS[g, 0] + c * GROUND_OFFSETS[g, 1]
@@ -201,12 +203,12 @@ def sense(poses, blue, segments, discs, obstacle_segments, black_boxes, black_di
 def _sees(cx, cy, th, bx, by, obstacle_segments, discs):
     """1 when the blue robot at (bx, by) is in the camera's view, large enough and not hidden by an obstacle."""
     vx, vy = bx - cx, by - cy
-    dist = math.hypot(vx, vy)
+    dist = pm.hypot(vx, vy)
     if dist > CAMERA_RANGE or dist < 1e-9:
         return 0
-    bearing = math.atan2(vy, vx) - th
+    bearing = pm.atan2(vy, vx) - th
     bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
-    half_width = math.asin(min(1.0, BODY_RADIUS / dist))
+    half_width = pm.asin(min(1.0, BODY_RADIUS / dist))
     if abs(bearing) - half_width > CAMERA_FOV / 2.0:
         return 0
     ux, uy = vx / dist, vy / dist
@@ -223,7 +225,7 @@ def blue_clearance(blue, headings, poses, segments, discs, radius, out):
     reach = radius + CLEARANCE_REACH * (radius / BODY_RADIUS)
     for i in range(blue.shape[0]):
         for k in range(blue.shape[1]):
-            t = cast_ray(blue[i, k, 0], blue[i, k, 1], math.cos(headings[i, k]), math.sin(headings[i, k]), reach,
+            t = cast_ray(blue[i, k, 0], blue[i, k, 1], pm.cos(headings[i, k]), pm.sin(headings[i, k]), reach,
                          segments, discs, poses[i, 0], poses[i, 1], radius)
             out[i, k] = t - radius
 
@@ -236,7 +238,7 @@ def ray_distances(poses, bearings, reach, segments, discs, out):
         x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
         for b in range(bearings.shape[0]):
             a = th + bearings[b]
-            dx, dy = math.cos(a), math.sin(a)
+            dx, dy = pm.cos(a), pm.sin(a)
             out[i, b] = cast_ray(x + BODY_RADIUS * dx, y + BODY_RADIUS * dy, dx, dy, reach, segments, discs,
                                  0.0, 0.0, 0.0)
 
@@ -259,14 +261,15 @@ def sense_light(poses, lights, obstacle_segments, discs, out):
         out[i, 0] = out[i, 1] = out[i, 2] = 0.0
         for k in range(lights.shape[0]):
             vx, vy = lights[k, 0] - x, lights[k, 1] - y
-            d = math.hypot(vx, vy)
+            d = pm.hypot(vx, vy)
             if d > 1e-9 and cast_ray(x, y, vx / d, vy / d, d, obstacle_segments, discs, 0.0, 0.0, 0.0) < d:
                 continue
-            level = lights[k, 2] / (1.0 + (d / LIGHT_FALLOFF) ** 2)
-            bearing = (math.atan2(vy, vx) - th + math.pi) % (2.0 * math.pi) - math.pi if d > 1e-9 else 0.0
+            q = d / LIGHT_FALLOFF
+            level = lights[k, 2] / (1.0 + q * q)
+            bearing = (pm.atan2(vy, vx) - th + math.pi) % (2.0 * math.pi) - math.pi if d > 1e-9 else 0.0
             sector = 1 if abs(bearing) <= LIGHT_SECTOR else (0 if bearing > 0.0 else 2)
             if level > out[i, sector]:
                 out[i, sector] = level
 
 
-forget_if_changed(sys.modules[__name__], robot)  # kernels above compile robot.py's constants in
+forget_if_changed(sys.modules[__name__], robot, pm)  # kernels compile robot.py's constants and pm in

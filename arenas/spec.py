@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import numpy as np
+from lifelong.arenas import portable_math as pm
 from lifelong.arenas.errors import ArenaError
 from lifelong.arenas.files import parse_toml, read_text, validated
 from lifelong.arenas.robots import EPUCK, RobotSpec, load_robot
@@ -49,7 +50,7 @@ class Box(_Strict):
         x0, y0, x1, y1 = self.bounds()
         dx = np.maximum(np.maximum(x0 - x, 0.0), x - x1)
         dy = np.maximum(np.maximum(y0 - y, 0.0), y - y1)
-        return np.hypot(dx, dy)
+        return pm.hypot_array(dx, dy)
 
 
 class Circle(_Strict):
@@ -69,7 +70,7 @@ class Circle(_Strict):
 
     def distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Distance from points to the disc (0 inside)."""
-        return np.maximum(np.hypot(x - self.center[0], y - self.center[1]) - self.radius, 0.0)
+        return np.maximum(pm.hypot_array(x - self.center[0], y - self.center[1]) - self.radius, 0.0)
 
 
 Shape = Annotated[Union[Box, Circle], Field(discriminator="kind")]
@@ -207,7 +208,7 @@ def free_start_cells(spec: ArenaSpec, resolution: float = 0.02) -> np.ndarray:
     ok = np.ones((len(gy), len(gx)), dtype=bool)
     downward = robot.sensor("ground") or robot.sensor("reflectance")
     # any heading: keep the sensor circle off black
-    reach = float(np.hypot(*np.array(downward.offsets).T).max()) if downward is not None else 0.0
+    reach = float(pm.hypot_array(*np.array(downward.offsets).T).max()) if downward is not None else 0.0
     for shapes, clearance in ((spec.obstacles, margin), (spec.black_regions, reach)):
         for shape in shapes:  # only the cells near a shape can be too near it: its box widened by the clearance
             x0, y0, x1, y1 = shape.bounds()

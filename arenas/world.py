@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from gymnasium import spaces
+from lifelong.arenas import portable_math as pm
 from lifelong.arenas.dynamics import step_bodies
 from lifelong.arenas.features import (
     PAPER_FEATURES,
@@ -52,7 +53,7 @@ class Facts:
 
     def blue_distances(self) -> np.ndarray:
         """(N, K) centre-to-centre distance from each e-puck to each of its blue robots."""
-        return np.hypot(self.blue[..., 0] - self.pose[:, None, 0], self.blue[..., 1] - self.pose[:, None, 1])
+        return pm.hypot_array(self.blue[..., 0] - self.pose[:, None, 0], self.blue[..., 1] - self.pose[:, None, 1])
 
     def _to_lights(self) -> tuple[np.ndarray, np.ndarray]:
         return (self.lights[None, :, 0] - self.pose[:, None, 0], self.lights[None, :, 1] - self.pose[:, None, 1])
@@ -60,12 +61,12 @@ class Facts:
     def light_distances(self) -> np.ndarray:
         """(N, L) distance from each e-puck's centre to each light."""
         dx, dy = self._to_lights()
-        return np.hypot(dx, dy)
+        return pm.hypot_array(dx, dy)
 
     def light_bearings(self) -> np.ndarray:
         """(N, L) bearing of each light from each e-puck's heading, radians in [-pi, pi), left positive."""
         dx, dy = self._to_lights()
-        angle = np.arctan2(dy, dx)
+        angle = pm.atan2_array(dy, dx)
         return (angle - self.pose[:, None, 2] + np.pi) % (2 * np.pi) - np.pi
 
 
@@ -278,7 +279,7 @@ class World:
         x, y = self._starts[rng.integers(len(self._starts))]
         self.poses[index] = (x, y, rng.uniform(-np.pi, np.pi))
         if self.has_blue:
-            far = np.hypot(self._starts[:, 0] - x, self._starts[:, 1] - y) > 4 * self.radius
+            far = pm.hypot_array(self._starts[:, 0] - x, self._starts[:, 1] - y) > 4 * self.radius
             for k in range(self.blue.shape[1]):
                 self.blue[index, k] = self._starts[far][rng.integers(int(far.sum()))]
                 self.blue_heading[index, k] = rng.uniform(-np.pi, np.pi)

@@ -17,6 +17,11 @@ from typing import TYPE_CHECKING, Any
 # whose 64x64 networks are the first large enough to start that pool, hung so). A value set by the user stays.
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
+# torch's kernels without CPU-specific SIMD builds, and MKL's CPU-independent code path, set before torch loads:
+# the value-based operators distill with torch, and a seed must give the same skill on every CPU (the learner
+# and the simulator need no switch: their kernels are fixed-order numba, docs/reproducibility.md).
+os.environ.setdefault("ATEN_CPU_CAPABILITY", "default")
+os.environ.setdefault("MKL_CBWR", "COMPATIBLE")
 
 try:
     __version__ = importlib.metadata.version("lifelong")

@@ -16,6 +16,7 @@ from importlib import resources
 import numpy as np
 
 from lifelong.arenas import Readings
+from lifelong.arenas import portable_math as pm
 from lifelong.arenas.robot import GROUND_THRESHOLD, IR_MAX_RAW
 from lifelong.rewards import FAILING, PROGRESS, progress, shaped
 
@@ -52,7 +53,7 @@ def seek_light(readings: Readings) -> np.ndarray:
     if _no_light(readings):
         return np.zeros(len(readings.state))
     distance, bearing = _nearest_light(readings)
-    approach = np.maximum(progress(readings) * np.cos(bearing), 0.0)
+    approach = np.maximum(progress(readings) * pm.cos_array(bearing), 0.0)
     return PROGRESS * approach - FAILING * np.minimum(distance / LIGHT_REACH, 1.0)
 
 
@@ -62,7 +63,7 @@ def flee_light(readings: Readings) -> np.ndarray:
     if _no_light(readings):
         return np.zeros(len(readings.state))
     distance, bearing = _nearest_light(readings)
-    retreat = np.maximum(-progress(readings) * np.cos(bearing), 0.0)
+    retreat = np.maximum(-progress(readings) * pm.cos_array(bearing), 0.0)
     return PROGRESS * retreat - FAILING * (1.0 - np.minimum(distance / LIGHT_REACH, 1.0))
 
 
@@ -73,7 +74,7 @@ def face_light(readings: Readings) -> np.ndarray:
     if _no_light(readings):
         return np.zeros(len(readings.state))
     _, bearing = _nearest_light(readings)
-    return PROGRESS * progress(readings) - FAILING * (1.0 - np.cos(bearing)) / 2.0
+    return PROGRESS * progress(readings) - FAILING * (1.0 - pm.cos_array(bearing)) / 2.0
 
 
 def flee_blue(readings: Readings) -> np.ndarray:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lifelong.agents.spec import NetworkSpec
+from lifelong.arenas import portable_math as pm
 from lifelong.evaluation import Policy, numpy_actor
 from lifelong.views import Record
 
@@ -97,9 +98,9 @@ def _continuous(policy: Policy) -> bool:
 
 def normalized_entropy(logits: np.ndarray) -> np.ndarray:
     """Each row's action entropy as a share of the maximum, log(actions): 1 is the uniform policy."""
-    z = np.exp(logits - logits.max(axis=1, keepdims=True))
+    z = pm.exp_array(np.asarray(logits - logits.max(axis=1, keepdims=True), np.float64))
     p = z / z.sum(axis=1, keepdims=True)
-    return -(p * np.log(np.maximum(p, 1e-12))).sum(axis=1) / np.log(p.shape[1])
+    return -(p * pm.log_array(np.maximum(p, 1e-12))).sum(axis=1) / pm.log(float(p.shape[1]))
 
 
 def action_entropy(policy: Policy, states: np.ndarray, features: Sequence[str]) -> float | None:

@@ -35,6 +35,7 @@ from lifelong.agents.networks import (
 from lifelong.agents.spec import LOG_STD
 from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
 from lifelong.arenas import ArenaSpec, EPuckVectorEnv
+from lifelong.arenas import portable_math as pm
 from lifelong.errors import InputError, Interrupted, TrainingFailed
 from lifelong.representation import feature_indices
 from lifelong.rewards import load_reward_state, reward_state
@@ -302,8 +303,9 @@ class A2C:
         a Gaussian's mean: the unclipped draw is what the update sees; the robot clips it)."""
         if self.continuous:
             mean = self._actor_np(x)
-            noise = self.rng.standard_normal(mean.shape)
-            return (mean + np.exp(self.params.actor.log_std) * noise).astype(np.float32), mean
+            noise = pm.standard_normal(self.rng, mean.shape)
+            std = pm.exp_array(self.params.actor.log_std.astype(np.float64))
+            return (mean + std * noise).astype(np.float32), mean
         return sample_policy(self._actor_np, x, self.rng), None
 
     def _flat_actions(self, actions: np.ndarray) -> np.ndarray:

@@ -17,7 +17,9 @@ from numba import njit
 from torch import nn
 
 from lifelong.agents import spec as spec_module
+from lifelong.agents.linalg import affine
 from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, gaussian, value
+from lifelong.arenas import portable_math as pm
 from lifelong.arenas.features import PAPER_FEATURES
 from lifelong.arenas.kernel_cache import forget_if_changed
 
@@ -120,10 +122,10 @@ class NumpyForward:
             self.w2, self.b2 = self.state[OUTPUT_WEIGHT], self.state[OUTPUT_BIAS]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        if self.fused:  # the paper's network: the exact sequence of operations every stored score came from
-            h = x @ self.w1.T + self.b1
+        if self.fused:  # the paper's network
+            h = affine(x, self.w1, self.b1)
             h = np.maximum(h, NEGATIVE_SLOPE * h)  # LeakyReLU, as the slope is below 1
-            return h @ self.w2.T + self.b2
+            return affine(h, self.w2, self.b2)
         return self.spec.forward(self.state, x)
 
 
@@ -159,7 +161,7 @@ def _draw(h, w2, b2, u, logits, hidden):
         top = max(top, acc)
     total = 0.0
     for a in range(outputs):
-        logits[a] = math.exp(logits[a] - top)
+        logits[a] = pm.exp(logits[a] - top)
         total += logits[a]
     threshold, cumulative = u * total, 0.0
     for a in range(outputs):
@@ -208,8 +210,8 @@ def sample_policy(forward: NumpyForward, x: np.ndarray, rng: np.random.Generator
     kernel for the paper's network. Gaussian: ``mean + std * N(0, 1)``, unclipped (the environment clips)."""
     if forward.spec.head.kind == "gaussian":
         mean = forward(x)
-        std = np.exp(forward.state[LOG_STD])
-        return (mean + std * rng.standard_normal(mean.shape)).astype(np.float32)
+        std = pm.exp_array(forward.state[LOG_STD].astype(np.float64))
+        return (mean + std * pm.standard_normal(rng, mean.shape)).astype(np.float32)
     if not forward.fused:
         return sample_actions(forward(x), rng)
     actions = np.empty(len(x), np.int64)
@@ -224,7 +226,7 @@ def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 def categorical_draw(logits: np.ndarray, u: np.ndarray) -> np.ndarray:
     """One action per row from softmax(logits), with uniform draws ``u``: the rule the fused kernels follow."""
-    p = np.exp(logits - logits.max(axis=1, keepdims=True))
+    p = pm.exp_array(np.asarray(logits - logits.max(axis=1, keepdims=True), np.float64))
     cdf = np.cumsum(p, axis=1)
     return np.minimum(((u[:, None] * cdf[:, -1:]) >= cdf).sum(axis=1), logits.shape[1] - 1)
 
@@ -247,4 +249,4 @@ def state_tensors(state: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
     return {k: torch.from_numpy(v) for k, v in state.items()}
 
 
-forget_if_changed(sys.modules[__name__], spec_module)  # kernels above compile NEGATIVE_SLOPE in
+forget_if_changed(sys.modules[__name__], spec_module, pm)  # kernels compile NEGATIVE_SLOPE and pm in

@@ -26,6 +26,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from lifelong.agents.linalg import affine
+from lifelong.arenas import portable_math as pm
 from lifelong.errors import InputError
 
 NEGATIVE_SLOPE = 0.01
@@ -198,7 +200,7 @@ class NetworkSpec:
         """The network's output (logits, mean or value) for a batch ``x``, in numpy."""
         h = np.asarray(x, dtype=np.float32)
         for layer in range(self.depth):
-            h = h @ np.asarray(state[self.weight(layer)]).T + np.asarray(state[self.bias(layer)])
+            h = affine(h, np.asarray(state[self.weight(layer)]), np.asarray(state[self.bias(layer)]))
             if layer < self.depth - 1:
                 h = activate(self.activation, h)
         return h
@@ -236,7 +238,7 @@ def torch_mlp(state: dict[str, torch.Tensor], x: torch.Tensor) -> torch.Tensor:
 
 def activate(name: str, z: np.ndarray) -> np.ndarray:
     """The activation in numpy (LeakyReLU as ``max(z, slope z)``, exact since the slope is below 1)."""
-    return np.maximum(z, NEGATIVE_SLOPE * z) if name == "leaky_relu" else np.tanh(z)
+    return np.maximum(z, NEGATIVE_SLOPE * z) if name == "leaky_relu" else pm.tanh_array(z).astype(z.dtype)
 
 
 def paper_actor(inputs: int, hidden: int = 32, actions: int = 3) -> NetworkSpec:

@@ -19,8 +19,10 @@ import numpy as np
 import torch
 from numba import njit
 
+from lifelong.agents import linalg
 from lifelong.agents import spec as network_spec
 from lifelong.agents.spec import NEGATIVE_SLOPE, Network, NetworkSpec
+from lifelong.arenas import portable_math as pm
 from lifelong.arenas.kernel_cache import forget_if_changed
 from lifelong.errors import InputError
 
@@ -95,41 +97,39 @@ class Losses(NamedTuple):
 
 @njit(cache=True)
 def _leaky_relu(pre, bias, h):
-    """``pre += bias`` and ``h = LeakyReLU(pre)`` in one pass."""
-    for i in range(pre.shape[0]):
-        for j in range(pre.shape[1]):
-            z = pre[i, j] + bias[j]
-            pre[i, j] = z
-            h[i, j] = z if z > 0 else NEGATIVE_SLOPE * z
+    """``pre += bias`` and ``h = LeakyReLU(pre)`` in one pass; one row a unit, one column a sample."""
+    for j in range(pre.shape[0]):
+        b = bias[j]
+        for i in range(pre.shape[1]):
+            z = pre[j, i] + b
+            pre[j, i] = z
+            h[j, i] = z if z > 0 else NEGATIVE_SLOPE * z
 
 
 @njit(cache=True)
-def _leaky_relu_backward(d_h, pre, d_bias):
-    """``d_h`` becomes d loss / d pre-activation in place; its column sums go to ``d_bias``."""
-    d_bias[:] = 0
-    for i in range(d_h.shape[0]):
-        for j in range(d_h.shape[1]):
-            if pre[i, j] <= 0:
-                d_h[i, j] *= NEGATIVE_SLOPE
-            d_bias[j] += d_h[i, j]
+def _leaky_relu_backward(d_h, pre):
+    """``d_h`` becomes d loss / d pre-activation in place."""
+    for j in range(d_h.shape[0]):
+        for i in range(d_h.shape[1]):
+            if pre[j, i] <= 0:
+                d_h[j, i] *= NEGATIVE_SLOPE
 
 
 @njit(cache=True)
 def _tanh(pre, bias, h):
-    for i in range(pre.shape[0]):
-        for j in range(pre.shape[1]):
-            z = pre[i, j] + bias[j]
-            pre[i, j] = z
-            h[i, j] = math.tanh(z)
+    for j in range(pre.shape[0]):
+        b = bias[j]
+        for i in range(pre.shape[1]):
+            z = pre[j, i] + b
+            pre[j, i] = z
+            h[j, i] = pm.tanh(z)
 
 
 @njit(cache=True)
-def _tanh_backward(d_h, h, d_bias):
-    d_bias[:] = 0
-    for i in range(d_h.shape[0]):
-        for j in range(d_h.shape[1]):
-            d_h[i, j] *= 1.0 - h[i, j] * h[i, j]
-            d_bias[j] += d_h[i, j]
+def _tanh_backward(d_h, h):
+    for j in range(d_h.shape[0]):
+        for i in range(d_h.shape[1]):
+            d_h[j, i] *= 1.0 - h[j, i] * h[j, i]
 
 
 @njit(cache=True)
@@ -149,9 +149,9 @@ def _categorical_head(logits, actions, advantages, entropy_coef, d_logits):
             top = max(top, logits[i, a])
         total = 0.0
         for a in range(k):
-            probs[a] = math.exp(logits[i, a] - top)
+            probs[a] = pm.exp(logits[i, a] - top)
             total += probs[a]
-        log_total = math.log(total)
+        log_total = pm.log(total)
         row = 0.0
         for a in range(k):
             probs[a] /= total
@@ -166,19 +166,21 @@ def _categorical_head(logits, actions, advantages, entropy_coef, d_logits):
     return policy / n, -neg_entropy / n
 
 
-HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+HALF_LOG_2PI = 0.9189385332046727
+"""log(2 pi) / 2, written out: the C library's log may round it otherwise on another CPU."""
 
 
 def gaussian_log_prob(mean: np.ndarray, log_std: np.ndarray, actions: np.ndarray) -> np.ndarray:
     """log N(a; mean, exp(log_std)^2), summed over the action's dimensions, one per row."""
-    z = (actions - mean) * np.exp(-log_std)
+    z = (actions - mean) * pm.exp_array(-np.asarray(log_std, np.float64))
     return (-0.5 * z * z - log_std - HALF_LOG_2PI).sum(axis=1)
 
 
 def categorical_log_prob(logits: np.ndarray, actions: np.ndarray) -> np.ndarray:
     """log softmax(logits)[a], one per row."""
     z = logits - logits.max(axis=1, keepdims=True)
-    return (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))[np.arange(len(actions)), actions]
+    z = np.asarray(z, np.float64)
+    return (z - pm.log_array(pm.exp_array(z).sum(axis=1, keepdims=True)))[np.arange(len(actions)), actions]
 
 
 def gaussian_entropy(log_std: np.ndarray) -> float:
@@ -195,50 +197,63 @@ def _gaussian_head(mean: np.ndarray, log_std: np.ndarray, actions: np.ndarray, a
     d(-log pi A)/d log std = -A (z^2 - 1); the entropy, sum(log std) + const, adds -entropy_coef to the second.
     """
     n = len(mean)
-    z = (actions - mean) * np.exp(-log_std)
+    inverse_std = pm.exp_array(-np.asarray(log_std, np.float64))
+    z = (actions - mean) * inverse_std
     log_prob = (-0.5 * z * z - log_std - HALF_LOG_2PI).sum(axis=1)
-    d_mean[...] = (-advantages[:, None] * z * np.exp(-log_std) / n).astype(d_mean.dtype)
+    d_mean[...] = (-advantages[:, None] * z * inverse_std / n).astype(d_mean.dtype)
     d_log_std[...] = (-(advantages[:, None] * (z * z - 1.0)).sum(axis=0) / n - entropy_coef).astype(d_log_std.dtype)
     return float(-(log_prob * advantages).mean()), gaussian_entropy(log_std)
 
 
 class Activations(NamedTuple):
-    """What the backward pass needs of a forward pass: each linear layer's input and each hidden layer's
-    pre-activation."""
+    """What the backward pass needs of a forward pass. Hidden layers are kept unit-major, (units, batch), so
+    the fixed-order products run along the batch (:mod:`lifelong.agents.linalg`); each layer's input also
+    sample-major, (batch, width), the other factor of its weight gradient."""
 
     inputs: list[np.ndarray]
     pre: list[np.ndarray]
+    hidden: list[np.ndarray]
 
 
 def forward(spec: NetworkSpec, layers: Layers, x: np.ndarray) -> tuple[Activations, np.ndarray]:
-    """The network's output for batch ``x``, and what :func:`backward` needs."""
+    """The network's output for batch ``x``, (batch, outputs), and what :func:`backward` needs."""
     weights, biases, last = layers.weights, layers.biases, len(layers.weights) - 1
     act = _tanh if spec.activation == "tanh" else _leaky_relu
-    inputs, pres, h = [x], [], x
+    x = np.ascontiguousarray(x)
+    h_t = linalg.transposed(x)
+    inputs, pres, hidden = [x], [], []
     for i in range(last):
-        pre = h @ weights[i].T
-        h = np.empty_like(pre)
-        act(pre, biases[i], h)
+        pre = np.empty((weights[i].shape[0], len(x)), np.result_type(h_t.dtype, weights[i].dtype))
+        linalg.product(weights[i], h_t, pre)
+        h_t = np.empty_like(pre)
+        act(pre, biases[i], h_t)
         pres.append(pre)
-        inputs.append(h)
-    out = h @ weights[last].T
+        hidden.append(h_t)
+        inputs.append(linalg.transposed(h_t))
+    out_t = np.empty((weights[last].shape[0], len(x)), np.result_type(h_t.dtype, weights[last].dtype))
+    linalg.product(weights[last], h_t, out_t)
+    out = linalg.transposed(out_t)
     out += biases[last]
-    return Activations(inputs, pres), out
+    return Activations(inputs, pres, hidden), out
 
 
 def backward(spec: NetworkSpec, layers: Layers, grads: Layers, cache: Activations, d_out: np.ndarray) -> None:
-    """Write d loss / d parameters into ``grads`` given d loss / d output (any depth)."""
-    weights, inputs, last = layers.weights, cache.inputs, len(layers.weights) - 1
-    np.matmul(d_out.T, inputs[last], out=grads.weights[last])
-    np.sum(d_out, axis=0, out=grads.biases[last])
-    tanh, d = spec.activation == "tanh", d_out
-    for i in range(last - 1, -1, -1):
-        d = d @ weights[i + 1]
+    """Write d loss / d parameters into ``grads`` given d loss / d output, (batch, outputs), at any depth."""
+    weights, tanh = layers.weights, spec.activation == "tanh"
+    d = np.ascontiguousarray(d_out)
+    for i in range(len(weights) - 1, -1, -1):
+        linalg.weight_gradient(d, cache.inputs[i], grads.weights[i])
+        linalg.column_sums(d, grads.biases[i])
+        if i == 0:
+            return
+        d_t = linalg.transposed(d)
+        d_prev = np.empty((weights[i].shape[1], len(d)), np.result_type(d.dtype, weights[i].dtype))
+        linalg.product_tn(weights[i], d_t, d_prev)
         if tanh:
-            _tanh_backward(d, inputs[i + 1], grads.biases[i])
+            _tanh_backward(d_prev, cache.hidden[i - 1])
         else:
-            _leaky_relu_backward(d, cache.pre[i], grads.biases[i])
-        np.matmul(d.T, inputs[i], out=grads.weights[i])
+            _leaky_relu_backward(d_prev, cache.pre[i - 1])
+        d = linalg.transposed(d_prev)
 
 
 def a2c_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, returns: np.ndarray,
@@ -278,7 +293,7 @@ def _actor_gradients(params: FlatParameters, cache: Activations, out: np.ndarray
 
 
 def _losses(policy: float, entropy: float, error: np.ndarray, returns: np.ndarray, value_coef: float) -> Losses:
-    squared_error = float(error @ error) / len(error)
+    squared_error = linalg.dot(error, error) / len(error)
     return Losses(policy, entropy, value_coef * squared_error, _explained_variance(returns, error, squared_error))
 
 
@@ -299,7 +314,7 @@ def ppo_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, ol
         log_prob = gaussian_log_prob(out, params.actor.log_std, actions)
     else:
         log_prob = categorical_log_prob(out, actions)
-    ratio = np.exp(log_prob - old_log_prob)
+    ratio = pm.exp_array(np.asarray(log_prob - old_log_prob, np.float64))
     clipped = np.clip(ratio, 1.0 - clip_range, 1.0 + clip_range)
     surrogate = np.minimum(ratio * advantages, clipped * advantages)
     weights = np.where(ratio * advantages <= clipped * advantages, ratio * advantages, 0.0)
@@ -333,7 +348,7 @@ def _explained_variance(returns: np.ndarray, error: np.ndarray, squared_error: f
     """1 - Var(R - V) / Var(R), from sums the update computes anyway (a few microseconds a batch)."""
     n = len(returns)
     mean_returns = float(returns.sum()) / n
-    var_returns = float(returns @ returns) / n - mean_returns * mean_returns
+    var_returns = linalg.dot(returns, returns) / n - mean_returns * mean_returns
     if var_returns <= 0:
         return math.nan
     mean_error = float(error.sum()) / n
@@ -354,8 +369,8 @@ def _clip(grad, max_norm):
 
 @njit(cache=True)
 def _adam(data, grad, m, v, step, lr, beta1, beta2, eps):
-    step_size = lr / (1.0 - beta1 ** step)
-    correction2 = math.sqrt(1.0 - beta2 ** step)
+    step_size = lr / (1.0 - pm.power(beta1, step))
+    correction2 = math.sqrt(1.0 - pm.power(beta2, step))
     for i in range(data.shape[0]):
         g = grad[i]
         m[i] += (1.0 - beta1) * (g - m[i])
@@ -422,4 +437,4 @@ def reference_ppo_loss(actor: Network, critic: Network, x: torch.Tensor, actions
     return total, Losses(policy_loss.item(), entropy.item(), value_loss.item())
 
 
-forget_if_changed(sys.modules[__name__], network_spec)  # kernels above compile NEGATIVE_SLOPE in
+forget_if_changed(sys.modules[__name__], network_spec, pm)  # kernels compile NEGATIVE_SLOPE and pm in

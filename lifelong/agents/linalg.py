@@ -1,0 +1,109 @@
+"""The matrix products of the hot path as fixed-order numba loops, so a seed gives the same bits on every CPU.
+
+Why not ``@``: numpy hands it to OpenBLAS, which picks a kernel for the CPU it finds (Haswell's on an AVX2
+machine, SkylakeX's with AVX-512, Prescott's under ``OPENBLAS_CORETYPE=Prescott``), and each kernel adds the
+products in its own order. A 10,000-step p1 run gave three different skills under three kernel choices on one
+machine. Here every output element is the sum over the shared index in increasing order, started from zero;
+the loops vectorize over another index (the batch, where they can), which changes how many elements are
+computed at once but never the order within one, so a wider SIMD unit gives the same bits. A skipped zero
+product is exact too (it would add +-0 to a sum that started at +0). On the e-puck's 12-32-3 networks the
+update is about 1.4x slower than with BLAS and training about 7 % (``lifelong bench train``,
+docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def product(a, b, out):
+    """``out = a @ b`` (backpropagation through a layer: d @ w)."""
+    n, k = a.shape
+    m = b.shape[1]
+    for i in range(n):
+        for j in range(m):
+            out[i, j] = 0
+        for p in range(k):
+            ap = a[i, p]
+            for j in range(m):
+                out[i, j] += ap * b[p, j]
+
+
+@njit(cache=True)
+def product_tn(a, b, out):
+    """``out = a.T @ b`` (a weight's gradient: d.T @ inputs, summed over the batch in order)."""
+    n, m1 = a.shape
+    m2 = b.shape[1]
+    for i in range(m1):
+        for j in range(m2):
+            out[i, j] = 0
+    for p in range(n):
+        for i in range(m1):
+            ap = a[p, i]
+            if ap == 0:  # adds +-0 to a sum that started at +0: skipping it changes no bit (a binary feature)
+                continue
+            for j in range(m2):
+                out[i, j] += ap * b[p, j]
+
+
+@njit(cache=True)
+def column_sums(a, out):
+    """``out = a.sum(axis=0)``, row by row in order (a bias's gradient)."""
+    for j in range(a.shape[1]):
+        out[j] = 0
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            out[j] += a[i, j]
+
+
+@njit(cache=True)
+def dot(a, b):
+    """``a @ b`` for two vectors, in float64, in order."""
+    total = 0.0
+    for i in range(a.shape[0]):
+        total += float(a[i]) * float(b[i])
+    return total
+
+
+@njit(cache=True)
+def transpose(a, out):
+    """``out = a.T``, eight rows of ``a`` at a time (each column of them one contiguous run of ``out``)."""
+    n, m = a.shape
+    whole = n - n % 8
+    for i0 in range(0, whole, 8):
+        for j in range(m):
+            for k in range(8):
+                out[j, i0 + k] = a[i0 + k, j]
+    for i in range(whole, n):
+        for j in range(m):
+            out[j, i] = a[i, j]
+
+
+def transposed(a: np.ndarray) -> np.ndarray:
+    out = np.empty((a.shape[1], a.shape[0]), a.dtype)
+    transpose(a, out)
+    return out
+
+
+def weight_gradient(d: np.ndarray, inputs: np.ndarray, out: np.ndarray) -> None:
+    """``out = d.T @ inputs``, (outputs, inputs), summed over the batch in order; the loop runs along the wider
+    of the two (a first layer of 12 inputs and 32 units vectorizes over the units)."""
+    if inputs.shape[1] >= d.shape[1]:
+        product_tn(d, inputs, out)
+    else:
+        flipped = np.empty((inputs.shape[1], d.shape[1]), out.dtype)
+        product_tn(inputs, d, flipped)
+        transpose(flipped, out)
+
+
+def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``x @ w.T + b`` in the common float type of ``x`` and ``w``: computed as ``(w @ x.T).T``, so the loop runs
+    along the batch."""
+    x_t = transposed(np.ascontiguousarray(x))
+    out_t = np.empty((w.shape[0], x_t.shape[1]), np.result_type(x.dtype, w.dtype))
+    product(np.ascontiguousarray(w), x_t, out_t)
+    out = transposed(out_t)
+    out += b
+    return out

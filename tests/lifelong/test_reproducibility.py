@@ -1,0 +1,62 @@
+"""The same seeds give the same bits on every x86-64 CPU.
+
+One machine is made to compute as another would: OpenBLAS's oldest kernels (``OPENBLAS_CORETYPE``), numpy
+without its AVX2 builds (``NPY_DISABLE_CPU_FEATURES``), the C library's SSE2 builds of exp, sin, ... instead of
+its FMA ones (``GLIBC_TUNABLES``), MKL's SSE4.2 path, and, in the slow lane, numba compiling for a generic
+x86-64. Each changed the skills before the learner's products became fixed-order kernels and the simulator's
+functions fdlibm's (docs/reproducibility.md). The golden values are what this code computes; a change that
+moves them on purpose (another algorithm, not another CPU) updates them and says so in its note.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+GOLDEN_RUN = Path(__file__).parents[2] / "studies" / "golden_run.py"
+
+GOLDEN = {
+    "p1": "2351cca2375894fa207d92a8f359c22717b90c71eccef5e6e671f8d9c564546b",
+    "C1": "9e9c7633cb5a816b86957ba90205d096f84a39f2f283617f7961a92048edf3ef",
+    "C1 fine-tuned": "89ff4bf7d185165b8fecc8fa3fc9c284fea5164e2241aa2ca8c0e57d8bbe011c",
+    "C1 arbitration": "24ccb8a885c98308076ea6f19d5d0ceff69483b7f5a2b86aa6172d16b523c8c9",
+    "b1": "aaa0199815851644a9bf29734fe93cdd717c765e136606b1a91d35a24ba302aa",
+    "C1 evaluation": "[-106.27907387740315, 20.59943247077358]",
+}
+"""Actor sha256 of a short p1 run, C1 composed by method 1, fine-tuned and composed by arbitration, a short
+Burger b1 run, and the per-trial rewards of one evaluation of C1 (``python studies/golden_run.py``)."""
+
+ANOTHER_CPU = {
+    "OPENBLAS_CORETYPE": "Prescott",
+    "NPY_DISABLE_CPU_FEATURES": "X86_V3",
+    "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2,-FMA,-AVX",
+    "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
+}
+
+
+def _golden_run(tmp_path: Path, **settings: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("ATEN_CPU_CAPABILITY", "MKL_CBWR")} | settings
+    out = subprocess.run([sys.executable, str(GOLDEN_RUN), str(tmp_path / "golden.db")], env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout)
+
+
+def test_a_short_run_composition_fine_tuning_and_evaluation_give_the_golden_bits(tmp_path):
+    assert _golden_run(tmp_path) == GOLDEN
+
+
+def test_the_same_bits_come_out_of_another_cpus_kernels(tmp_path):
+    assert _golden_run(tmp_path, **ANOTHER_CPU) == GOLDEN
+
+
+@pytest.mark.slow
+def test_the_same_bits_come_out_of_numba_compiling_for_a_generic_cpu(tmp_path):
+    """Numba's kernels compiled for plain x86-64 (SSE2: vectors a quarter as wide), from an empty cache."""
+    assert _golden_run(tmp_path, **ANOTHER_CPU, NUMBA_CPU_NAME="generic",
+                       NUMBA_CACHE_DIR=str(tmp_path / "numba-cache")) == GOLDEN
