@@ -749,6 +749,9 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                robot: str = typer.Option("e-puck", "--robot", help="Whose tasks: e-puck (the paper's p1-p3, C1-C4) "
                                          "or turtlebot3-burger (b1-b3, B1-B4 for the tables; the burger stream; "
                                          "the b1-b6 limit); runs are stored apart (tags quick-turtlebot3-burger/...)."),
+               first_seed: int = typer.Option(0, "--first-seed", help="table2, table3, finetune, kinds: trial i "
+                                              "trains from seed FIRST+i and is tested from 50,000+FIRST+i, another "
+                                              "realization; runs are stored apart (tags paper-from10/...)."),
                ) -> None:
     """Run an experiment: table2, table3, finetune, stream, limit or kinds. Table II: primitives, scaffolded vs
     non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
@@ -779,6 +782,9 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
         raise InputError(f"--compound is an option of experiment kinds, not of {table}")
     if table not in runners:
         raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream, limit or kinds")
+    if first_seed and table in ("stream", "limit"):
+        raise InputError(f"--first-seed is an option of experiments table2, table3, finetune and kinds, not of {table}")
+    scale = lifelong.experiments.with_first_seed(scale, first_seed)
     if fine_tune_robots is not None or fine_tune_lr is not None:
         if table != "finetune":
             raise InputError("--fine-tune-robots and --fine-tune-lr are options of experiment finetune, "

@@ -57,7 +57,7 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
             for i, base in enumerate(groups[CompoundKey(c, "variant", FINE_TUNED)].skills):
                 tag = exp.tag(RunTag.fine_tuned(s.name, c, share, i, tuning.suffix))
                 if lib.skill_id_by_tag(tag) is None:
-                    todo.append(FineTuneRun(base, Budget(episodes, s.steps), i, tag, tuning))
+                    todo.append(FineTuneRun(base, Budget(episodes, s.steps), s.seed(i), tag, tuning))
     lib.fine_tune_many(todo, executor, workers)
     for c in compounds:
         for share in FINE_TUNE_SHARES:
@@ -81,7 +81,7 @@ def table3(lib: Library, scale: str = "quick", executor: str = "process", worker
                      "scratch_training": summary(np.array(curves)), "scratch": scr, "random": rand, "alone": alone,
                      "variants": variants,
                      "refused": {label: reason for (task, label), reason in refused.items() if task == c},
-                     "seeds": [EVAL_SEED + i for i in trials],
+                     "seeds": [EVAL_SEED + s.seed(i) for i in trials],
                      "skills": {key.label: groups[key].skills for key in groups if key.task == c},
                      "best_constituent_over_random_ratio": over_random(best_alone["mean"], scr["mean"],
                                                                        rand["mean"])})

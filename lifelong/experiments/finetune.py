@@ -70,7 +70,7 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
                 for i, base in enumerate(composed):
                     tag = tuned(c, op.label, f, i)
                     if lib.skill_id_by_tag(tag) is None:
-                        fine_tunes.append(FineTuneRun(base, Budget(1, _steps(f, total)), i, tag, settings))
+                        fine_tunes.append(FineTuneRun(base, Budget(1, _steps(f, total)), s.seed(i), tag, settings))
     lib.fine_tune_many(fine_tunes, executor, workers)
     for f in fractions:  # learning from scratch with the same steps, on the same seeds
         runs = [TrainRun(exp.tag(RunTag(s.name, c, f"scratch-{f:.0%}", i)), c, FULL, True, i)

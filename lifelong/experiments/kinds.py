@@ -93,7 +93,7 @@ def kinds(lib: Library, scale: str = "quick", executor: str = "process", workers
             for i, base in enumerate(composed[(t, FINE_TUNED)]):
                 tag = exp.tag(RunTag.fine_tuned(s.name, t, share, i, tuning.suffix))
                 if lib.skill_id_by_tag(tag) is None:
-                    todo.append(FineTuneRun(base, fine_tune_budget(s, share), i, tag, tuning))
+                    todo.append(FineTuneRun(base, fine_tune_budget(s, share), s.seed(i), tag, tuning))
     lib.fine_tune_many(todo, executor, workers)
     rows = []
     for t in tasks:
@@ -153,7 +153,7 @@ def _row(lib, exp, spec, tested, alone, variants, refused, built) -> dict:
             "best_constituent": {"task": best, "normalized": out_alone[best]["normalized"]},
             "variants": out_variants, "best_operator": {"label": best_op, "normalized": zero_shot[best_op]},
             "refused": {label: reason for (task, label), reason in refused.items() if task == t},
-            "seeds": [EVAL_SEED + i for i in range(exp.scale.trials)],
+            "seeds": [EVAL_SEED + exp.scale.seed(i) for i in range(exp.scale.trials)],
             "skills": {**{f"{p} alone": k for p, k in alone.items()}, **variants}}
 
 

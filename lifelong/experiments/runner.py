@@ -58,7 +58,8 @@ def suite(robot: str) -> Suite:
 
 
 EVAL_SEED = 50_000
-"""Test-phase seeds: trial i starts from seed 50,000 + i, for every policy compared (same starts)."""
+"""Test-phase seeds: trial i starts from seed 50,000 + i (plus the scale's first seed), for every policy compared
+(same starts)."""
 
 K = TypeVar("K", bound=Hashable)
 
@@ -84,7 +85,7 @@ class Experiment:
 
     def run(self, tag: RunTag, representation: int, scaffolded: bool = True) -> tuple[RunTag, TrainRun]:
         """A run from scratch, seeded by its trial."""
-        return tag, TrainRun(self.tag(tag), tag.task, representation, scaffolded, tag.trial)
+        return tag, TrainRun(self.tag(tag), tag.task, representation, scaffolded, self.scale.seed(tag.trial))
 
     def primitives(self, names: Sequence[str] | None = None, representations: Sequence[int] = (FULL,)
                    ) -> dict[RunTag, int]:
@@ -140,7 +141,7 @@ class Experiment:
         new ones are stored."""
         s, arena = self.scale, arena or self.suite.test_arena
         name = arena.name if isinstance(arena, ArenaSpec) else arena
-        seeds = [EVAL_SEED + i for i in range(s.trials)]
+        seeds = [EVAL_SEED + s.seed(i) for i in range(s.trials)]
         out: dict[K, np.ndarray] = {}
         pending: dict[str, list[K]] = {}  # reward task -> keys of the groups still to test on it
         for key, group in groups.items():

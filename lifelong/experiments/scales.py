@@ -31,6 +31,12 @@ class Scale:
     robot: str = EPUCK
     """Whose tasks the experiment runs (``--robot``); another robot than the e-puck learns with
     :func:`~lifelong.agents.learners.robot_defaults` (PPO, two hidden layers of 64)."""
+    first_seed: int = 0
+    """Trial i trains from seed ``first_seed + i`` and is tested from ``EVAL_SEED + first_seed + i``
+    (``lifelong experiment --first-seed``): another realization of the same experiment."""
+
+    def seed(self, trial: int) -> int:
+        return self.first_seed + trial
 
     @property
     def budget(self) -> Budget:
@@ -46,6 +52,20 @@ SCALES = {
     "quick": Scale("quick", 20, 5_000, 5, 20, 1_000),
     "paper": Scale("paper", 50, 20_000, 10, 50, 20_000, n_steps=32),
 }
+
+
+def with_first_seed(name: str, first_seed: int) -> str:
+    """The name of scale ``name`` whose trials start from ``first_seed`` (``paper-from10``), registered in
+    :data:`SCALES` so that every experiment takes it by name; its runs are stored apart."""
+    if name not in SCALES:
+        raise InputError(f"unknown scale {name!r}: choose one of {', '.join(SCALES)}")
+    if first_seed < 0:
+        raise InputError(f"--first-seed must be 0 or more, got {first_seed}")
+    if first_seed == 0:
+        return name
+    derived = replace(SCALES[name], name=f"{name}-from{first_seed}", first_seed=first_seed)
+    SCALES[derived.name] = derived
+    return derived.name
 
 
 def scale_named(name: str, gamma: float | None = None, learner: str | None = None, robot: str = EPUCK) -> Scale:

@@ -52,6 +52,19 @@ def test_table2_rows_and_a_rerun_that_only_re_renders(tmp_path, tiny):
     assert again["rows"] == result["rows"]
 
 
+def test_another_realization_trains_and_tests_from_other_seeds_and_is_stored_apart(tmp_path, tiny):
+    lib = Library(str(tmp_path / "kb.db"))
+    first = experiments.table2(lib, tiny, executor="inline")
+    other = experiments.table2(lib, experiments.with_first_seed(tiny, 10), executor="inline")
+    assert other["scale"]["name"] == "tiny-from10" and other["scale"]["first_seed"] == 10
+    seeds = {lib.store.skill_info(s.id).seed for task in lib.report() for s in task.skills}
+    assert seeds == {0, 1, 10, 11}  # trial i of the second realization trained from seed 10 + i
+    assert other["rows"][0]["test_scaffolded"] != first["rows"][0]["test_scaffolded"]
+    assert experiments.with_first_seed(tiny, 0) == tiny
+    with pytest.raises(InputError, match="first-seed"):
+        experiments.with_first_seed(tiny, -1)
+
+
 def test_run_tags_keep_their_form():
     from lifelong.experiments import RunTag
 
