@@ -3,6 +3,7 @@ stderr, exit code 2 for bad input and 1 for runtime failures."""
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import shlex
@@ -101,6 +102,8 @@ def main(ctx: typer.Context,
         STOP_REQUESTED.clear()
         signal.signal(signal.SIGTERM, _terminated)
         signal.signal(signal.SIGINT, _interrupt)
+        atexit.unregister(_ignore_stop_signals)  # once, however many commands run in this process
+        atexit.register(_ignore_stop_signals)
     _state["db"] = db
     if ctx.invoked_subcommand == "compose":
         _describe_operators(ctx.command.get_command(ctx, "compose"))
@@ -124,13 +127,29 @@ def _terminated(*_) -> None:
 
 def _interrupt(*_) -> None:
     """Ctrl-C (and SIGTERM): raise KeyboardInterrupt, and set the stop flag that inline training checks at every
-    update, in case Python swallows the exception (it does when one is raised while a ``__del__`` runs)."""
+    update, in case Python swallows the exception (it does when one is raised while a ``__del__`` runs).
+
+    Only the first: a second Ctrl-C while the first is writing checkpoints, or while Python runs its exit
+    handlers, raised in the middle of them (a checkpoint named but not written, "Exception ignored in atexit
+    callback" and a traceback). It says that the command is stopping; ``kill -9`` stops it at once."""
+    if STOP_REQUESTED.is_set():
+        os.write(2, b"still stopping: writing checkpoints (kill -9 stops at once, without them)\n")
+        return
     STOP_REQUESTED.set()
     raise KeyboardInterrupt
 
 
 def _interrupted_exit() -> int:
     return 128 + int(_stopped_by[0])
+
+
+def _ignore_stop_signals() -> None:
+    """At exit, after the other exit handlers, once a stop was asked for: ignore SIGINT and SIGTERM. Python puts
+    back their default action while it shuts down, and a second Ctrl-C then killed the process (exit -2, not
+    130)."""
+    if STOP_REQUESTED.is_set():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
 def _describe_operators(command) -> None:
@@ -307,7 +326,8 @@ def train(task: str = typer.Argument(..., help="Task name."),
             progress.stop()
             left = sorted(lib.checkpoint_dir.glob("*.safetensors")) if lib.checkpoint_dir.is_dir() else []
             where = (f"{plural(len(left), 'checkpoint')} in {lib.checkpoint_dir}" if left
-                     else "no checkpoint was written")
+                     else "runs on Ray do not checkpoint: the same command trains the unfinished ones from their "
+                          "first episode" if executor == "ray" else "no checkpoint was written")
             done = f"{str(exc).removeprefix('training interrupted; ')}; " if isinstance(exc, Interrupted) else ""
             # the same command resumes exactly: the runs that finished are recorded beside the checkpoints, and
             # the rerun returns them instead of training them again

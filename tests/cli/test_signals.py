@@ -63,6 +63,50 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
     assert all(len(lib.training_curve(k)) == 200 for k in skills)
 
 
+@pytest.mark.parametrize("gap", [0.0, 0.02, 0.2])
+def test_a_double_ctrl_c_stops_once_with_a_true_message_and_no_traceback(tmp_path, gap):
+    """The second SIGINT lands while the first writes its checkpoint, or while Python exits: it is not a
+    second exception (before, it named a checkpoint that was never written, or printed "Exception ignored in
+    atexit callback" with a traceback)."""
+    db, logs = tmp_path / "kb.db", tmp_path / "logs"
+    args = [*TRAIN, "--executor", "inline", "--log-dir", str(logs)]
+    proc = lifelong(db, *args)
+    while not started(logs, 1):
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.1)
+    time.sleep(0.5)
+    os.kill(proc.pid, signal.SIGINT)
+    time.sleep(gap)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+    checkpoints = sorted((tmp_path / "kb.db.checkpoints").glob("*.safetensors"))
+    assert len(checkpoints) == 1 and "1 checkpoint" in err, err
+    resumed = lifelong(db, *args)
+    _, err = resumed.communicate()
+    assert resumed.returncode == 0, err
+
+
+def test_a_ray_run_stopped_says_it_leaves_no_checkpoint_and_the_same_command_finishes_it(tmp_path):
+    """Ray's workers are not this command's processes, so nothing tells them to checkpoint: the message says so
+    (before, it named the checkpoint folder, which stayed empty), and the rerun trains the run from the start."""
+    pytest.importorskip("ray", reason="the 'ray' extra is not installed")
+    db, logs = tmp_path / "kb.db", tmp_path / "logs"
+    args = ["train", "p1", "--episodes", "200", "--steps", "5000", "--executor", "ray", "--workers", "1",
+            "--log-dir", str(logs)]
+    proc = lifelong(db, *args, env=os.environ | {"RAY_USAGE_STATS_ENABLED": "0"})
+    deadline = time.monotonic() + 180
+    while not started(logs, 1) and time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert "runs on Ray do not checkpoint" in err and "checkpoint in" not in err, err
+    assert not (tmp_path / "kb.db.checkpoints").exists()
+
+
 def children(pid: int) -> list[int]:
     """The live child processes of ``pid`` (Linux /proc)."""
     try:
