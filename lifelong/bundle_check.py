@@ -62,6 +62,7 @@ class BundleEvaluation(_Strict):
     std: Number
     seeds: list[StrictInt] | None = None
     draws: StrictStr | None = None
+    purpose: Literal["test", "check"] | None = None
 
 
 class BundleSkill(_Strict):

@@ -60,8 +60,8 @@ class Evaluator:
         return self.store.stored_evaluation(skill_id, task, arena, episodes, steps, seeds)
 
     def store_evaluation(self, skill_id: int, task: str, arena: str, per_trial: list[list[float]],
-                         seeds: list[int], steps: int) -> None:
-        self.store.add_evaluation(skill_id, task, arena, per_trial, seeds, steps)
+                         seeds: list[int], steps: int, purpose: str = "test") -> None:
+        self.store.add_evaluation(skill_id, task, arena, per_trial, seeds, steps, purpose)
 
     def plot_curves(self, skill_ids: Sequence[int], path: str | Path) -> Path:
         """The skills' training curves as PNG: one mean ± std band per task (skills of different tasks are

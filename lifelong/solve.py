@@ -227,7 +227,7 @@ class Solver:
                 rows = result.per_trial[n * c.trials:(n + 1) * c.trials]
                 out[i] = float(np.mean(rows)), True
                 if skills[i] is not None:
-                    self.evaluator.store_evaluation(skills[i], task.name, arena.name, rows, seeds, c.steps)
+                    self.evaluator.store_evaluation(skills[i], task.name, arena.name, rows, seeds, c.steps, "check")
         return [out[i] for i in range(len(skills))]
 
     def _checked(self, found: Sequence[tuple[_Attempt, int]]) -> list[float]:

@@ -376,9 +376,10 @@ class Store:
     # --- evaluations ----------------------------------------------------------------------------------------
 
     def add_evaluation(self, skill_id: int, task: str, arena: str, per_trial: list[list[float]],
-                       seeds: list[int], steps: int) -> None:
+                       seeds: list[int], steps: int, purpose: str = "test") -> None:
+        """``purpose``: "test", or "check" (solve's checks against a target, on seeds of their own)."""
         with self.write() as s:
-            repo.add_evaluation(s, skill_id, arena, per_trial, seeds, steps, task, DRAWS)
+            repo.add_evaluation(s, skill_id, arena, per_trial, seeds, steps, task, DRAWS, purpose)
 
     def stored_evaluation(self, skill_id: int, task: str, arena: str, episodes: int, steps: int,
                           seeds: list[int]) -> list[list[float]] | None:

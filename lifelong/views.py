@@ -123,6 +123,8 @@ class StoredEvaluation(Record):
     std: float
     seeds: list[int] | None = None
     """Trial i started from seeds[i] (None: stored before seeds were kept)."""
+    purpose: str | None = None
+    """"test", or "check" (solve checking a start against its target); None: stored before it was kept."""
 
 
 @dataclass(frozen=True, eq=True)
@@ -217,6 +219,6 @@ def skill_info(k: SkillRow) -> SkillInfo:
         run=None if run is None else RunView(run.episodes, run.steps_per_episode, run.episode_rewards,
                                              run.wall_time, run.package_version, run.machine),
         evaluations=[StoredEvaluation(e.task, e.arena, e.trials, e.episodes, e.steps_per_episode, e.mean, e.std,
-                                      e.seeds) for e in k.evaluations],
+                                      e.seeds, e.purpose) for e in k.evaluations],
         created_at=k.created_at.isoformat())
 

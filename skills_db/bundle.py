@@ -99,7 +99,8 @@ def export_bundle(session: Session, skill_ids: list[int], path: str | Path) -> l
                 "package_version": run.package_version, "machine": run.machine},
             "evaluations": [{"task": e.task, "arena": e.arena, "trials": e.trials, "episodes": e.episodes,
                              "steps_per_episode": e.steps_per_episode, "per_trial": e.per_trial, "mean": e.mean,
-                             "std": e.std, "seeds": e.seeds, "draws": e.draws} for e in skill.evaluations]})
+                             "std": e.std, "seeds": e.seeds, "draws": e.draws, "purpose": e.purpose}
+                            for e in skill.evaluations]})
     parts["tasks.json"] = _json([{"name": t.name, "spec": t.spec, "constituents": [c.name for c in t.constituents]}
                                  for t in tasks.values()])
     parts["initializations.json"] = _json(list(inits.values()))

@@ -141,6 +141,9 @@ class EvaluationRow(Base):
     seeds: Mapped[list] = mapped_column(JSON)
     draws: Mapped[str | None] = mapped_column(String(32))
     """How the evaluator drew actions (its own label); empty for rows stored before it said."""
+    purpose: Mapped[str | None] = mapped_column(String(16))
+    """"test" (an evaluation, an experiment's test phase) or "check" (solve checking a start against its
+    target); empty for rows stored before it was kept."""
     created_at: Mapped[datetime] = mapped_column(default=_now)
     skill: Mapped[SkillRow] = relationship(back_populates="evaluations")
 

@@ -211,7 +211,8 @@ def _named(skill: SkillRow) -> str:
 
 
 def add_evaluation(session: Session, skill_id: int, arena: str, per_trial: list[list[float]], seeds: list[int],
-                   steps_per_episode: int, task: str | None = None, draws: str | None = None) -> EvaluationRow:
+                   steps_per_episode: int, task: str | None = None, draws: str | None = None,
+                   purpose: str | None = None) -> EvaluationRow:
     """Store every per-episode reward of every trial; mean and std are over the trials' averages."""
     import numpy as np
 
@@ -219,7 +220,8 @@ def add_evaluation(session: Session, skill_id: int, arena: str, per_trial: list[
     skill = get_skill(session, skill_id)
     row = EvaluationRow(skill_id=skill.id, task=task or skill.task.name, arena=arena, trials=len(per_trial),
                         episodes=len(per_trial[0]), steps_per_episode=steps_per_episode, per_trial=per_trial,
-                        mean=float(trial_means.mean()), std=float(trial_means.std()), seeds=seeds, draws=draws)
+                        mean=float(trial_means.mean()), std=float(trial_means.std()), seeds=seeds, draws=draws,
+                        purpose=purpose)
     session.add(row)
     session.flush()
     return row

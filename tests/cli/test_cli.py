@@ -298,4 +298,5 @@ def test_compose_takes_the_constituent_skills_named_and_evaluate_scores_one_on_a
     assert data["task"] == "C1" and data["skill"] == ids["t/p1a"] and data["arena"] == "Test_Arena_4"
     evaluations = json.loads(run("show", "t/p1a", "--json").stdout)["evaluations"]
     assert evaluations[-1]["task"] == "C1" and evaluations[-1]["seeds"] == [10_000, 10_001]
+    assert evaluations[-1]["purpose"] == "test"
     assert run("evaluate", "C1", "--random", "--on", "C1").exit_code == 2

@@ -47,6 +47,9 @@ def test_solve_stops_at_its_cap_and_says_so_then_reuses(db):
     assert r.exit_code == 0
     solution = json.loads(r.stdout)
     assert solution["met"] and solution["steps"] == 0 and solution["history"][0]["action"] == "reuse"
+    skill = solution["history"][0]["skill"]
+    shown = json.loads(invoke(db, "show", str(skill), "--json").stdout)["evaluations"]
+    assert shown and {e["purpose"] for e in shown} == {"check"}  # solve's checks are not tests, and say so
 
 
 @pytest.mark.parametrize("text, message", [
