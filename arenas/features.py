@@ -187,11 +187,14 @@ def unknown_features_message(unknown: Sequence[str]) -> str:
 
 
 def canonical(features: Iterable[str]) -> tuple[str, ...]:
-    """The features' union in state-column order; names no sensor in this process provides (a skill stored by
-    a process with a plugin) come last, sorted, so the order never depends on what is loaded."""
-    wanted = set(features)
-    order = feature_names()
-    return tuple(f for f in order if f in wanted) + tuple(sorted(wanted.difference(order)))
+    """The features' union in state-column order; names no sensor in this process provides (a task stored by a
+    process with a plugin) come last, in the order given: a stored task's, which was this order where its
+    plugin was loaded. So a task's features keep their order whether or not its plugin is (sorted, a
+    sensor's bL, bF, bR came out bF, bL, bR)."""
+    given = tuple(dict.fromkeys(features))
+    known = set(feature_names())
+    wanted = set(given)
+    return tuple(f for f in feature_names() if f in wanted) + tuple(f for f in given if f not in known)
 
 
 def full_features(features: Iterable[str]) -> tuple[str, ...]:

@@ -31,6 +31,24 @@ def test_paper_features_come_first_in_the_paper_order(compass):
     assert registry.canonical(["north", "gL", "pFR", "unknown_x"]) == ("pFR", "gL", "north", "unknown_x")
 
 
+def test_a_tasks_features_keep_their_order_when_its_sensor_is_not_registered():
+    """A stored task of a plugin's sensor (bL, bF, bR: not alphabetical) read by a process without the plugin:
+    the order is the stored one (it was sorted, bF, bL, bR, and a composition stored its columns so)."""
+    sensor = registry.register_sensor(Sensor("beacon", tuple(Feature(n, 0.5, 0.0, 1.0) for n in ("bL", "bF", "bR")),
+                                             _heading_bits_3))
+    try:
+        stored = registry.canonical(["bR", "gL", "bL", "bF"])  # as the task was defined, with its plugin
+        assert stored == ("gL", "bL", "bF", "bR")
+    finally:
+        registry._SENSORS.pop("beacon")
+    assert registry.canonical(stored) == stored  # without it
+    assert registry.canonical(["gL", "bL", "bF", "bR", "pFR", "bL"]) == ("pFR", "gL", "bL", "bF", "bR")
+
+
+def _heading_bits_3(world: World) -> np.ndarray:
+    return np.repeat(_heading_bits(world)[:, :1], 3, axis=1)
+
+
 def test_a_registered_sensor_is_computed_and_read_by_name(compass, empty):
     r = readings_at(empty, 1.0, 1.0, math.pi / 2)  # facing north
     assert r.feature("north")[0] == 1 and r.feature("east")[0] == 0
