@@ -18,6 +18,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
@@ -208,7 +209,7 @@ def run_jobs(jobs: Sequence[TrainJob], executor: str = "process", workers: int |
                 for j in jobs]
     if executor == "inline" and on_episode is not None:
         return parallel_map(partial(_guarded, callback=on_episode), jobs, "inline", workers, on_job)
-    return parallel_map(_guarded, jobs, executor, workers, on_job, stoppable=True, lost=_lost)
+    return parallel_map(_guarded, jobs, executor, workers, on_job, stoppable=True, lost=_lost, died=_died)
 
 
 T = TypeVar("T")
@@ -217,7 +218,8 @@ R = TypeVar("R")
 
 def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "process",
                  workers: int | None = None, on_result: Callable[[int, R], None] | None = None,
-                 stoppable: bool = False, lost: Callable[[T, Exception], R] | None = None) -> list[R]:
+                 stoppable: bool = False, lost: Callable[[T, Exception], R] | None = None,
+                 died: Callable[[T], R] | None = None) -> list[R]:
     """``[fn(x) for x in items]`` inline or on a local process pool (one process per core by default);
     ``on_result(index, result)`` is called in this process as each one finishes.
 
@@ -225,7 +227,9 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "proc
     into one) cancels what has not started. With ``stoppable`` (training jobs, which check the stop flag at
     every update and checkpoint), it raises the workers' stop flag and collects every job's outcome first.
     On Ray, ``lost(item, error)`` stands in for the result of an item whose task Ray gave up on (its node died
-    more often than Ray retries); without it the error is raised."""
+    more often than Ray retries); without it the error is raised. On a pool, ``died(item)`` stands in for each
+    item whose result a dead worker process took with it (killed, or out of memory: the pool then stops the
+    other workers, which checkpoint as on Ctrl-C), called once every worker has exited."""
     if executor not in EXECUTORS:
         raise InputError(f"unknown executor {executor!r}: choose one of {', '.join(EXECUTORS)}")
     if workers is not None and workers < 1:
@@ -247,10 +251,18 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "proc
         futures = {pool.submit(fn, x): i for i, x in enumerate(items)}
         pending = set(futures)
 
+        broken: list[int] = []
+
         def collect(future) -> None:
             pending.discard(future)
             i = futures[future]
-            results[i] = future.result()
+            try:
+                results[i] = future.result()
+            except BrokenProcessPool:
+                if died is None:
+                    raise
+                broken.append(i)
+                return
             if on_result:
                 on_result(i, results[i])
 
@@ -264,6 +276,10 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], executor: str = "proc
             stop.value = 1  # every running job checkpoints at its next update; queued ones stop before starting
             for future in as_completed(list(pending)):
                 collect(future)
+    for i in broken:  # after the pool's exit: the workers it stopped have written their checkpoints by now
+        results[i] = died(items[i])
+        if on_result:
+            on_result(i, results[i])
     return results
 
 
@@ -305,6 +321,15 @@ def _apply(fn: Callable[[T], R], x: T) -> R:
 def _lost(job: TrainJob, error: Exception) -> JobOutcome:
     return JobOutcome(job, None, f"{job.task.name} seed {job.seed}: lost on the Ray cluster ({type(error).__name__}: "
                                  f"{str(error).splitlines()[0][:200]}); run the command again to train it")
+
+
+def _died(job: TrainJob) -> JobOutcome:
+    """A job whose pool worker process died, or that the pool stopped when another one did."""
+    if job.checkpoint and Path(job.checkpoint).exists():
+        return JobOutcome(job, None, f"{job.task.name} seed {job.seed}: stopped when a worker died",
+                          interrupted=True)
+    return JobOutcome(job, None, f"{job.task.name} seed {job.seed}: its worker process died (killed, or out of "
+                                 "memory) before it finished")
 
 
 def _guarded(job: TrainJob, callback: ProgressCallback | None = None) -> JobOutcome:

@@ -174,8 +174,8 @@ class Trainer:
         try:
             trained = iter(self.run(jobs, executor, workers, on_job=on_job, on_episode=on_episode, stored=stored)
                            if jobs else [])
-        except Interrupted:
-            if record is not None:
+        except LifelongError as exc:  # interrupted, or a run failed (its worker died): the rerun takes up from here
+            if record is not None and (isinstance(exc, Interrupted) or stored):
                 checkpoints.write_finished(record, {every[i].identity: k for i, k in done.items()}
                                            | {jobs[i].identity: k for i, k in stored.items()})
             raise
@@ -381,13 +381,15 @@ class Trainer:
         outcomes = run_jobs(jobs, executor, workers, store, on_episode)
         ids = [stored[i] for i in sorted(stored)]
         stopped = [o.job.checkpoint for o in outcomes if o.interrupted]
-        if stopped:
-            left = [c for c in stopped if c]
+        failures = [o.error for o in outcomes if o.error and not o.interrupted]
+        left = [c for c in stopped if c]
+        if stopped and not failures:
             raise Interrupted(f"training interrupted; {plural(len(ids), 'finished run')} stored, "
                               f"{plural(len(left), 'checkpoint')} left", ", ".join(left))
-        failures = [o.error for o in outcomes if o.error]
         if failures:
             kept = f" ({plural(len(ids), 'other run')} stored)" if ids else ""
+            resumes = (f"; {plural(len(left), 'checkpoint')} left in {Path(left[0]).parent} (the same command "
+                       "resumes from them)") if left else ""
             raise LifelongError(f"{len(failures)} of {plural(len(jobs), 'training job')} failed{kept}: "
-                                + "; ".join(failures))
+                                + "; ".join(failures) + resumes)
         return ids

@@ -141,6 +141,39 @@ def test_pool_workers_die_with_their_coordinator_on_kill_9(tmp_path):
     assert not any(alive(w) for w in workers), [w for w in workers if alive(w)]
 
 
+def test_a_pool_worker_killed_fails_its_run_plainly_and_the_same_command_finishes_both(tmp_path):
+    """kill -9 (or the out-of-memory killer) of one of two pool workers: the pool stops the other, which
+    checkpoints; the command names the dead run and the checkpoint (it printed a raw BrokenProcessPool), exits
+    1, and the same command trains the dead run again and resumes the other, ending with an uninterrupted
+    run's skills."""
+    db, logs = tmp_path / "kb.db", tmp_path / "logs"
+    args = [*TRAIN, "--executor", "process", "--log-dir", str(logs)]
+    proc = lifelong(db, *args)
+    while not started(logs, 2):
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.1)
+    time.sleep(0.5)
+    workers = children(proc.pid)
+    assert len(workers) == 2, workers
+    os.kill(workers[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in err and "BrokenProcessPool" not in err, err
+    assert "its worker process died" in err and "the same command resumes" in err, err
+    assert len(list((tmp_path / "kb.db.checkpoints").glob("*.safetensors"))) == 1, err
+    resumed = lifelong(db, *args)
+    out, err = resumed.communicate()
+    assert resumed.returncode == 0, err
+    skills = json.loads(out)["skills"]
+    lib = Library(str(db))
+    assert len(skills) == 2 and sorted(lib.store.task_skill_ids("p1", newest=100)) == sorted(skills)
+    reference = lifelong(tmp_path / "ref.db", *TRAIN, "--executor", "process")
+    out, err = reference.communicate()
+    assert reference.returncode == 0, err
+    ref = Library(str(tmp_path / "ref.db"))
+    assert [lib.skill_info(k).actor_sha256 for k in skills] == [
+        ref.skill_info(k).actor_sha256 for k in json.loads(out)["skills"]]
+
+
 def test_a_resume_after_some_runs_finished_ends_with_exactly_the_runs_asked_for(tmp_path):
     """Interrupted after the first of three inline runs finished: the same command, without --reuse, returns
     that run's skill and trains the other two, and every skill equals an uninterrupted run's."""
