@@ -34,8 +34,8 @@ def test_paper_features_come_first_in_the_paper_order(compass):
 def test_a_tasks_features_keep_their_order_when_its_sensor_is_not_registered():
     """A stored task of a plugin's sensor (bL, bF, bR: not alphabetical) read by a process without the plugin:
     the order is the stored one (it was sorted, bF, bL, bR, and a composition stored its columns so)."""
-    sensor = registry.register_sensor(Sensor("beacon", tuple(Feature(n, 0.5, 0.0, 1.0) for n in ("bL", "bF", "bR")),
-                                             _heading_bits_3))
+    registry.register_sensor(Sensor("beacon", tuple(Feature(n, 0.5, 0.0, 1.0) for n in ("bL", "bF", "bR")),
+                                    _heading_bits_3))
     try:
         stored = registry.canonical(["bR", "gL", "bL", "bF"])  # as the task was defined, with its plugin
         assert stored == ("gL", "bL", "bF", "bR")
