@@ -331,8 +331,9 @@ def train(task: str = typer.Argument(..., help="Task name."),
             done = f"{str(exc).removeprefix('training interrupted; ')}; " if isinstance(exc, Interrupted) else ""
             # the same command resumes exactly: the runs that finished are recorded beside the checkpoints, and
             # the rerun returns them instead of training them again
-            err.print(f"interrupted: {done}{where}; resume with the same command:\n  lifelong "
-                      + " ".join(map(shlex.quote, sys.argv[1:])))
+            # from this folder: a relative --db (or the default ./skills.db) elsewhere is another knowledge base
+            err.print(f"interrupted: {done}{where}; resume with the same command, in {shlex.quote(os.getcwd())}:"
+                      "\n  lifelong " + " ".join(map(shlex.quote, sys.argv[1:])))
             raise typer.Exit(_interrupted_exit()) from None
     took = f"trained {plural(len(seeds), 'run')}" + (f", reused {trials - len(seeds)}" if len(seeds) < trials else "")
     err.print(f"{task}: {took}; skill(s) {', '.join(map(str, ids))} in {time.perf_counter() - start:.1f}s"

@@ -52,7 +52,8 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
     expected = 2 if executor == "process" else 1  # inline: the second run had not started
     assert len(checkpoints) == expected, err
     assert f"{expected} checkpoint" in err  # the message names the checkpoints that exist, and how many
-    printed = err.split("resume with the same command:")[1].split()
+    assert f"resume with the same command, in {ROOT}:" in err  # the folder a relative --db is relative to
+    printed = err.split(f"in {ROOT}:")[1].split()
     assert printed[0] == "lifelong" and printed[3:] == args  # the same command resumes, no --reuse needed
     resumed = lifelong(db, *printed[3:])  # the printed command, less "lifelong --db DB"
     out, err = resumed.communicate()
@@ -172,6 +173,29 @@ def test_a_pool_worker_killed_fails_its_run_plainly_and_the_same_command_finishe
     ref = Library(str(tmp_path / "ref.db"))
     assert [lib.skill_info(k).actor_sha256 for k in skills] == [
         ref.skill_info(k).actor_sha256 for k in json.loads(out)["skills"]]
+
+
+def test_a_resume_from_another_folder_finds_the_checkpoint_beside_the_knowledge_base(tmp_path):
+    """Checkpoints live beside the knowledge base, not in the working folder: the same command run from
+    elsewhere, with the same --db, resumes (a relative --db there would name another knowledge base, which is
+    why the message says where to run it)."""
+    db, logs, elsewhere = tmp_path / "kb.db", tmp_path / "logs", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    args = ["train", "p1", "--episodes", "200", "--steps", "5000", "--executor", "inline", "--log-dir", str(logs)]
+    proc = lifelong(db, *args)
+    while not started(logs, 1):
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.1)
+    time.sleep(0.5)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate()
+    assert proc.returncode == 130 and "1 checkpoint" in err, err
+    resumed = subprocess.run([sys.executable, "-c", "from lifelong.cli.main import app; app()", "--db", str(db),
+                              *args], cwd=elsewhere, capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    (skill,) = json.loads(resumed.stdout)["skills"]
+    assert len(Library(str(db)).training_curve(skill)) == 200 and not (tmp_path / "kb.db.checkpoints").exists()
+    assert list(elsewhere.iterdir()) == []  # nothing made in the folder it ran from
 
 
 def test_a_resume_after_some_runs_finished_ends_with_exactly_the_runs_asked_for(tmp_path):
