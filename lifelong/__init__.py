@@ -20,8 +20,12 @@ for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 # torch's kernels without CPU-specific SIMD builds, and MKL's CPU-independent code path, set before torch loads:
 # the value-based operators distill with torch, and a seed must give the same skill on every CPU (the learner
 # and the simulator need no switch: their kernels are fixed-order numba, docs/reproducibility.md).
-os.environ.setdefault("ATEN_CPU_CAPABILITY", "default")
-os.environ.setdefault("MKL_CBWR", "COMPATIBLE")
+PORTABLE_KERNELS = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
+PORTABLE_KERNELS_SET = tuple(k for k in PORTABLE_KERNELS if k not in os.environ)
+"""The variables above that this import set (a user's own value stays): ``lifelong bench`` unsets them for
+Stable-Baselines3, whose speed is measured with torch's kernels for this CPU."""
+for _variable, _value in PORTABLE_KERNELS.items():
+    os.environ.setdefault(_variable, _value)
 
 try:
     __version__ = importlib.metadata.version("lifelong")

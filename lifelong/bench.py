@@ -5,7 +5,9 @@ These machines are noisy, so absolute steps/s move from run to run; the ratios a
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import time
 from collections.abc import Callable
 from functools import partial
@@ -174,20 +176,56 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
                 logged.append(rate(episodes, run_logger(Path(tmp) / str(i))))
         ratios = sorted(b / a for a, b in zip(plain, logged))  # each pair ran back to back
         out |= {"logged_steps_per_s": float(np.median(logged)), "log_overhead": 1 - float(np.median(ratios))}
+    sb3 = _sb3_in_a_process(robots, sb3_steps, learner, robot)
+    return out if sb3 is None else out | {"sb3_steps_per_s": sb3, "speedup": ours / sb3}
+
+
+def _sb3_in_a_process(robots: int, sb3_steps: int, learner: str, robot: str | None) -> float | None:
+    """:func:`sb3_rate` in a fresh process with torch's own kernels for this CPU: ``import lifelong`` pins
+    torch to its portable ones (:data:`lifelong.PORTABLE_KERNELS`), which would slow Stable-Baselines3 down and
+    flatter the ratio. None: Stable-Baselines3 is not installed."""
+    import subprocess
+    import sys
+
+    import lifelong
+
+    env = os.environ | {name: "" for name in lifelong.PORTABLE_KERNELS_SET}
+    call = f"sb3_rate({robots}, {sb3_steps}, {learner!r}, {robot!r})"
+    code = f"import json; from lifelong.bench import sb3_rate; print(json.dumps({call}))"
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"the Stable-Baselines3 measurement failed: {done.stderr.strip().splitlines()[-1:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def sb3_rate(robots: int, sb3_steps: int, learner: str = "a2c", robot: str | None = None) -> float | None:
+    """Stable-Baselines3's training steps/s with the algorithm, network, robots and batch of
+    :func:`bench_train`; None when it is not installed."""
+    import torch
+
+    from lifelong.agents.learners import learner_config, robot_defaults
+    from lifelong.agents.networks import hidden_layers
+    from lifelong.tasks import builtin_tasks
+
+    torch.set_num_threads(1)
     try:
         from stable_baselines3 import A2C as SB3A2C
         from stable_baselines3 import PPO as SB3PPO
         from stable_baselines3.common.logger import Logger
         from stable_baselines3.common.vec_env import DummyVecEnv
     except ImportError:
-        return out
+        return None
+    if robot in (None, EPUCK):
+        task, config = builtin_tasks()["p1"], learner_config(learner, robots=robots)
+    else:
+        task, config = builtin_tasks(robot)["b1"], robot_defaults(robot, learner, robots=robots)
     reward_fn = task.reward_function()
     venv = DummyVecEnv([lambda: EPuckEnv(task.arena(), reward_fn=reward_fn) for _ in range(robots)])
     layers = list(hidden_layers(config.hidden))
     common = {"n_steps": config.n_steps, "learning_rate": config.learning_rate, "ent_coef": config.entropy_coef,
               "gamma": config.gamma, "device": "cpu", "seed": 0,
               "policy_kwargs": {"net_arch": {"pi": layers, "vf": layers}, "activation_fn": torch.nn.LeakyReLU}}
-    if learner == "ppo":
+    if config.learner == "ppo":
         model = SB3PPO("MlpPolicy", venv, batch_size=config.batch_size, n_epochs=config.n_epochs,
                        clip_range=config.clip_range, gae_lambda=config.gae_lambda, **common)
     else:
@@ -195,8 +233,7 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
     model.set_logger(Logger(None, []))  # SB3's default logger leaves an empty SB3-<date> folder in /tmp per run
     start = time.perf_counter()
     model.learn(total_timesteps=sb3_steps)
-    sb3 = sb3_steps / (time.perf_counter() - start)
-    return out | {"sb3_steps_per_s": sb3, "speedup": ours / sb3}
+    return sb3_steps / (time.perf_counter() - start)
 
 
 def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000) -> dict:
