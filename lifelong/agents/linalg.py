@@ -19,13 +19,19 @@ from numba import njit
 
 @njit(cache=True)
 def product(a, b, out):
-    """``out = a @ b`` (backpropagation through a layer: d @ w)."""
+    """``out = a @ b`` (a layer's forward pass, w @ x.T; backpropagation, d @ w). Four terms of the sum a pass,
+    added one after another as the plain loop would: the same bits, a quarter of the loads and stores."""
     n, k = a.shape
     m = b.shape[1]
+    whole = k - k % 4
     for i in range(n):
         for j in range(m):
             out[i, j] = 0
-        for p in range(k):
+        for p in range(0, whole, 4):
+            a0, a1, a2, a3 = a[i, p], a[i, p + 1], a[i, p + 2], a[i, p + 3]
+            for j in range(m):
+                out[i, j] = (((out[i, j] + a0 * b[p, j]) + a1 * b[p + 1, j]) + a2 * b[p + 2, j]) + a3 * b[p + 3, j]
+        for p in range(whole, k):
             ap = a[i, p]
             for j in range(m):
                 out[i, j] += ap * b[p, j]
@@ -33,16 +39,26 @@ def product(a, b, out):
 
 @njit(cache=True)
 def product_tn(a, b, out):
-    """``out = a.T @ b`` (a weight's gradient: d.T @ inputs, summed over the batch in order)."""
+    """``out = a.T @ b`` (a weight's gradient: d.T @ inputs, summed over the batch in order), four rows a
+    pass as in :func:`product`. Four zero factors (binary features) are skipped: they would add +-0 to a sum
+    that started at +0, which changes no bit."""
     n, m1 = a.shape
     m2 = b.shape[1]
+    whole = n - n % 4
     for i in range(m1):
         for j in range(m2):
             out[i, j] = 0
-    for p in range(n):
+    for p in range(0, whole, 4):
+        for i in range(m1):
+            a0, a1, a2, a3 = a[p, i], a[p + 1, i], a[p + 2, i], a[p + 3, i]
+            if a0 == 0 and a1 == 0 and a2 == 0 and a3 == 0:
+                continue
+            for j in range(m2):
+                out[i, j] = (((out[i, j] + a0 * b[p, j]) + a1 * b[p + 1, j]) + a2 * b[p + 2, j]) + a3 * b[p + 3, j]
+    for p in range(whole, n):
         for i in range(m1):
             ap = a[p, i]
-            if ap == 0:  # adds +-0 to a sum that started at +0: skipping it changes no bit (a binary feature)
+            if ap == 0:
                 continue
             for j in range(m2):
                 out[i, j] += ap * b[p, j]

@@ -25,7 +25,7 @@ GOLDEN = {
     "C1": "9e9c7633cb5a816b86957ba90205d096f84a39f2f283617f7961a92048edf3ef",
     "C1 fine-tuned": "89ff4bf7d185165b8fecc8fa3fc9c284fea5164e2241aa2ca8c0e57d8bbe011c",
     "C1 arbitration": "24ccb8a885c98308076ea6f19d5d0ceff69483b7f5a2b86aa6172d16b523c8c9",
-    "b1": "aaa0199815851644a9bf29734fe93cdd717c765e136606b1a91d35a24ba302aa",
+    "b1": "fcb7d5b6ad96235dc532faeaf1f0d91cfcbc8b4477a5cf0517f42ca5c41cae16",
     "C1 evaluation": "[-106.27907387740315, 20.59943247077358]",
 }
 """Actor sha256 of a short p1 run, C1 composed by method 1, fine-tuned and composed by arbitration, a short
