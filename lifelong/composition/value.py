@@ -36,6 +36,7 @@ from scipy.optimize import linear_sum_assignment
 from lifelong.agents.a2c import A2CConfig
 from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, OUTPUT_BIAS, OUTPUT_WEIGHT
 from lifelong.agents.spec import LOG_STD, linear_keys, torch_mlp
+from lifelong.arenas import portable_math as pm
 from lifelong.composition.merge import method_1
 from lifelong.composition.registry import Composed, Constituent, Operator, need_two, register_operator
 from lifelong.composition.weights import aligned, coefficients_for, stack, widen
@@ -222,13 +223,14 @@ def gaussian_product(actors: Sequence[dict[str, torch.Tensor]], coefficients: Se
     ``Σ c_i / σ_i²`` and whose mean is the precision-weighted mean ``Σ (c_i / σ_i²) μ_i / Σ (c_j / σ_j²)``. The
     log-stds are state-independent, so the weights are constants: one wide network whose output rows are the
     constituents' means scaled per action dimension, exactly."""
-    precision = torch.stack([c * torch.exp(-2.0 * a[LOG_STD]) for c, a in zip(coefficients, actors)])  # (n, dim)
-    share = precision / precision.sum(0)
+    precision = torch.from_numpy(np.stack([  # (n, dim); exp and log as the simulator's (lifelong.arenas.portable_math)
+        c * pm.exp_array(-2.0 * np.asarray(a[LOG_STD], np.float64)) for c, a in zip(coefficients, actors)]))
+    share = (precision / precision.sum(0)).float()
     out = stack(actors, [1.0] * len(actors))
     weight, bias = linear_keys(actors[0])[-1]
     out[weight] = torch.cat([share[i][:, None] * a[weight] for i, a in enumerate(actors)], 1)
     out[bias] = sum(share[i] * a[bias] for i, a in enumerate(actors))
-    out[LOG_STD] = -0.5 * torch.log(precision.sum(0))
+    out[LOG_STD] = torch.from_numpy(-0.5 * pm.log_array(precision.sum(0).numpy())).float()
     return out
 
 
