@@ -47,7 +47,7 @@ _EXP_P4 = -1.65339022054652515390e-06
 _EXP_P5 = 4.13813679705723846039e-08
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def exp(x: float) -> float:
     """e**x (fdlibm ``e_exp.c``): x = k ln2 + r with |r| <= ln2 / 2, a rational approximation of e**r."""
     if x != x:
@@ -79,7 +79,7 @@ _LG7 = 1.479819860511658591e-01
 _SQRT_HALF = 0.70710678118654752440
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def log(x: float) -> float:
     """The natural logarithm (fdlibm ``e_log.c``): x = 2**e m with m in [sqrt(1/2), sqrt(2)), then a series in
     s = (m - 1) / (m + 1)."""
@@ -130,7 +130,7 @@ _PIO2_3 = 2.02226624871116645580e-21
 _PIO2_3T = 8.47842766036889956997e-32
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _kernel_sin(x: float, y: float) -> float:
     """sin(x + y) for |x| <= pi/4, y the tail of the reduced argument."""
     z = x * x
@@ -139,7 +139,7 @@ def _kernel_sin(x: float, y: float) -> float:
     return x - ((z * (0.5 * y - v * r) - y) - v * _S1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _kernel_cos(x: float, y: float) -> float:
     """cos(x + y) for |x| <= pi/4."""
     z = x * x
@@ -149,7 +149,7 @@ def _kernel_cos(x: float, y: float) -> float:
     return w + (((1.0 - w) - hz) + (z * r - x * y))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _reduce(x: float) -> tuple[int, float, float]:
     """x = n pi/2 + (y0 + y1), |y0 + y1| <= pi/4 (Cody-Waite with pi/2 in three parts; exact enough for
     |x| < 2**19 pi/2, far beyond any heading)."""
@@ -171,7 +171,7 @@ def _reduce(x: float) -> tuple[int, float, float]:
     return int(n) & 3, y0, y1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def sin(x: float) -> float:
     if x != x or x == math.inf or x == -math.inf:
         return math.nan
@@ -187,7 +187,7 @@ def sin(x: float) -> float:
     return -_kernel_cos(y0, y1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def cos(x: float) -> float:
     if x != x or x == math.inf or x == -math.inf:
         return math.nan
@@ -220,7 +220,7 @@ _AT9 = -3.65315727442169155270e-02
 _AT10 = 1.62858201153657823623e-02
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def atan(x: float) -> float:
     """The arc tangent (fdlibm ``s_atan.c``): reduced to |t| < 7/16 around one of four break points."""
     if x != x:
@@ -259,7 +259,7 @@ _PI_O_2 = 1.5707963267948965580e+00
 _PI_O_4 = 7.8539816339744827900e-01
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def atan2(y: float, x: float) -> float:
     """The angle of (x, y) in [-pi, pi] (fdlibm ``e_atan2.c``, its special cases included)."""
     if x != x or y != y:
@@ -282,7 +282,7 @@ def atan2(y: float, x: float) -> float:
     return _PI - (z - _PI_LO) if y > 0 else (z - _PI_LO) - _PI
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def asin(x: float) -> float:
     """The arc sine, as atan2(x, sqrt(1 - x^2)) (sqrt is exact in IEEE 754)."""
     if x != x or x > 1.0 or x < -1.0:
@@ -290,13 +290,13 @@ def asin(x: float) -> float:
     return atan2(x, math.sqrt((1.0 - x) * (1.0 + x)))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def hypot(x: float, y: float) -> float:
     """sqrt(x^2 + y^2), without the C library's scaling (no argument here comes near overflow)."""
     return math.sqrt(x * x + y * y)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def tanh(x: float) -> float:
     """The hyperbolic tangent: Lambert's continued fraction near 0 (where 1 - e**-2x would cancel), through
     :func:`exp` elsewhere."""
@@ -313,7 +313,7 @@ def tanh(x: float) -> float:
     return math.copysign((1.0 - t) / (1.0 + t), x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def power(base: float, n: int) -> float:
     """base**n for an integer n >= 0, by repeated squaring (the C library's pow rounds differently per CPU)."""
     result, square = 1.0, base

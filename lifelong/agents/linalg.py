@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def product(a, b, out):
     """``out = a @ b`` (a layer's forward pass, w @ x.T; backpropagation, d @ w). Four terms of the sum a pass,
     added one after another as the plain loop would: the same bits, a quarter of the loads and stores."""
@@ -37,7 +37,7 @@ def product(a, b, out):
                 out[i, j] += ap * b[p, j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def product_tn(a, b, out):
     """``out = a.T @ b`` (a weight's gradient: d.T @ inputs, summed over the batch in order), four rows a
     pass as in :func:`product`. Four zero factors (binary features) are skipped: they would add +-0 to a sum
@@ -64,7 +64,7 @@ def product_tn(a, b, out):
                 out[i, j] += ap * b[p, j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def column_sums(a, out):
     """``out = a.sum(axis=0)``, row by row in order (a bias's gradient)."""
     for j in range(a.shape[1]):
@@ -74,7 +74,7 @@ def column_sums(a, out):
             out[j] += a[i, j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dot(a, b):
     """``a @ b`` for two vectors, in float64, in order."""
     total = 0.0
@@ -83,7 +83,7 @@ def dot(a, b):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def transpose(a, out):
     """``out = a.T``, eight rows of ``a`` at a time (each column of them one contiguous run of ``out``)."""
     n, m = a.shape

@@ -136,7 +136,7 @@ def numpy_actor(arch: dict, state: dict[str, torch.Tensor]) -> NumpyForward:
     return NumpyForward(net)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _sample_row(x, w1, b1, w2, b2, u, h, logits):
     """Actor forward pass for one state and a categorical draw from its softmax (u uniform in [0, 1))."""
     hidden = w1.shape[0]
@@ -148,7 +148,7 @@ def _sample_row(x, w1, b1, w2, b2, u, h, logits):
     return _draw(h, w2, b2, u, logits, hidden)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _draw(h, w2, b2, u, logits, hidden):
     """The output layer over the first ``hidden`` units of ``h`` and a categorical draw from its softmax."""
     outputs = w2.shape[0]
@@ -171,7 +171,7 @@ def _draw(h, w2, b2, u, logits, hidden):
     return outputs - 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _policy_sample(x, w1, b1, w2, b2, u, actions):
     """One network for every row (the rollout path)."""
     h = np.empty(w1.shape[0], np.float32)
@@ -180,7 +180,7 @@ def _policy_sample(x, w1, b1, w2, b2, u, actions):
         actions[i] = _sample_row(x[i], w1, b1, w2, b2, u[i], h, logits)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stacked_policy_sample(x, w1t, b1, w2, b2, widths, u, actions):
     """Row i uses network i: weights stacked as (rows, ...) (evaluating trials of different skills together),
     zero-padded to the widest; row i computes only its own ``widths[i]`` hidden units (the padding adds exact

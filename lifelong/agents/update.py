@@ -5,6 +5,10 @@ per-operation overhead (about 2 ms, more than collecting the batch). The same st
 products and small numba loops takes an eighth of that. ``tests/lifelong/test_update.py`` holds
 it equal to torch's autograd, ``clip_grad_norm_`` and ``Adam`` / ``RMSprop`` on the same batch.
 
+The kernels use numba's numpy error model: its default checks every division for a zero divisor (to raise
+ZeroDivisionError), and that branch keeps a loop from vectorizing (Adam's step took 3.5x as long); none of them
+divides by zero, and the results are the same bits.
+
 The parameters of both networks live in one float32 buffer; the torch modules' parameters are rebound to
 views of it, so ``state_dict()``, :class:`NumpyForward` and ``copy_into`` see every update without copies.
 """
@@ -95,7 +99,7 @@ class Losses(NamedTuple):
         return math.isfinite(self.policy) and math.isfinite(self.entropy) and math.isfinite(self.value)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _leaky_relu(pre, bias, h):
     """``pre += bias`` and ``h = LeakyReLU(pre)`` in one pass; one row a unit, one column a sample."""
     for j in range(pre.shape[0]):
@@ -106,7 +110,7 @@ def _leaky_relu(pre, bias, h):
             h[j, i] = z if z > 0 else NEGATIVE_SLOPE * z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _leaky_relu_backward(d_h, pre):
     """``d_h`` becomes d loss / d pre-activation in place."""
     for j in range(d_h.shape[0]):
@@ -115,7 +119,7 @@ def _leaky_relu_backward(d_h, pre):
                 d_h[j, i] *= NEGATIVE_SLOPE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tanh(pre, bias, h):
     for j in range(pre.shape[0]):
         b = bias[j]
@@ -125,14 +129,14 @@ def _tanh(pre, bias, h):
             h[j, i] = pm.tanh(z)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tanh_backward(d_h, h):
     for j in range(d_h.shape[0]):
         for i in range(d_h.shape[1]):
             d_h[j, i] *= 1.0 - h[j, i] * h[j, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _categorical_head(logits, actions, advantages, entropy_coef, d_logits):
     """Softmax policy loss and entropy bonus: writes d loss / d logits, returns (policy loss, entropy).
 
@@ -355,7 +359,7 @@ def _explained_variance(returns: np.ndarray, error: np.ndarray, squared_error: f
     return 1.0 - (squared_error - mean_error * mean_error) / var_returns
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clip(grad, max_norm):
     """torch's ``clip_grad_norm_``: scale ``grad`` so its 2-norm is at most ``max_norm``."""
     total = 0.0
@@ -367,7 +371,7 @@ def _clip(grad, max_norm):
             grad[i] *= coef
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _adam(data, grad, m, v, step, lr, beta1, beta2, eps):
     step_size = lr / (1.0 - pm.power(beta1, step))
     correction2 = math.sqrt(1.0 - pm.power(beta2, step))
@@ -378,7 +382,7 @@ def _adam(data, grad, m, v, step, lr, beta1, beta2, eps):
         data[i] -= step_size * m[i] / (math.sqrt(v[i]) / correction2 + eps)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rmsprop(data, grad, v, lr, alpha, eps):
     for i in range(data.shape[0]):
         g = grad[i]
