@@ -31,6 +31,17 @@ def started(logs: Path, runs: int) -> bool:
     return len(list(logs.glob("*/updates.csv"))) >= runs
 
 
+def running(db: Path, logs: Path, args: list[str], runs: int) -> subprocess.Popen:
+    """``lifelong --db DB ARGS`` (logging to ``logs``) once ``runs`` of its runs are training, however slow the
+    machine, and half a second more."""
+    proc = lifelong(db, *args)
+    while not started(logs, runs):
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.1)
+    time.sleep(0.5)
+    return proc
+
+
 @pytest.mark.parametrize("executor", ["process", "inline"])
 @pytest.mark.parametrize("sig,group", [(signal.SIGINT, True), (signal.SIGINT, False), (signal.SIGTERM, False),
                                        (signal.SIGTERM, True)], ids=["ctrl-c", "kill-int", "kill-term", "term-group"])
@@ -39,11 +50,7 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
         pytest.skip("one process: the group and the coordinator are the same")
     db, logs = tmp_path / "kb.db", tmp_path / "logs"
     args = [*TRAIN, "--executor", executor, "--log-dir", str(logs)]
-    proc = lifelong(db, *args)
-    while not started(logs, 2 if executor == "process" else 1):  # progress, however slow the machine
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.1)
-    time.sleep(0.5)
+    proc = running(db, logs, args, 2 if executor == "process" else 1)
     (os.killpg if group else os.kill)(proc.pid, sig)
     out, err = proc.communicate()
     assert proc.returncode == (143 if sig == signal.SIGTERM else 130), err
@@ -71,11 +78,7 @@ def test_a_double_ctrl_c_stops_once_with_a_true_message_and_no_traceback(tmp_pat
     atexit callback" with a traceback)."""
     db, logs = tmp_path / "kb.db", tmp_path / "logs"
     args = [*TRAIN, "--executor", "inline", "--log-dir", str(logs)]
-    proc = lifelong(db, *args)
-    while not started(logs, 1):
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.1)
-    time.sleep(0.5)
+    proc = running(db, logs, args, 1)
     os.kill(proc.pid, signal.SIGINT)
     time.sleep(gap)
     os.kill(proc.pid, signal.SIGINT)
@@ -149,11 +152,7 @@ def test_a_pool_worker_killed_fails_its_run_plainly_and_the_same_command_finishe
     run's skills."""
     db, logs = tmp_path / "kb.db", tmp_path / "logs"
     args = [*TRAIN, "--executor", "process", "--log-dir", str(logs)]
-    proc = lifelong(db, *args)
-    while not started(logs, 2):
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.1)
-    time.sleep(0.5)
+    proc = running(db, logs, args, 2)
     workers = children(proc.pid)
     assert len(workers) == 2, workers
     os.kill(workers[0], signal.SIGKILL)
@@ -182,11 +181,7 @@ def test_a_resume_from_another_folder_finds_the_checkpoint_beside_the_knowledge_
     db, logs, elsewhere = tmp_path / "kb.db", tmp_path / "logs", tmp_path / "elsewhere"
     elsewhere.mkdir()
     args = ["train", "p1", "--episodes", "200", "--steps", "5000", "--executor", "inline", "--log-dir", str(logs)]
-    proc = lifelong(db, *args)
-    while not started(logs, 1):
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.1)
-    time.sleep(0.5)
+    proc = running(db, logs, args, 1)
     os.kill(proc.pid, signal.SIGINT)
     _, err = proc.communicate()
     assert proc.returncode == 130 and "1 checkpoint" in err, err
