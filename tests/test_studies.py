@@ -269,3 +269,24 @@ def test_kinds_readings_runs_on_a_finished_kinds_experiment(tmp_path, monkeypatc
     study.main()
     out = capsys.readouterr().out
     assert "| X-black | contradictory |" in out and "| C1 | disjoint |" in out and "never vary, mutual" in out
+
+
+def test_the_realizations_table_reads_table3_results(tmp_path):
+    """Two Table III realizations (their JSON as `experiment table3 --json` writes it, cut to the keys read)
+    into the spread table docs/results.md shows."""
+    import json
+
+    paths = []
+    for name, m1, poe in (("paper", 0.66, 0.46), ("paper-from10", 0.76, 0.80)):
+        variants = {"m1": {"over_random_ratio": m1}, "poe": {"over_random_ratio": poe},
+                    "m1 + fine-tune 10%": {"over_random_ratio": 1.0}}
+        result = {"scale": {"name": name}, "rows": [{"task": "C1", "variants": variants,
+                                                     "best_constituent_over_random_ratio": 0.6}]}
+        paths.append(tmp_path / f"{name}.json")
+        paths[-1].write_text(json.dumps(result))
+    r = subprocess.run([sys.executable, str(STUDIES / "realizations.py"), *map(str, paths)], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    assert "| compound | policy | paper | paper-from10 | mean | range |" in r.stdout
+    assert "| C1 | m1 | 0.66 | 0.76 | 0.71 | 0.66–0.76 |" in r.stdout
+    assert "| C1 | **best zero-shot** | m1 0.66 | poe 0.80 | | |" in r.stdout  # fine-tunings are not zero-shot
