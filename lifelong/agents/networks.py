@@ -17,7 +17,6 @@ from numba import njit
 from torch import nn
 
 from lifelong.agents import spec as spec_module
-from lifelong.agents.linalg import affine
 from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, gaussian, value
 from lifelong.arenas import portable_math as pm
 from lifelong.arenas.features import PAPER_FEATURES
@@ -122,10 +121,6 @@ class NumpyForward:
             self.w2, self.b2 = self.state[OUTPUT_WEIGHT], self.state[OUTPUT_BIAS]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        if self.fused:  # the paper's network
-            h = affine(x, self.w1, self.b1)
-            h = np.maximum(h, NEGATIVE_SLOPE * h)  # LeakyReLU, as the slope is below 1
-            return affine(h, self.w2, self.b2)
         return self.spec.forward(self.state, x)
 
 
