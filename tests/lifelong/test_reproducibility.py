@@ -56,6 +56,8 @@ def test_the_same_bits_come_out_of_another_cpus_kernels(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("LIFELONG_GENERIC_CPU_TEST"), reason="a minute of compiling every kernel: "
+                    "set LIFELONG_GENERIC_CPU_TEST=1 to run it (CI's 20 minutes leave no room for it)")
 def test_the_same_bits_come_out_of_numba_compiling_for_a_generic_cpu(tmp_path):
     """Numba's kernels compiled for plain x86-64 (SSE2: vectors a quarter as wide), from an empty cache."""
     assert _golden_run(tmp_path, **ANOTHER_CPU, NUMBA_CPU_NAME="generic",
