@@ -27,6 +27,7 @@ import torch
 from torch import nn
 
 from lifelong.agents.linalg import affine
+from lifelong.agents.torch_activation import leaky_relu
 from lifelong.arenas import portable_math as pm
 from lifelong.errors import InputError
 
@@ -211,7 +212,7 @@ class NetworkSpec:
         for layer in range(self.depth):
             h = h @ state[self.weight(layer)].T + state[self.bias(layer)]
             if layer < self.depth - 1:
-                h = torch.nn.functional.leaky_relu(h, NEGATIVE_SLOPE) if self.activation == "leaky_relu" \
+                h = leaky_relu(h, NEGATIVE_SLOPE) if self.activation == "leaky_relu" \
                     else torch.tanh(h)
         return h
 
@@ -232,7 +233,7 @@ def torch_mlp(state: dict[str, torch.Tensor], x: torch.Tensor) -> torch.Tensor:
     for i, (w, b) in enumerate(layers):
         h = h @ state[w].T + state[b]
         if i < len(layers) - 1:
-            h = torch.nn.functional.leaky_relu(h, NEGATIVE_SLOPE)
+            h = leaky_relu(h, NEGATIVE_SLOPE)
     return h
 
 
