@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-fast lint bench
+.PHONY: install demo warm test test-fast lint bench
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -21,7 +21,12 @@ demo: $(STAMP)
 # Hypothesis draws from a seed printed first, so that a failure reproduces: HYPOTHESIS_SEED=N make test
 HYPOTHESIS_SEED ?= $(shell date +%s)
 
-test: $(STAMP)
+# numba's kernels compiled into their cache once, by one process a robot, before the test workers start
+# (otherwise the workers and the CLI's subprocesses each compile them again): tests/warm_kernels.py
+warm: $(STAMP)
+	$(PY) -m tests.warm_kernels epuck & pid=$$!; $(PY) -m tests.warm_kernels burger; status=$$?; wait $$pid && exit $$status
+
+test: $(STAMP) warm
 	$(VENV)/bin/ruff check .
 	@echo "hypothesis seed $(HYPOTHESIS_SEED) (rerun with HYPOTHESIS_SEED=$(HYPOTHESIS_SEED) make test)"
 	# one worker a core, a test file to a worker (module fixtures are built once): about 0.6x the serial time

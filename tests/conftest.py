@@ -26,3 +26,12 @@ def database_url(request, tmp_path) -> str:
     if request.param == "sqlite":
         return f"sqlite:///{tmp_path / 'kb.db'}"
     return request.getfixturevalue("postgres_server").database()
+
+
+@pytest.fixture
+def few_distillation_steps(monkeypatch):
+    """The value-based operators' distillation in 25 steps rather than 400: for the tests of an experiment's
+    plumbing at a tiny scale, where the student's fit does not matter (a forked worker inherits it too)."""
+    from lifelong.composition import value
+
+    monkeypatch.setattr(value, "DISTILL_STEPS", 25)

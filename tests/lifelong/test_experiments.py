@@ -22,6 +22,7 @@ def tiny(monkeypatch):
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("few_distillation_steps")
 def test_table3_runs_resumes_and_renders(tmp_path, tiny):
     lib = Library(str(tmp_path / "kb.db"))
     result = experiments.table3(lib, tiny, executor="inline")

@@ -12,6 +12,7 @@ from tests.helpers import invoke, tiny_scale
 pytestmark = pytest.mark.slow  # a minute of training and composing
 
 
+@pytest.mark.usefixtures("few_distillation_steps")
 def test_kinds_runs_every_compound_resumes_and_renders(tmp_path, monkeypatch):
     from lifelong.cli import main
 
