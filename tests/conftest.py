@@ -12,6 +12,18 @@ for _name in ("COLUMNS", "LINES"):
 
 BACKENDS = ["sqlite", "postgresql"]
 
+LONGEST_FIRST = ("tests/test_readme.py", "tests/cli/test_signals.py", "tests/skills_db/test_repository.py",
+                 "tests/cli/test_fuzz.py", "tests/lifelong/test_experiments.py", "tests/test_extending.py",
+                 "tests/cli/test_bad_input.py", "tests/cli/test_extras_plugin.py", "tests/lifelong/test_ray_cluster.py")
+"""The test files that take longest (``pytest --durations``), in that order. ``make test`` hands whole files to
+its workers in collection order, and the README's file, collected last, kept one worker busy for five minutes
+after the other had finished; handed out longest first, the workers end together."""
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))  # stable: the rest keep order
+
 
 @pytest.fixture(scope="session")
 def postgres_server():
