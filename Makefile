@@ -29,8 +29,9 @@ warm: $(STAMP)
 test: $(STAMP) warm
 	$(VENV)/bin/ruff check .
 	@echo "hypothesis seed $(HYPOTHESIS_SEED) (rerun with HYPOTHESIS_SEED=$(HYPOTHESIS_SEED) make test)"
-	# one worker a core, a test file to a worker (module fixtures are built once): about 0.6x the serial time
-	$(PY) -m pytest -q -n auto --dist loadfile --hypothesis-seed=$(HYPOTHESIS_SEED)
+	# one worker a core, a test file to a worker (module fixtures are built once): about 0.6x the serial time;
+	# files in collection order, which tests/conftest.py makes longest first (xdist would sort by test count)
+	$(PY) -m pytest -q -n auto --dist loadfile --no-loadscope-reorder --hypothesis-seed=$(HYPOTHESIS_SEED)
 
 # the fast lane for a developer's loop: everything but fuzzing, signals, Ray, wheels, the README and studies
 test-fast: $(STAMP)
