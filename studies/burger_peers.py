@@ -14,8 +14,13 @@ the stream used, read from its JSON (``lifelong experiment stream --robot turtle
 
 Backs: docs/results.md, "The second robot", the peers table.
 
+With ``--full-budget`` each learner trains to the cap whatever its checks say, and is then tested on 10 trials
+x 2 x 1,000 steps from the test seeds (50,000 on): our scratch against SB3's at the same budget.
+
 Run: python studies/burger_peers.py --stream-json out/stream_burger.json --tasks B1 B4 --learners ours sb3-ppo
      --increment 5000 --cap 100000
+     python studies/burger_peers.py --stream-json out/stream_burger.json --tasks B1 B4 --learners ours sb3-ppo
+     --increment 100000 --cap 1000000 --full-budget --seeds 2
 """
 
 from __future__ import annotations
@@ -36,26 +41,32 @@ from lifelong.representation import FULL, features_for
 
 ROBOT = "turtlebot3-burger"
 CHECK_SEED, TRIALS, EPISODES, STEPS = 30_000, 3, 2, 1_000
+TEST_SEED, TEST_TRIALS = 50_000, 10
+"""The full-budget test: the experiments' test seeds, more trials than a check."""
 
 
-def check(act, task, features) -> float:
+def check(act, task, features, trials: int = TRIALS, seed: int = CHECK_SEED) -> float:
     """Mean reward per check episode of the policy ``act`` (a batch of observations of ``features``, in that
     order -> actions)."""
     arena = task.resolve_arena(None)
-    world = make_world(arena, TRIALS)
+    world = make_world(arena, trials)
     columns = [world.features.index(f) for f in features]
-    readings = world.reset_all([CHECK_SEED + i for i in range(TRIALS)])
+    readings = world.reset_all([seed + i for i in range(trials)])
     reward = task.reward_function()
     if hasattr(reward, "reset"):
-        reward.reset(np.ones(TRIALS, dtype=bool))
-    total = np.zeros(TRIALS)
+        reward.reset(np.ones(trials, dtype=bool))
+    total = np.zeros(trials)
     for _ in range(EPISODES * STEPS):
         readings = world.step(act(readings.state[:, columns]))
         total += reward(readings)
     return float(total.mean() / EPISODES)
 
 
-def ours(task, seed: int, increment: int, cap: int, target: float) -> dict:
+def _test(act, task, features) -> float:
+    return check(act, task, features, TEST_TRIALS, TEST_SEED)
+
+
+def ours(task, seed: int, increment: int, cap: int, target: float, stop: bool = True) -> dict:
     torch.set_num_threads(1)
     features = features_for(FULL, task.features, ROBOT)
     agent = PPO(task.reward_function(), task.arena(), features, PPOConfig(hidden=(64, 64)), seed=seed)
@@ -63,13 +74,17 @@ def ours(task, seed: int, increment: int, cap: int, target: float) -> dict:
     for spent in range(increment, cap + 1, increment):
         result = agent.learn(Budget(1, increment))
         forward = numpy_actor(result.architecture, result.actor)
-        curve.append((spent, check(lambda x, f=forward: f(x.astype(np.float32)), task, features)))
-        if curve[-1][1] >= target:
+
+        def act(x, f=forward):
+            return f(x.astype(np.float32))
+
+        curve.append((spent, check(act, task, features)))
+        if stop and curve[-1][1] >= target:
             break
-    return {"curve": curve}
+    return {"curve": curve} | ({} if stop else {"test": _test(act, task, features)})
 
 
-def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float) -> dict:
+def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float, stop: bool = True) -> dict:
     from stable_baselines3 import PPO as SB3PPO
     from stable_baselines3 import SAC
     from stable_baselines3.common.logger import Logger
@@ -94,20 +109,25 @@ def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float) -> 
     for spent in range(increment, cap + 1, increment):
         model.learn(total_timesteps=increment, reset_num_timesteps=False)
         curve.append((spent, check(lambda x: model.predict(x, deterministic=True)[0], task, observed)))
-        if curve[-1][1] >= target:
+        if stop and curve[-1][1] >= target:
             break
-    return {"curve": curve}
+    test = {} if stop else {"test": _test(lambda x: model.predict(x, deterministic=True)[0], task, observed)}
+    return {"curve": curve} | test
 
 
 def run(job: tuple) -> dict:
-    who, name, seed, increment, cap, target = job
+    """One learner on one task: ``(learner, task, seed, increment, cap, target[, stop])``; without ``stop`` it
+    trains to the cap and is tested there."""
+    who, name, seed, increment, cap, target, *rest = job
+    stop = rest[0] if rest else True
     task = builtin_tasks(ROBOT)[name]
     start = time.perf_counter()
-    out = (ours(task, seed, increment, cap, target) if who == "ours"
-           else sb3(who, task, seed, increment, cap, target))
+    out = (ours(task, seed, increment, cap, target, stop) if who == "ours"
+           else sb3(who, task, seed, increment, cap, target, stop))
     reached = next((steps for steps, reward in out["curve"] if reward >= target), None)
     return {"learner": who, "task": name, "seed": seed, "target": target, "reached_at": reached,
-            "best": max(r for _, r in out["curve"]), "curve": out["curve"], "wall_s": time.perf_counter() - start}
+            "best": max(r for _, r in out["curve"]), "curve": out["curve"], "test": out.get("test"),
+            "wall_s": time.perf_counter() - start}
 
 
 def main() -> None:
@@ -119,19 +139,22 @@ def main() -> None:
     parser.add_argument("--increment", type=int, default=5_000)
     parser.add_argument("--cap", type=int, default=100_000)
     parser.add_argument("--sac-cap", type=int, default=None, help="a lower cap for SAC, which is slow on CPU")
+    parser.add_argument("--full-budget", action="store_true",
+                        help="train every learner to the cap and test it there, instead of stopping at the target")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="out/burger_peers.json")
     args = parser.parse_args()
     stream = json.loads(open(args.stream_json).read())
     targets = {row["task"]: row["target"] for row in stream["rows"]}
     jobs = [(who, t, seed, args.increment, args.sac_cap if who == "sb3-sac" and args.sac_cap else args.cap,
-             targets[t]) for t in args.tasks for who in args.learners for seed in range(args.seeds)]
+             targets[t], not args.full_budget)
+            for t in args.tasks for who in args.learners for seed in range(args.seeds)]
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(run, jobs))
     for r in rows:
         print(f"{r['task']} {r['learner']:8s} seed {r['seed']}: target {r['target']:.1f}, reached at "
               f"{r['reached_at'] if r['reached_at'] else 'not within the cap'}, best {r['best']:.1f}, "
-              f"{r['wall_s']:.0f} s")
+              f"{r['wall_s']:.0f} s" + (f", test at the cap {r['test']:.1f}" if r["test"] is not None else ""))
     from pathlib import Path
 
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -253,6 +253,9 @@ def test_the_burger_studies_run(monkeypatch):
     pytest.importorskip("stable_baselines3")
     theirs = peers.run(("sb3-ppo", "B1", 0, 2048, 2048, 1e9))  # none does: the cap
     assert theirs["reached_at"] is None and len(theirs["curve"]) == 1
+    monkeypatch.setattr(peers, "TEST_TRIALS", 2)
+    full = peers.run(("ours", "B1", 0, 2048, 4096, -1e9, False))  # --full-budget: on to the cap, then tested
+    assert len(full["curve"]) == 2 and full["reached_at"] == 2048 and isinstance(full["test"], float)
 
 
 def test_kinds_readings_runs_on_a_finished_kinds_experiment(tmp_path, monkeypatch, capsys):
