@@ -327,39 +327,58 @@ def power(base: float, n: int) -> float:
 
 # --- the same over arrays, for the numpy code of rewards, evaluation and the learner's Gaussian head ---------
 
-@vectorize(["float64(float64)"], cache=True)
-def exp_array(x):
+def _exp_array(x):
     return exp(x)
 
 
-@vectorize(["float64(float64)"], cache=True)
-def log_array(x):
+def _log_array(x):
     return log(x)
 
 
-@vectorize(["float64(float64)"], cache=True)
-def cos_array(x):
+def _cos_array(x):
     return cos(x)
 
 
-@vectorize(["float64(float64)"], cache=True)
-def sin_array(x):
+def _sin_array(x):
     return sin(x)
 
 
-@vectorize(["float64(float64)"], cache=True)
-def tanh_array(x):
+def _tanh_array(x):
     return tanh(x)
 
 
-@vectorize(["float64(float64, float64)"], cache=True)
-def atan2_array(y, x):
+def _atan2_array(y, x):
     return atan2(y, x)
 
 
-@vectorize(["float64(float64, float64)"], cache=True)
-def hypot_array(x, y):
+def _hypot_array(x, y):
     return hypot(x, y)
+
+
+_ARRAY_VERSIONS = {
+    "exp_array": ("float64(float64)", _exp_array),
+    "log_array": ("float64(float64)", _log_array),
+    "cos_array": ("float64(float64)", _cos_array),
+    "sin_array": ("float64(float64)", _sin_array),
+    "tanh_array": ("float64(float64)", _tanh_array),
+    "atan2_array": ("float64(float64, float64)", _atan2_array),
+    "hypot_array": ("float64(float64, float64)", _hypot_array),
+}
+
+
+def _ufunc(name: str):
+    signature, scalar = _ARRAY_VERSIONS[name]
+    built = vectorize([signature], cache=True)(scalar)
+    globals()[name] = built  # later lookups find it without coming here
+    return built
+
+
+def __getattr__(name: str):
+    """``exp_array`` and the others are numba ufuncs built on first use: building one takes about 50 ms even
+    from numba's cache, and many processes (a CLI command that only reads the knowledge base) need none."""
+    if name in _ARRAY_VERSIONS:
+        return _ufunc(name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def standard_normal(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
@@ -367,6 +386,8 @@ def standard_normal(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndar
     library's exp and log on its rare slow path, whose bits differ between CPUs (see the module's docstring)."""
     n = int(np.prod(shape))
     u = rng.random((n + 1) // 2 * 2).reshape(2, -1)
+    log_array, cos_array, sin_array = (globals().get(name) or _ufunc(name) for name in ("log_array", "cos_array",
+                                                                                         "sin_array"))
     radius = np.sqrt(-2.0 * log_array(1.0 - u[0]))  # 1 - u lies in (0, 1]: log never sees 0
     angle = (2.0 * math.pi) * u[1]
     return np.concatenate((radius * cos_array(angle), radius * sin_array(angle)))[:n].reshape(shape)
