@@ -258,6 +258,17 @@ def test_the_burger_studies_run(monkeypatch):
     assert len(full["curve"]) == 2 and full["reached_at"] == 2048 and isinstance(full["test"], float)
 
 
+def test_the_burger_collapse_study_runs(monkeypatch):
+    """studies/burger_collapse.py at a tiny scale: a row of log-std, mean-action statistics and a check."""
+    monkeypatch.syspath_prepend(str(STUDIES))
+    monkeypatch.setattr(_study("burger_peers"), "STEPS", 20)
+    collapse = _study("burger_collapse")
+    monkeypatch.setattr(collapse, "STEPS", 20)
+    (row,) = collapse.run("b1", 0, [2048])
+    assert row["steps"] == 2048 and len(row["log_std"]) == 2 and all(0 <= x <= 1 for x in row["outside"])
+    assert isinstance(row["check"], float)
+
+
 def test_kinds_readings_runs_on_a_finished_kinds_experiment(tmp_path, monkeypatch, capsys):
     import importlib.util
 
