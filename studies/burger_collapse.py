@@ -17,13 +17,14 @@ import argparse
 
 import numpy as np
 import torch
-from burger_peers import ROBOT, check  # noqa: I001  (the study beside this one: python studies/...)
+from burger_peers import CHECK_SEED, ROBOT, TRIALS, check  # noqa: I001  (the study beside this one)
 from lifelong.arenas.robot_world import make_world
 
 from lifelong import PPO, Budget, PPOConfig, builtin_tasks
 from lifelong.representation import FULL, features_for
 
-CHECK_SEED, TRIALS, STEPS = 30_000, 3, 2_000
+STEPS = 2_000
+"""Steps from each of the check's starts: its two episodes of 1,000 in one."""
 
 
 def mean_actions(agent: PPO, task, features) -> np.ndarray:
@@ -65,8 +66,10 @@ def main() -> None:
     args = parser.parse_args()
     print("| steps | log-std v, w | median abs v, w | 95th pct abs v, w | mean actions clipped v, w | check |")
     print("| --- | --- | --- | --- | --- | --- |")
+    def pair(xs, fmt="{:.2f}"):
+        return " / ".join(fmt.format(x) for x in xs)
+
     for r in run(args.task, args.seed, args.at):
-        pair = lambda xs, fmt="{:.2f}": " / ".join(fmt.format(x) for x in xs)  # noqa: E731
         print(f"| {r['steps']:,} | {pair(r['log_std'])} | {pair(r['median_abs'])} | {pair(r['p95_abs'])} | "
               f"{pair(r['outside'], '{:.0%}')} | {r['check']:.1f} |")
 
