@@ -43,7 +43,11 @@ def validated(model: type[M], data: dict, source: str, tags: frozenset[str] = fr
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        problems = "; ".join(_problem(err, tags, tag_field) for err in exc.errors())
+        errors = exc.errors()
+        # a list whose items failed is also reported as too short (pydantic drops the failed items): say the why
+        errors = [e for e in errors if not (e["type"] == "too_short" and any(
+            len(o["loc"]) > len(e["loc"]) and o["loc"][:len(e["loc"])] == e["loc"] for o in errors))]
+        problems = "; ".join(_problem(err, tags, tag_field) for err in errors)
         raise ArenaError(f"{source}: {problems}") from None
 
 

@@ -63,7 +63,7 @@ FEATURES = IR_NAMES + GROUND_NAMES + (CAMERA_NAME,)
 
 BLUE_SPEED_FACTOR = SPEC.blue_robot.speed_factor
 """The blue robot drives at this fraction of the e-puck's top speed, so a good follower can keep up."""
-BLUE_PROBE = SPEC.blue_robot.probe
+BLUE_PROBE = SPEC.blue_probe
 """The blue robot picks a new direction when an obstacle is this close ahead of its body."""
 
 

@@ -178,7 +178,7 @@ class RobotWorld(World):
     def _steer_blue(self) -> None:
         blue_clearance(self.blue, self.blue_heading, self.poses, self.geometry.segments, self.geometry.discs,
                        self.radius, self._clearance)
-        blocked = self._clearance < self.robot.blue_robot.probe
+        blocked = self._clearance < self.robot.blue_probe
         if blocked.any():
             for i, k in zip(*np.nonzero(blocked)):
                 self.blue_heading[i, k] = self._rngs[i].uniform(-np.pi, np.pi)

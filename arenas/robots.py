@@ -223,8 +223,9 @@ class BlueRobotDrive(_Strict):
 
     speed_factor: Annotated[float, Field(gt=0, le=1)] = 0.5
     """Its speed, a fraction of the robot's top speed."""
-    probe: PositiveFloat
-    """It picks a new heading when an obstacle is this close ahead of its body (m)."""
+    probe: PositiveFloat | None = None
+    """It picks a new heading when an obstacle is this close ahead of its body (m); default the body's radius
+    (:attr:`RobotSpec.blue_probe`)."""
 
 
 class RobotSpec(_Strict):
@@ -242,8 +243,8 @@ class RobotSpec(_Strict):
     """Its action space (`kind` discrete or continuous)."""
     sensors: tuple[SensorSpec, ...] = Field(min_length=1)
     """Its sensors (`[[sensors]]`, each with `type`); at most one of each type."""
-    blue_robot: BlueRobotDrive
-    """How blue robots of its kind drive."""
+    blue_robot: BlueRobotDrive = BlueRobotDrive()
+    """How blue robots of its kind drive, where an arena has them (a robot without a camera may leave it out)."""
 
     @model_validator(mode="after")
     def _check(self) -> RobotSpec:
@@ -282,6 +283,11 @@ class RobotSpec(_Strict):
     def max_step(self) -> float:
         """Largest forward displacement in one control period, metres."""
         return self.max_speed * self.drive.control_period
+
+    @property
+    def blue_probe(self) -> float:
+        """How close ahead of its body an obstacle turns a blue robot of this kind, m."""
+        return self.blue_robot.probe if self.blue_robot.probe is not None else self.body.radius
 
     @property
     def continuous(self) -> bool:

@@ -111,6 +111,8 @@ def _default(field) -> str:
     value = field.default_factory() if field.default_factory is not None else field.default
     if value is None:
         return "none"
+    if isinstance(value, BaseModel):  # a table that may be left out: its own table says each key's default
+        return "its keys' defaults"
     if isinstance(value, tuple):
         value = list(value)
     return f"`{value!r}`".replace("'", '"') if value not in ("", [], ()) else "empty"

@@ -46,6 +46,17 @@ def test_bad_robot_files_say_the_file_and_field(tmp_path, old, new, message):
         load_robot(path)
     assert str(path) in str(err.value) and message in str(err.value)
     assert "\n" not in str(err.value)
+    assert "at least 1 item" not in str(err.value)  # a bad sensor is said once, not also as "no sensors"
+
+
+def test_a_robot_without_a_camera_may_leave_out_its_blue_robot(tmp_path):
+    """The blue robot's probe defaults to the body's radius; the Burger's file gives its own."""
+    path = tmp_path / "plain.toml"
+    blue = BURGER[BURGER.index("[blue_robot]"):]
+    path.write_text(BURGER.replace(blue, "").replace('name = "turtlebot3-burger"', 'name = "plain"'))
+    plain = load_robot(path)
+    assert plain.blue_probe == plain.body.radius == 0.1126 and plain.blue_robot.speed_factor == 0.5
+    assert load_robot("turtlebot3-burger").blue_probe == 0.09
 
 
 def test_unknown_robot_and_unreadable_files(tmp_path):
