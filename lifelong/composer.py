@@ -12,8 +12,10 @@ import numpy as np
 
 from lifelong.agents.a2c import Budget
 from lifelong.agents.networks import state_arrays, state_tensors
+from lifelong.arenas.robots import load_robot
 from lifelong.catalog import Catalog
 from lifelong.composition import Composed, Constituent, check_requirements, checked_coefficients, compose, operator
+from lifelong.composition.registry import refuse_continuous
 from lifelong.errors import InputError
 from lifelong.evaluator import Evaluator
 from lifelong.representation import validate_features
@@ -48,6 +50,8 @@ class Composer:
             raise InputError(f"task {task!r} is a primitive; only a compound (an AND or an OR) can be composed")
         op = operator(method)
         op.function_for(spec.kind)  # an operator with no meaning for this kind refuses before anything trains
+        if load_robot(spec.robot).continuous:  # so does one with no meaning for continuous actions
+            refuse_continuous(op)
         representation = op.representation if representation is None else representation
         runnable(spec)
         chosen = self._chosen(spec, skills or {})

@@ -220,12 +220,16 @@ class Trainer:
         stores their initial networks (a job to run needs them; a lookup does not)."""
         spec = self.catalog.task(task)
         config = config or robot_defaults(spec.robot)
+        where = None if arena is None else spec.resolve_arena(arena)
+        if where is not None and where.robot_spec.name != spec.robot:
+            raise InputError(f"{task} is a task of the {spec.robot} and the arena {where.name} is one of the "
+                             f"{where.robot_spec.name}'s: train it in an arena of its own robot")
         if record:
             self.catalog.stored(spec)
-        if arena is not None:
+        if where is not None:
             from lifelong.arenas import arena_to_dict
 
-            spec = spec.model_copy(update={"scaffold_arena": arena_to_dict(spec.resolve_arena(arena))})
+            spec = spec.model_copy(update={"scaffold_arena": arena_to_dict(where)})
             scaffolded = True
         if not record:
             return [TrainJob(spec, representation, budget, seed + i, scaffolded, config) for i in range(trials)]

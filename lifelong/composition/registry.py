@@ -118,15 +118,21 @@ def operator(name: str) -> Operator:
     return OPERATORS[name]
 
 
+def refuse_continuous(op: Operator) -> None:
+    """Refuse an operator with no meaning for skills of continuous actions (before anything trains for it)."""
+    if op.gaussian is not None:
+        raise InputError(f"method {op.name} does not compose skills with continuous actions: {op.gaussian}. "
+                         "Use method 1, 2, task-arithmetic, ensemble or product-of-experts")
+
+
 def check_requirements(op: Operator, parts: Sequence[Constituent]) -> None:
     """Refuse constituents that ``op`` cannot compose, naming what is missing."""
     kinds = {LOG_STD in p.actor for p in parts}
     if len(kinds) > 1:
         raise InputError(f"method {op.name} cannot compose a skill of discrete actions with one of continuous "
                          "actions: they are skills of different robots")
-    if True in kinds and op.gaussian is not None:
-        raise InputError(f"method {op.name} does not compose skills with continuous actions: {op.gaussian}. "
-                         "Use method 1, 2, task-arithmetic, ensemble or product-of-experts")
+    if True in kinds:
+        refuse_continuous(op)
     if op.critics and any(not p.critic for p in parts):
         raise InputError(f"method {op.name} composes the critics too, and some constituent skills have no stored "
                          "critic; retrain them")

@@ -68,7 +68,11 @@ def test_cli_refusals_leave_the_knowledge_base_byte_identical(tmp_path):
               "Burger_Training_Arena_1"), "carries no sensor that provides them"),
             (("add-task", "x2", "--and", "p9", "--and", "b1"), "an AND of tasks of different robots"),
             (("experiment", "table3", "--robot", "hexapod"), "unknown robot 'hexapod'"),
-            (("bench", "env", "--robot", "turtlebot3-burger", "--arena", "Test_Arena_4"), "not both")):
+            (("bench", "env", "--robot", "turtlebot3-burger", "--arena", "Test_Arena_4"), "not both"),
+            (("train", "b1", "--arena", "Test_Arena_4", "--steps", "100"), "b1 is a task of the turtlebot3-burger"),
+            (("train", "p9", "--arena", "Burger_Test_Arena", "--steps", "100"), "p9 is a task of the e-puck"),
+            # refused before --train-missing trains b1 and b3 for it
+            (("compose", "B1", "--method", "arbitration", "--train-missing"), "does not compose skills with")):
         r = invoke(db, *args)
         assert r.exit_code == 2 and message in r.output and "Traceback" not in r.output, r.output
         assert len(r.output.strip().splitlines()) == 1, r.output
