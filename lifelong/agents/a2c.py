@@ -73,29 +73,30 @@ class A2CConfig:
 
     def __post_init__(self) -> None:
         """Every field checked here, so that a bad configuration fails where it is written, not in a worker."""
+        who = self.learner.upper()  # PPO's settings are checked here too
         layers = self.hidden if isinstance(self.hidden, tuple | list) else (self.hidden,)
         if isinstance(self.hidden, list):
             object.__setattr__(self, "hidden", tuple(self.hidden))
         if not layers or any(isinstance(h, bool) or not isinstance(h, numbers.Integral) or h < 1 for h in layers):
-            raise InputError(f"A2C hidden must be a width >= 1 or a tuple of them, got {self.hidden!r}")
+            raise InputError(f"{who} hidden must be a width >= 1 or a tuple of them, got {self.hidden!r}")
         for name in ("n_steps", "robots"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-                raise InputError(f"A2C {name} must be a whole number >= 1, got {value!r}")
+                raise InputError(f"{who} {name} must be a whole number >= 1, got {value!r}")
         for name in ("learning_rate", "max_grad_norm", "value_coef", "entropy_coef", "gamma"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-                raise InputError(f"A2C {name} must be a finite number, got {value!r}")
+                raise InputError(f"{who} {name} must be a finite number, got {value!r}")
         for name in ("learning_rate", "max_grad_norm"):
             if not getattr(self, name) > 0:
-                raise InputError(f"A2C {name} must be positive, got {getattr(self, name)}")
+                raise InputError(f"{who} {name} must be positive, got {getattr(self, name)}")
         for name in ("value_coef", "entropy_coef"):
             if getattr(self, name) < 0:
-                raise InputError(f"A2C {name} must be >= 0, got {getattr(self, name)}")
+                raise InputError(f"{who} {name} must be >= 0, got {getattr(self, name)}")
         if not 0 <= self.gamma <= 1:
-            raise InputError(f"A2C gamma must be in [0, 1], got {self.gamma}")
+            raise InputError(f"{who} gamma must be in [0, 1], got {self.gamma}")
         if self.optimizer not in Optimizer.KINDS:
-            raise InputError(f"A2C optimizer must be one of {', '.join(Optimizer.KINDS)}, got {self.optimizer!r}")
+            raise InputError(f"{who} optimizer must be one of {', '.join(Optimizer.KINDS)}, got {self.optimizer!r}")
 
     def stored(self) -> dict:
         """The JSON form a skill stores (and a stored run is matched on): several hidden layers as a list, and the

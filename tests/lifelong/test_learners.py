@@ -107,7 +107,8 @@ def test_refusals_of_the_learner_issue(tmp_path):
     db = str(tmp_path / "kb.db")
     for args, message in ((["train", "p1", "--learner", "nope"], "unknown learner 'nope'"),
                           (["train", "p1", "--hidden", "0"], "hidden must be a width >= 1"),
-                          (["train", "p1", "--hidden", "16", "--hidden", "0"], "hidden must be a width >= 1")):
+                          (["train", "p1", "--hidden", "16", "--hidden", "0"], "hidden must be a width >= 1"),
+                          (["train", "b1", "--hidden", "0"], "PPO hidden must be a width >= 1")):
         r = CliRunner().invoke(app, ["--db", db, *args])
         assert r.exit_code == 2 and message in r.output and "Traceback" not in r.output, r.output
     from lifelong.agents.networks import initial_networks
