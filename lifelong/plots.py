@@ -60,7 +60,7 @@ def finetune_figure(result: dict, out_dir: str | Path) -> list[Path]:
     plt = _pyplot()
     rows = result["rows"]
     fig, axes = plt.subplots(1, len(rows), figsize=(16, 3.6), squeeze=False)
-    x = [100 * f for f in result["fractions"]]
+    x = [100 * f for f in result.get("shares", result["fractions"])]
     for ax, r in zip(axes[0], rows):
         for label, curve in r["curves"].items():
             ax.plot(x, [float("nan") if v is None else v for v in curve], marker="o",

@@ -98,6 +98,11 @@ class A2CConfig:
         if self.optimizer not in Optimizer.KINDS:
             raise InputError(f"{who} optimizer must be one of {', '.join(Optimizer.KINDS)}, got {self.optimizer!r}")
 
+    def updates(self, steps: int) -> int:
+        """Updates an episode of ``steps`` robot-steps takes: whole rollouts of ``robots x n_steps``, at least
+        one, so an episode trains ``updates(steps) * robots * n_steps`` steps, not always ``steps``."""
+        return max(1, round(steps / (self.robots * self.n_steps)))
+
     def stored(self) -> dict:
         """The JSON form a skill stores (and a stored run is matched on): several hidden layers as a list, and the
         learner's name unless it is A2C (whose records are what they were before there were other learners)."""
@@ -219,7 +224,7 @@ class A2C:
         start = time.perf_counter()
         self.progress = Progress(0)
         hooks.on_training_start(self)  # a checkpoint resumes here
-        updates = max(1, round(budget.steps / (self.config.robots * self.config.n_steps)))
+        updates = self.config.updates(budget.steps)
         boundary = self._snapshot(self.progress)
         try:
             for episode in range(self.progress.episode, budget.episodes):

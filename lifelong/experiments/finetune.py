@@ -35,6 +35,15 @@ def _steps(fraction: float, total: int) -> int:
     return max(1, round(fraction * total))
 
 
+def _distinct(fractions: tuple[float, ...], total: int, config) -> tuple[list[float], list[float]]:
+    """The fractions whose fine-tunings train different numbers of steps, and the share of ``total`` each
+    trains: a learner trains whole rollouts (PPO on the Burger: 2,048 steps), so at the quick scale 1 % and 2 %
+    of 100,000 steps are both one rollout, 2.05 %; the later one is kept, its share said as trained."""
+    trained = {f: config.updates(_steps(f, total)) * config.robots * config.n_steps for f in fractions}
+    kept = [f for f in fractions if not any(g > f and trained[g] == trained[f] for g in fractions)]
+    return kept, [trained[f] / total for f in kept]
+
+
 def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
                   gamma: float | None = None, starts: tuple[str, ...] | None = None,
                   fractions: tuple[float, ...] = FRACTIONS, settings: FineTuning | None = None, *,
@@ -50,6 +59,7 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
     settings = settings or exp.suite.fine_tuning
     ops = [operator(name) for name in starts]
     total = s.episodes * s.steps
+    fractions, shares = _distinct(fractions, total, settings.applied(s.config))
     reps = sorted({op.representation for op in ops} | {FULL})
     prim = exp.primitives(None, reps)
     scratch = exp.scratch(compounds)
@@ -93,10 +103,11 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
 
         curves = {op.label: [normalized(f"{op.label} @ {f:.0%}") for f in (0.0, *fractions)] for op in ops}
         curves["scratch"] = [0.0] + [normalized(f"scratch @ {f:.0%}", "scratch") for f in fractions]
-        reach = {label: next((f for f, v in zip((0.0, *fractions), curve) if v is not None and v >= TARGET), None)
+        reach = {label: next((f for f, v in zip((0.0, *shares), curve) if v is not None and v >= TARGET), None)
                  for label, curve in curves.items()}
         rows.append({"task": c, "scratch": scr, "random": rand, "curves": curves, "reaches_target_at": reach})
-    return {"experiment": "finetune", "scale": asdict(s), "fractions": [0.0, *fractions], "target": TARGET,
+    return {"experiment": "finetune", "scale": asdict(s), "fractions": [0.0, *fractions],
+            "shares": [0.0, *shares], "target": TARGET,
             "starts": [op.label for op in ops], "fine_tuning": asdict(settings), "variant": _variant(settings),
             "robot": robot, "rows": rows,
             "wall_time_s": time.perf_counter() - start_time}

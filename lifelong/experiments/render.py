@@ -33,13 +33,14 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                    f"{s['test_episodes']} x {s['test_steps']} steps in {where}; normalized (x − random) / "
                    f"(scratch − random) after fine-tuning with a fraction of scratch's steps"
                    f"{_fine_tuning(result.get('fine_tuning') or {})}. Wall time {result['wall_time_s']:.0f} s.")
-        header = ["task", "start", *(f"{f:.0%}" for f in result["fractions"]), f"reaches {result['target']:.2f} at"]
+        shares = result.get("shares", result["fractions"])  # the shares of scratch's steps trained
+        header = ["task", "start", *(f"{f:.0%}" for f in shares), f"reaches {result['target']:.2f} at"]
         rows = []
         for r in result["rows"]:
             for label, curve in r["curves"].items():
                 at = r["reaches_target_at"][label]
                 rows.append([r["task"], "from scratch" if label == "scratch" else label, *(_num(v) for v in curve),
-                             "not within 10 %" if at is None else f"{at:.0%}"])
+                             f"not within {shares[-1]:.0%}" if at is None else f"{at:.0%}"])
         return caption, header, rows
     if result["experiment"] == "stream":
         return _stream_table(result)

@@ -125,6 +125,18 @@ def test_the_stream_and_the_limit_run_on_the_burger(tmp_path, monkeypatch):
     assert bounded["robot"] == "turtlebot3-burger" and [r["task"] for r in bounded["rows"]] == ["B1"]
 
 
+def test_fine_tuning_fractions_are_said_as_the_steps_ppo_trains():
+    """PPO trains whole rollouts of 2,048 steps: at the quick scale 1 % and 2 % of 100,000 steps would both be
+    one rollout, so the table keeps one column for them, headed by the share trained."""
+    from lifelong.experiments.finetune import FRACTIONS, _distinct
+    from lifelong.experiments.scales import scale_named
+
+    s = scale_named("quick", robot="turtlebot3-burger")
+    kept, shares = _distinct(FRACTIONS, 100_000, s.config)
+    assert kept == [0.02, 0.04, 0.06, 0.1] and shares == [0.02048, 0.04096, 0.06144, 0.1024]
+    assert _distinct(FRACTIONS, 1_000_000, s.config)[0] == list(FRACTIONS)
+
+
 @pytest.mark.slow
 def test_table2_and_the_fine_tuning_cost_run_on_the_burger(tmp_path, monkeypatch):
     monkeypatch.setitem(SCALES, "tiny", tiny_scale(steps=2048, test_steps=20))
