@@ -113,7 +113,7 @@ class SolveStep:
     action: Action
     skill: int
     steps: int
-    """Training steps this step spent."""
+    """Training steps this step spent: what its run trained (whole rollouts), not the increment."""
     total_steps: int
     """Training steps spent on the task up to and including this step."""
     reward: float
@@ -172,6 +172,9 @@ class _Attempt:
     mode: Literal["fine-tune", "scratch"] = "scratch"
     current: int | None = None
     spent: int = 0
+    """Steps trained (whole rollouts: not always the increments' sum)."""
+    budgeted: int = 0
+    """The increments' steps, which the limits count, so that the same increments run whatever they train."""
     fine_tuned: int = 0
     check_steps: int = 0
     verdict: str | None = None
@@ -353,10 +356,10 @@ class Solver:
         if not missing:
             return []
         skills = self.trainer.train_many(missing, budget, FULL, seed, self.executor, self.workers, self.limits.config)
-        steps = budget.episodes * budget.steps
+        trained = [self.store.trained_steps(skill) for skill in skills]
         return [SolveStep("train-constituent", skill, steps, steps, self.rewards(self.catalog.task(name), [skill])[0],
                           note=f"{name} had no skill")
-                for name, skill in zip(missing, skills)]
+                for name, skill, steps in zip(missing, skills, trained)]
 
     def constituents(self, spec: TaskSpec, known: Mapping[str, int] | None) -> dict[str, int]:
         """The skill of each constituent of an AND that solve composes from (refused, naming the missing)."""
@@ -394,9 +397,9 @@ class Solver:
         fresh: list[tuple[_Attempt, TrainJob]] = []
         further: list[tuple[_Attempt, TrainJob]] = []
         for a in attempts:
-            if a.mode == "fine-tune" and (a.fine_tuned + inc > lim.fine_tuning or a.spent + inc > lim.cap):
+            if a.mode == "fine-tune" and (a.fine_tuned + inc > lim.fine_tuning or a.budgeted + inc > lim.cap):
                 a.mode, a.current = "scratch", None
-            if a.spent + inc > lim.cap:
+            if a.budgeted + inc > lim.cap:
                 reached = a.best.reward if a.best else float("nan")
                 a.verdict = (f"stopped at the cap of {lim.cap:,} steps: the best skill reached {reached:.1f} of "
                              f"the target {a.request.target:.1f}")
@@ -420,10 +423,12 @@ class Solver:
             todo_ids = {id(j): next(ids) for _, j in todo}
             made += [(a, todo_ids[id(j)] if id(j) in todo_ids else self.store.skill_id_by_tag(j.tag)) for a, j in batch]
         for (a, skill), reward in zip(made, self._checked(made)):
-            a.spent += inc
+            trained = self.store.trained_steps(skill)
+            a.spent += trained
+            a.budgeted += inc
             if a.mode == "fine-tune":
                 a.fine_tuned += inc
-            a.history.append(SolveStep(a.mode, skill, inc, a.spent, reward))
+            a.history.append(SolveStep(a.mode, skill, trained, a.spent, reward))
             a.current = skill
             if reward >= a.request.target:
                 a.verdict = f"met after {plural(a.spent, 'training step')} ({a.mode})"

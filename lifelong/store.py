@@ -32,7 +32,7 @@ from lifelong.evaluation import DRAWS, Policy
 from lifelong.scheduler import TrainJob
 from lifelong.skills_db import NewRun, NewSkill
 from lifelong.skills_db import repository as repo
-from lifelong.skills_db.models import EvaluationRow, LeaseRow, SkillRow, TaskRow
+from lifelong.skills_db.models import EvaluationRow, LeaseRow, RunRow, SkillRow, TaskRow
 from lifelong.tasks import TaskSpec, resolve_reward
 from lifelong.views import ImportedBundle, SkillInfo, TaskView, skill_info, task_views
 
@@ -456,6 +456,13 @@ class Store:
     def skill_info(self, skill_id: int) -> SkillInfo:
         with self.read() as s:
             return skill_info(repo.get_skill(s, skill_id))
+
+    def trained_steps(self, skill_id: int) -> int:
+        """The robot-steps the run that made ``skill_id`` trained (0 for a composed skill): learners train whole
+        rollouts, so not always its budget's episodes x steps (PPO on the Burger: 4,096 for 5,000)."""
+        with self.read() as s:
+            run = s.scalar(select(RunRow).where(RunRow.skill_id == skill_id))
+            return 0 if run is None else int(run.steps)
 
 
 LEASE_TTL = 60.0

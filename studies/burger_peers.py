@@ -10,7 +10,9 @@ robots or envs, 64 steps each per rollout, minibatches of 64, 10 epochs, lr 3e-4
 After each increment the policy is checked exactly as the stream's solve checks a skill: its deterministic
 action (our and SB3 PPO's Gaussian mean, SAC's squashed mean) on the stream's check seeds (3 trials x 2 x
 1,000 steps from seed 30,000 at the quick scale) in the task's test arena. The target of each task is the one
-the stream used, read from its JSON (``lifelong experiment stream --robot turtlebot3-burger --json``).
+the stream used, read from its JSON (``lifelong experiment stream --robot turtlebot3-burger --json``). The
+curves' steps are what each learner trained: both train whole rollouts of 2,048 steps, so an increment of
+5,000 trains 4,096 of ours and, carried over, about 5,000 of SB3's.
 
 Backs: docs/results.md, "The second robot", the peers table.
 
@@ -19,8 +21,9 @@ x 2 x 1,000 steps from the test seeds (50,000 on): our scratch against SB3's at 
 
 Run: python studies/burger_peers.py --stream-json out/stream_burger.json --tasks B1 B4 --learners ours sb3-ppo
      --increment 5000 --cap 100000
-     python studies/burger_peers.py --stream-json out/stream_burger.json --tasks B1 B4 --learners ours sb3-ppo
-     --increment 100000 --cap 1000000 --full-budget --seeds 2
+     python studies/burger_peers.py --targets B1=172 --tasks B1 --learners sb3-sac --cap 100000
+     python studies/burger_peers.py --tasks B1 B4 --learners ours sb3-ppo --increment 100000 --cap 1000000
+     --full-budget --seeds 2 [--first-seed 2]
 """
 
 from __future__ import annotations
@@ -70,9 +73,10 @@ def ours(task, seed: int, increment: int, cap: int, target: float, stop: bool = 
     torch.set_num_threads(1)
     features = features_for(FULL, task.features, ROBOT)
     agent = PPO(task.reward_function(), task.arena(), features, PPOConfig(hidden=(64, 64)), seed=seed)
-    curve = []
-    for spent in range(increment, cap + 1, increment):
+    curve, spent = [], 0
+    for _ in range(increment, cap + 1, increment):
         result = agent.learn(Budget(1, increment))
+        spent += result.steps  # whole rollouts of 2,048: 4,096 for an increment of 5,000
         forward = numpy_actor(result.architecture, result.actor)
 
         def act(x, f=forward):
@@ -106,8 +110,9 @@ def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float, sto
         model = SAC("MlpPolicy", env, gamma=0.9, device="cpu", seed=seed, policy_kwargs=net | {"net_arch": [64, 64]})
     model.set_logger(Logger(None, []))
     curve = []
-    for spent in range(increment, cap + 1, increment):
+    for _ in range(increment, cap + 1, increment):
         model.learn(total_timesteps=increment, reset_num_timesteps=False)
+        spent = model.num_timesteps  # SB3 too trains whole rollouts, and carries the overshoot to the next call
         curve.append((spent, check(lambda x: model.predict(x, deterministic=True)[0], task, observed)))
         if stop and curve[-1][1] >= target:
             break
@@ -132,10 +137,13 @@ def run(job: tuple) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--stream-json", required=True, help="the stream experiment's --json output")
+    parser.add_argument("--stream-json", help="the stream experiment's --json output, for its targets")
+    parser.add_argument("--targets", nargs="+", default=[], metavar="TASK=REWARD",
+                        help="targets by hand (an earlier stream's), beside or instead of --stream-json")
     parser.add_argument("--tasks", nargs="+", default=["B1", "B2", "B3", "B4", "B5", "B6", "B7"])
     parser.add_argument("--learners", nargs="+", default=["ours", "sb3-ppo", "sb3-sac"])
     parser.add_argument("--seeds", type=int, default=1)
+    parser.add_argument("--first-seed", type=int, default=0, help="seeds FIRST .. FIRST + SEEDS - 1")
     parser.add_argument("--increment", type=int, default=5_000)
     parser.add_argument("--cap", type=int, default=100_000)
     parser.add_argument("--sac-cap", type=int, default=None, help="a lower cap for SAC, which is slow on CPU")
@@ -144,11 +152,17 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="out/burger_peers.json")
     args = parser.parse_args()
-    stream = json.loads(open(args.stream_json).read())
-    targets = {row["task"]: row["target"] for row in stream["rows"]}
+    targets = {}
+    if args.stream_json:
+        targets = {row["task"]: row["target"] for row in json.loads(open(args.stream_json).read())["rows"]}
+    targets |= {name: float(value) for name, _, value in (given.partition("=") for given in args.targets)}
+    missing = [t for t in args.tasks if t not in targets]
+    if missing and not args.full_budget:
+        parser.error(f"no target for {', '.join(missing)}: give --stream-json or --targets TASK=REWARD")
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     jobs = [(who, t, seed, args.increment, args.sac_cap if who == "sb3-sac" and args.sac_cap else args.cap,
-             targets[t], not args.full_budget)
-            for t in args.tasks for who in args.learners for seed in range(args.seeds)]
+             targets.get(t, float("inf")), not args.full_budget)
+            for t in args.tasks for who in args.learners for seed in seeds]
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(run, jobs))
     for r in rows:

@@ -57,10 +57,13 @@ def test_an_easy_target_is_met_by_composition_and_a_second_call_spends_nothing(l
 
 def test_an_unreachable_target_stops_at_the_cap_after_fine_tuning_then_scratch(lib):
     sol = lib.solve("C1", target_reward=1e9, check=CHECK, limits=LIMITS, executor="inline")
-    assert not sol.met and sol.steps == LIMITS.cap and "cap of 4,000 steps" in sol.verdict
+    assert not sol.met and "cap of 4,000 steps" in sol.verdict
     trained = [h for h in sol.history if h.steps]
     assert [h.action for h in trained] == ["fine-tune"] * 2 + ["scratch"] * 2
-    assert [h.total_steps for h in trained] == [1_000, 2_000, 3_000, 4_000]
+    # each increment of 1,000 steps trains whole updates: 31 of 4 robots x 8 steps (fine-tuning), 4 of 32 x 8
+    assert [h.steps for h in trained] == [992, 992, 1_024, 992]
+    assert [h.total_steps for h in trained] == [992, 1_984, 3_008, 4_000] and sol.steps == 4_000
+    assert all(h.steps == lib.store.trained_steps(h.skill) for h in trained)
     fine_tuned = lib.skill_info(trained[1].skill)
     assert [(p.skill, p.role) for p in fine_tuned.parents] == [(trained[0].skill, "fine-tuned-from")]
     assert sol.skill == max(sol.history, key=lambda h: h.reward if h.action != "constituent" else -math.inf).skill
@@ -69,7 +72,7 @@ def test_an_unreachable_target_stops_at_the_cap_after_fine_tuning_then_scratch(l
 def test_a_primitive_with_nothing_to_reuse_is_learned_from_scratch_in_increments(tmp_path):
     lib = Library(str(tmp_path / "kb.db"))
     sol = lib.solver(CHECK, LIMITS, "inline").solve([SolveRequest("p1", -1e9, seed=3, known={})])[0]
-    assert sol.met and sol.steps == 1_000 and [h.action for h in sol.history] == ["scratch"]
+    assert sol.met and sol.steps == 1_024 and [h.action for h in sol.history] == ["scratch"]  # 4 updates of 256
     assert lib.skill_info(sol.skill).origin == "trained"
 
 
@@ -79,7 +82,8 @@ def test_solve_trains_the_missing_constituents_first(tmp_path):
                     constituent_budget=Budget(1, 500))
     trained = [h for h in sol.history if h.action == "train-constituent"]
     assert [lib.skill_info(h.skill).task for h in trained] == ["p1", "p3"] and sol.met
-    assert sol.steps == 1_000 + sum(h.steps for h in sol.history if h.action != "train-constituent")
+    assert [h.steps for h in trained] == [512, 512]  # Budget(1, 500): 2 updates of 32 robots x 8 steps
+    assert sol.steps == 1_024 + sum(h.steps for h in sol.history if h.action != "train-constituent")
     again = lib.solve("C1", target_reward=-1e9, check=CHECK, limits=LIMITS, executor="inline")
     assert not [h for h in again.history if h.action == "train-constituent"] and again.steps == 0
 
