@@ -28,6 +28,7 @@ from torch import nn
 
 from lifelong.agents.linalg import affine
 from lifelong.agents.torch_activation import leaky_relu
+from lifelong.agents.torch_linear import linear
 from lifelong.arenas import portable_math as pm
 from lifelong.errors import InputError
 
@@ -210,7 +211,7 @@ class NetworkSpec:
         """The same in torch (differentiable: distillation and the reference step of the tests)."""
         h = x
         for layer in range(self.depth):
-            h = h @ state[self.weight(layer)].T + state[self.bias(layer)]
+            h = linear(h, state[self.weight(layer)]) + state[self.bias(layer)]
             if layer < self.depth - 1:
                 h = leaky_relu(h, NEGATIVE_SLOPE) if self.activation == "leaky_relu" \
                     else torch.tanh(h)
@@ -231,7 +232,7 @@ def torch_mlp(state: dict[str, torch.Tensor], x: torch.Tensor) -> torch.Tensor:
     layers = linear_keys(state)
     h = x
     for i, (w, b) in enumerate(layers):
-        h = h @ state[w].T + state[b]
+        h = linear(h, state[w]) + state[b]
         if i < len(layers) - 1:
             h = leaky_relu(h, NEGATIVE_SLOPE)
     return h

@@ -390,6 +390,13 @@ def _rmsprop(data, grad, v, lr, alpha, eps):
         data[i] -= lr * g / (math.sqrt(v[i]) + eps)
 
 
+def adam_step(data: np.ndarray, grad: np.ndarray, m: np.ndarray, v: np.ndarray, step: int, lr: float) -> None:
+    """One step of torch's Adam (its default betas and eps) on flat float32 ``data`` in place, with its moments
+    ``m`` and ``v``; ``step`` counts from 1. torch's own Adam takes its square root from MKL's vector library,
+    whose bits differ between CPUs (docs/reproducibility.md); this one does not."""
+    _adam(data, grad, m, v, step, lr, *ADAM_BETAS, ADAM_EPS)
+
+
 class Optimizer:
     """Adam or RMSprop over a :class:`FlatParameters` buffer, clipping each network's gradient first.
 

@@ -36,6 +36,7 @@ from scipy.optimize import linear_sum_assignment
 from lifelong.agents.a2c import A2CConfig
 from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, OUTPUT_BIAS, OUTPUT_WEIGHT
 from lifelong.agents.spec import LOG_STD, linear_keys, torch_mlp
+from lifelong.agents.update import adam_step
 from lifelong.arenas import portable_math as pm
 from lifelong.composition.merge import method_1
 from lifelong.composition.registry import Composed, Constituent, Operator, need_two, register_operator
@@ -103,6 +104,25 @@ def check_critic_scales(parts: Sequence[Constituent], name: str) -> None:
                          "rewards are on different scales (or a critic is constant). Use method 1, 2 or ensemble")
 
 
+class _Adam:
+    """``torch.optim.Adam`` for the student's tensors, through the learner's own step
+    (:func:`lifelong.agents.update.adam_step`), so that a distillation gives the same bits on every CPU."""
+
+    def __init__(self, tensors: Sequence[torch.Tensor], lr: float) -> None:
+        self.tensors, self.lr, self.steps = list(tensors), lr, 0
+        self.moments = [(np.zeros(t.numel(), np.float32), np.zeros(t.numel(), np.float32)) for t in self.tensors]
+
+    def zero_grad(self) -> None:
+        for t in self.tensors:
+            t.grad = None
+
+    def step(self) -> None:
+        self.steps += 1
+        for t, (m, v) in zip(self.tensors, self.moments):
+            grad = np.ascontiguousarray(t.grad.numpy()).reshape(-1)
+            adam_step(t.detach().numpy().reshape(-1), grad, m, v, self.steps, self.lr)
+
+
 def _distill(parts: Sequence[Constituent], out: _Outputs, target_logits: torch.Tensor,
              target_values: torch.Tensor) -> tuple[dict, dict, float]:
     """One network of the usual family fitted to the target distribution and values on every state; returns
@@ -116,7 +136,7 @@ def _distill(parts: Sequence[Constituent], out: _Outputs, target_logits: torch.T
                 for k, v in state.items()}
 
     actor, critic = trainable(start.actor), trainable(start.critic)
-    optimizer = torch.optim.Adam([*actor.values(), *critic.values()], lr=0.01)
+    optimizer = _Adam([*actor.values(), *critic.values()], lr=0.01)
     target = torch.softmax(target_logits, dim=1)
     scale = target_values.abs().mean().clamp_min(1e-6)
     states = len(out.states)

@@ -24,7 +24,7 @@ GOLDEN = {
     "p1": "2351cca2375894fa207d92a8f359c22717b90c71eccef5e6e671f8d9c564546b",
     "C1": "9e9c7633cb5a816b86957ba90205d096f84a39f2f283617f7961a92048edf3ef",
     "C1 fine-tuned": "89ff4bf7d185165b8fecc8fa3fc9c284fea5164e2241aa2ca8c0e57d8bbe011c",
-    "C1 arbitration": "24ccb8a885c98308076ea6f19d5d0ceff69483b7f5a2b86aa6172d16b523c8c9",
+    "C1 arbitration": "d1fd61b84f5fa86cca401b632e94f6667321ba438c1995873a7868b6d13014ee",
     "b1": "fcb7d5b6ad96235dc532faeaf1f0d91cfcbc8b4477a5cf0517f42ca5c41cae16",
     "C1 evaluation": "[-106.27907387740315, 20.59943247077358]",
 }
@@ -36,6 +36,7 @@ ANOTHER_CPU = {
     "NPY_DISABLE_CPU_FEATURES": "X86_V3",
     "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2,-FMA,-AVX",
     "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
+    "MKL_CBWR": "AUTO",  # MKL's own choice of code path for this CPU: nothing of ours may depend on it
 }
 
 
