@@ -209,6 +209,37 @@ def _gaussian_head(mean: np.ndarray, log_std: np.ndarray, actions: np.ndarray, a
     return float(-(log_prob * advantages).mean()), gaussian_entropy(log_std)
 
 
+@njit(cache=True, error_model="numpy")
+def _ppo_gaussian_head(mean, log_std, actions, old_log_prob, advantages, clip_range, entropy_coef, d_mean,
+                       d_log_std, surrogate):
+    """PPO's clipped surrogate through a Gaussian head in one pass: writes d loss / d mean, d loss / d log-std
+    and each sample's surrogate. The same operations in the same order and types as the numpy path
+    (:func:`gaussian_log_prob`, the ratio and clip of :func:`ppo_gradients`, :func:`_gaussian_head`), so the
+    same bits, without its thirty small array operations a minibatch (a fifth of a Burger update)."""
+    n, k = mean.shape
+    inverse_std = np.empty(k)
+    sums = np.zeros(k)
+    for j in range(k):
+        inverse_std[j] = pm.exp(-np.float64(log_std[j]))
+    z = np.empty(k)
+    for i in range(n):
+        log_prob = 0.0  # numpy's sums start from +0 and add in order (a row of fewer than 8, a column of any)
+        for j in range(k):
+            z[j] = np.float64(actions[i, j] - mean[i, j]) * inverse_std[j]
+            log_prob += -0.5 * z[j] * z[j] - np.float64(log_std[j]) - HALF_LOG_2PI
+        ratio = pm.exp(log_prob - np.float64(old_log_prob[i]))
+        clipped = min(max(ratio, 1.0 - clip_range), 1.0 + clip_range)
+        advantage = np.float64(advantages[i])
+        unclipped, bounded = ratio * advantage, clipped * advantage
+        surrogate[i] = min(unclipped, bounded)
+        weight = unclipped if unclipped <= bounded else 0.0
+        for j in range(k):
+            d_mean[i, j] = -weight * z[j] * inverse_std[j] / n
+            sums[j] += weight * (z[j] * z[j] - 1.0)
+    for j in range(k):
+        d_log_std[j] = -sums[j] / n - entropy_coef
+
+
 class Activations(NamedTuple):
     """What the backward pass needs of a forward pass. Hidden layers are kept unit-major, (units, batch), so
     the fixed-order products run along the batch (:mod:`lifelong.agents.linalg`); each layer's input also
@@ -314,6 +345,13 @@ def ppo_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, ol
     torch."""
     error = _critic_gradients(params, x, returns, value_coef)
     cache, out = forward(params.actor_spec, params.actor, x)
+    if params.actor_spec.head.kind == "gaussian" and out.shape[1] < 8:  # numpy sums 8 or more pairwise
+        d_out, surrogate = np.empty_like(out), np.empty(len(out))
+        _ppo_gaussian_head(out, params.actor.log_std, actions, old_log_prob, advantages, clip_range, entropy_coef,
+                           d_out, params.actor_grad.log_std, surrogate)
+        backward(params.actor_spec, params.actor, params.actor_grad, cache, d_out)
+        entropy = gaussian_entropy(params.actor.log_std)
+        return _losses(float(-surrogate.mean()), entropy, error, returns, value_coef)
     if params.actor_spec.head.kind == "gaussian":
         log_prob = gaussian_log_prob(out, params.actor.log_std, actions)
     else:
