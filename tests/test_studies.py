@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 from tests.helpers import tiny_scale
 
@@ -304,3 +305,9 @@ def test_the_realizations_table_reads_table3_results(tmp_path):
     assert "| compound | policy | paper | paper-from10 | mean | range |" in r.stdout
     assert "| C1 | m1 | 0.66 | 0.76 | 0.71 | 0.66–0.76 |" in r.stdout
     assert "| C1 | **best zero-shot** | m1 0.66 | poe 0.80 | | |" in r.stdout  # fine-tunings are not zero-shot
+
+
+def test_ppo_head_speed_trains_both_paths_to_one_actor():
+    study = _study("ppo_head_speed")
+    (_, fused), (_, plain) = study.rate(2048, True), study.rate(2048, False)
+    assert all(torch.equal(fused[k], plain[k]) for k in fused)

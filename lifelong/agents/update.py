@@ -334,7 +334,7 @@ def _losses(policy: float, entropy: float, error: np.ndarray, returns: np.ndarra
 
 def ppo_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, old_log_prob: np.ndarray,
                   advantages: np.ndarray, returns: np.ndarray, clip_range: float, entropy_coef: float,
-                  value_coef: float) -> Losses:
+                  value_coef: float, fused: bool = True) -> Losses:
     """Gradients of PPO's losses on one minibatch into ``params.grad``; returns the losses.
 
     Actor: ``-mean(min(r A, clip(r, 1 - eps, 1 + eps) A)) - entropy_coef mean(H)`` with ``r = pi(a|s) /
@@ -342,10 +342,11 @@ def ppo_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, ol
     Where the unclipped term is the smaller (or they tie), d/d log pi of ``-r A`` is ``-r A``; where the clipped
     one is, r lies outside the clip range and the gradient is 0. So the step is A2C's with each sample's weight
     ``r A`` or 0, which the heads' kernels take as their advantages. :func:`reference_ppo_loss` is the same in
-    torch."""
+    torch. A Gaussian head of fewer than 8 actions takes the surrogate in one numba pass with the same bits as
+    the numpy operations it replaces (``fused=False`` runs those: the reference its test compares with)."""
     error = _critic_gradients(params, x, returns, value_coef)
     cache, out = forward(params.actor_spec, params.actor, x)
-    if params.actor_spec.head.kind == "gaussian" and out.shape[1] < 8:  # numpy sums 8 or more pairwise
+    if fused and params.actor_spec.head.kind == "gaussian" and out.shape[1] < 8:  # numpy sums 8 or more pairwise
         d_out, surrogate = np.empty_like(out), np.empty(len(out))
         _ppo_gaussian_head(out, params.actor.log_std, actions, old_log_prob, advantages, clip_range, entropy_coef,
                            d_out, params.actor_grad.log_std, surrogate)

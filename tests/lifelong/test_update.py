@@ -168,3 +168,24 @@ def test_the_ppo_step_matches_torch(hidden, head):
     for mine, ref in ((actor, ref_actor), (critic, ref_critic)):
         for (name, p), q in zip(mine.named_parameters(), ref.parameters()):
             np.testing.assert_allclose(p.detach().numpy(), q.detach().numpy(), atol=2e-5, err_msg=name)
+
+
+@pytest.mark.parametrize("actions", [1, 2, 3])
+def test_the_fused_gaussian_ppo_head_gives_the_numpy_paths_bits(actions):
+    """PPO's surrogate through a Gaussian head in one numba pass: every gradient bit and loss as the numpy
+    operations it replaces, on batches clipped and not, with and without an entropy bonus."""
+    from lifelong.agents.update import ppo_gradients
+
+    head = gaussian(actions, [-1.0] * actions, [1.0] * actions, log_std_init=-0.7)
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        fused, plain = (FlatParameters(*initial_networks(FEATURES, (16, 12), seed=seed, head=head)) for _ in "ab")
+        n = int(rng.integers(1, 130))
+        x = rng.random((n, len(FEATURES)), dtype=np.float32)
+        batch = [(rng.standard_normal((n, actions)) * 2).astype(np.float32),
+                 (rng.standard_normal(n) * 2 - 1.5).astype(np.float32),
+                 rng.standard_normal(n).astype(np.float32), rng.standard_normal(n).astype(np.float32)]
+        entropy = 0.01 * (seed % 2)
+        a = ppo_gradients(fused, x, *batch, 0.2, entropy, 0.5)
+        b = ppo_gradients(plain, x, *batch, 0.2, entropy, 0.5, fused=False)
+        assert a == b and np.array_equal(fused.grad.view(np.uint32), plain.grad.view(np.uint32))
