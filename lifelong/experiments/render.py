@@ -77,7 +77,7 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     s, lim = result["scale"], result["limits"]
     ft = result["forward_transfer"]
     caption = (f"Stream {result['stream']} at scale {s['name']}, {s['trials']} trials: target {result['target']:.2f} "
-               f"of scratch's full {lim['cap']:,} steps on each task's check; increments of {lim['increment']:,} "
+               f"of scratch's {lim['cap']:,}-step budget on each task's check; increments of {lim['increment']:,} "
                f"steps. Training steps, mean over trials: with the library {result['totals']['library']:,.0f}, "
                f"from scratch to the same target {result['totals']['scratch']:,.0f} "
                f"({_num(result['ratio_scratch_to_library'])}x), scratch's full budget "

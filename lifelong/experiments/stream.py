@@ -166,7 +166,7 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
             "target": goal[spec.name], "check_reference": baseline[spec.name][0],
             "check_random": baseline[spec.name][1],
             "steps": {"library": _mean_steps(library_arm[k]), "scratch": _mean_steps(by_position[k]),
-                      "full": float(limits.cap)},
+                      "full": float(np.mean([lib.store.trained_steps(r) for r in ref[spec.name]]))},
             "met": {"library": sum(x.met for x in library_arm[k]), "scratch": sum(x.met for x in by_position[k])},
             "how": _how(library_arm[k]),
             "test": {arm: t[arm] for arm in ("library", "scratch", "reference", "random")},

@@ -136,7 +136,7 @@ def test_the_stream_runs_both_arms_and_a_rerun_trains_nothing(tmp_path):
     assert [r["task"] for r in rows] == ["p1", "p3", "C1", "p1"]
     assert rows[3]["steps"]["library"] == 0 and rows[3]["how"] == {"reuse": 5}  # the library has p1 already
     assert rows[0]["steps"]["library"] == rows[0]["steps"]["scratch"]  # nothing to reuse: the same runs
-    assert result["totals"]["full"] == 4 * 100_000
+    assert result["totals"]["full"] == 4 * 102_400  # what the runs trained: 20 episodes of 20 updates of 32 x 8
     assert result["cumulative"]["library"][-1] == result["totals"]["library"]
     assert all(0 <= r["auc"]["library"] <= 1 for r in rows)
     count = skill_count(lib)
