@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict
 
-from lifelong.agents.a2c import Budget
+from lifelong.agents.a2c import A2CConfig, Budget
 from lifelong.arenas.robots import EPUCK
 from lifelong.composition import operator
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
@@ -35,7 +35,7 @@ def _steps(fraction: float, total: int) -> int:
     return max(1, round(fraction * total))
 
 
-def _distinct(fractions: tuple[float, ...], total: int, config) -> tuple[list[float], list[float]]:
+def _distinct(fractions: tuple[float, ...], total: int, config: A2CConfig) -> tuple[list[float], list[float]]:
     """The fractions whose fine-tunings train different numbers of steps, and the share of ``total`` each
     trains: a learner trains whole rollouts (PPO on the Burger: 2,048 steps), so at the quick scale 1 % and 2 %
     of 100,000 steps are both one rollout, 2.05 %; the later one is kept, its share said as trained."""
