@@ -250,6 +250,7 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
         alone = {p: norm(f"{p} alone") for p in c.task.constituent_names}
         best_p = max(alone, key=lambda p: alone[p] if alone[p] is not None else -np.inf)
         mine = solved[k * s.trials:(k + 1) * s.trials]
+        full = float(np.mean([lib.store.trained_steps(x) for x in groups[(name, "scratch")].skills]))
         rows.append({"task": name, "size": c.size, "new": c.new, "constituents": list(c.task.constituent_names),
                      "arena": c.task.resolve_arena(None).name, "scratch": tested[(name, "scratch")],
                      "random": tested[(name, "random")],
@@ -257,7 +258,7 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
                      "refused": {op.label: refused[(name, op.label)] for op in ops if (name, op.label) in refused},
                      "alone": alone, "best_constituent": {"task": best_p, "normalized": alone[best_p]},
                      "fine_tune": {"steps": float(np.mean([x.steps for x in mine])),
-                                   "fraction": float(np.mean([x.steps for x in mine])) / limits.cap,
+                                   "fraction": float(np.mean([x.steps for x in mine])) / full,  # as trained
                                    "met": sum(x.met for x in mine), "normalized": norm("fine-tuned")}})
     return {"experiment": "limit", "robot": robot, "limit": plan.name, "path": str(path), "scale": asdict(s),
             "operators": [op.label for op in ops], "target": plan.target, "rows": rows, "by_size": by_size(rows),
