@@ -103,6 +103,10 @@ class A2CConfig:
         one, so an episode trains ``updates(steps) * robots * n_steps`` steps, not always ``steps``."""
         return max(1, round(steps / (self.robots * self.n_steps)))
 
+    def trained_steps(self, steps: int) -> int:
+        """The robot-steps an episode of ``steps`` trains: :meth:`updates` whole rollouts."""
+        return self.updates(steps) * self.robots * self.n_steps
+
     def stored(self) -> dict:
         """The JSON form a skill stores (and a stored run is matched on): several hidden layers as a list, and the
         learner's name unless it is A2C (whose records are what they were before there were other learners)."""
@@ -240,7 +244,7 @@ class A2C:
             actor={k: v.clone() for k, v in self.actor.state_dict().items()},
             critic={k: v.clone() for k, v in self.critic.state_dict().items()},
             architecture=architecture(self.actor), episode_rewards=self.progress.rewards,
-            steps=budget.episodes * updates * self.config.robots * self.config.n_steps,
+            steps=budget.episodes * self.config.trained_steps(budget.steps),
             wall_time=self.progress.elapsed + time.perf_counter() - start)
 
     def _episode(self, episode: int, budget: Budget, updates: int, hooks: CallbackList) -> _Snapshot:

@@ -39,7 +39,7 @@ def _distinct(fractions: tuple[float, ...], total: int, config: A2CConfig) -> tu
     """The fractions whose fine-tunings train different numbers of steps, and the share of ``total`` each
     trains: a learner trains whole rollouts (PPO on the Burger: 2,048 steps), so at the quick scale 1 % and 2 %
     of 100,000 steps are both one rollout, 2.05 %; the later one is kept, its share said as trained."""
-    trained = {f: config.updates(_steps(f, total)) * config.robots * config.n_steps for f in fractions}
+    trained = {f: config.trained_steps(_steps(f, total)) for f in fractions}
     kept = [f for f in fractions if not any(g > f and trained[g] == trained[f] for g in fractions)]
     return kept, [trained[f] / total for f in kept]
 
