@@ -23,9 +23,10 @@ import numpy as np
 import torch
 from numba import njit
 
-from lifelong.agents import linalg
+from lifelong.agents import linalg, passes
 from lifelong.agents import spec as network_spec
-from lifelong.agents.spec import NEGATIVE_SLOPE, Network, NetworkSpec
+from lifelong.agents.passes import Activations
+from lifelong.agents.spec import Network, NetworkSpec
 from lifelong.arenas import portable_math as pm
 from lifelong.arenas.kernel_cache import forget_if_changed
 from lifelong.errors import InputError
@@ -97,43 +98,6 @@ class Losses(NamedTuple):
     def finite(self) -> bool:
         """Whether the losses (not the explained variance) are finite."""
         return math.isfinite(self.policy) and math.isfinite(self.entropy) and math.isfinite(self.value)
-
-
-@njit(cache=True, error_model="numpy")
-def _leaky_relu(pre, bias, h):
-    """``pre += bias`` and ``h = LeakyReLU(pre)`` in one pass; one row a unit, one column a sample."""
-    for j in range(pre.shape[0]):
-        b = bias[j]
-        for i in range(pre.shape[1]):
-            z = pre[j, i] + b
-            pre[j, i] = z
-            h[j, i] = z if z > 0 else NEGATIVE_SLOPE * z
-
-
-@njit(cache=True, error_model="numpy")
-def _leaky_relu_backward(d_h, pre):
-    """``d_h`` becomes d loss / d pre-activation in place."""
-    for j in range(d_h.shape[0]):
-        for i in range(d_h.shape[1]):
-            if pre[j, i] <= 0:
-                d_h[j, i] *= NEGATIVE_SLOPE
-
-
-@njit(cache=True, error_model="numpy")
-def _tanh(pre, bias, h):
-    for j in range(pre.shape[0]):
-        b = bias[j]
-        for i in range(pre.shape[1]):
-            z = pre[j, i] + b
-            pre[j, i] = z
-            h[j, i] = pm.tanh(z)
-
-
-@njit(cache=True, error_model="numpy")
-def _tanh_backward(d_h, h):
-    for j in range(d_h.shape[0]):
-        for i in range(d_h.shape[1]):
-            d_h[j, i] *= 1.0 - h[j, i] * h[j, i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -240,55 +204,14 @@ def _ppo_gaussian_head(mean, log_std, actions, old_log_prob, advantages, clip_ra
         d_log_std[j] = -sums[j] / n - entropy_coef
 
 
-class Activations(NamedTuple):
-    """What the backward pass needs of a forward pass. Hidden layers are kept unit-major, (units, batch), so
-    the fixed-order products run along the batch (:mod:`lifelong.agents.linalg`); each layer's input also
-    sample-major, (batch, width), the other factor of its weight gradient."""
-
-    inputs: list[np.ndarray]
-    pre: list[np.ndarray]
-    hidden: list[np.ndarray]
-
-
 def forward(spec: NetworkSpec, layers: Layers, x: np.ndarray) -> tuple[Activations, np.ndarray]:
     """The network's output for batch ``x``, (batch, outputs), and what :func:`backward` needs."""
-    weights, biases, last = layers.weights, layers.biases, len(layers.weights) - 1
-    act = _tanh if spec.activation == "tanh" else _leaky_relu
-    x = np.ascontiguousarray(x)
-    h_t = linalg.transposed(x)
-    inputs, pres, hidden = [x], [], []
-    for i in range(last):
-        pre = np.empty((weights[i].shape[0], len(x)), np.result_type(h_t.dtype, weights[i].dtype))
-        linalg.product(weights[i], h_t, pre)
-        h_t = np.empty_like(pre)
-        act(pre, biases[i], h_t)
-        pres.append(pre)
-        hidden.append(h_t)
-        inputs.append(linalg.transposed(h_t))
-    out_t = np.empty((weights[last].shape[0], len(x)), np.result_type(h_t.dtype, weights[last].dtype))
-    linalg.product(weights[last], h_t, out_t)
-    out = linalg.transposed(out_t)
-    out += biases[last]
-    return Activations(inputs, pres, hidden), out
+    return passes.forward(layers.weights, layers.biases, spec.activation == "tanh", x)
 
 
 def backward(spec: NetworkSpec, layers: Layers, grads: Layers, cache: Activations, d_out: np.ndarray) -> None:
     """Write d loss / d parameters into ``grads`` given d loss / d output, (batch, outputs), at any depth."""
-    weights, tanh = layers.weights, spec.activation == "tanh"
-    d = np.ascontiguousarray(d_out)
-    for i in range(len(weights) - 1, -1, -1):
-        linalg.weight_gradient(d, cache.inputs[i], grads.weights[i])
-        linalg.column_sums(d, grads.biases[i])
-        if i == 0:
-            return
-        d_t = linalg.transposed(d)
-        d_prev = np.empty((weights[i].shape[1], len(d)), np.result_type(d.dtype, weights[i].dtype))
-        linalg.product_tn(weights[i], d_t, d_prev)
-        if tanh:
-            _tanh_backward(d_prev, cache.hidden[i - 1])
-        else:
-            _leaky_relu_backward(d_prev, cache.pre[i - 1])
-        d = linalg.transposed(d_prev)
+    passes.backward(layers.weights, grads.weights, grads.biases, spec.activation == "tanh", cache, d_out)
 
 
 def a2c_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, returns: np.ndarray,
@@ -306,11 +229,9 @@ def a2c_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, re
 
 def _critic_gradients(params: FlatParameters, x: np.ndarray, returns: np.ndarray, value_coef: float) -> np.ndarray:
     """The critic's loss, ``value_coef mean((R - V(s))^2)``, into its gradient; returns V(s) - R."""
-    cache, values = forward(params.critic_spec, params.critic, x)
-    error = values[:, 0] - returns
-    backward(params.critic_spec, params.critic, params.critic_grad, cache,
-             ((2.0 * value_coef / len(x)) * error)[:, None])
-    return error
+    critic, grads = params.critic, params.critic_grad
+    return passes.value_gradients(critic.weights, critic.biases, grads.weights, grads.biases,
+                                  params.critic_spec.activation == "tanh", x, returns, value_coef)
 
 
 def _actor_gradients(params: FlatParameters, cache: Activations, out: np.ndarray, actions: np.ndarray,

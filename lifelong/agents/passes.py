@@ -1,0 +1,191 @@
+"""An MLP's forward and backward pass for the hand-written update, each one numba call at any depth.
+
+Why one call: a Burger minibatch (64 samples, 38-64-64 networks) is about ten small matrix products a network,
+and calling them one by one from Python, with an array allocated and transposed between each, cost as much
+again as the products (a third of a PPO minibatch). The loops are :mod:`lifelong.agents.linalg`'s, in the same
+order and float32 throughout, so the bits are those of the layer-by-layer code they replace.
+
+Layouts: hidden layers are kept unit-major, (units, batch), so the fixed-order products run along the batch;
+each layer's input is also kept sample-major, (batch, width), the other factor of its weight gradient. All of
+a pass's intermediates live in three flat float32 buffers (:class:`Activations`), one slice a layer.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from lifelong.agents import linalg
+from lifelong.agents.spec import NEGATIVE_SLOPE
+from lifelong.arenas import portable_math as pm
+
+
+class Activations(NamedTuple):
+    """What :func:`backward` needs of a :func:`forward`: the batch, and each hidden layer's pre-activations and
+    outputs (unit-major) and its output again sample-major (the next layer's input), layer after layer."""
+
+    x: np.ndarray
+    pre: np.ndarray
+    hidden: np.ndarray
+    inputs: np.ndarray
+
+
+@njit(cache=True, error_model="numpy")
+def _leaky_relu(pre, bias, h):
+    """``pre += bias`` and ``h = LeakyReLU(pre)`` in one pass; one row a unit, one column a sample."""
+    for j in range(pre.shape[0]):
+        b = bias[j]
+        for i in range(pre.shape[1]):
+            z = pre[j, i] + b
+            pre[j, i] = z
+            h[j, i] = z if z > 0 else NEGATIVE_SLOPE * z
+
+
+@njit(cache=True, error_model="numpy")
+def _tanh(pre, bias, h):
+    for j in range(pre.shape[0]):
+        b = bias[j]
+        for i in range(pre.shape[1]):
+            z = pre[j, i] + b
+            pre[j, i] = z
+            h[j, i] = pm.tanh(z)
+
+
+@njit(cache=True, error_model="numpy")
+def _leaky_relu_backward(d_h, pre):
+    """``d_h`` becomes d loss / d pre-activation in place."""
+    for j in range(d_h.shape[0]):
+        for i in range(d_h.shape[1]):
+            if pre[j, i] <= 0:
+                d_h[j, i] *= NEGATIVE_SLOPE
+
+
+@njit(cache=True, error_model="numpy")
+def _tanh_backward(d_h, h):
+    for j in range(d_h.shape[0]):
+        for i in range(d_h.shape[1]):
+            d_h[j, i] *= 1.0 - h[j, i] * h[j, i]
+
+
+@njit(cache=True, error_model="numpy")
+def _layer(buffer, offset, rows, columns):
+    """The (rows, columns) matrix at ``offset`` of a flat buffer."""
+    return buffer[offset:offset + rows * columns].reshape((rows, columns))
+
+
+@njit(cache=True, error_model="numpy")
+def _forward(weights, biases, tanh, x, pre, hidden, inputs, out):
+    n, last = x.shape[0], len(weights) - 1
+    h_t = np.empty((x.shape[1], n), np.float32)
+    linalg.transpose(x, h_t)
+    unit_offset, input_offset = 0, 0
+    for i in range(last):
+        units = weights[i].shape[0]
+        p = _layer(pre, unit_offset, units, n)
+        h = _layer(hidden, unit_offset, units, n)
+        linalg.product(weights[i], h_t, p)
+        if tanh:
+            _tanh(p, biases[i], h)
+        else:
+            _leaky_relu(p, biases[i], h)
+        linalg.transpose(h, _layer(inputs, input_offset, n, units))
+        h_t = h
+        unit_offset += units * n
+        input_offset += units * n
+    out_t = np.empty((weights[last].shape[0], n), np.float32)
+    linalg.product(weights[last], h_t, out_t)
+    linalg.transpose(out_t, out)
+    bias = biases[last]
+    for i in range(n):
+        for j in range(out.shape[1]):
+            out[i, j] += bias[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _weight_gradient(d, inputs, out):
+    """``out = d.T @ inputs`` summed over the batch in order; the loop runs along the wider of the two."""
+    if inputs.shape[1] >= d.shape[1]:
+        linalg.product_tn(d, inputs, out)
+    else:
+        flipped = np.empty((inputs.shape[1], d.shape[1]), np.float32)
+        linalg.product_tn(inputs, d, flipped)
+        linalg.transpose(flipped, out)
+
+
+@njit(cache=True, error_model="numpy")
+def _backward(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, d_out):
+    n = x.shape[0]
+    unit_offset = 0
+    for i in range(len(weights) - 1):
+        unit_offset += weights[i].shape[0] * n
+    d = d_out
+    for i in range(len(weights) - 1, -1, -1):
+        if i == 0:
+            layer_input = x
+        else:
+            units = weights[i - 1].shape[0]
+            unit_offset -= units * n
+            layer_input = _layer(inputs, unit_offset, n, units)
+        _weight_gradient(d, layer_input, grad_weights[i])
+        linalg.column_sums(d, grad_biases[i])
+        if i == 0:
+            return
+        d_t = np.empty((d.shape[1], n), np.float32)
+        linalg.transpose(d, d_t)
+        d_prev = np.empty((weights[i].shape[1], n), np.float32)
+        linalg.product_tn(weights[i], d_t, d_prev)
+        if tanh:
+            _tanh_backward(d_prev, _layer(hidden, unit_offset, units, n))
+        else:
+            _leaky_relu_backward(d_prev, _layer(pre, unit_offset, units, n))
+        d = np.empty((n, units), np.float32)
+        linalg.transpose(d_prev, d)
+
+
+def forward(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, ...], tanh: bool,
+            x: np.ndarray) -> tuple[Activations, np.ndarray]:
+    """The network's output for batch ``x``, (batch, outputs) float32, and what :func:`backward` needs."""
+    x = np.ascontiguousarray(x, np.float32)
+    n, hidden_units = len(x), sum(w.shape[0] for w in weights[:-1])
+    cache = Activations(x, np.empty(hidden_units * n, np.float32), np.empty(hidden_units * n, np.float32),
+                        np.empty(hidden_units * n, np.float32))
+    out = np.empty((n, weights[-1].shape[0]), np.float32)
+    _forward(weights, biases, tanh, x, cache.pre, cache.hidden, cache.inputs, out)
+    return cache, out
+
+
+def backward(weights: tuple[np.ndarray, ...], grad_weights: tuple[np.ndarray, ...],
+             grad_biases: tuple[np.ndarray, ...], tanh: bool, cache: Activations, d_out: np.ndarray) -> None:
+    """Write d loss / d parameters into the gradient views given d loss / d output, (batch, outputs)."""
+    _backward(weights, grad_weights, grad_biases, tanh, cache.x, cache.pre, cache.hidden, cache.inputs,
+              np.ascontiguousarray(d_out, np.float32))
+
+
+@njit(cache=True, error_model="numpy")
+def _value_gradients(weights, biases, grad_weights, grad_biases, tanh, x, returns, scale, pre, hidden, inputs):
+    n = x.shape[0]
+    values = np.empty((n, 1), np.float32)
+    _forward(weights, biases, tanh, x, pre, hidden, inputs, values)
+    error = np.empty(n, np.float32)
+    d_out = np.empty((n, 1), np.float32)
+    for i in range(n):
+        error[i] = values[i, 0] - returns[i]
+        d_out[i, 0] = scale * error[i]
+    _backward(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, d_out)
+    return error
+
+
+def value_gradients(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, ...],
+                    grad_weights: tuple[np.ndarray, ...], grad_biases: tuple[np.ndarray, ...], tanh: bool,
+                    x: np.ndarray, returns: np.ndarray, value_coef: float) -> np.ndarray:
+    """A critic's loss, ``value_coef mean((R - V(s))^2)``, into its gradient views in one call; returns
+    V(s) - R (float32). The forward, the loss and the backward pass as :func:`forward` and :func:`backward`."""
+    x = np.ascontiguousarray(x, np.float32)
+    n, hidden_units = len(x), sum(w.shape[0] for w in weights[:-1])
+    work = [np.empty(hidden_units * n, np.float32) for _ in range(3)]
+    # numpy rounds the Python float to float32 before it multiplies a float32 array (NEP 50)
+    scale = np.float32(2.0 * value_coef / n)
+    return _value_gradients(weights, biases, grad_weights, grad_biases, tanh, x,
+                            np.ascontiguousarray(returns, np.float32), scale, *work)
