@@ -123,3 +123,77 @@ def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = transposed(out_t)
     out += b
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _block_sum(a, start, stop):
+    """numpy's sum of at most 128 elements: in order below eight, else eight accumulators."""
+    n = stop - start
+    if n < 8:
+        total = 0.0
+        for i in range(start, stop):
+            total += a[i]
+        return total
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = start + 8
+    whole = stop - n % 8
+    while i < whole:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for j in range(whole, stop):
+        total += a[j]
+    return total
+
+
+@njit(cache=True, error_model="numpy")
+def pairwise_sum(a, start, stop):
+    """numpy's ``a[start:stop].sum()`` for a float64 vector, the same bits: its pairwise summation (blocks of
+    at most 128, halves beyond, split at a multiple of eight). numpy recurses; this walks the same tree with a
+    stack (numba's cache crashes on loading a caller of a recursive function)."""
+    lows, highs, joins = np.empty(128, np.int64), np.empty(128, np.int64), np.empty(128, np.bool_)
+    values = np.empty(128)
+    lows[0], highs[0], joins[0] = start, stop, False
+    pending, done = 1, 0
+    while pending:
+        pending -= 1
+        lo, hi = lows[pending], highs[pending]
+        if joins[pending]:  # both halves summed: the right one is on top
+            done -= 1
+            values[done - 1] = values[done - 1] + values[done]
+        elif hi - lo <= 128:
+            values[done] = _block_sum(a, lo, hi)
+            done += 1
+        else:
+            half = (hi - lo) // 2
+            half -= half % 8
+            joins[pending] = True  # revisited after both halves
+            lows[pending + 1], highs[pending + 1], joins[pending + 1] = lo + half, hi, False
+            lows[pending + 2], highs[pending + 2], joins[pending + 2] = lo, lo + half, False
+            pending += 3
+    return values[0]
+
+
+@njit(cache=True, error_model="numpy")
+def standardized(a):
+    """``(a - a.mean()) / (a.std() + 1e-8)`` for a float64 vector, with numpy's bits (its mean and population
+    std), in one call instead of a dozen numpy operations (PPO's advantages, every minibatch)."""
+    n = a.shape[0]
+    mean = pairwise_sum(a, 0, n) / n
+    centred = np.empty(n)
+    for i in range(n):
+        d = a[i] - mean
+        centred[i] = d * d
+    std = np.sqrt(pairwise_sum(centred, 0, n) / n)
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = (a[i] - mean) / (std + 1e-8)
+    return out

@@ -14,6 +14,7 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
+from lifelong.agents import linalg
 from lifelong.agents.a2c import A2C, A2CConfig
 from lifelong.agents.networks import sample_actions
 from lifelong.agents.update import Losses, categorical_log_prob, gaussian_log_prob, ppo_gradients
@@ -107,13 +108,13 @@ class PPO(A2C):
         advantages, returns = rollout.advantages.reshape(-1), rollout.returns.reshape(-1).astype(np.float32)
         losses = Losses(math.nan, math.nan, math.nan)
         for _ in range(c.n_epochs):
-            order = self.rng.permutation(len(x))
+            order = self.rng.permutation(len(x))  # each array shuffled once an epoch, its minibatches slices
+            shuffled = [a[order] for a in (x, actions, old, advantages, returns)]
             for start in range(0, len(x), c.batch_size):
-                batch = order[start:start + c.batch_size]
-                adv = advantages[batch]
-                if c.normalize_advantage and len(batch) > 1:
-                    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-                losses = ppo_gradients(self.params, x[batch], actions[batch], old[batch], adv, returns[batch],
+                x_b, actions_b, old_b, adv, returns_b = (a[start:start + c.batch_size] for a in shuffled)
+                if c.normalize_advantage and len(adv) > 1:
+                    adv = linalg.standardized(adv)  # (adv - mean) / (std + 1e-8), numpy's bits
+                losses = ppo_gradients(self.params, x_b, actions_b, old_b, adv, returns_b,
                                        c.clip_range, c.entropy_coef, c.value_coef)
                 if not losses.finite():
                     raise TrainingFailed("a loss became NaN or inf; no weights were kept")
