@@ -16,6 +16,7 @@ import torch
 from numba import njit
 from torch import nn
 
+from lifelong.agents import passes
 from lifelong.agents import spec as spec_module
 from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, gaussian, value
 from lifelong.arenas import portable_math as pm
@@ -119,8 +120,15 @@ class NumpyForward:
         if self.fused:
             self.w1, self.b1 = self.state[HIDDEN_WEIGHT], self.state[HIDDEN_BIAS]
             self.w2, self.b2 = self.state[OUTPUT_WEIGHT], self.state[OUTPUT_BIAS]
+        weights = tuple(self.state[self.spec.weight(i)] for i in range(self.spec.depth))
+        biases = tuple(self.state[self.spec.bias(i)] for i in range(self.spec.depth))
+        # one numba call a batch, the same bits as spec.forward, on the views themselves (never copies)
+        contiguous = all(a.flags.c_contiguous and a.dtype == np.float32 for a in weights + biases)
+        self._layers = (weights, biases) if contiguous and self.spec.activation == "leaky_relu" else None
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self._layers is not None:
+            return passes.evaluate_leaky(*self._layers, x)
         return self.spec.forward(self.state, x)
 
 

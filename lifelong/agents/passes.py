@@ -189,3 +189,36 @@ def value_gradients(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, .
     scale = np.float32(2.0 * value_coef / n)
     return _value_gradients(weights, biases, grad_weights, grad_biases, tanh, x,
                             np.ascontiguousarray(returns, np.float32), scale, *work)
+
+
+@njit(cache=True, error_model="numpy")
+def _evaluate_leaky(weights, biases, slope, x, out):
+    n, last = x.shape[0], len(weights) - 1
+    h_t = np.empty((x.shape[1], n), np.float32)
+    linalg.transpose(x, h_t)
+    for i in range(last):
+        pre = np.empty((weights[i].shape[0], n), np.float32)
+        linalg.product(weights[i], h_t, pre)
+        bias = biases[i]
+        for j in range(pre.shape[0]):
+            for k in range(n):
+                z = pre[j, k] + bias[j]
+                y = slope * z
+                pre[j, k] = z if z >= y else y
+        h_t = pre
+    out_t = np.empty((weights[last].shape[0], n), np.float32)
+    linalg.product(weights[last], h_t, out_t)
+    linalg.transpose(out_t, out)
+    bias = biases[last]
+    for k in range(n):
+        for j in range(out.shape[1]):
+            out[k, j] += bias[j]
+
+
+def evaluate_leaky(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, ...], x: np.ndarray) -> np.ndarray:
+    """A LeakyReLU network's output for batch ``x`` with :meth:`NetworkSpec.forward`'s bits (the rollout's and
+    evaluation's forward: its numpy activation multiplies by the slope rounded to float32), in one call."""
+    x = np.ascontiguousarray(x, np.float32)
+    out = np.empty((len(x), weights[-1].shape[0]), np.float32)
+    _evaluate_leaky(weights, biases, np.float32(NEGATIVE_SLOPE), x, out)
+    return out

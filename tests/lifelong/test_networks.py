@@ -19,6 +19,25 @@ def test_numpy_forward_matches_torch():
     np.testing.assert_allclose(NumpyForward(actor)(x), actor(torch.from_numpy(x)).detach().numpy(), atol=1e-6)
 
 
+def test_numpy_forward_is_one_kernel_call_with_spec_forwards_bits_and_sees_updates():
+    from lifelong.agents.spec import gaussian
+
+    rng = np.random.default_rng(1)
+    for hidden in (32, (64, 64), (8, 5, 3)):
+        actor, critic = initial_networks(FEATURES, hidden, seed=0, head=gaussian(2, [-1, -1], [1, 1]))
+        for net in (actor, critic):
+            forward = NumpyForward(net)
+            assert forward._layers is not None
+            x = (rng.standard_normal((33, 12)) * 3).astype(np.float32)
+            before = forward(x)
+            np.testing.assert_array_equal(before, forward.spec.forward(forward.state, x))
+            with torch.no_grad():
+                net[0].bias += 1.0  # the views are the parameters: a step is seen without a copy
+            assert not np.array_equal(forward(x), before)
+            fresh = {k: v.detach().numpy() for k, v in net.state_dict().items()}
+            np.testing.assert_array_equal(forward(x), forward.spec.forward(fresh, x))
+
+
 def test_sampling_follows_the_softmax():
     logits = np.log(np.array([[0.2, 0.5, 0.3]] * 20000))
     counts = np.bincount(sample_actions(logits, np.random.default_rng(0)), minlength=3) / 20000
