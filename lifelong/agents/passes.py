@@ -76,7 +76,8 @@ def _layer(buffer, offset, rows, columns):
 
 
 @njit(cache=True, error_model="numpy")
-def _forward(weights, biases, tanh, x, pre, hidden, inputs, out):
+def forward_kernel(weights, biases, tanh, x, pre, hidden, inputs, out):
+    """:func:`forward` into a :func:`workspace` and ``out``, for kernels that fuse a loss between the passes."""
     n, last = x.shape[0], len(weights) - 1
     h_t = np.empty((x.shape[1], n), np.float32)
     linalg.transpose(x, h_t)
@@ -115,7 +116,8 @@ def _weight_gradient(d, inputs, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _backward(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, d_out):
+def backward_kernel(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, d_out):
+    """:func:`backward` from the workspace :func:`forward_kernel` filled."""
     n = x.shape[0]
     unit_offset = 0
     for i in range(len(weights) - 1):
@@ -144,36 +146,39 @@ def _backward(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, 
         linalg.transpose(d_prev, d)
 
 
+def workspace(weights: tuple[np.ndarray, ...], x: np.ndarray) -> Activations:
+    """Room for a pass over batch ``x`` (made float32 and contiguous): what the kernels fill in."""
+    x = np.ascontiguousarray(x, np.float32)
+    size = len(x) * sum(w.shape[0] for w in weights[:-1])
+    return Activations(x, np.empty(size, np.float32), np.empty(size, np.float32), np.empty(size, np.float32))
+
+
 def forward(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, ...], tanh: bool,
             x: np.ndarray) -> tuple[Activations, np.ndarray]:
     """The network's output for batch ``x``, (batch, outputs) float32, and what :func:`backward` needs."""
-    x = np.ascontiguousarray(x, np.float32)
-    n, hidden_units = len(x), sum(w.shape[0] for w in weights[:-1])
-    cache = Activations(x, np.empty(hidden_units * n, np.float32), np.empty(hidden_units * n, np.float32),
-                        np.empty(hidden_units * n, np.float32))
-    out = np.empty((n, weights[-1].shape[0]), np.float32)
-    _forward(weights, biases, tanh, x, cache.pre, cache.hidden, cache.inputs, out)
+    cache = workspace(weights, x)
+    out = np.empty((len(cache.x), weights[-1].shape[0]), np.float32)
+    forward_kernel(weights, biases, tanh, *cache, out)
     return cache, out
 
 
 def backward(weights: tuple[np.ndarray, ...], grad_weights: tuple[np.ndarray, ...],
              grad_biases: tuple[np.ndarray, ...], tanh: bool, cache: Activations, d_out: np.ndarray) -> None:
     """Write d loss / d parameters into the gradient views given d loss / d output, (batch, outputs)."""
-    _backward(weights, grad_weights, grad_biases, tanh, cache.x, cache.pre, cache.hidden, cache.inputs,
-              np.ascontiguousarray(d_out, np.float32))
+    backward_kernel(weights, grad_weights, grad_biases, tanh, *cache, np.ascontiguousarray(d_out, np.float32))
 
 
 @njit(cache=True, error_model="numpy")
 def _value_gradients(weights, biases, grad_weights, grad_biases, tanh, x, returns, scale, pre, hidden, inputs):
     n = x.shape[0]
     values = np.empty((n, 1), np.float32)
-    _forward(weights, biases, tanh, x, pre, hidden, inputs, values)
+    forward_kernel(weights, biases, tanh, x, pre, hidden, inputs, values)
     error = np.empty(n, np.float32)
     d_out = np.empty((n, 1), np.float32)
     for i in range(n):
         error[i] = values[i, 0] - returns[i]
         d_out[i, 0] = scale * error[i]
-    _backward(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, d_out)
+    backward_kernel(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, d_out)
     return error
 
 
@@ -182,11 +187,9 @@ def value_gradients(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, .
                     x: np.ndarray, returns: np.ndarray, value_coef: float) -> np.ndarray:
     """A critic's loss, ``value_coef mean((R - V(s))^2)``, into its gradient views in one call; returns
     V(s) - R (float32). The forward, the loss and the backward pass as :func:`forward` and :func:`backward`."""
-    x = np.ascontiguousarray(x, np.float32)
-    n, hidden_units = len(x), sum(w.shape[0] for w in weights[:-1])
-    work = [np.empty(hidden_units * n, np.float32) for _ in range(3)]
+    x, *work = workspace(weights, x)
     # numpy rounds the Python float to float32 before it multiplies a float32 array (NEP 50)
-    scale = np.float32(2.0 * value_coef / n)
+    scale = np.float32(2.0 * value_coef / len(x))
     return _value_gradients(weights, biases, grad_weights, grad_biases, tanh, x,
                             np.ascontiguousarray(returns, np.float32), scale, *work)
 

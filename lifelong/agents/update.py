@@ -204,6 +204,22 @@ def _ppo_gaussian_head(mean, log_std, actions, old_log_prob, advantages, clip_ra
         d_log_std[j] = -sums[j] / n - entropy_coef
 
 
+@njit(cache=True, error_model="numpy")
+def _ppo_gaussian_actor(weights, biases, grad_weights, grad_biases, tanh, log_std, grad_log_std, actions,
+                        old_log_prob, advantages, clip_range, entropy_coef, x, pre, hidden, inputs):
+    """The actor's forward pass, :func:`_ppo_gaussian_head` and the backward pass in one call; returns the mean
+    surrogate (numpy's ``mean``, the same bits)."""
+    n = x.shape[0]
+    mean = np.empty((n, weights[-1].shape[0]), np.float32)
+    passes.forward_kernel(weights, biases, tanh, x, pre, hidden, inputs, mean)
+    d_mean = np.empty_like(mean)
+    surrogate = np.empty(n)
+    _ppo_gaussian_head(mean, log_std, actions, old_log_prob, advantages, clip_range, entropy_coef, d_mean,
+                       grad_log_std, surrogate)
+    passes.backward_kernel(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, d_mean)
+    return linalg.pairwise_sum(surrogate, 0, n) / n
+
+
 def forward(spec: NetworkSpec, layers: Layers, x: np.ndarray) -> tuple[Activations, np.ndarray]:
     """The network's output for batch ``x``, (batch, outputs), and what :func:`backward` needs."""
     return passes.forward(layers.weights, layers.biases, spec.activation == "tanh", x)
@@ -266,14 +282,14 @@ def ppo_gradients(params: FlatParameters, x: np.ndarray, actions: np.ndarray, ol
     torch. A Gaussian head of fewer than 8 actions takes the surrogate in one numba pass with the same bits as
     the numpy operations it replaces (``fused=False`` runs those: the reference its test compares with)."""
     error = _critic_gradients(params, x, returns, value_coef)
+    actor, grads = params.actor, params.actor_grad
+    if fused and params.actor_spec.head.kind == "gaussian" and len(actor.log_std) < 8:  # numpy sums 8+ pairwise
+        surrogate = _ppo_gaussian_actor(actor.weights, actor.biases, grads.weights, grads.biases,
+                                        params.actor_spec.activation == "tanh", actor.log_std, grads.log_std,
+                                        actions, old_log_prob, advantages, clip_range, entropy_coef,
+                                        *passes.workspace(actor.weights, x))
+        return _losses(-surrogate, gaussian_entropy(actor.log_std), error, returns, value_coef)
     cache, out = forward(params.actor_spec, params.actor, x)
-    if fused and params.actor_spec.head.kind == "gaussian" and out.shape[1] < 8:  # numpy sums 8 or more pairwise
-        d_out, surrogate = np.empty_like(out), np.empty(len(out))
-        _ppo_gaussian_head(out, params.actor.log_std, actions, old_log_prob, advantages, clip_range, entropy_coef,
-                           d_out, params.actor_grad.log_std, surrogate)
-        backward(params.actor_spec, params.actor, params.actor_grad, cache, d_out)
-        entropy = gaussian_entropy(params.actor.log_std)
-        return _losses(float(-surrogate.mean()), entropy, error, returns, value_coef)
     if params.actor_spec.head.kind == "gaussian":
         log_prob = gaussian_log_prob(out, params.actor.log_std, actions)
     else:
