@@ -336,15 +336,25 @@ def _explained_variance(returns: np.ndarray, error: np.ndarray, squared_error: f
 
 
 @njit(cache=True, error_model="numpy")
-def _clip(grad, max_norm):
-    """torch's ``clip_grad_norm_``: scale ``grad`` so its 2-norm is at most ``max_norm``."""
-    total = 0.0
-    for i in range(grad.shape[0]):
-        total += grad[i] * grad[i]
-    coef = max_norm / (math.sqrt(total) + 1e-6)
-    if coef < 1.0:
-        for i in range(grad.shape[0]):
-            grad[i] *= coef
+def _clip_pair(grad, split, max_norm):
+    """torch's ``clip_grad_norm_`` on ``grad[:split]`` and on ``grad[split:]`` (actor and critic): each scaled
+    so its 2-norm is at most ``max_norm``. Each norm is a sequential sum; the two chains of additions run
+    interleaved, so the loop waits on neither (twice as fast as one after the other, the same bits)."""
+    first, second = grad[:split], grad[split:]
+    common = min(first.shape[0], second.shape[0])
+    total_first, total_second = 0.0, 0.0
+    for i in range(common):
+        total_first += first[i] * first[i]
+        total_second += second[i] * second[i]
+    for i in range(common, first.shape[0]):
+        total_first += first[i] * first[i]
+    for i in range(common, second.shape[0]):
+        total_second += second[i] * second[i]
+    for part, total in ((first, total_first), (second, total_second)):
+        coef = max_norm / (math.sqrt(total) + 1e-6)
+        if coef < 1.0:
+            for i in range(part.shape[0]):
+                part[i] *= coef
 
 
 @njit(cache=True, error_model="numpy")
@@ -392,8 +402,7 @@ class Optimizer:
 
     def step(self) -> None:
         p = self.params
-        _clip(p.grad[:p.split], self.max_grad_norm)
-        _clip(p.grad[p.split:], self.max_grad_norm)
+        _clip_pair(p.grad, p.split, self.max_grad_norm)
         self.steps += 1
         if self.kind == "adam":
             _adam(p.data, p.grad, self.m, self.v, self.steps, self.lr, *ADAM_BETAS, ADAM_EPS)

@@ -3,6 +3,7 @@ specification of the loss), clip_grad_norm_ and torch's optimizers: for both hea
 layers, and for both activations."""
 
 import copy
+import math
 
 import numpy as np
 import pytest
@@ -189,3 +190,21 @@ def test_the_fused_gaussian_ppo_head_gives_the_numpy_paths_bits(actions):
         a = ppo_gradients(fused, x, *batch, 0.2, entropy, 0.5)
         b = ppo_gradients(plain, x, *batch, 0.2, entropy, 0.5, fused=False)
         assert a == b and np.array_equal(fused.grad.view(np.uint32), plain.grad.view(np.uint32))
+
+
+def test_clipping_scales_actor_and_critic_each_to_the_norm_in_sequential_order():
+    from lifelong.agents.update import _clip_pair
+
+    def reference(part, max_norm):
+        total = 0.0
+        for g in part:
+            total += float(np.float32(g) * np.float32(g))
+        coef = max_norm / (math.sqrt(total) + 1e-6)
+        return (part.astype(np.float64) * coef).astype(np.float32) if coef < 1.0 else part
+
+    rng = np.random.default_rng(5)
+    for split, size, scale in [(700, 1300, 1.0), (10, 1300, 0.001), (1290, 1300, 30.0), (1, 2, 5.0)]:
+        grad = (rng.standard_normal(size) * scale).astype(np.float32)
+        expected = np.concatenate([reference(grad[:split], 0.5), reference(grad[split:], 0.5)])
+        _clip_pair(grad, split, 0.5)
+        np.testing.assert_array_equal(grad, expected)
