@@ -233,7 +233,8 @@ def sb3_rate(robots: int, sb3_steps: int, learner: str = "a2c", robot: str | Non
     model.set_logger(Logger(None, []))  # SB3's default logger leaves an empty SB3-<date> folder in /tmp per run
     start = time.perf_counter()
     model.learn(total_timesteps=sb3_steps)
-    return sb3_steps / (time.perf_counter() - start)
+    # the steps it trained: whole rollouts (20,480 for 20,000 asked), as ours are counted
+    return model.num_timesteps / (time.perf_counter() - start)
 
 
 def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000) -> dict:
