@@ -412,7 +412,9 @@ class Solver:
                                             a.tag("scratch"))
                 fresh.append((a, job))
             else:
-                run = FineTuneRun(a.current, Budget(1, inc), seed, a.tag(a.mode), lim.tuning)
+                # learning from scratch goes on with its own learner; only a reused or composed start is fine-tuned
+                settings = lim.tuning if a.mode == "fine-tune" else FineTuning()
+                run = FineTuneRun(a.current, Budget(1, inc), seed, a.tag(a.mode), settings)
                 further.append((a, self.trainer.fine_tune_job(run)))
         made: list[tuple[_Attempt, int]] = []
         for batch, origin in ((fresh, "trained"), (further, "fine-tuned")):

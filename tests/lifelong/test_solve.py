@@ -61,8 +61,9 @@ def test_an_unreachable_target_stops_at_the_cap_after_fine_tuning_then_scratch(l
     trained = [h for h in sol.history if h.steps]
     assert [h.action for h in trained] == ["fine-tune"] * 2 + ["scratch"] * 2
     # each increment of 1,000 steps trains whole updates: 31 of 4 robots x 8 steps (fine-tuning), 4 of 32 x 8
-    assert [h.steps for h in trained] == [992, 992, 1_024, 992]
-    assert [h.total_steps for h in trained] == [992, 1_984, 3_008, 4_000] and sol.steps == 4_000
+    # (scratch: its second increment goes on with scratch's own learner, not the fine-tuning settings)
+    assert [h.steps for h in trained] == [992, 992, 1_024, 1_024]
+    assert [h.total_steps for h in trained] == [992, 1_984, 3_008, 4_032] and sol.steps == 4_032
     assert all(h.steps == lib.store.trained_steps(h.skill) for h in trained)
     fine_tuned = lib.skill_info(trained[1].skill)
     assert [(p.skill, p.role) for p in fine_tuned.parents] == [(trained[0].skill, "fine-tuned-from")]
