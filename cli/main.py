@@ -767,9 +767,11 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                                                   "robot's (a2c on the e-puck, ppo on the Burger)."),
                compound: list[str] = typer.Option([], "--compound", help="kinds: only this compound (repeat; "
                                                   "default all 12)."),
-               robot: str = typer.Option("e-puck", "--robot", help="Whose tasks: e-puck (the paper's p1-p3, C1-C4) "
-                                         "or turtlebot3-burger (b1-b3, B1-B4 for the tables; the burger stream; "
-                                         "the b1-b6 limit); runs are stored apart (tags quick-turtlebot3-burger/...)."),
+               robot: str | None = typer.Option(None, "--robot", help="Whose tasks: e-puck (the default: the "
+                                                "paper's p1-p3, C1-C4) or turtlebot3-burger (b1-b3, B1-B4 for the "
+                                                "tables; the burger stream; the b1-b6 limit); runs are stored apart "
+                                                "(tags quick-turtlebot3-burger/...). With --stream or --limit-file: "
+                                                "the file's robot, which --robot, when given, must be."),
                first_seed: int = typer.Option(0, "--first-seed", help="table2, table3, finetune, kinds: trial i "
                                               "trains from seed FIRST+i and is tested from 50,000+FIRST+i, another "
                                               "realization; runs are stored apart (tags paper-from10/...)."),
@@ -788,7 +790,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     """
     from lifelong.arenas.robots import load_robot
 
-    load_robot(robot)  # an unknown robot is refused before anything runs
+    load_robot(robot or "e-puck")  # an unknown robot is refused before anything runs
     runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3,
                "finetune": lifelong.experiments.finetune_cost}
     for name, flag, given, run in (("stream", "--stream", stream_file, lifelong.experiments.stream),
@@ -828,7 +830,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     lib = _library(db)
     with heartbeat(f"experiment {table}", lib):
         result = runners[table](lib, scale, executor, workers, gamma, learner=learner,
-                                robot=None if robot == "e-puck" and table in ("stream", "limit") else robot)
+                                robot=robot if table in ("stream", "limit") else robot or "e-puck")
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)
     if markdown is not None:

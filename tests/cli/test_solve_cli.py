@@ -74,4 +74,9 @@ def test_experiment_stream_names_built_in_files_and_no_other_experiment_takes_on
     assert r.exit_code == 2 and "--stream is an option of experiment stream" in r.output
     r = invoke(db, "experiment", "stream", "--stream", str(tmp_path / "missing.toml"))
     assert r.exit_code == 2 and "no such stream file" in r.output
+    # --robot e-puck said outright is not the default: a Burger stream file is refused, not run on the Burger
+    r = invoke(db, "experiment", "stream", "--stream", "burger", "--robot", "e-puck")
+    assert r.exit_code == 2 and "not the e-puck that --robot names" in r.output
+    r = invoke(db, "experiment", "limit", "--limit-file", "b1-b6", "--robot", "e-puck")
+    assert r.exit_code == 2 and "not the e-puck that --robot names" in r.output
     assert snapshot(db.parent) == before
