@@ -327,24 +327,35 @@ def bench_update(batch: int = 512, steps: int = 300) -> list[dict]:
         params = FlatParameters(actor, critic)
         ours = Optimizer("adam", params, 1e-3, 0.5)
         theirs = torch.optim.Adam([*ref_actor.parameters(), *ref_critic.parameters()], lr=1e-3)
-        x = (rng.random((batch, len(PAPER_FEATURES))) > 0.5).astype(np.float32)
-        actions = (rng.standard_normal((batch, 2)).astype(np.float32) if head.kind == "gaussian"
-                   else rng.integers(0, 3, batch))
-        returns = rng.standard_normal(batch).astype(np.float32)
-        tx, ta, tr = torch.from_numpy(x), torch.from_numpy(actions), torch.from_numpy(returns)
-        hand = partial(_hand_written_step, params, ours, x, actions, returns)
-        autograd = partial(_autograd_step, ref_actor, ref_critic, theirs, tx, ta, tr)
+        # a pool of batches, cycled: one batch repeated drives a softmax policy to logit spreads of a thousand,
+        # whose float32 gradients are denormal (microcode-slow on Intel CPUs), which no training run sees
+        pool = [_update_batch(rng, batch, head.kind) for _ in range(BATCH_POOL)]
+        tensors = [tuple(torch.from_numpy(a) for a in b) for b in pool]
+        hand = [partial(_hand_written_step, params, ours, *b) for b in pool]
+        autograd = [partial(_autograd_step, ref_actor, ref_critic, theirs, *b) for b in tensors]
         rates = {}
         for label, step in (("hand_written", hand), ("autograd", autograd)):
-            for _ in range(20):
-                step()
+            for i in range(20):
+                step[i % BATCH_POOL]()
             start = time.perf_counter()
-            for _ in range(steps):
-                step()
+            for i in range(steps):
+                step[i % BATCH_POOL]()
             rates[label] = batch * steps / (time.perf_counter() - start)
         out.append({"network": name, "batch": batch, "hand_written_samples_per_s": rates["hand_written"],
                     "autograd_samples_per_s": rates["autograd"], "speedup": rates["hand_written"] / rates["autograd"]})
     return out
+
+
+BATCH_POOL = 16
+
+
+def _update_batch(rng: np.random.Generator, batch: int, head: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random binary states, actions and returns: one batch of :func:`bench_update`."""
+    from lifelong.arenas.features import PAPER_FEATURES
+
+    x = (rng.random((batch, len(PAPER_FEATURES))) > 0.5).astype(np.float32)
+    actions = rng.standard_normal((batch, 2)).astype(np.float32) if head == "gaussian" else rng.integers(0, 3, batch)
+    return x, actions, rng.standard_normal(batch).astype(np.float32)
 
 
 def _hand_written_step(params, optimizer, x, actions, returns) -> None:
