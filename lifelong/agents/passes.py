@@ -169,7 +169,8 @@ def backward(weights: tuple[np.ndarray, ...], grad_weights: tuple[np.ndarray, ..
 
 
 @njit(cache=True, error_model="numpy")
-def _value_gradients(weights, biases, grad_weights, grad_biases, tanh, x, returns, scale, pre, hidden, inputs):
+def value_gradients_kernel(weights, biases, grad_weights, grad_biases, tanh, x, returns, scale, pre, hidden, inputs):
+    """:func:`value_gradients` with its workspace given and its scale, 2 value_coef / batch, in float32."""
     n = x.shape[0]
     values = np.empty((n, 1), np.float32)
     forward_kernel(weights, biases, tanh, x, pre, hidden, inputs, values)
@@ -190,7 +191,7 @@ def value_gradients(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, .
     x, *work = workspace(weights, x)
     # numpy rounds the Python float to float32 before it multiplies a float32 array (NEP 50)
     scale = np.float32(2.0 * value_coef / len(x))
-    return _value_gradients(weights, biases, grad_weights, grad_biases, tanh, x,
+    return value_gradients_kernel(weights, biases, grad_weights, grad_biases, tanh, x,
                             np.ascontiguousarray(returns, np.float32), scale, *work)
 
 

@@ -14,7 +14,7 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from lifelong.agents import linalg
+from lifelong.agents import linalg, ppo_epoch
 from lifelong.agents.a2c import A2C, A2CConfig
 from lifelong.agents.networks import sample_actions
 from lifelong.agents.update import Losses, categorical_log_prob, gaussian_log_prob, ppo_gradients
@@ -107,9 +107,16 @@ class PPO(A2C):
         actions, old = self._flat_actions(rollout.actions), rollout.log_probs.reshape(-1)
         advantages, returns = rollout.advantages.reshape(-1), rollout.returns.reshape(-1).astype(np.float32)
         losses = Losses(math.nan, math.nan, math.nan)
+        whole_epochs = ppo_epoch.fits(self.params, self.optimizer)  # a Gaussian actor and Adam: one call an epoch
         for _ in range(c.n_epochs):
             order = self.rng.permutation(len(x))  # each array shuffled once an epoch, its minibatches slices
             shuffled = [a[order] for a in (x, actions, old, advantages, returns)]
+            if whole_epochs:
+                losses = ppo_epoch.epoch(self.params, self.optimizer, *shuffled, c.batch_size,
+                                         c.normalize_advantage, c.clip_range, c.entropy_coef, c.value_coef)
+                if not losses.finite():
+                    raise TrainingFailed("a loss became NaN or inf; no weights were kept")
+                continue
             for start in range(0, len(x), c.batch_size):
                 x_b, actions_b, old_b, adv, returns_b = (a[start:start + c.batch_size] for a in shuffled)
                 if c.normalize_advantage and len(adv) > 1:

@@ -208,3 +208,48 @@ def test_clipping_scales_actor_and_critic_each_to_the_norm_in_sequential_order()
         expected = np.concatenate([reference(grad[:split], 0.5), reference(grad[split:], 0.5)])
         _clip_pair(grad, split, 0.5)
         np.testing.assert_array_equal(grad, expected)
+
+
+@pytest.mark.parametrize("activation", ["leaky_relu", "tanh"])
+def test_a_ppo_epoch_in_one_call_is_the_minibatch_loop_bit_for_bit(activation):
+    from lifelong.agents import linalg, ppo_epoch
+    from lifelong.agents.update import ppo_gradients
+
+    def learner():
+        actor, critic = initial_networks(FEATURES, (16, 8), seed=4, head=HEADS["gaussian"], activation=activation)
+        params = FlatParameters(actor, critic)
+        return params, Optimizer("adam", params, 0.01, CLIP)
+
+    rng = np.random.default_rng(6)
+    n = 200  # three minibatches of 64 and one of 8
+    batch = (rng.random((n, len(FEATURES)), dtype=np.float32), rng.standard_normal((n, 2)).astype(np.float32),
+             rng.standard_normal(n) - 1.5, rng.standard_normal(n), rng.standard_normal(n).astype(np.float32))
+    loop_params, loop_opt = learner()
+    for _ in range(2):
+        for start in range(0, n, 64):
+            x, actions, old, adv, returns = (a[start:start + 64] for a in batch)
+            expected = ppo_gradients(loop_params, x, actions, old, linalg.standardized(adv), returns, 0.2, 0.01, VALUE)
+            loop_opt.step()
+    params, opt = learner()
+    assert ppo_epoch.fits(params, opt)
+    for _ in range(2):
+        losses = ppo_epoch.epoch(params, opt, *batch, 64, True, 0.2, 0.01, VALUE)
+    np.testing.assert_array_equal(params.data, loop_params.data)
+    np.testing.assert_array_equal(opt.m, loop_opt.m)
+    assert opt.steps == loop_opt.steps == 8 and losses == expected
+
+
+def test_a_ppo_epoch_stops_at_a_non_finite_loss_before_its_step():
+    from lifelong.agents import ppo_epoch
+
+    actor, critic = initial_networks(FEATURES, (8,), seed=4, head=HEADS["gaussian"])
+    params = FlatParameters(actor, critic)
+    opt = Optimizer("adam", params, 0.01, CLIP)
+    rng = np.random.default_rng(7)
+    n = 128
+    returns = rng.standard_normal(n).astype(np.float32)
+    returns[100] = np.inf  # the second minibatch's critic loss is inf
+    batch = (rng.random((n, len(FEATURES)), dtype=np.float32), rng.standard_normal((n, 2)).astype(np.float32),
+             rng.standard_normal(n), rng.standard_normal(n), returns)
+    losses = ppo_epoch.epoch(params, opt, *batch, 64, True, 0.2, 0.0, VALUE)
+    assert not losses.finite() and opt.steps == 1
