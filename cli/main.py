@@ -27,7 +27,7 @@ from rich.tree import Tree
 
 import lifelong
 from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, plural, raised
-from lifelong.stop import STOP_REQUESTED
+from lifelong.stop import STOP_REQUESTED, STOPS_ITSELF
 
 if TYPE_CHECKING:
     from lifelong.views import TaskView
@@ -136,7 +136,8 @@ def _interrupt(*_) -> None:
         os.write(2, b"still stopping: writing checkpoints (kill -9 stops at once, without them)\n")
         return
     STOP_REQUESTED.set()
-    raise KeyboardInterrupt
+    if not STOPS_ITSELF.is_set():  # inline training stops at its next update, with no exception mid-lock
+        raise KeyboardInterrupt
 
 
 def _interrupted_exit() -> int:

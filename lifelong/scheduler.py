@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import nullcontext
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
@@ -26,13 +27,13 @@ from typing import TypeVar
 
 import numpy as np
 
-from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback, TrainResult
+from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.learners import learner_for
 from lifelong.agents.logger import run_logger
 from lifelong.agents.networks import state_arrays
 from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised, seed_checked
 from lifelong.representation import features_for
-from lifelong.stop import STOP_REQUESTED
+from lifelong.stop import STOP_REQUESTED, stops_itself
 from lifelong.tasks import TaskSpec
 
 EXECUTORS = ("inline", "process", "ray")
@@ -165,7 +166,11 @@ def run_job(job: TrainJob, callback: ProgressCallback | None = None) -> TrainRes
     logger = run_logger(Path(job.log_dir) / job.name) if job.log_dir else None
     stop = _stop_requested
     try:
-        result = agent.learn(job.budget, callback=callback, checkpoint=job.checkpoint, logger=logger, stop=stop)
+        # A2C's learn (PPO's, a plugin's that keeps it) checks the stop flag at every update: no signal need
+        # interrupt it; a learner with a learn of its own is interrupted as before
+        checks_stop = isinstance(agent, A2C) and type(agent).learn is A2C.learn
+        with stops_itself() if checks_stop else nullcontext():
+            result = agent.learn(job.budget, callback=callback, checkpoint=job.checkpoint, logger=logger, stop=stop)
     finally:
         if logger is not None:
             logger.close()

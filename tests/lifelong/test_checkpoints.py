@@ -84,3 +84,37 @@ def test_the_stop_flag_stops_an_inline_run_at_its_next_update_with_a_checkpoint(
         STOP_REQUESTED.clear()
     assert len(list((tmp_path / "ck").glob("*.safetensors"))) == 1  # the second run never started
     assert not [k for t in lib.report() for k in t.skills]  # nothing half-trained was stored
+
+
+def test_ctrl_c_during_inline_training_raises_nothing_mid_update_and_still_stops(tmp_path):
+    """A KeyboardInterrupt raised at an arbitrary point can leave a lock held (a rich progress bar's) and hang
+    the exit; while A2C's learn runs inline the CLI's handler only sets the flag, which learn checks at every
+    update. Outside training it raises, as before."""
+    import signal
+
+    import pytest
+    from lifelong.cli.main import _interrupt
+
+    from lifelong import Interrupted, Library
+    from lifelong.stop import STOP_REQUESTED, STOPS_ITSELF
+
+    raised = []
+
+    def ctrl_c(*_):
+        assert STOPS_ITSELF.is_set()  # inside learn
+        try:
+            _interrupt(signal.SIGINT, None)
+        except KeyboardInterrupt:
+            raised.append(True)
+
+    lib = Library(str(tmp_path / "kb.db"))
+    try:
+        with pytest.raises(Interrupted, match="1 checkpoint left"):
+            lib.train("p3", budget=Budget(3, 512), trials=1, executor="inline", checkpoint_dir=tmp_path / "ck",
+                      on_episode=ctrl_c)
+        assert not raised and STOP_REQUESTED.is_set() and not STOPS_ITSELF.is_set()
+        STOP_REQUESTED.clear()
+        with pytest.raises(KeyboardInterrupt):  # not training: the handler interrupts at once
+            _interrupt(signal.SIGINT, None)
+    finally:
+        STOP_REQUESTED.clear()
