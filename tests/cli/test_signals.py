@@ -27,6 +27,17 @@ def lifelong(db: Path, *args: str, **popen) -> subprocess.Popen:
                             start_new_session=True, **popen)
 
 
+def finished(proc: subprocess.Popen, timeout: float = 300) -> tuple[str, str]:
+    """The process's output once it exits; a process that hangs fails the test (killed, its stderr shown)
+    instead of holding the suite until CI's limit."""
+    try:
+        return proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate()
+        raise AssertionError(f"still running after {timeout:.0f} s: {err[-2000:]}") from None
+
+
 def started(logs: Path, runs: int) -> bool:
     return len(list(logs.glob("*/updates.csv"))) >= runs
 
@@ -52,7 +63,7 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
     args = [*TRAIN, "--executor", executor, "--log-dir", str(logs)]
     proc = running(db, logs, args, 2 if executor == "process" else 1)
     (os.killpg if group else os.kill)(proc.pid, sig)
-    out, err = proc.communicate()
+    out, err = finished(proc)
     assert proc.returncode == (143 if sig == signal.SIGTERM else 130), err
     assert "resume with" in err and "Traceback" not in err
     checkpoints = sorted((tmp_path / "kb.db.checkpoints").glob("*.safetensors"))
@@ -63,7 +74,7 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
     printed = err.split(f"in {ROOT}:")[1].split()
     assert printed[0] == "lifelong" and printed[3:] == args  # the same command resumes, no --reuse needed
     resumed = lifelong(db, *printed[3:])  # the printed command, less "lifelong --db DB"
-    out, err = resumed.communicate()
+    out, err = finished(resumed)
     assert resumed.returncode == 0, err
     skills = json.loads(out)["skills"]
     assert len(skills) == 2 and not (tmp_path / "kb.db.checkpoints").exists()  # no lock, record or folder left
@@ -82,13 +93,13 @@ def test_a_double_ctrl_c_stops_once_with_a_true_message_and_no_traceback(tmp_pat
     os.kill(proc.pid, signal.SIGINT)
     time.sleep(gap)
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate()
+    _, err = finished(proc)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "Exception ignored" not in err, err
     checkpoints = sorted((tmp_path / "kb.db.checkpoints").glob("*.safetensors"))
     assert len(checkpoints) == 1 and "1 checkpoint" in err, err
     resumed = lifelong(db, *args)
-    _, err = resumed.communicate()
+    _, err = finished(resumed)
     assert resumed.returncode == 0, err
 
 
@@ -105,7 +116,7 @@ def test_a_ray_run_stopped_says_it_leaves_no_checkpoint_and_the_same_command_fin
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.2)
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    _, err = finished(proc, 120)
     assert proc.returncode == 130 and "Traceback" not in err, err
     assert "runs on Ray do not checkpoint" in err and "checkpoint in" not in err, err
     assert not (tmp_path / "kb.db.checkpoints").exists()
@@ -156,18 +167,18 @@ def test_a_pool_worker_killed_fails_its_run_plainly_and_the_same_command_finishe
     workers = children(proc.pid)
     assert len(workers) == 2, workers
     os.kill(workers[0], signal.SIGKILL)
-    _, err = proc.communicate(timeout=120)
+    _, err = finished(proc, 120)
     assert proc.returncode == 1 and "Traceback" not in err and "BrokenProcessPool" not in err, err
     assert "its worker process died" in err and "the same command resumes" in err, err
     assert len(list((tmp_path / "kb.db.checkpoints").glob("*.safetensors"))) == 1, err
     resumed = lifelong(db, *args)
-    out, err = resumed.communicate()
+    out, err = finished(resumed)
     assert resumed.returncode == 0, err
     skills = json.loads(out)["skills"]
     lib = Library(str(db))
     assert len(skills) == 2 and sorted(lib.store.task_skill_ids("p1", newest=100)) == sorted(skills)
     reference = lifelong(tmp_path / "ref.db", *TRAIN, "--executor", "process")
-    out, err = reference.communicate()
+    out, err = finished(reference)
     assert reference.returncode == 0, err
     ref = Library(str(tmp_path / "ref.db"))
     assert [lib.skill_info(k).actor_sha256 for k in skills] == [
@@ -183,7 +194,7 @@ def test_a_resume_from_another_folder_finds_the_checkpoint_beside_the_knowledge_
     args = ["train", "p1", "--episodes", "200", "--steps", "5000", "--executor", "inline", "--log-dir", str(logs)]
     proc = running(db, logs, args, 1)
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate()
+    _, err = finished(proc)
     assert proc.returncode == 130 and "1 checkpoint" in err, err
     resumed = subprocess.run([sys.executable, "-c", "from lifelong.cli.main import app; app()", "--db", str(db),
                               *args], cwd=elsewhere, capture_output=True, text=True)
@@ -204,11 +215,11 @@ def test_a_resume_after_some_runs_finished_ends_with_exactly_the_runs_asked_for(
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate()
-    finished = re.search(r"(\d) finished runs? stored", err)
-    assert proc.returncode == 130 and finished and 1 <= int(finished[1]) <= 2, err
+    _, err = finished(proc)
+    count = re.search(r"(\d) finished runs? stored", err)
+    assert proc.returncode == 130 and count and 1 <= int(count[1]) <= 2, err
     resumed = lifelong(db, *args)
-    out, err = resumed.communicate()
+    out, err = finished(resumed)
     assert resumed.returncode == 0, err
     lib = Library(str(db))
     skills = json.loads(out)["skills"]
