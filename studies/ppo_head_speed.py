@@ -1,6 +1,7 @@
-"""What one numba pass for PPO's Gaussian head buys: the Burger's b1 trained with it and with the numpy
-operations it replaces (``ppo_gradients(fused=False)``), alternating in one process, and whether the two give
-the same actor.
+"""What the fused Gaussian path of PPO buys: the Burger's b1 trained with it (an epoch a numba call,
+``lifelong.agents.ppo_epoch``, the head one pass) and with the minibatch loop over the numpy operations it
+replaces (``ppo_gradients(fused=False)``), alternating in one process, and whether the two give the same
+actor.
 
 Backs: docs/performance.md, "The Burger".
 
@@ -29,12 +30,15 @@ def rate(steps: int, fused: bool) -> tuple[float, dict]:
     task, config = builtin_tasks(ROBOT)["b1"], robot_defaults(ROBOT, None, robots=64)
     agent = learner_for(config)(task.reward_function(), task.arena(), features_for(FULL, task.features, ROBOT),
                                 config, seed=0)
-    ppo.ppo_gradients = partial(update.ppo_gradients, fused=fused)
+    fits = ppo.ppo_epoch.fits
+    if not fused:
+        ppo.ppo_gradients = partial(update.ppo_gradients, fused=False)
+        ppo.ppo_epoch.fits = lambda *_: False  # the minibatch loop
     try:
         start = time.perf_counter()
         result = agent.learn(Budget(1, steps))
     finally:
-        ppo.ppo_gradients = update.ppo_gradients
+        ppo.ppo_gradients, ppo.ppo_epoch.fits = update.ppo_gradients, fits
     return result.steps / (time.perf_counter() - start), result.actor
 
 
