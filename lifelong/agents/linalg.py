@@ -103,7 +103,8 @@ def transposed(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def weight_gradient(d: np.ndarray, inputs: np.ndarray, out: np.ndarray) -> None:
+@njit(cache=True, error_model="numpy")
+def weight_gradient(d, inputs, out):
     """``out = d.T @ inputs``, (outputs, inputs), summed over the batch in order; the loop runs along the wider
     of the two (a first layer of 12 inputs and 32 units vectorizes over the units)."""
     if inputs.shape[1] >= d.shape[1]:

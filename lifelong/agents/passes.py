@@ -105,17 +105,6 @@ def forward_kernel(weights, biases, tanh, x, pre, hidden, inputs, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _weight_gradient(d, inputs, out):
-    """``out = d.T @ inputs`` summed over the batch in order; the loop runs along the wider of the two."""
-    if inputs.shape[1] >= d.shape[1]:
-        linalg.product_tn(d, inputs, out)
-    else:
-        flipped = np.empty((inputs.shape[1], d.shape[1]), np.float32)
-        linalg.product_tn(inputs, d, flipped)
-        linalg.transpose(flipped, out)
-
-
-@njit(cache=True, error_model="numpy")
 def backward_kernel(weights, grad_weights, grad_biases, tanh, x, pre, hidden, inputs, d_out):
     """:func:`backward` from the workspace :func:`forward_kernel` filled."""
     n = x.shape[0]
@@ -130,7 +119,7 @@ def backward_kernel(weights, grad_weights, grad_biases, tanh, x, pre, hidden, in
             units = weights[i - 1].shape[0]
             unit_offset -= units * n
             layer_input = _layer(inputs, unit_offset, n, units)
-        _weight_gradient(d, layer_input, grad_weights[i])
+        linalg.weight_gradient(d, layer_input, grad_weights[i])
         linalg.column_sums(d, grad_biases[i])
         if i == 0:
             return
