@@ -114,17 +114,27 @@ class PPO(A2C):
             if whole_epochs:
                 losses = ppo_epoch.epoch(self.params, self.optimizer, *shuffled, c.batch_size,
                                          c.normalize_advantage, c.clip_range, c.entropy_coef, c.value_coef)
-                if not losses.finite():
-                    raise TrainingFailed("a loss became NaN or inf; no weights were kept")
-                continue
-            for start in range(0, len(x), c.batch_size):
-                x_b, actions_b, old_b, adv, returns_b = (a[start:start + c.batch_size] for a in shuffled)
-                if c.normalize_advantage and len(adv) > 1:
-                    adv = linalg.standardized(adv)  # (adv - mean) / (std + 1e-8), numpy's bits
-                losses = ppo_gradients(self.params, x_b, actions_b, old_b, adv, returns_b,
-                                       c.clip_range, c.entropy_coef, c.value_coef)
-                if not losses.finite():
-                    raise TrainingFailed("a loss became NaN or inf; no weights were kept")
-                self.optimizer.step()
+            else:
+                losses = self._epoch(*shuffled)
+            if not losses.finite():
+                raise TrainingFailed("a loss became NaN or inf; no weights were kept")
+        return losses
+
+    def _epoch(self, x: np.ndarray, actions: np.ndarray, old: np.ndarray, advantages: np.ndarray,
+               returns: np.ndarray) -> Losses:
+        """One epoch over shuffled arrays, a minibatch at a time; returns the last minibatch's losses, or the
+        first non-finite ones (before their step)."""
+        c = self.config
+        losses = Losses(math.nan, math.nan, math.nan)
+        for start in range(0, len(x), c.batch_size):
+            x_b, actions_b, old_b, adv, returns_b = (a[start:start + c.batch_size] for a in
+                                                     (x, actions, old, advantages, returns))
+            if c.normalize_advantage and len(adv) > 1:
+                adv = linalg.standardized(adv)  # (adv - mean) / (std + 1e-8), numpy's bits
+            losses = ppo_gradients(self.params, x_b, actions_b, old_b, adv, returns_b,
+                                   c.clip_range, c.entropy_coef, c.value_coef)
+            if not losses.finite():
+                return losses
+            self.optimizer.step()
         return losses
 
