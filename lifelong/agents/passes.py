@@ -81,20 +81,19 @@ def forward_kernel(weights, biases, tanh, x, pre, hidden, inputs, out):
     n, last = x.shape[0], len(weights) - 1
     h_t = np.empty((x.shape[1], n), np.float32)
     linalg.transpose(x, h_t)
-    unit_offset, input_offset = 0, 0
+    offset = 0  # a hidden layer's slice of each of the three buffers
     for i in range(last):
         units = weights[i].shape[0]
-        p = _layer(pre, unit_offset, units, n)
-        h = _layer(hidden, unit_offset, units, n)
+        p = _layer(pre, offset, units, n)
+        h = _layer(hidden, offset, units, n)
         linalg.product(weights[i], h_t, p)
         if tanh:
             _tanh(p, biases[i], h)
         else:
             _leaky_relu(p, biases[i], h)
-        linalg.transpose(h, _layer(inputs, input_offset, n, units))
+        linalg.transpose(h, _layer(inputs, offset, n, units))
         h_t = h
-        unit_offset += units * n
-        input_offset += units * n
+        offset += units * n
     out_t = np.empty((weights[last].shape[0], n), np.float32)
     linalg.product(weights[last], h_t, out_t)
     linalg.transpose(out_t, out)
@@ -181,7 +180,7 @@ def value_gradients(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, .
     # numpy rounds the Python float to float32 before it multiplies a float32 array (NEP 50)
     scale = np.float32(2.0 * value_coef / len(x))
     return value_gradients_kernel(weights, biases, grad_weights, grad_biases, tanh, x,
-                            np.ascontiguousarray(returns, np.float32), scale, *work)
+                                  np.ascontiguousarray(returns, np.float32), scale, *work)
 
 
 @njit(cache=True, error_model="numpy")
