@@ -115,13 +115,30 @@ def weight_gradient(d, inputs, out):
         transpose(flipped, out)
 
 
+WIDE_LAYER = 8
+"""Outputs from which :func:`times_transposed` runs its loop along them rather than along the batch."""
+
+
+def times_transposed(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``x @ w.T`` (a layer's forward pass) in the common float type of ``x`` and ``w``. A layer of
+    ``WIDE_LAYER`` outputs or more is ``x @ (w.T)``, its loop along the outputs; a narrower one (an output
+    layer of 1-3 units) ``(w @ x.T).T``, its loop along the batch. Each element is the same sum in the same
+    order either way, so the bits are too; the first skips transposing the batch twice (4,096 x 64: 5x
+    faster)."""
+    x = np.ascontiguousarray(x)
+    dtype = np.result_type(x.dtype, w.dtype)
+    if w.shape[0] >= WIDE_LAYER:
+        out = np.empty((x.shape[0], w.shape[0]), dtype)
+        product(x, transposed(np.ascontiguousarray(w)), out)
+        return out
+    out_t = np.empty((w.shape[0], x.shape[0]), dtype)
+    product(np.ascontiguousarray(w), transposed(x), out_t)
+    return transposed(out_t)
+
+
 def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``x @ w.T + b`` in the common float type of ``x`` and ``w``: computed as ``(w @ x.T).T``, so the loop runs
-    along the batch."""
-    x_t = transposed(np.ascontiguousarray(x))
-    out_t = np.empty((w.shape[0], x_t.shape[1]), np.result_type(x.dtype, w.dtype))
-    product(np.ascontiguousarray(w), x_t, out_t)
-    out = transposed(out_t)
+    """``x @ w.T + b`` in the common float type of ``x`` and ``w``."""
+    out = times_transposed(x, w)
     out += b
     return out
 

@@ -23,11 +23,8 @@ def _array(t: torch.Tensor) -> np.ndarray:
 class _Linear(torch.autograd.Function):
     @staticmethod
     def forward(ctx, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
-        xs, ws = _array(x), _array(w)
-        out_t = np.empty((ws.shape[0], xs.shape[0]), np.float32)
-        linalg.product(ws, linalg.transposed(xs), out_t)  # (w @ x.T): the loop runs along the batch
         ctx.save_for_backward(x, w)
-        return torch.from_numpy(linalg.transposed(out_t))
+        return torch.from_numpy(linalg.times_transposed(_array(x), _array(w)))
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None]:
