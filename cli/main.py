@@ -278,6 +278,10 @@ def train(task: str = typer.Argument(..., help="Task name."),
                                              "the learner's: A2C 8, which suits the quick 100k steps, 32 suiting "
                                              "1M; PPO 64 per rollout)."),
           gamma: float | None = typer.Option(None, "--gamma", help="Discount (default 0.9; docs/tasks.md)."),
+          weight_init: str | None = typer.Option(None, "--weight-init", help="How the first networks are drawn: "
+                                                 "torch (nn.Linear's default; the default) | orthogonal "
+                                                 "(Stable-Baselines3's: orthogonal weights, the actor's output "
+                                                 "scaled by 0.01, zero biases)."),
           executor: Executor = "process",
           workers: Workers = None,
           log_dir: Path | None = typer.Option(None, "--log-dir", help="Write training logs here, a folder per run: "
@@ -301,7 +305,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
     lib = _library()
     from lifelong.agents.learners import robot_defaults
 
-    config = robot_defaults(lib.task(task).robot, learner, n_steps=n_steps, gamma=gamma,
+    config = robot_defaults(lib.task(task).robot, learner, n_steps=n_steps, gamma=gamma, weight_init=weight_init,
                             hidden=(hidden[0] if len(hidden) == 1 else tuple(hidden)) if hidden else None)
     same = lib.same_runs(task, representation, budget, seed, not non_scaffolded, config, trials, arena)
     seeds = [seed + i for i, skill in enumerate(same) if not (reuse and skill is not None)]

@@ -163,15 +163,17 @@ class Store:
 
     # --- skills ---------------------------------------------------------------------------------------------
 
-    def add_initialization(self, features: Sequence[str], hidden: int, seed: int, robot: str = EPUCK) -> int:
+    def add_initialization(self, features: Sequence[str], hidden: int, seed: int, robot: str = EPUCK,
+                           weight_init: str = "torch") -> int:
         """Record the initial networks a run with ``seed`` starts from (once per distinct weights); their head is
         ``robot``'s (a Gaussian one for continuous actions)."""
         with self.write() as s:
-            return self._initialization(s, features, hidden, seed, robot)
+            return self._initialization(s, features, hidden, seed, robot, weight_init)
 
     @staticmethod
-    def _initialization(session, features: Sequence[str], hidden: int, seed: int, robot: str = EPUCK) -> int:
-        actor, critic = initial_networks(features, hidden, seed, robot_head(robot))
+    def _initialization(session, features: Sequence[str], hidden: int, seed: int, robot: str = EPUCK,
+                        weight_init: str = "torch") -> int:
+        actor, critic = initial_networks(features, hidden, seed, robot_head(robot), weight_init=weight_init)
         return repo.add_initialization(session, list(features), architecture(actor), seed, actor.state_dict(),
                                        critic.state_dict()).id
 
@@ -186,7 +188,8 @@ class Store:
             with self.write() as s:
                 init_id = job.init_id
                 if init_id is None and job.init is None:
-                    init_id = self._initialization(s, job.features, job.config.hidden, job.seed, job.task.robot)
+                    init_id = self._initialization(s, job.features, job.config.hidden, job.seed, job.task.robot,
+                                                   job.config.weight_init)
                 skill = NewSkill(origin=origin, representation=job.representation, features=list(job.features),
                                  architecture=result.architecture, hyperparameters=job.config.stored(),
                                  arena=job.task.arena(job.scaffolded).name, actor=result.actor,
@@ -218,7 +221,8 @@ class Store:
                                  k.hyperparameters.get("entropy_coef"), k.hyperparameters.get("learner", "a2c"))
                      for k in skills]
             shares_init = all(k.init is not None for k in skills) and len(
-                {(k.init.seed, str(k.init.architecture["hidden"])) for k in skills}) == 1
+                {(k.init.seed, str(k.init.architecture["hidden"]), k.hyperparameters.get("weight_init", "torch"))
+                 for k in skills}) == 1
             return Constituents(parts, [k.task.name for k in skills], skills[0].architecture,
                                 skills[0].hyperparameters, skills[0].representation, shares_init)
 

@@ -24,6 +24,7 @@ Run: python studies/burger_peers.py --stream-json out/stream_burger.json --tasks
      python studies/burger_peers.py --targets B1=172 --tasks B1 --learners sb3-sac --cap 100000
      python studies/burger_peers.py --tasks B1 B4 --learners ours sb3-ppo --increment 100000 --cap 1000000
      --full-budget --seeds 2 [--first-seed 2]
+     (learner ``ours-orthogonal``: our PPO initialized as SB3 initializes its networks)
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ from lifelong.agents.networks import numpy_actor
 from lifelong.representation import FULL, features_for
 
 ROBOT = "turtlebot3-burger"
+OURS = {"ours": "torch", "ours-orthogonal": "orthogonal"}
+"""Our PPO by its first networks (``PPOConfig.weight_init``): torch's default, or SB3's orthogonal one."""
 CHECK_SEED, TRIALS, EPISODES, STEPS = 30_000, 3, 2, 1_000
 TEST_SEED, TEST_TRIALS = 50_000, 10
 """The full-budget test: the experiments' test seeds, more trials than a check."""
@@ -69,10 +72,12 @@ def _test(act, task, features) -> float:
     return check(act, task, features, TEST_TRIALS, TEST_SEED)
 
 
-def ours(task, seed: int, increment: int, cap: int, target: float, stop: bool = True) -> dict:
+def ours(task, seed: int, increment: int, cap: int, target: float, stop: bool = True,
+         weight_init: str = "torch") -> dict:
     torch.set_num_threads(1)
     features = features_for(FULL, task.features, ROBOT)
-    agent = PPO(task.reward_function(), task.arena(), features, PPOConfig(hidden=(64, 64)), seed=seed)
+    config = PPOConfig(hidden=(64, 64), weight_init=weight_init)
+    agent = PPO(task.reward_function(), task.arena(), features, config, seed=seed)
     curve, spent = [], 0
     for _ in range(increment, cap + 1, increment):
         result = agent.learn(Budget(1, increment))
@@ -127,7 +132,7 @@ def run(job: tuple) -> dict:
     stop = rest[0] if rest else True
     task = builtin_tasks(ROBOT)[name]
     start = time.perf_counter()
-    out = (ours(task, seed, increment, cap, target, stop) if who == "ours"
+    out = (ours(task, seed, increment, cap, target, stop, OURS[who]) if who in OURS
            else sb3(who, task, seed, increment, cap, target, stop))
     reached = next((steps for steps, reward in out["curve"] if reward >= target), None)
     return {"learner": who, "task": name, "seed": seed, "target": target, "reached_at": reached,
@@ -141,7 +146,8 @@ def main() -> None:
     parser.add_argument("--targets", nargs="+", default=[], metavar="TASK=REWARD",
                         help="targets by hand (an earlier stream's), beside or instead of --stream-json")
     parser.add_argument("--tasks", nargs="+", default=["B1", "B2", "B3", "B4", "B5", "B6", "B7"])
-    parser.add_argument("--learners", nargs="+", default=["ours", "sb3-ppo", "sb3-sac"])
+    parser.add_argument("--learners", nargs="+", default=["ours", "sb3-ppo", "sb3-sac"],
+                        choices=[*OURS, "sb3-ppo", "sb3-sac"])
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--first-seed", type=int, default=0, help="seeds FIRST .. FIRST + SEEDS - 1")
     parser.add_argument("--increment", type=int, default=5_000)

@@ -25,6 +25,7 @@ from safetensors.torch import load_file, save_file
 from lifelong.agents.callbacks import Callback, CallbackList, Checkpoint, LogTo, ProgressBar, StopWhen
 from lifelong.agents.logger import EpisodeRecord, TrainingLogger, UpdateRecord
 from lifelong.agents.networks import (
+    WEIGHT_INITS,
     NumpyForward,
     architecture,
     copy_into,
@@ -70,6 +71,10 @@ class A2CConfig:
     optimizer: str = "rmsprop"
     """'rmsprop' (also Stable-Baselines3's A2C default, there with eps 1e-5) or 'adam': RMSprop learns p2 on
     every seed at the quick budget, Adam not (docs/tasks.md)."""
+    weight_init: str = "torch"
+    """How the first networks are drawn: 'torch' (``nn.Linear``'s default, every stored skill's) or
+    'orthogonal' (Stable-Baselines3's: orthogonal weights, the actor's output scaled by 0.01, zero biases;
+    :func:`~lifelong.agents.networks.orthogonalize`)."""
 
     def __post_init__(self) -> None:
         """Every field checked here, so that a bad configuration fails where it is written, not in a worker."""
@@ -97,6 +102,8 @@ class A2CConfig:
             raise InputError(f"{who} gamma must be in [0, 1], got {self.gamma}")
         if self.optimizer not in Optimizer.KINDS:
             raise InputError(f"{who} optimizer must be one of {', '.join(Optimizer.KINDS)}, got {self.optimizer!r}")
+        if self.weight_init not in WEIGHT_INITS:
+            raise InputError(f"{who} weight_init must be one of {', '.join(WEIGHT_INITS)}, got {self.weight_init!r}")
 
     def updates(self, steps: int) -> int:
         """Updates an episode of ``steps`` robot-steps takes: whole rollouts of ``robots x n_steps``, at least
@@ -113,6 +120,8 @@ class A2CConfig:
         record = asdict(self)
         if isinstance(self.hidden, tuple):
             record["hidden"] = list(self.hidden)
+        if self.weight_init == "torch":  # the default keeps the record every skill had before there was a choice
+            del record["weight_init"]
         if self.learner != "a2c":
             record["learner"] = self.learner
         return record
@@ -197,7 +206,8 @@ class A2C:
             kind = "a Gaussian head (continuous actions)" if LOG_STD in init[0] else "discrete actions"
             raise InputError(f"a skill with {kind} cannot train on the {robot}, whose actions are "
                              f"{'continuous' if self.continuous else 'discrete'}: a skill acts only on its own robot")
-        self.actor, self.critic = initial_networks(features, config.hidden, seed, head)
+        self.actor, self.critic = initial_networks(features, config.hidden, seed, head,
+                                                     weight_init=config.weight_init)
         if init is not None:
             copy_into(self.actor, init[0])
             copy_into(self.critic, init[1])

@@ -97,6 +97,28 @@ def transpose(a, out):
             out[j, i] = a[i, j]
 
 
+@njit(cache=True, error_model="numpy")
+def orthonormal_rows(a):
+    """``a``'s rows (no more of them than columns) made orthonormal by modified Gram-Schmidt, in float64 and in
+    a fixed order, so that an orthogonal initialization gives the same bits on every CPU (a QR through LAPACK
+    need not)."""
+    q = a.astype(np.float64)
+    for i in range(q.shape[0]):
+        for j in range(i):
+            projection = 0.0
+            for k in range(q.shape[1]):
+                projection += q[i, k] * q[j, k]
+            for k in range(q.shape[1]):
+                q[i, k] -= projection * q[j, k]
+        norm = 0.0
+        for k in range(q.shape[1]):
+            norm += q[i, k] * q[i, k]
+        norm = np.sqrt(norm)
+        for k in range(q.shape[1]):
+            q[i, k] /= norm
+    return q
+
+
 def transposed(a: np.ndarray) -> np.ndarray:
     out = np.empty((a.shape[1], a.shape[0]), a.dtype)
     transpose(a, out)

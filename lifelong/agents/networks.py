@@ -16,7 +16,7 @@ import torch
 from numba import njit
 from torch import nn
 
-from lifelong.agents import passes
+from lifelong.agents import linalg, passes
 from lifelong.agents import spec as spec_module
 from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, gaussian, value
 from lifelong.arenas import portable_math as pm
@@ -41,16 +41,28 @@ def make_network(inputs: int, hidden: int | Sequence[int], outputs: int) -> Netw
     return NetworkSpec(inputs, hidden_layers(hidden), categorical(outputs) if outputs > 1 else value()).module()
 
 
+WEIGHT_INITS = ("torch", "orthogonal")
+"""How a run's first networks are drawn (``A2CConfig.weight_init``): torch's default for ``nn.Linear``, or
+Stable-Baselines3's orthogonal initialization (:func:`orthogonalize`)."""
+HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN = math.sqrt(2.0), 0.01, 1.0
+"""Stable-Baselines3's gains for an orthogonal initialization: the hidden layers, the actor's output (its first
+actions near 0, its first Gaussian means near the middle of the drive's range), the critic's output."""
+
+
 def initial_networks(features: Sequence[str], hidden: int | Sequence[int], seed: int,
-                     head: Head = PAPER_HEAD, activation: str = "leaky_relu") -> tuple[Network, Network]:
+                     head: Head = PAPER_HEAD, activation: str = "leaky_relu",
+                     weight_init: str = "torch") -> tuple[Network, Network]:
     """The (actor, critic) a run with ``seed`` starts from.
 
     Both are cut from one full-state network per seed: a task-specific network keeps the first-layer columns
     of its features. So every skill trained with one seed shares its hidden units' starting point, whatever
     its representation, which is what weight averaging (methods 1 and 2) and task arithmetic rely on. The
     full network reads the paper's 12 features; a feature of another sensor gets a column drawn from the seed
-    and its name alone, so it is the same whatever else is registered.
+    and its name alone, so it is the same whatever else is registered. ``weight_init="orthogonal"`` then
+    redraws every weight as :func:`orthogonalize` says.
     """
+    if weight_init not in WEIGHT_INITS:
+        raise ValueError(f"weight_init must be one of {', '.join(WEIGHT_INITS)}, got {weight_init!r}")
     layers = hidden_layers(hidden)
     actor_spec = NetworkSpec(len(PAPER_FEATURES), layers, head, activation)
     critic_spec = NetworkSpec(len(PAPER_FEATURES), layers, value(), activation)
@@ -68,7 +80,48 @@ def initial_networks(features: Sequence[str], hidden: int | Sequence[int], seed:
             for key in net.spec.keys():
                 if key != HIDDEN_WEIGHT:
                     target[key].copy_(origin[key])
+    if weight_init == "orthogonal":
+        orthogonalize(nets, features, seed)
     return nets
+
+
+def orthogonalize(nets: tuple[Network, Network], features: Sequence[str], seed: int) -> None:
+    """Stable-Baselines3's initialization, in place: every weight matrix orthogonal (semi-orthogonal when not
+    square) times a gain (:data:`HIDDEN_GAIN`, :data:`POLICY_GAIN`, :data:`VALUE_GAIN`), every bias 0.
+
+    The first layer keeps the property representations rely on, that a feature's column depends on the seed
+    and its name alone: each column is a normal vector scaled to the norm an orthogonal matrix's column has
+    (the gain), which random columns of 64 units are nearly orthogonal to each other at. The deeper layers
+    are drawn from the seed and their place. Drawn with numpy and orthonormalized in a fixed order
+    (:func:`lifelong.agents.linalg.orthonormal_rows`), so a seed gives the same bits on every CPU."""
+    for role, net, out_gain in zip(("actor", "critic"), nets, (POLICY_GAIN, VALUE_GAIN)):
+        spec, state = net.spec, net.state_dict()
+        with torch.no_grad():
+            first = state[spec.weight(0)]
+            for col, name in enumerate(features):
+                column = _normal(f"{seed}/{role}/{name}/orthogonal", (first.shape[0],))
+                column *= HIDDEN_GAIN / np.sqrt(linalg.dot(column, column))
+                first[:, col] = torch.from_numpy(column.astype(np.float32))
+            for layer in range(1, spec.depth):
+                weight = state[spec.weight(layer)]
+                gain = out_gain if layer == spec.depth - 1 else HIDDEN_GAIN
+                weight.copy_(torch.from_numpy(_orthogonal(f"{seed}/{role}/{layer}/orthogonal", weight.shape, gain)))
+            for layer in range(spec.depth):
+                state[spec.bias(layer)].zero_()
+
+
+def _normal(key: str, shape: tuple[int, ...]) -> np.ndarray:
+    return np.random.default_rng(zlib.crc32(key.encode())).standard_normal(shape)
+
+
+def _orthogonal(key: str, shape: tuple[int, ...], gain: float) -> np.ndarray:
+    """A (rows, cols) float32 matrix with orthonormal rows (or columns, if there are more rows), times ``gain``."""
+    rows, cols = shape
+    if rows <= cols:
+        q = linalg.orthonormal_rows(_normal(key, (rows, cols)))
+    else:
+        q = linalg.orthonormal_rows(_normal(key, (cols, rows))).T
+    return np.ascontiguousarray(q * gain, dtype=np.float32)
 
 
 def robot_head(robot: str | None) -> Head:

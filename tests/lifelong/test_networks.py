@@ -55,3 +55,44 @@ def test_fused_policy_kernel_draws_what_numpy_draws():
     fused = sample_policy(forward, x, np.random.default_rng(7))
     plain = sample_actions(forward(x), np.random.default_rng(7))
     assert (fused == plain).mean() > 0.999  # float32 vs float64 rounding may flip a draw on a boundary
+
+
+def test_an_orthogonal_init_is_sb3s_and_keeps_a_features_column_whatever_the_representation():
+    """Stable-Baselines3's initialization (``weight_init="orthogonal"``): orthogonal weights times its gains, zero
+    biases; a feature's first-layer column still depends on the seed and its name alone, so skills of one seed
+    share their starting point (what averaging and task arithmetic rely on); and torch's default is untouched."""
+    from lifelong.agents.networks import HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN
+    from lifelong.agents.spec import gaussian
+
+    head = gaussian(2, [-1, -1], [1, 1])
+    actor, critic = initial_networks(FEATURES, (16, 16), seed=3, head=head, weight_init="orthogonal")
+    for net, out_gain in ((actor, POLICY_GAIN), (critic, VALUE_GAIN)):
+        state = {k: v.double().numpy() for k, v in net.state_dict().items()}
+        np.testing.assert_allclose(np.linalg.norm(state["0.weight"], axis=0), HIDDEN_GAIN, rtol=1e-6)
+        square = state["2.weight"]
+        np.testing.assert_allclose(square @ square.T, HIDDEN_GAIN**2 * np.eye(16), atol=1e-5)
+        out = state["4.weight"]  # (outputs, 16): orthonormal rows, times the output's gain
+        np.testing.assert_allclose(out @ out.T, out_gain**2 * np.eye(len(out)), atol=1e-6 * out_gain)
+        assert all(not state[k].any() for k in ("0.bias", "2.bias", "4.bias"))
+    cut, _ = initial_networks(("c", "gL"), (16, 16), seed=3, head=head, weight_init="orthogonal")
+    assert torch.equal(cut[0].weight, actor[0].weight[:, [11, 8]]) and torch.equal(cut[2].weight, actor[2].weight)
+    again, _ = initial_networks(FEATURES, (16, 16), seed=3, head=head, weight_init="orthogonal")
+    assert all(torch.equal(a, b) for a, b in zip(again.state_dict().values(), actor.state_dict().values()))
+    other, _ = initial_networks(FEATURES, (16, 16), seed=4, head=head, weight_init="orthogonal")
+    assert not torch.equal(other[2].weight, actor[2].weight)
+    default, _ = initial_networks(FEATURES, (16, 16), seed=3, head=head)
+    assert default[0].bias.abs().sum() > 0  # torch's default draws its biases too
+
+
+def test_weight_init_is_a_checked_setting_stored_only_when_it_is_not_the_default():
+    import pytest
+
+    from lifelong import A2CConfig, PPOConfig
+    from lifelong.agents.learners import config_from_stored
+    from lifelong.errors import InputError
+
+    assert "weight_init" not in A2CConfig().stored()  # every skill stored before the choice keeps its record
+    record = PPOConfig(weight_init="orthogonal").stored()
+    assert record["weight_init"] == "orthogonal" and config_from_stored(record).weight_init == "orthogonal"
+    with pytest.raises(InputError, match="weight_init must be one of torch, orthogonal, got 'xavier'"):
+        PPOConfig(weight_init="xavier")
