@@ -24,7 +24,7 @@ Run: python studies/burger_peers.py --stream-json out/stream_burger.json --tasks
      python studies/burger_peers.py --targets B1=172 --tasks B1 --learners sb3-sac --cap 100000
      python studies/burger_peers.py --tasks B1 B4 --learners ours sb3-ppo --increment 100000 --cap 1000000
      --full-budget --seeds 2 [--first-seed 2]
-     (learner ``ours-orthogonal``: our PPO initialized as SB3 initializes its networks)
+     (learners ``ours-orthogonal``, ``ours-joint-clip``, ``ours-as-sb3``: our PPO with SB3's choices, OURS)
 """
 
 from __future__ import annotations
@@ -44,8 +44,10 @@ from lifelong.agents.networks import numpy_actor
 from lifelong.representation import FULL, features_for
 
 ROBOT = "turtlebot3-burger"
-OURS = {"ours": "torch", "ours-orthogonal": "orthogonal"}
-"""Our PPO by its first networks (``PPOConfig.weight_init``): torch's default, or SB3's orthogonal one."""
+OURS = {"ours": {}, "ours-orthogonal": {"weight_init": "orthogonal"}, "ours-joint-clip": {"grad_clip": "joint"},
+        "ours-as-sb3": {"weight_init": "orthogonal", "grad_clip": "joint"}}
+"""Our PPO as shipped, and with Stable-Baselines3's choices where they differ: its orthogonal first networks
+(``PPOConfig.weight_init``), its gradient clipping of both networks together (``grad_clip``), or both."""
 CHECK_SEED, TRIALS, EPISODES, STEPS = 30_000, 3, 2, 1_000
 TEST_SEED, TEST_TRIALS = 50_000, 10
 """The full-budget test: the experiments' test seeds, more trials than a check."""
@@ -73,10 +75,10 @@ def _test(act, task, features) -> float:
 
 
 def ours(task, seed: int, increment: int, cap: int, target: float, stop: bool = True,
-         weight_init: str = "torch") -> dict:
+         changes: dict | None = None) -> dict:
     torch.set_num_threads(1)
     features = features_for(FULL, task.features, ROBOT)
-    config = PPOConfig(hidden=(64, 64), weight_init=weight_init)
+    config = PPOConfig(hidden=(64, 64), **(changes or {}))
     agent = PPO(task.reward_function(), task.arena(), features, config, seed=seed)
     curve, spent = [], 0
     for _ in range(increment, cap + 1, increment):

@@ -65,12 +65,15 @@ class A2CConfig:
     value_coef: float = 0.5
     """Weight of the critic's loss."""
     max_grad_norm: float = 0.5
-    """Gradient clipping per network."""
+    """Gradient clipping per network (or of both together: ``grad_clip``)."""
     robots: int = 32
     """Parallel robots in the batched env."""
     optimizer: str = "rmsprop"
     """'rmsprop' (also Stable-Baselines3's A2C default, there with eps 1e-5) or 'adam': RMSprop learns p2 on
     every seed at the quick budget, Adam not (docs/tasks.md)."""
+    grad_clip: str = "per-network"
+    """'per-network' (every stored skill's: actor and critic each clipped to ``max_grad_norm``) or 'joint'
+    (Stable-Baselines3's: both scaled by one factor, so a large critic gradient shrinks the actor's step)."""
     weight_init: str = "torch"
     """How the first networks are drawn: 'torch' (``nn.Linear``'s default, every stored skill's) or
     'orthogonal' (Stable-Baselines3's: orthogonal weights, the actor's output scaled by 0.01, zero biases;
@@ -102,6 +105,8 @@ class A2CConfig:
             raise InputError(f"{who} gamma must be in [0, 1], got {self.gamma}")
         if self.optimizer not in Optimizer.KINDS:
             raise InputError(f"{who} optimizer must be one of {', '.join(Optimizer.KINDS)}, got {self.optimizer!r}")
+        if self.grad_clip not in Optimizer.CLIPS:
+            raise InputError(f"{who} grad_clip must be one of {', '.join(Optimizer.CLIPS)}, got {self.grad_clip!r}")
         if self.weight_init not in WEIGHT_INITS:
             raise InputError(f"{who} weight_init must be one of {', '.join(WEIGHT_INITS)}, got {self.weight_init!r}")
 
@@ -120,8 +125,9 @@ class A2CConfig:
         record = asdict(self)
         if isinstance(self.hidden, tuple):
             record["hidden"] = list(self.hidden)
-        if self.weight_init == "torch":  # the default keeps the record every skill had before there was a choice
-            del record["weight_init"]
+        for name, default in (("weight_init", "torch"), ("grad_clip", "per-network")):
+            if record[name] == default:  # the default keeps the record every skill had before there was a choice
+                del record[name]
         if self.learner != "a2c":
             record["learner"] = self.learner
         return record
@@ -212,7 +218,8 @@ class A2C:
             copy_into(self.actor, init[0])
             copy_into(self.critic, init[1])
         self.params = FlatParameters(self.actor, self.critic)
-        self.optimizer = Optimizer(config.optimizer, self.params, config.learning_rate, config.max_grad_norm)
+        self.optimizer = Optimizer(config.optimizer, self.params, config.learning_rate, config.max_grad_norm,
+                                   config.grad_clip)
         self._actor_np, self._critic_np = NumpyForward(self.actor), NumpyForward(self.critic)
         self.rng = np.random.default_rng(seed)
         obs, _ = self.env.reset(seed=seed * 1000)

@@ -39,7 +39,7 @@ def _hidden_units(weights):
 @njit(cache=True, error_model="numpy")
 def _epoch(actor_w, actor_b, actor_gw, actor_gb, actor_tanh, log_std, grad_log_std,
            critic_w, critic_b, critic_gw, critic_gb, critic_tanh,
-           data, grad, m, v, split, step, lr, max_grad_norm, beta1, beta2, eps,
+           data, grad, m, v, split, step, lr, max_grad_norm, joint_clip, beta1, beta2, eps,
            x, actions, old_log_prob, advantages, returns, batch_size, normalize, clip_range, entropy_coef,
            value_coef, last_error, last_log_std):
     """Returns (the last minibatch's mean surrogate, its size, the optimizer's step count after the epoch, the
@@ -76,7 +76,7 @@ def _epoch(actor_w, actor_b, actor_gw, actor_gb, actor_tanh, log_std, grad_log_s
             last_error[:n] = error
             last_log_std[:] = log_std
         size = n
-        _clip_pair(grad, split, max_grad_norm)
+        _clip_pair(grad, split, max_grad_norm, joint_clip)
         step += 1
         _adam(data, grad, m, v, step, lr, beta1, beta2, eps)
     return surrogate, size, step, -1
@@ -103,7 +103,7 @@ def epoch(params: FlatParameters, optimizer: Optimizer, x: np.ndarray, actions: 
         critic.weights, critic.biases, params.critic_grad.weights, params.critic_grad.biases,
         params.critic_spec.activation == "tanh",
         params.data, params.grad, optimizer.m, optimizer.v, params.split, optimizer.steps, optimizer.lr,
-        optimizer.max_grad_norm, *ADAM_BETAS, ADAM_EPS,
+        optimizer.max_grad_norm, optimizer.joint_clip, *ADAM_BETAS, ADAM_EPS,
         np.ascontiguousarray(x, np.float32), np.ascontiguousarray(actions, np.float32),
         np.ascontiguousarray(old_log_prob, np.float64), np.ascontiguousarray(advantages, np.float64),
         np.ascontiguousarray(returns, np.float32), batch_size, normalize, clip_range, entropy_coef, value_coef,

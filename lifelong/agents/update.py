@@ -336,10 +336,12 @@ def _explained_variance(returns: np.ndarray, error: np.ndarray, squared_error: f
 
 
 @njit(cache=True, error_model="numpy")
-def _clip_pair(grad, split, max_norm):
+def _clip_pair(grad, split, max_norm, joint):
     """torch's ``clip_grad_norm_`` on ``grad[:split]`` and on ``grad[split:]`` (actor and critic): each scaled
-    so its 2-norm is at most ``max_norm``. Each norm is a sequential sum; the two chains of additions run
-    interleaved, so the loop waits on neither (twice as fast as one after the other, the same bits)."""
+    so its 2-norm is at most ``max_norm``; or, ``joint``, both by one factor, so that their norm together is
+    (Stable-Baselines3's, whose optimizer holds both networks). Each norm is a sequential sum; the two chains of
+    additions run interleaved, so the loop waits on neither (twice as fast as one after the other, the same
+    bits)."""
     first, second = grad[:split], grad[split:]
     common = min(first.shape[0], second.shape[0])
     total_first, total_second = 0.0, 0.0
@@ -350,6 +352,8 @@ def _clip_pair(grad, split, max_norm):
         total_first += first[i] * first[i]
     for i in range(common, second.shape[0]):
         total_second += second[i] * second[i]
+    if joint:
+        total_first = total_second = total_first + total_second
     for part, total in ((first, total_first), (second, total_second)):
         coef = max_norm / (math.sqrt(total) + 1e-6)
         if coef < 1.0:
@@ -384,25 +388,31 @@ def adam_step(data: np.ndarray, grad: np.ndarray, m: np.ndarray, v: np.ndarray, 
 
 
 class Optimizer:
-    """Adam or RMSprop over a :class:`FlatParameters` buffer, clipping each network's gradient first.
+    """Adam or RMSprop over a :class:`FlatParameters` buffer, clipping each network's gradient first (or both
+    together, ``clip="joint"``).
 
     Its state (moments and step count) is plain arrays, which checkpoints store so a resumed run continues
     exactly where it stopped.
     """
 
     KINDS = ("adam", "rmsprop")
+    CLIPS = ("per-network", "joint")
 
-    def __init__(self, kind: str, params: FlatParameters, lr: float, max_grad_norm: float) -> None:
+    def __init__(self, kind: str, params: FlatParameters, lr: float, max_grad_norm: float,
+                 clip: str = "per-network") -> None:
         if kind not in self.KINDS:
             raise InputError(f"optimizer must be one of {', '.join(self.KINDS)}, got {kind!r}")
+        if clip not in self.CLIPS:
+            raise InputError(f"grad_clip must be one of {', '.join(self.CLIPS)}, got {clip!r}")
         self.kind, self.params, self.lr, self.max_grad_norm = kind, params, lr, max_grad_norm
+        self.joint_clip = clip == "joint"
         self.m = np.zeros_like(params.data)
         self.v = np.zeros_like(params.data)
         self.steps = 0
 
     def step(self) -> None:
         p = self.params
-        _clip_pair(p.grad, p.split, self.max_grad_norm)
+        _clip_pair(p.grad, p.split, self.max_grad_norm, self.joint_clip)
         self.steps += 1
         if self.kind == "adam":
             _adam(p.data, p.grad, self.m, self.v, self.steps, self.lr, *ADAM_BETAS, ADAM_EPS)

@@ -84,15 +84,19 @@ def test_an_orthogonal_init_is_sb3s_and_keeps_a_features_column_whatever_the_rep
     assert default[0].bias.abs().sum() > 0  # torch's default draws its biases too
 
 
-def test_weight_init_is_a_checked_setting_stored_only_when_it_is_not_the_default():
+def test_weight_init_and_grad_clip_are_checked_settings_stored_only_when_not_the_default():
     import pytest
 
     from lifelong import A2CConfig, PPOConfig
     from lifelong.agents.learners import config_from_stored
     from lifelong.errors import InputError
 
-    assert "weight_init" not in A2CConfig().stored()  # every skill stored before the choice keeps its record
-    record = PPOConfig(weight_init="orthogonal").stored()
-    assert record["weight_init"] == "orthogonal" and config_from_stored(record).weight_init == "orthogonal"
+    stored = A2CConfig().stored()  # every skill stored before the choices keeps its record
+    assert "weight_init" not in stored and "grad_clip" not in stored
+    record = PPOConfig(weight_init="orthogonal", grad_clip="joint").stored()
+    assert record["weight_init"] == "orthogonal" and record["grad_clip"] == "joint"
+    assert config_from_stored(record) == PPOConfig(weight_init="orthogonal", grad_clip="joint")
+    with pytest.raises(InputError, match="grad_clip must be one of per-network, joint, got 'both'"):
+        A2CConfig(grad_clip="both")
     with pytest.raises(InputError, match="weight_init must be one of torch, orthogonal, got 'xavier'"):
         PPOConfig(weight_init="xavier")

@@ -206,19 +206,38 @@ def test_clipping_scales_actor_and_critic_each_to_the_norm_in_sequential_order()
     for split, size, scale in [(700, 1300, 1.0), (10, 1300, 0.001), (1290, 1300, 30.0), (1, 2, 5.0)]:
         grad = (rng.standard_normal(size) * scale).astype(np.float32)
         expected = np.concatenate([reference(grad[:split], 0.5), reference(grad[split:], 0.5)])
-        _clip_pair(grad, split, 0.5)
+        _clip_pair(grad, split, 0.5, False)
         np.testing.assert_array_equal(grad, expected)
 
 
-@pytest.mark.parametrize("activation", ["leaky_relu", "tanh"])
-def test_a_ppo_epoch_in_one_call_is_the_minibatch_loop_bit_for_bit(activation):
+def test_joint_clipping_scales_both_networks_by_one_factor_from_their_norm_together():
+    """``grad_clip="joint"``, Stable-Baselines3's: ``clip_grad_norm_`` over every parameter at once."""
+    from lifelong.agents.update import _clip_pair
+
+    rng = np.random.default_rng(8)
+    for split, size, scale in [(700, 1300, 1.0), (10, 1300, 0.001), (1290, 1300, 30.0)]:
+        grad = (rng.standard_normal(size) * scale).astype(np.float32)
+        total = sum(float(g) * float(g) for g in grad)
+        coef = 0.5 / (math.sqrt(total) + 1e-6)
+        expected = (grad.astype(np.float64) * coef).astype(np.float32) if coef < 1.0 else grad.copy()
+        _clip_pair(grad, split, 0.5, True)
+        np.testing.assert_allclose(grad, expected, rtol=1e-6)  # the norm's sum, in order, as float32 products
+        if coef < 1.0:
+            assert np.linalg.norm(grad.astype(np.float64)) == pytest.approx(0.5, rel=1e-5)
+    with pytest.raises(InputError, match="grad_clip must be one of per-network, joint"):
+        Optimizer("adam", FlatParameters(*initial_networks(FEATURES, 4, seed=0)), 0.01, CLIP, "both")
+
+
+@pytest.mark.parametrize("activation,clip", [("leaky_relu", "per-network"), ("tanh", "per-network"),
+                                             ("leaky_relu", "joint")])
+def test_a_ppo_epoch_in_one_call_is_the_minibatch_loop_bit_for_bit(activation, clip):
     from lifelong.agents import linalg, ppo_epoch
     from lifelong.agents.update import ppo_gradients
 
     def learner():
         actor, critic = initial_networks(FEATURES, (16, 8), seed=4, head=HEADS["gaussian"], activation=activation)
         params = FlatParameters(actor, critic)
-        return params, Optimizer("adam", params, 0.01, CLIP)
+        return params, Optimizer("adam", params, 0.01, CLIP, clip)
 
     rng = np.random.default_rng(6)
     n = 200  # three minibatches of 64 and one of 8
