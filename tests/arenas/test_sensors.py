@@ -88,9 +88,11 @@ def test_editing_a_robot_constant_recompiles_the_kernels(tmp_path):
     import sys
     from pathlib import Path
 
-    root, skip = Path(__file__).resolve().parents[2], shutil.ignore_patterns("__pycache__")
-    shutil.copytree(root / "lifelong", tmp_path / "lifelong", ignore=skip)  # a copy of the import root, on
-    shutil.copytree(root / "arenas", tmp_path / "lifelong" / "arenas", ignore=skip)  # PYTHONPATH before ours
+    # a copy of the import root, on PYTHONPATH before ours, with its kernel cache (copytree keeps the sources'
+    # times, which numba's cache checks): the first probe loads the kernels, only the second compiles
+    root = Path(__file__).resolve().parents[2]
+    shutil.copytree(root / "lifelong", tmp_path / "lifelong")
+    shutil.copytree(root / "arenas", tmp_path / "lifelong" / "arenas")
     probe = ("import numpy as np\nfrom lifelong.arenas import World, load_arena\n"
              "w = World(load_arena('Test_Arena_2'))\n"
              "w.poses[0] = (0.3, 1.0, 0.0)\nw.blue[0] = (1.8, 1.0)\n"  # the blue robot 1.5 m straight ahead
@@ -102,7 +104,7 @@ def test_editing_a_robot_constant_recompiles_the_kernels(tmp_path):
         assert r.returncode == 0, r.stderr
         return r.stdout.strip()
 
-    assert sees() == "0"  # beyond the 5-pixel recognition range (0.92 m); this run fills the kernel cache
+    assert sees() == "0"  # beyond the 5-pixel recognition range (0.92 m)
     robot = tmp_path / "lifelong" / "arenas" / "data" / "robots" / "e-puck.toml"
     robot.write_text(robot.read_text().replace("min_pixels = 5 ", "min_pixels = 2 "))
     assert sees() == "1"  # 2.29 m: the cached kernels were dropped and compiled with the new range
