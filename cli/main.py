@@ -282,6 +282,9 @@ def train(task: str = typer.Argument(..., help="Task name."),
                                                  "torch (nn.Linear's default; the default) | orthogonal "
                                                  "(Stable-Baselines3's: orthogonal weights, the actor's output "
                                                  "scaled by 0.01, zero biases)."),
+          grad_clip: str | None = typer.Option(None, "--grad-clip", help="per-network (actor and critic each "
+                                               "clipped to max_grad_norm; the default) | joint (both by one "
+                                               "factor, from their norm together: Stable-Baselines3's)."),
           executor: Executor = "process",
           workers: Workers = None,
           log_dir: Path | None = typer.Option(None, "--log-dir", help="Write training logs here, a folder per run: "
@@ -305,8 +308,9 @@ def train(task: str = typer.Argument(..., help="Task name."),
     lib = _library()
     from lifelong.agents.learners import robot_defaults
 
+    layers = (hidden[0] if len(hidden) == 1 else tuple(hidden)) if hidden else None
     config = robot_defaults(lib.task(task).robot, learner, n_steps=n_steps, gamma=gamma, weight_init=weight_init,
-                            hidden=(hidden[0] if len(hidden) == 1 else tuple(hidden)) if hidden else None)
+                            grad_clip=grad_clip, hidden=layers)
     same = lib.same_runs(task, representation, budget, seed, not non_scaffolded, config, trials, arena)
     seeds = [seed + i for i, skill in enumerate(same) if not (reuse and skill is not None)]
     if any(same) and not reuse:

@@ -64,6 +64,7 @@ def test_the_papers_tasks_need_no_registration(run):
     (("train", "p1", "--n-steps", "0"), "n_steps must be a whole number >= 1"),
     (("train", "p1", "--gamma", "1.5"), "gamma"),
     (("train", "p1", "--weight-init", "xavier"), "weight_init must be one of torch, orthogonal, got 'xavier'"),
+    (("train", "p1", "--grad-clip", "both"), "grad_clip must be one of per-network, joint, got 'both'"),
     (("experiment", "table2", "--gamma", "1.5"), "gamma"),
     (("compose", "C1", "--method", "1"), "no trained skill"),
     (("evaluate", "p1", "--trials", "0"), "trials"),
@@ -74,15 +75,17 @@ def test_bad_input_exits_2_with_a_message(run, args, needle):
     assert needle in r.output
 
 
-def test_train_weight_init_orthogonal_is_stored_with_the_skill(run, tmp_path):
-    """``--weight-init orthogonal`` trains from Stable-Baselines3's initialization and the skill says so; the
+def test_train_with_sb3s_init_and_clipping_is_stored_with_the_skill(run, tmp_path):
+    """``--weight-init orthogonal --grad-clip joint`` trains as Stable-Baselines3 does and the skill says so; the
     initial networks it stored are that initialization (zero biases), for task arithmetic."""
     from lifelong import Library
 
-    r = run("train", "b1", "--episodes", "1", "--steps", "256", "--weight-init", "orthogonal", "--executor", "inline")
+    r = run("train", "b1", "--episodes", "1", "--steps", "256", "--weight-init", "orthogonal", "--grad-clip",
+            "joint", "--executor", "inline")
     assert r.exit_code == 0, r.output
     lib = Library(str(tmp_path / "kb.db"))
-    assert lib.store.trained_with(1)[0]["weight_init"] == "orthogonal"
+    stored = lib.store.trained_with(1)[0]
+    assert stored["weight_init"] == "orthogonal" and stored["grad_clip"] == "joint"
     actor, _ = lib.store.constituents([1]).parts[0].init
     assert not actor["0.bias"].any() and actor["4.weight"].abs().max() < 0.05
 
