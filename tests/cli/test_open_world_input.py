@@ -1,6 +1,7 @@
 """Bad input of the open world, through the CLI: each is exit 2, one clear line, and the database unchanged."""
 
 import hashlib
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -44,14 +45,22 @@ def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-@pytest.fixture
-def folder(tmp_path):
-    (tmp_path / "userplug.py").write_text(PLUGIN)
-    (tmp_path / "flatplug.py").write_text(FLAT)
-    r = run(tmp_path, "add-task", "pn", "--reward", "userplug:nan_after_a_while", "--features", "gL",
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory) -> Path:
+    """The plugins and a knowledge base holding task pn, made once (a CLI start is seconds)."""
+    base = tmp_path_factory.mktemp("open-world")
+    (base / "userplug.py").write_text(PLUGIN)
+    (base / "flatplug.py").write_text(FLAT)
+    r = run(base, "add-task", "pn", "--reward", "userplug:nan_after_a_while", "--features", "gL",
             "--arena", "Training_Arena_3")
     assert r.returncode == 0, r.stderr
-    return tmp_path
+    return base
+
+
+@pytest.fixture
+def folder(prepared, tmp_path) -> Path:
+    """A test's own copy of ``prepared``."""
+    return Path(shutil.copytree(prepared, tmp_path / "folder"))
 
 
 def test_a_reward_turning_nan_during_evaluation(folder):
