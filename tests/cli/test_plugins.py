@@ -1,6 +1,7 @@
 """Plugins the CLI finds, and the rewards it refuses: a missing plugin, one that raises on import, and a reward
 defined in a script."""
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -63,16 +64,24 @@ lifelong.register_reward(flaky)
 """
 
 
+@pytest.fixture(scope="module")
+def flaky_task(tmp_path_factory) -> Path:
+    """A folder with the raising reward's plugin and a knowledge base holding its task q, made once."""
+    base = tmp_path_factory.mktemp("flaky")
+    (base / "flaky_rewards.py").write_text(RAISES_LATE)
+    assert lifelong(base, "--plugin", "flaky_rewards", "add-task", "q", "--reward", "flaky_rewards:flaky",
+                    "--features", "pR", "--arena", "Training_Arena_1").returncode == 0
+    return base
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("command", [["train", "q", "--episodes", "2", "--steps", "2000", "--executor", "inline"],
                                      ["train", "q", "--episodes", "2", "--steps", "2000", "--executor", "process"],
                                      ["evaluate", "q", "--random", "--trials", "2"]])
-def test_a_reward_that_raises_mid_run_is_a_runtime_failure_in_one_line(tmp_path, command):
+def test_a_reward_that_raises_mid_run_is_a_runtime_failure_in_one_line(flaky_task, tmp_path, command):
     """User code raising while training or evaluating: exit 1, where it raised and what, nothing stored; the
     traceback only on request."""
-    (tmp_path / "flaky_rewards.py").write_text(RAISES_LATE)
-    assert lifelong(tmp_path, "--plugin", "flaky_rewards", "add-task", "q", "--reward", "flaky_rewards:flaky",
-                    "--features", "pR", "--arena", "Training_Arena_1").returncode == 0
+    tmp_path = Path(shutil.copytree(flaky_task, tmp_path / "folder"))
     before = (tmp_path / "kb.db").read_bytes()
     r = lifelong(tmp_path, "--plugin", "flaky_rewards", *command)
     assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
