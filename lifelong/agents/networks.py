@@ -90,9 +90,9 @@ def orthogonalize(nets: tuple[Network, Network], features: Sequence[str], seed: 
     square) times a gain (:data:`HIDDEN_GAIN`, :data:`POLICY_GAIN`, :data:`VALUE_GAIN`), every bias 0.
 
     The first layer keeps the property representations rely on, that a feature's column depends on the seed
-    and its name alone: each column is a normal vector scaled to the norm an orthogonal matrix's column has
-    (the gain), which random columns of 64 units are nearly orthogonal to each other at. The deeper layers
-    are drawn from the seed and their place. Drawn with numpy and orthonormalized in a fixed order
+    and its name alone: each column is a normal vector scaled to the gain, the norm an orthogonal matrix's
+    column has (random columns of 64 units are nearly orthogonal to one another). The deeper layers are drawn
+    from the seed and their place. Drawn with numpy and orthonormalized in a fixed order
     (:func:`lifelong.agents.linalg.orthonormal_rows`), so a seed gives the same bits on every CPU."""
     for role, net, out_gain in zip(("actor", "critic"), nets, (POLICY_GAIN, VALUE_GAIN)):
         spec, state = net.spec, net.state_dict()
