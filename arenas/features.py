@@ -91,8 +91,10 @@ PAPER_FEATURES = tuple(f.name for s in PAPER_SENSORS for f in s.features)
 _SENSORS: dict[str, Sensor] = {s.name: s for s in PAPER_SENSORS}
 
 
-def register_sensor(sensor: Sensor) -> Sensor:
+def register_sensor(sensor: Sensor, probe: bool = True) -> Sensor:
     """Add ``sensor`` to the registry, so worlds built from now on compute it and tasks may name its features.
+    ``probe``: run it once on a small world first, so that a broken one fails here (a built-in sensor, which
+    its tests run, skips it: building that world costs every process start about 0.2 s).
 
     Raises:
         SensorError: a bad or clashing sensor or feature name, no features, a threshold or range that is not
@@ -125,7 +127,8 @@ def register_sensor(sensor: Sensor) -> Sensor:
             raise SensorError(f"sensor {sensor.name!r}: feature {feature.name!r} needs a finite threshold and range")
         if feature.low > feature.high:
             raise SensorError(f"sensor {sensor.name!r}: feature {feature.name!r} has low > high")
-    _probe(sensor)
+    if probe:
+        _probe(sensor)
     _SENSORS[sensor.name] = sensor
     return sensor
 

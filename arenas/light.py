@@ -31,4 +31,5 @@ LIGHT_SENSOR = register_sensor(Sensor(
     tuple(Feature(name, LIGHT_THRESHOLD, 0.0, 1.0, f"brightest visible light {where}, intensity / (1 + (d/0.5)^2)")
           for name, where in (("lL", "to the left (30-180 deg)"), ("lF", "ahead (within 30 deg)"),
                               ("lR", "to the right (30-180 deg)"))),
-    _read_lights, "ambient light sensor in three sectors, occluded by obstacles", present=_has_lights))
+    _read_lights, "ambient light sensor in three sectors, occluded by obstacles", present=_has_lights),
+    probe=False)  # built in: its tests run it (tests/arenas/test_features.py)

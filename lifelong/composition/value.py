@@ -31,7 +31,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import torch
-from scipy.optimize import linear_sum_assignment
 
 from lifelong.agents.a2c import A2CConfig
 from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, OUTPUT_BIAS, OUTPUT_WEIGHT
@@ -269,6 +268,8 @@ def match_hidden_units(reference: Constituent, other: Constituent) -> Constituen
     """``other`` with its hidden units permuted to best match ``reference``'s, separately for the actor and the
     critic: the assignment maximises the summed inner products of each unit's incoming weights (by feature
     name), bias and outgoing weights. A permutation leaves the network's function unchanged."""
+    from scipy.optimize import linear_sum_assignment  # imported here: at the top it cost every CLI start 0.2 s
+
     if any(len(linear_keys(net)) != 2 for net in (reference.actor, other.actor, reference.critic, other.critic)):
         raise InputError("weight matching permutes the units of one hidden layer; these skills have several "
                          "(choose method 1, 2 or ensemble)")
