@@ -81,13 +81,13 @@ TEST_ARENA = "Burger_Test_Arena"
 
 @functools.cache
 def register_rewards() -> None:
-    """Register b1-b6's rewards, each checked once on the Burger's readings, before the Burger's tasks are
-    built. A process that only loads a stored Burger task resolves them through the package's
-    ``lifelong.rewards`` entry points (pyproject.toml), as it would a plugin's."""
+    """Register b1-b6's rewards before the Burger's tasks are built (without the probe on the Burger's
+    readings: tests/lifelong/test_burger.py runs them). A process that only loads a stored Burger task resolves
+    them through the package's ``lifelong.rewards`` entry points (pyproject.toml), as it would a plugin's."""
     from lifelong.tasks import register_reward
 
     for fn in REWARDS:
-        register_reward(fn, robot=ROBOT)
+        register_reward(fn, robot=ROBOT, probe=False)
 
 
 @functools.cache

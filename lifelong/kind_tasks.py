@@ -110,7 +110,7 @@ def register_rewards() -> None:
     from lifelong.tasks import register_reward
 
     for fn in REWARDS:
-        register_reward(fn)
+        register_reward(fn, probe=False)
 
 
 def task_file(name: str):

@@ -39,11 +39,12 @@ def reward_ref(fn: Callable) -> str:
     return f"{fn.__module__}:{fn.__qualname__}"
 
 
-def register_reward(fn: RewardSource, robot: str | None = None) -> str:
+def register_reward(fn: RewardSource, robot: str | None = None, probe: bool = True) -> str:
     """Allow ``fn`` as a task reward and return its reference. It must be a module-level function of batched
     :class:`lifelong.arenas.Readings` returning one finite number per robot, or a subclass of
     :class:`lifelong.StatefulReward` (the library builds one instance per environment). ``robot`` names the
-    robot whose readings it takes (default the e-puck): it is checked once on that robot's readings."""
+    robot whose readings it takes (default the e-puck): it is checked once on that robot's readings, unless
+    ``probe`` is false (built-in rewards that their tests run, registered when their tasks are first built)."""
     if isinstance(fn, type) and not issubclass(fn, StatefulReward):
         raise InputError(f"reward class {fn.__qualname__} must subclass lifelong.StatefulReward (reset(mask) and "
                          "__call__(readings)); a plain reward is a function")
@@ -54,7 +55,8 @@ def register_reward(fn: RewardSource, robot: str | None = None) -> str:
         raise InputError(f"reward {fn.__qualname__} is defined in the script being run (__main__), so its reference "
                          f"{ref!r} would resolve in no other process: move it into a module of its own, import it "
                          "from there and register that")
-    _check_reward_output(fn, ref, robot)
+    if probe:
+        _check_reward_output(fn, ref, robot)
     _REWARDS[ref] = fn
     return ref
 
