@@ -32,6 +32,11 @@ def process_alive(pid: int) -> bool:
     return True
 
 
+RETRIES = 100
+"""Tries a :meth:`Lock.acquire` makes: a dead holder's lock is taken over on the next, and a folder that another
+coordinator's release removed between making it and creating the lock file is made again."""
+
+
 class Lock:
     """The claim of one coordinator on one checkpoint (``<checkpoint>.lock``)."""
 
@@ -43,10 +48,12 @@ class Lock:
     def acquire(self) -> bool:
         """Take the lock; False (``holder`` set) where another live coordinator holds it."""
         mine = {"pid": os.getpid(), "host": socket.gethostname()}
-        for _ in range(2):
+        for _ in range(RETRIES):
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileNotFoundError:  # another's release removed the emptied folder between the two: again
+                continue
             except FileExistsError:
                 try:
                     held = json.loads(self.path.read_text())

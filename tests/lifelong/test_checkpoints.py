@@ -59,6 +59,27 @@ def test_a_checkpoint_has_one_coordinator_and_a_dead_ones_lock_is_taken_over(tmp
     assert not Lock(folder / "b.safetensors").acquire()  # a holder on another host may be alive
 
 
+def test_a_lock_is_taken_when_another_release_removes_its_folder_in_between(tmp_path, monkeypatch):
+    """Coordinators share the leases folder, and a release removes it with its last lock: between this one's
+    mkdir and its create, the folder can be gone (a clean CI run failed so). The lock is taken all the same."""
+    import os
+
+    from lifelong import checkpoints
+
+    real_open, raced = os.open, []
+
+    def open_after_a_release(path, *args):
+        if not raced:  # the other coordinator's release runs here, once
+            raced.append(path)
+            os.rmdir(os.path.dirname(path))
+        return real_open(path, *args)
+
+    monkeypatch.setattr(checkpoints.os, "open", open_after_a_release)
+    lock = Lock(tmp_path / "leases" / "run")
+    assert lock.acquire() and raced and lock.path.exists()
+    assert json.loads(lock.path.read_text())["pid"] == os.getpid()
+
+
 def test_a_batch_records_what_it_finished(tmp_path):
     record = batch_record(tmp_path / "ck", ["a", "b"])
     assert record != batch_record(tmp_path / "ck", ["a", "c"]) and read_finished(record) == {}
