@@ -105,17 +105,8 @@ def orthonormal_rows(a):
     q = a.astype(np.float64)
     for i in range(q.shape[0]):
         for j in range(i):
-            projection = 0.0
-            for k in range(q.shape[1]):
-                projection += q[i, k] * q[j, k]
-            for k in range(q.shape[1]):
-                q[i, k] -= projection * q[j, k]
-        norm = 0.0
-        for k in range(q.shape[1]):
-            norm += q[i, k] * q[i, k]
-        norm = np.sqrt(norm)
-        for k in range(q.shape[1]):
-            q[i, k] /= norm
+            q[i] -= dot(q[i], q[j]) * q[j]
+        q[i] /= np.sqrt(dot(q[i], q[i]))
     return q
 
 
