@@ -132,10 +132,9 @@ def _interrupt(*_) -> None:
     Only the first: a second Ctrl-C while the first is writing checkpoints, or while Python runs its exit
     handlers, raised in the middle of them (a checkpoint named but not written, "Exception ignored in atexit
     callback" and a traceback). It says that the command is stopping; ``kill -9`` stops it at once."""
-    if STOP_REQUESTED.is_set():
+    if not STOP_REQUESTED.request():  # atomic: this handler may itself have interrupted the first one
         os.write(2, b"still stopping: writing checkpoints (kill -9 stops at once, without them)\n")
         return
-    STOP_REQUESTED.set()
     if not STOPS_ITSELF.is_set():  # inline training stops at its next update, with no exception mid-lock
         raise KeyboardInterrupt
 

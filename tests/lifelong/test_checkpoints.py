@@ -139,3 +139,62 @@ def test_ctrl_c_during_inline_training_raises_nothing_mid_update_and_still_stops
             _interrupt(signal.SIGINT, None)
     finally:
         STOP_REQUESTED.clear()
+
+
+SECOND_CTRL_C_INSIDE_THE_FIRST = """
+import signal, sys
+from lifelong.cli.main import _interrupt
+from lifelong.stop import STOP_REQUESTED, STOPS_ITSELF
+
+signal.signal(signal.SIGINT, _interrupt)
+STOPS_ITSELF.set()  # inline training: the handler only sets the flag
+
+
+def second_ctrl_c_at(k):
+    # the second handler runs, nested, at the k-th line the first one runs (its own, the flag's)
+    lines, fired, active = [0], [], [False]
+
+    def inside(frame, event, arg):
+        if event == "line":
+            lines[0] += 1
+            if lines[0] == k:
+                fired.append(True)
+                signal.raise_signal(signal.SIGINT)  # untraced: this runs inside the trace function
+        return inside
+
+    def calls(frame, event, arg):
+        active[0] = active[0] or frame.f_code is _interrupt.__code__
+        return inside if active[0] else None
+
+    STOP_REQUESTED.clear()
+    sys.settrace(calls)
+    signal.raise_signal(signal.SIGINT)
+    sys.settrace(None)
+    assert STOP_REQUESTED.is_set()
+    return bool(fired)
+
+
+k = 1
+while second_ctrl_c_at(k):
+    k += 1
+print(k - 1)
+"""
+
+
+def test_a_second_ctrl_c_whose_handler_interrupts_the_first_ones_does_not_deadlock():
+    """Two Ctrl-Cs at once: Python may run the second handler between any two lines of the first. With a
+    threading.Event for the flag, the first held the Event's lock inside ``set`` and the second waited on it
+    forever (``lifelong train`` hung on a double Ctrl-C). At every line of the first handler, the second runs
+    and returns, and exactly one of the two is the first (the other says it is still stopping)."""
+    import subprocess
+    import sys
+
+    try:
+        r = subprocess.run([sys.executable, "-c", SECOND_CTRL_C_INSIDE_THE_FIRST], capture_output=True, text=True,
+                           timeout=30)
+    except subprocess.TimeoutExpired:
+        raise AssertionError("the second handler deadlocked inside the first") from None
+    assert r.returncode == 0, r.stderr
+    points = int(r.stdout)
+    assert points >= 3  # the handler's own lines and the flag's
+    assert r.stderr.count("still stopping") == points, r.stderr
