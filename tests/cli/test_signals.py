@@ -18,7 +18,10 @@ from lifelong import Library
 pytestmark = pytest.mark.slow  # make test-fast leaves these out
 
 ROOT = Path(__file__).resolve().parents[2]
-TRAIN = ["train", "p1", "--episodes", "200", "--steps", "5000", "--trials", "2"]
+EPISODES = 100
+"""Each run trains 100 x 5,000 steps, about 2 s on an idle core: long enough for a signal to land mid-run
+however fast the machine, and the resumed command trains the rest of both runs."""
+TRAIN = ["train", "p1", "--episodes", str(EPISODES), "--steps", "5000", "--trials", "2"]
 
 
 def lifelong(db: Path, *args: str, **popen) -> subprocess.Popen:
@@ -79,7 +82,7 @@ def test_every_run_checkpoints_and_resumes(tmp_path, sig, group, executor):
     skills = json.loads(out)["skills"]
     assert len(skills) == 2 and not (tmp_path / "kb.db.checkpoints").exists()  # no lock, record or folder left
     lib = Library(str(db))
-    assert all(len(lib.training_curve(k)) == 200 for k in skills)
+    assert all(len(lib.training_curve(k)) == EPISODES for k in skills)
 
 
 @pytest.mark.parametrize("gap", [0.0, 0.02, 0.2])
@@ -191,7 +194,8 @@ def test_a_resume_from_another_folder_finds_the_checkpoint_beside_the_knowledge_
     why the message says where to run it)."""
     db, logs, elsewhere = tmp_path / "kb.db", tmp_path / "logs", tmp_path / "elsewhere"
     elsewhere.mkdir()
-    args = ["train", "p1", "--episodes", "200", "--steps", "5000", "--executor", "inline", "--log-dir", str(logs)]
+    args = ["train", "p1", "--episodes", str(EPISODES), "--steps", "5000", "--executor", "inline", "--log-dir",
+            str(logs)]
     proc = running(db, logs, args, 1)
     os.kill(proc.pid, signal.SIGINT)
     _, err = finished(proc)
@@ -200,7 +204,7 @@ def test_a_resume_from_another_folder_finds_the_checkpoint_beside_the_knowledge_
                               *args], cwd=elsewhere, capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
     (skill,) = json.loads(resumed.stdout)["skills"]
-    assert len(Library(str(db)).training_curve(skill)) == 200 and not (tmp_path / "kb.db.checkpoints").exists()
+    assert len(Library(str(db)).training_curve(skill)) == EPISODES and not (tmp_path / "kb.db.checkpoints").exists()
     assert list(elsewhere.iterdir()) == []  # nothing made in the folder it ran from
 
 
@@ -208,7 +212,7 @@ def test_a_resume_after_some_runs_finished_ends_with_exactly_the_runs_asked_for(
     """Interrupted after the first of three inline runs finished: the same command, without --reuse, returns
     that run's skill and trains the other two, and every skill equals an uninterrupted run's."""
     db, logs = tmp_path / "kb.db", tmp_path / "logs"
-    args = ["train", "p3", "--episodes", "20", "--steps", "20000", "--trials", "3", "--executor", "inline",
+    args = ["train", "p3", "--episodes", "20", "--steps", "10000", "--trials", "3", "--executor", "inline",
             "--log-dir", str(logs)]
     proc = lifelong(db, *args)
     while not started(logs, 2):  # inline: the second run starts once the first is stored
@@ -228,5 +232,5 @@ def test_a_resume_after_some_runs_finished_ends_with_exactly_the_runs_asked_for(
     reference = Library(str(tmp_path / "ref.db"))
     from lifelong import Budget
 
-    again = reference.train("p3", budget=Budget(20, 20000), trials=3, executor="inline")
+    again = reference.train("p3", budget=Budget(20, 10000), trials=3, executor="inline")
     assert [lib.skill_info(k).actor_sha256 for k in skills] == [reference.skill_info(k).actor_sha256 for k in again]
