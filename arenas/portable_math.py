@@ -351,8 +351,12 @@ def _atan2_array(y, x):
     return atan2(y, x)
 
 
-def _hypot_array(x, y):
-    return hypot(x, y)
+def hypot_array(x, y) -> np.ndarray:
+    """:func:`hypot` elementwise, in numpy: IEEE products, a sum and a correctly rounded square root give the
+    same bits on every CPU without a numba ufunc, whose build (the first in a process starts numba's compiler,
+    about 0.6 s) every command that checks an arena's geometry paid, ``lifelong report`` too."""
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    return np.sqrt(x * x + y * y)
 
 
 _ARRAY_VERSIONS = {
@@ -362,7 +366,6 @@ _ARRAY_VERSIONS = {
     "sin_array": ("float64(float64)", _sin_array),
     "tanh_array": ("float64(float64)", _tanh_array),
     "atan2_array": ("float64(float64, float64)", _atan2_array),
-    "hypot_array": ("float64(float64, float64)", _hypot_array),
 }
 
 

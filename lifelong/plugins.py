@@ -35,5 +35,21 @@ def load_plugins(names: Iterable[str]) -> list[str]:
         except Exception as exc:  # a plugin is user code: whatever it raises is reported, not a traceback
             raise InputError(f"plugin {name!r} raised {raised(exc)}") from None
         loaded.append(name)
+    if loaded:
+        check_registered_sensors()
     return loaded
+
+
+def check_registered_sensors(robots: int = 2) -> None:
+    """Run every registered sensor on a fresh world of ``robots`` e-pucks, once the plugins are loaded: a
+    plugin's sensor passes ``register_sensor``'s own probe world and may still fail on the next, and this names
+    it before a command opens (or creates) a knowledge base. A process without plugins skips it: the
+    built-in sensors' tests run them, and a world's first build loads numba's sensor kernels (about a second,
+    which ``lifelong report`` does not otherwise need)."""
+    from lifelong.arenas import Readings
+
+    try:
+        Readings.probe(robots)
+    except Exception as exc:  # a plugin is user code: whatever its sensor raises is reported, not a traceback
+        raise InputError(f"a registered sensor failed on a world of {robots} robots: {raised(exc)}") from None
 

@@ -51,6 +51,8 @@ def register_reward(fn: RewardSource, robot: str | None = None, probe: bool = Tr
     if not callable(fn):
         raise InputError(f"a reward must be a callable taking arenas.Readings, got {type(fn).__name__}")
     ref = reward_ref(fn)
+    if _REWARDS.get(ref) is fn:  # registered before (a built-in task's reward, defined again): checked then
+        return ref
     if fn.__module__ == "__main__":
         raise InputError(f"reward {fn.__qualname__} is defined in the script being run (__main__), so its reference "
                          f"{ref!r} would resolve in no other process: move it into a module of its own, import it "
@@ -120,7 +122,7 @@ def resolve_reward(ref: str) -> RewardSource:
 
 
 for _fn in (builtin_rewards.avoid_obstacles, builtin_rewards.follow_blue, builtin_rewards.avoid_black):
-    register_reward(_fn)
+    register_reward(_fn, probe=False)  # their tests run them; a plugin's sensors are checked as plugins load
 
 
 _TASK_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
