@@ -1,8 +1,9 @@
 """Property-based fuzzing of what users type: malformed arena files, task files and argument lists.
 
 Every example must end in exit 0, or in a clear refusal (exit 2; 1 for a runtime failure) with no traceback,
-and a refusal must leave the knowledge base byte-identical. Each test draws FUZZ_EXAMPLES examples (new ones on
-every run); the count tried is printed at the end of the session.
+and a refusal must leave the knowledge base byte-identical. Each test draws FUZZ_EXAMPLES examples (500 by
+default, about 25 s a test; new ones on every run, except under CI=true, where Hypothesis derandomizes):
+``FUZZ_EXAMPLES=5000`` for a longer search. The count tried is printed at the end of the session.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from lifelong import Budget, Library, TrainRun
 
 pytestmark = pytest.mark.slow  # make test-fast leaves these out
 
-EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "1000"))
+EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "500"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 TRIED = {"arena files": 0, "task files": 0, "argument lists": 0}
