@@ -18,6 +18,7 @@ import torch
 from gymnasium import spaces
 
 from lifelong.agents.networks import NumpyForward, categorical_draw, numpy_actor, stacked_policy_sample
+from lifelong.agents.passes import StackedLeaky
 from lifelong.agents.spec import NetworkSpec
 from lifelong.arenas import ArenaSpec, World
 from lifelong.arenas.robot_world import make_world
@@ -161,11 +162,15 @@ def actors_for(policies: Sequence[Policy], world: World) -> StackedActors | Gaus
 class GaussianActors:
     """Skills with a Gaussian head act by their mean (the policy's mode, as Stable-Baselines3 evaluates with
     ``deterministic=True``); the random policy draws each action dimension uniformly in [-1, 1] from the trial's
-    own stream. Trials that share one skill are run in one forward pass."""
+    own stream. LeakyReLU skills of one shape run in one stacked kernel whatever their number (a test phase has
+    hundreds: one numpy pass each cost six times the world's step); any other runs one forward pass for the
+    trials that share it."""
 
     def __init__(self, policies: Sequence[Policy], available: Sequence[str], dim: int) -> None:
         self.dim = dim
-        groups: dict[int, tuple[NumpyForward, np.ndarray, list[int]]] = {}
+        forwards: dict[int, NumpyForward] = {}
+        stackable: dict[tuple, list[tuple[int, NumpyForward, list[int]]]] = {}
+        others: dict[int, tuple[NumpyForward, list[int], list[int]]] = {}
         for i, p in enumerate(policies):
             if p.actor is None:
                 continue
@@ -173,13 +178,22 @@ class GaussianActors:
                 raise InputError("a skill with discrete actions cannot drive a robot whose actions are continuous; "
                                  "evaluate it in an arena of its own robot")
             key = id(p.actor)
-            if key not in groups:
-                groups[key] = (numpy_actor(p.architecture, p.actor), feature_indices(p.features, available), [])
-            groups[key][2].append(i)
-        self.groups = [(forward, columns, np.array(rows)) for forward, columns, rows in groups.values()]
+            if key not in forwards:
+                forwards[key] = numpy_actor(p.architecture, p.actor)
+            forward, columns = forwards[key], feature_indices(p.features, available)
+            if forward.leaky_layers is not None:
+                shape = tuple(w.shape for w in forward.leaky_layers[0])
+                stackable.setdefault(shape, []).append((i, forward, columns))
+            else:
+                others.setdefault(key, (forward, columns, []))[2].append(i)
+        self.stacks = [StackedLeaky([f.leaky_layers for _, f, _ in rows], np.array([i for i, _, _ in rows]),
+                                    np.array([c for _, _, c in rows])) for rows in stackable.values()]
+        self.groups = [(forward, columns, np.array(rows)) for forward, columns, rows in others.values()]
 
     def sample(self, obs: np.ndarray, rng: np.random.Generator | TrialDraws) -> np.ndarray:
         actions = np.stack([rng.random(len(obs)) for _ in range(self.dim)], axis=1) * 2.0 - 1.0
+        for stack in self.stacks:
+            stack(obs, actions)
         for forward, columns, rows in self.groups:
             actions[rows] = forward(obs[rows][:, columns].astype(np.float32))
         return actions

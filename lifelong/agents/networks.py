@@ -177,11 +177,13 @@ class NumpyForward:
         biases = tuple(self.state[self.spec.bias(i)] for i in range(self.spec.depth))
         # one numba call a batch, the same bits as spec.forward, on the views themselves (never copies)
         contiguous = all(a.flags.c_contiguous and a.dtype == np.float32 for a in weights + biases)
-        self._layers = (weights, biases) if contiguous and self.spec.activation == "leaky_relu" else None
+        self.leaky_layers = (weights, biases) if contiguous and self.spec.activation == "leaky_relu" else None
+        """(weights, biases) where :func:`passes.evaluate_leaky` runs this network (else None):
+        :class:`passes.StackedLeaky` stacks such networks."""
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        if self._layers is not None:
-            return passes.evaluate_leaky(*self._layers, x)
+        if self.leaky_layers is not None:
+            return passes.evaluate_leaky(*self.leaky_layers, x)
         return self.spec.forward(self.state, x)
 
 

@@ -214,3 +214,57 @@ def evaluate_leaky(weights: tuple[np.ndarray, ...], biases: tuple[np.ndarray, ..
     out = np.empty((len(x), weights[-1].shape[0]), np.float32)
     _evaluate_leaky(weights, biases, np.float32(NEGATIVE_SLOPE), x, out)
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _stacked_leaky(weights_t, biases, slope, obs, rows, columns, out):
+    width = columns.shape[1]
+    for w in weights_t:
+        width = max(width, w.shape[2])
+    a = np.empty(width, np.float32)
+    b = np.empty(width, np.float32)
+    last = len(weights_t) - 1
+    for g in range(rows.shape[0]):
+        r, fan_in = rows[g], columns.shape[1]
+        for k in range(fan_in):
+            a[k] = np.float32(obs[r, columns[g, k]])
+        for layer in range(last + 1):
+            w, bias = weights_t[layer], biases[layer]
+            fan_out = w.shape[2]
+            for j in range(fan_out):
+                b[j] = 0
+            for p in range(fan_in):
+                xp = a[p]
+                for j in range(fan_out):
+                    b[j] += xp * w[g, p, j]
+            if layer < last:
+                for j in range(fan_out):
+                    z = b[j] + bias[g, j]
+                    y = slope * z
+                    b[j] = z if z >= y else y
+            else:
+                for j in range(fan_out):
+                    out[r, j] = b[j] + bias[g, j]
+            a, b = b, a
+            fan_in = fan_out
+
+
+class StackedLeaky:
+    """Many LeakyReLU networks of one shape, network ``g`` reading columns ``columns[g]`` of state row
+    ``rows[g]``: all their outputs in one call, each with :func:`evaluate_leaky`'s bits (the same sums in the
+    same order), so a test phase's hundreds of distinct skills cost one kernel a step, not one numpy pass each."""
+
+    def __init__(self, layers: list[tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]], rows: np.ndarray,
+                 columns: np.ndarray) -> None:
+        """``layers[g]``: network g's (weights, biases), weights (out, in) as :func:`evaluate_leaky` takes them."""
+        depth = len(layers[0][0])
+        self.weights_t = tuple(np.ascontiguousarray(np.stack([w[i].T for w, _ in layers]), np.float32)
+                               for i in range(depth))
+        self.biases = tuple(np.ascontiguousarray(np.stack([b[i] for _, b in layers]), np.float32)
+                            for i in range(depth))
+        self.rows = np.ascontiguousarray(rows, np.int64)
+        self.columns = np.ascontiguousarray(columns, np.int64)
+
+    def __call__(self, obs: np.ndarray, out: np.ndarray) -> None:
+        """Write network g's output for ``obs[rows[g], columns[g]]`` into ``out[rows[g]]``."""
+        _stacked_leaky(self.weights_t, self.biases, np.float32(NEGATIVE_SLOPE), obs, self.rows, self.columns, out)

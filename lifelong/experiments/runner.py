@@ -138,46 +138,43 @@ class Experiment:
     def test(self, groups: dict[K, Group], arena: str | ArenaSpec | None = None) -> dict[K, np.ndarray]:
         """Test-phase per-episode rewards (trials x episodes) of every group, in the order of ``groups``, in
         ``arena`` (a name, or a task's own arena; default the suite's test arena). Stored evaluations are reused;
-        new ones are stored."""
+        new ones are stored as each share of robots finishes, so a test phase cut short resumes where it was."""
         s, arena = self.scale, arena or self.suite.test_arena
         name = arena.name if isinstance(arena, ArenaSpec) else arena
         seeds = [EVAL_SEED + s.seed(i) for i in range(s.trials)]
-        out: dict[K, np.ndarray] = {}
-        pending: dict[str, list[K]] = {}  # reward task -> keys of the groups still to test on it
-        for key, group in groups.items():
-            cached = [self.lib.stored_evaluation(k, group.reward, name, s.test_episodes, s.test_steps, [seed])
-                      for k, seed in zip(group.skills, seeds)]
-            if all(c is not None for c in cached):
-                out[key] = np.array([c[0] for c in cached])
-            else:
-                pending.setdefault(group.reward, []).append(key)
         # A trial depends only on its policy and seed (lifelong.evaluation), so the test phase runs each distinct
-        # (skill, seed) once, scored on every task's reward it is tested on (a primitive alone on each compound,
-        # the random policy on all), and cuts those robots into equal shares, one batched world per worker.
+        # (skill, seed) not stored yet once, scored on every task's reward it is tested on (a primitive alone on
+        # each compound, the random policy on all), in batched worlds of at most SHARE_ROBOTS robots.
+        scores: dict[tuple[str, int | None, int], list[float]] = {}
         robots: dict[tuple[int | None, int], set[str]] = {}
-        for task, keys in pending.items():
-            for key in keys:
-                for k, seed in zip(groups[key].skills, seeds):
-                    robots.setdefault((k, seed), set()).add(task)
+        for group in groups.values():
+            for k, seed in zip(group.skills, seeds):
+                if (group.reward, k, seed) in scores or group.reward in robots.get((k, seed), ()):
+                    continue
+                stored = None if k is None else self.lib.stored_evaluation(k, group.reward, name, s.test_episodes,
+                                                                           s.test_steps, [seed])
+                if stored is None:
+                    robots.setdefault((k, seed), set()).add(group.reward)
+                else:
+                    scores[(group.reward, k, seed)] = stored[0]
         shares = _shares(list(robots), self.workers or multiprocessing.cpu_count())
         jobs = []
         for share in shares:
             tasks = [self.lib.task(t) for t in sorted({t for robot in share for t in robots[robot]})]
             policies = [RANDOM if k is None else _numpy_weights(self.lib.policy(k)) for k, _ in share]
             jobs.append(WorkerShare(tasks, policies, [seed for _, seed in share], arena, s.test_episodes, s.test_steps))
-        rows: dict[tuple[str, int | None, int], list[float]] = {}
-        for share, job, scores in zip(shares, jobs, parallel_map(_run_share, jobs, self.executor, self.workers)):
-            for r, task in enumerate(job.tasks):
-                for i, robot in enumerate(share):
-                    rows[(task.name, *robot)] = scores[r][i]
-        for task, keys in pending.items():
-            for key in keys:
-                group = groups[key]
-                out[key] = np.array([rows[(task, k, seed)] for k, seed in zip(group.skills, seeds)])
-                for k, seed, row in zip(group.skills, seeds, out[key].tolist()):
-                    if k is not None:
-                        self.lib.store_evaluation(k, group.reward, name, [row], [seed], s.test_steps)
-        return {key: out[key] for key in groups}
+
+        def keep(index: int, result: list[list[list[float]]]) -> None:
+            for task, per_robot in zip(jobs[index].tasks, result):
+                for (k, seed), row in zip(shares[index], per_robot):
+                    if task.name in robots[(k, seed)]:
+                        scores[(task.name, k, seed)] = row
+                        if k is not None:
+                            self.lib.store_evaluation(k, task.name, name, [row], [seed], s.test_steps)
+
+        parallel_map(_run_share, jobs, self.executor, self.workers, on_result=keep)
+        return {key: np.array([scores[(group.reward, k, seed)] for k, seed in zip(group.skills, seeds)])
+                for key, group in groups.items()}
 
 
 class WorkerShare(NamedTuple):
@@ -191,9 +188,16 @@ class WorkerShare(NamedTuple):
     steps: int
 
 
+SHARE_ROBOTS = 128
+"""The most robots in one test world: a share's evaluations are stored when it finishes, and a world of 128
+Burger robots steps 85 % as fast per robot as one of 256 (``lifelong bench env`` at both sizes)."""
+
+
 def _shares(items: list[K], workers: int) -> list[list[K]]:
-    """``items`` cut, in order, into at most ``workers`` shares of (nearly) equal length."""
-    size = max(1, -(-len(items) // workers))  # at least 1: with every evaluation stored there are none
+    """``items`` cut, in order, into shares of (nearly) equal length: at least ``workers`` of them where there
+    are as many items, and none longer than :data:`SHARE_ROBOTS`."""
+    count = max(workers, -(-len(items) // SHARE_ROBOTS))
+    size = max(1, -(-len(items) // count))  # at least 1: with every evaluation stored there are none
     return [items[start:start + size] for start in range(0, len(items), size)]
 
 

@@ -4,6 +4,7 @@ import numpy as np
 from lifelong.arenas import FEATURES
 
 from lifelong.agents.networks import architecture, initial_networks
+from lifelong.arenas.robot_world import make_world
 from lifelong.evaluation import RANDOM, Policy, StackedActors, TrialDraws, evaluate_trials
 from lifelong.tasks import builtin_tasks
 
@@ -65,3 +66,30 @@ def test_trial_draws_are_keyed_by_seed_alone():
     rows = np.array([together.random(2) for _ in range(TrialDraws.BLOCK + 5)])
     assert np.array_equal(rows[:, 1], [alone.random(1)[0] for _ in range(len(rows))])
     assert not np.array_equal(rows[:, 0], rows[:, 1]) and ((rows >= 0) & (rows < 1)).all()
+
+
+def test_a_gaussian_trial_scores_the_same_in_any_batch():
+    """The Burger's skills act by their means, LeakyReLU ones stacked in one kernel and others one pass each:
+    a trial scores as alone beside skills of other shapes, other features, another activation and the random
+    policy."""
+    from lifelong.agents.spec import gaussian
+    from lifelong.arenas import load_arena
+    from lifelong.burger import TEST_ARENA
+
+    task = builtin_tasks("turtlebot3-burger")["B4"]
+    world = load_arena(TEST_ARENA)
+    features = make_world(world, 1).features
+
+    def burger(names, hidden, seed, activation="leaky_relu"):
+        actor, _ = initial_networks(names, hidden, seed, head=gaussian(2, [-1, -1], [1, 1]), activation=activation)
+        return Policy(actor.state_dict(), architecture(actor), tuple(names), "turtlebot3-burger")
+
+    a, b = burger(features, (16, 16), 0), burger(features[::2], (16, 16), 1)
+    c, d = burger(features, 8, 2), burger(features, (16, 16), 3, activation="tanh")
+    reward = task.reward_function()
+    alone = evaluate_trials([a], reward, world, 2, 150, seeds=[5]).per_trial
+    mixed = evaluate_trials([b, RANDOM, a, c, d, a, b], reward, world, 2, 150, seeds=[6, 4, 5, 9, 3, 8, 7]).per_trial
+    assert mixed[2] == alone[0]
+    assert [evaluate_trials([p], reward, world, 2, 150, seeds=[s]).per_trial[0]
+            for p, s in ((b, 6), (c, 9), (d, 3))] == [mixed[0], mixed[3], mixed[4]]
+    assert mixed[2] != mixed[5]  # other seeds, other starts

@@ -98,6 +98,35 @@ def test_test_phase_shares_are_equal_and_ordered():
     assert _shares(list(range(9)), 2) == [[0, 1, 2, 3, 4], [5, 6, 7, 8]]
     assert _shares(list(range(9)), 3) == [[0, 1, 2], [3, 4, 5], [6, 7, 8]]
     assert _shares([], 2) == []
+    assert [len(share) for share in _shares(list(range(300)), 2)] == [100, 100, 100]  # at most SHARE_ROBOTS
+
+
+def test_a_test_phase_cut_short_keeps_the_shares_that_finished(tmp_path, tiny, monkeypatch):
+    """Each share's evaluations are stored as it finishes: after a failure in the second share, a rerun tests
+    only the robots of the shares that did not finish, and scores as an uninterrupted run does."""
+    lib = Library(str(tmp_path / "kb.db"))
+    exp = experiments.Experiment(lib, experiments.scale_named(tiny), "inline", 1)
+    p1 = exp.train([exp.run(experiments.RunTag.primitive(tiny, "p1", True, 1, i), 1) for i in range(2)])
+    groups = {"C1": experiments.Group("C1", list(p1.values())), "C3": experiments.Group("C3", list(p1.values()))}
+    monkeypatch.setattr(runner, "SHARE_ROBOTS", 1)
+    ran, real = [], runner._run_share
+
+    def second_fails(share):
+        ran.append(share.seeds)
+        if len(ran) == 2:
+            raise KeyboardInterrupt
+        return real(share)
+
+    monkeypatch.setattr(runner, "_run_share", second_fails)
+    with pytest.raises(KeyboardInterrupt):
+        exp.test(groups)
+    monkeypatch.setattr(runner, "_run_share", lambda share: ran.append(share.seeds) or real(share))
+    resumed = exp.test(groups)
+    assert ran == [[50_000], [50_001], [50_001]]
+    for c in ("C1", "C3"):
+        alone = evaluate_trials([lib.policy(k) for k in p1.values()], lib.task(c).reward_function(),
+                                load_arena("Test_Arena_4"), 2, 100, seeds=[50_000, 50_001]).per_trial
+        assert resumed[c].tolist() == alone
 
 
 def test_a_policy_tested_on_several_rewards_runs_once_and_scores_as_alone(tmp_path, tiny, monkeypatch):
@@ -127,7 +156,8 @@ def test_test_phase_policies_reach_workers_as_numpy(tmp_path, tiny, monkeypatch)
     exp = experiments.Experiment(lib, experiments.scale_named(tiny), "process", 2)
     p1 = exp.train([exp.run(experiments.RunTag.primitive(tiny, "p1", True, 1, i), 1) for i in range(2)])
     sent, real = [], runner.parallel_map
-    monkeypatch.setattr(runner, "parallel_map", lambda fn, jobs, *a: sent.extend(jobs) or real(fn, jobs, *a))
+    monkeypatch.setattr(runner, "parallel_map",
+                        lambda fn, jobs, *a, **kw: sent.extend(jobs) or real(fn, jobs, *a, **kw))
     exp.test({("C1", "p1"): experiments.Group("C1", list(p1.values()))})
     actors = [p.actor for share in sent for p in share.policies]
     assert len(actors) == 2 and all(isinstance(v, np.ndarray) for a in actors for v in a.values())

@@ -27,7 +27,7 @@ def test_numpy_forward_is_one_kernel_call_with_spec_forwards_bits_and_sees_updat
         actor, critic = initial_networks(FEATURES, hidden, seed=0, head=gaussian(2, [-1, -1], [1, 1]))
         for net in (actor, critic):
             forward = NumpyForward(net)
-            assert forward._layers is not None
+            assert forward.leaky_layers is not None
             x = (rng.standard_normal((33, 12)) * 3).astype(np.float32)
             before = forward(x)
             np.testing.assert_array_equal(before, forward.spec.forward(forward.state, x))
@@ -100,3 +100,22 @@ def test_weight_init_and_grad_clip_are_checked_settings_stored_only_when_not_the
         A2CConfig(grad_clip="both")
     with pytest.raises(InputError, match="weight_init must be one of torch, orthogonal, got 'xavier'"):
         PPOConfig(weight_init="xavier")
+
+
+def test_stacked_leaky_networks_give_each_networks_own_bits_from_its_own_columns():
+    from lifelong.agents.passes import StackedLeaky, evaluate_leaky
+
+    rng = np.random.default_rng(7)
+    for shapes in ([(64, 38), (64, 64), (2, 64)], [(5, 3), (1, 5)], [(9, 12), (4, 9), (3, 4), (2, 3)]):
+        nets = [(tuple(rng.standard_normal(s).astype(np.float32) for s in shapes),
+                 tuple(rng.standard_normal(s[0]).astype(np.float32) for s in shapes)) for _ in range(6)]
+        obs = (rng.standard_normal((9, 40)) * 3).astype(np.float32)
+        rows = rng.permutation(9)[:6]
+        columns = np.array([rng.permutation(40)[:shapes[0][1]] for _ in rows])
+        out = np.full((9, shapes[-1][0]), np.nan)
+        StackedLeaky(nets, rows, columns)(obs, out)
+        for g, (row, cols) in enumerate(zip(rows, columns)):
+            alone = evaluate_leaky(*nets[g], obs[row:row + 1, cols])[0]
+            np.testing.assert_array_equal(out[row], alone.astype(np.float64))
+        untouched = np.setdiff1d(np.arange(9), rows)
+        assert np.isnan(out[untouched]).all()
