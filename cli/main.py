@@ -783,6 +783,9 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                first_seed: int = typer.Option(0, "--first-seed", help="table2, table3, finetune, kinds: trial i "
                                               "trains from seed FIRST+i and is tested from 50,000+FIRST+i, another "
                                               "realization; runs are stored apart (tags paper-from10/...)."),
+               trials: int | None = typer.Option(None, "--trials", help="Run only the scale's first N trials "
+                                                 "(default: all, 5 quick, 10 paper), or more. Trial i is the same "
+                                                 "run whatever N, so a later run with more trials reuses these."),
                ) -> None:
     """Run an experiment: table2, table3, finetune, stream, limit or kinds. Table II: primitives, scaffolded vs
     non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
@@ -815,7 +818,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
         raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream, limit or kinds")
     if first_seed and table in ("stream", "limit"):
         raise InputError(f"--first-seed is an option of experiments table2, table3, finetune and kinds, not of {table}")
-    scale = lifelong.experiments.with_first_seed(scale, first_seed)
+    scale = lifelong.experiments.with_trials(lifelong.experiments.with_first_seed(scale, first_seed), trials)
     if fine_tune_robots is not None or fine_tune_lr is not None:
         if table != "finetune":
             raise InputError("--fine-tune-robots and --fine-tune-lr are options of experiment finetune, "

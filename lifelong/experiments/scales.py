@@ -68,6 +68,21 @@ def with_first_seed(name: str, first_seed: int) -> str:
     return derived.name
 
 
+def with_trials(name: str, trials: int | None) -> str:
+    """The name of scale ``name`` cut (or grown) to ``trials`` trials (``lifelong experiment --trials``),
+    registered in :data:`SCALES` under ``paper-trials3``. Its runs keep the scale's own tags: trial i is the
+    same run whatever the count, so a later run with more trials reuses these and trains only the new ones."""
+    if name not in SCALES:
+        raise InputError(f"unknown scale {name!r}: choose one of {', '.join(SCALES)}")
+    if trials is None or trials == SCALES[name].trials:
+        return name
+    if trials < 2:
+        raise InputError(f"--trials must be at least 2 (the tables compare trials by a rank test), got {trials}")
+    derived = f"{name}-trials{trials}"
+    SCALES[derived] = replace(SCALES[name], trials=trials)
+    return derived
+
+
 def scale_named(name: str, gamma: float | None = None, learner: str | None = None, robot: str = EPUCK) -> Scale:
     """The scale ``name``; with another ``gamma``, learner or robot, renamed (``paper-gamma0.97``, ``quick-ppo``,
     ``quick-turtlebot3-burger``) so that its runs are stored apart from the scale's own and all can share one

@@ -66,6 +66,20 @@ def test_another_realization_trains_and_tests_from_other_seeds_and_is_stored_apa
         experiments.with_first_seed(tiny, -1)
 
 
+def test_more_trials_reuse_the_first_ones_and_fewer_run_a_subset(tmp_path, tiny):
+    lib = Library(str(tmp_path / "kb.db"))
+    two = experiments.table2(lib, tiny, executor="inline")
+    trained = lib.store.skill_count()
+    three = experiments.table2(lib, experiments.with_trials(tiny, 3), executor="inline")
+    assert three["scale"]["name"] == tiny and three["scale"]["trials"] == 3
+    assert lib.store.skill_count() == trained * 3 // 2  # only trial 2's runs are new
+    row2, row3 = two["rows"][0], three["rows"][0]
+    assert row3["test_scaffolded"]["per_trial"][:2] == row2["test_scaffolded"]["per_trial"]
+    assert experiments.with_trials(tiny, None) == experiments.with_trials(tiny, 2) == tiny
+    with pytest.raises(InputError, match="--trials must be at least 2"):
+        experiments.with_trials(tiny, 1)
+
+
 def test_run_tags_keep_their_form():
     from lifelong.experiments import RunTag
 
