@@ -970,17 +970,24 @@ def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing ro
 def bench_eval(groups: int = typer.Option(11, min=1, help="Policies, each tested on its own trials."),
                trials: int = typer.Option(10, min=1, help="Robots per policy."),
                steps: int = typer.Option(2000, min=10, help="Steps per robot."),
+               robot: str | None = typer.Option(None, "--robot", help="Whose skills: the e-puck's (C4 in "
+                                                "Test_Arena_4, the default) or turtlebot3-burger's (B4 in "
+                                                "Burger_Test_Arena)."),
                as_json: Json = False) -> None:
     """Test-phase speed: each policy in its own world vs all in one batched world (what experiments do).
 
-    Example: lifelong bench eval --json
+    Example: lifelong bench eval --robot turtlebot3-burger --groups 20 --json
     """
-    result = lifelong.bench.bench_eval(groups, trials, steps)
+    from lifelong.arenas.robots import load_robot
+
+    load_robot(robot or "e-puck")  # an unknown robot is refused before anything runs
+    result = lifelong.bench.bench_eval(groups, trials, steps, robot)
     if as_json:
         print(json.dumps(result))
         return
-    out.print(f"{groups} policies x {trials} trials x {steps} steps: separately {result['separate_s']:.2f} s, "
-              f"in one world {result['together_s']:.2f} s ({result['speedup']:.1f}x)")
+    out.print(f"{result['robot']}, {groups} policies x {trials} trials x {steps} steps in {result['arena']}: "
+              f"separately {result['separate_s']:.2f} s, in one world {result['together_s']:.2f} s "
+              f"({result['speedup']:.1f}x, {result['robot_steps_per_s']:,.0f} robot-steps/s)")
 
 
 @bench_app.command("train")

@@ -237,20 +237,28 @@ def sb3_rate(robots: int, sb3_steps: int, learner: str = "a2c", robot: str | Non
     return model.num_timesteps / (time.perf_counter() - start)
 
 
-def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000) -> dict:
-    """The experiments' test phase: ``groups`` policies x ``trials`` robots on C4's reward in Test_Arena_4,
-    each group in its own world vs all of them in one batched world (what ``lifelong experiment`` does)."""
-    from lifelong.agents.networks import architecture, initial_networks
+def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000, robot: str | None = None) -> dict:
+    """The experiments' test phase: ``groups`` policies x ``trials`` robots on C4's reward in Test_Arena_4
+    (for ``robot="turtlebot3-burger"``, B4's in Burger_Test_Arena, Gaussian skills of that robot's default
+    network), each group in its own world vs all of them in one batched world (what ``lifelong experiment``
+    does)."""
+    from lifelong.agents.learners import robot_defaults
+    from lifelong.agents.networks import architecture, initial_networks, robot_head
     from lifelong.arenas import FEATURES
     from lifelong.evaluation import Policy, evaluate_trials
     from lifelong.tasks import builtin_tasks
 
+    if robot in (None, EPUCK):
+        task, arena, features, hidden = builtin_tasks()["C4"], load_arena(BENCH_ARENA), FEATURES, 32
+    else:
+        task, hidden = builtin_tasks(robot)["B4"], robot_defaults(robot).hidden
+        arena = task.arena()
+        features = make_world(arena, 1).features
     policies = []
     for seed in range(groups):
-        actor, _ = initial_networks(FEATURES, 32, seed)
-        policies.append(Policy(actor.state_dict(), architecture(actor), FEATURES))
-    reward, arena = builtin_tasks()["C4"].reward_function(), load_arena(BENCH_ARENA)
-    seeds = list(range(trials))
+        actor, _ = initial_networks(features, hidden, seed, head=robot_head(robot))
+        policies.append(Policy(actor.state_dict(), architecture(actor), tuple(features), robot))
+    reward, seeds = task.reward_function(), list(range(trials))
     evaluate_trials(policies[:1] * trials, reward, arena, 1, 50)  # compile the kernels outside the timing
     start = time.perf_counter()
     for p in policies:
@@ -259,8 +267,9 @@ def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000) -> dict:
     start = time.perf_counter()
     evaluate_trials([p for p in policies for _ in seeds], reward, arena, 1, steps, seeds=seeds * groups)
     together = time.perf_counter() - start
-    return {"groups": groups, "trials": trials, "steps": steps, "separate_s": separate, "together_s": together,
-            "speedup": separate / together}
+    return {"robot": robot or EPUCK, "arena": arena.name, "groups": groups, "trials": trials, "steps": steps,
+            "separate_s": separate, "together_s": together, "speedup": separate / together,
+            "robot_steps_per_s": groups * trials * steps / together}
 
 
 def bench_db(skills: int = 1000, url: str | None = None) -> dict:

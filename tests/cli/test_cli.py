@@ -181,11 +181,13 @@ def test_unusable_database_is_a_clear_error(db):
     assert r.exit_code == 2 and "cannot open the knowledge base" in r.output
 
 
-def test_bench_eval_json(run):
-    r = run("bench", "eval", "--groups", "2", "--trials", "2", "--steps", "20", "--json")
+@pytest.mark.parametrize("robot", [[], ["--robot", "turtlebot3-burger"]])
+def test_bench_eval_json(run, robot):
+    r = run("bench", "eval", "--groups", "2", "--trials", "2", "--steps", "20", "--json", *robot)
     assert r.exit_code == 0, r.output
     data = json.loads(r.stdout)
     assert data["groups"] == 2 and data["separate_s"] > 0 and data["together_s"] > 0 and data["speedup"] > 0
+    assert data["arena"] == ("Burger_Test_Arena" if robot else "Test_Arena_4") and data["robot_steps_per_s"] > 0
 
 
 def test_a_skill_is_named_by_its_run_tag(run, tmp_path):
