@@ -19,8 +19,9 @@ from gymnasium import spaces
 
 from lifelong.agents.networks import NumpyForward, categorical_draw, numpy_actor, stacked_policy_sample
 from lifelong.agents.passes import StackedLeaky
-from lifelong.agents.spec import NetworkSpec
+from lifelong.agents.spec import LOG_STD, NetworkSpec
 from lifelong.arenas import ArenaSpec, World
+from lifelong.arenas import portable_math as pm
 from lifelong.arenas.robot_world import make_world
 from lifelong.errors import InputError, positive_integer, seed_checked
 from lifelong.representation import canonical, feature_indices
@@ -50,16 +51,19 @@ class TrialDraws:
     start seed alone, so its actions do not depend on which trials share its batch.
 
     It stands in for a ``numpy.random.Generator`` (``random(n)``, one uniform per trial per call), drawing each
-    stream in blocks so the per-step cost stays one array lookup.
+    stream in blocks so the per-step cost stays one array lookup. Gaussian noise (:meth:`normal`) comes from a
+    second stream per trial, so drawing it leaves the first, the random policy's, as it was.
     """
 
     BLOCK = 1024
 
-    def __init__(self, seeds: Sequence[int]) -> None:
-        self._streams = [np.random.Generator(np.random.Philox(np.random.SeedSequence([int(s), 0xD4A5])))
-                         for s in seeds]
+    def __init__(self, seeds: Sequence[int], stream: int = 0) -> None:
+        keys = [[int(s), 0xD4A5] + ([stream] if stream else []) for s in seeds]
+        self._seeds, self._stream = list(seeds), stream
+        self._streams = [np.random.Generator(np.random.Philox(np.random.SeedSequence(k))) for k in keys]
         self._block = np.empty((0, len(seeds)))
         self._next = 0
+        self._noise: TrialDraws | None = None
 
     def random(self, n: int) -> np.ndarray:
         """The next uniform of each of the ``n`` trials' streams."""
@@ -70,6 +74,14 @@ class TrialDraws:
             self._next = 0
         self._next += 1
         return self._block[self._next - 1]
+
+    def normal(self, n: int) -> np.ndarray:
+        """The next N(0, 1) draw of each trial, by Box-Muller from two uniforms of its second stream (the
+        portable functions: numpy's normal sampler calls the C library's log on its slow path)."""
+        if self._noise is None:
+            self._noise = TrialDraws(self._seeds, self._stream + 1)
+        u1, u2 = self._noise.random(n), self._noise.random(n)
+        return np.sqrt(-2.0 * pm.log_array(1.0 - u1)) * pm.cos_array(2.0 * np.pi * u2)  # 1 - u1 > 0
 
 
 class EvalResult(NamedTuple):
@@ -99,16 +111,19 @@ def evaluate_policy(policy: Policy, reward_fn: RewardFunction, arena: ArenaSpec,
 
 
 def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena: ArenaSpec, episodes: int = 5,
-                    steps: int = 2000, seed: int = 10_000, seeds: Sequence[int] | None = None) -> EvalResult:
+                    steps: int = 2000, seed: int = 10_000, seeds: Sequence[int] | None = None,
+                    deterministic: bool = True) -> EvalResult:
     """Trial ``i`` runs ``policies[i]`` (e.g. the skill trained with seed i) from start seed ``seeds[i]``
     (default ``seed + i``); all trials step together in one batched world, so evaluating many policies at once
-    costs little more than one. Policies may mix representations, hidden widths and the random policy."""
+    costs little more than one. Policies may mix representations, hidden widths and the random policy.
+    ``deterministic=False``: Gaussian skills draw their actions as in training (:class:`GaussianActors`)."""
     starts = list(seeds) if seeds is not None else [seed + i for i in range(len(policies))]
-    return EvalResult(score_trials(policies, [reward_fn], arena, episodes, steps, starts)[0].tolist(), starts)
+    per_trial = score_trials(policies, [reward_fn], arena, episodes, steps, starts, deterministic)[0]
+    return EvalResult(per_trial.tolist(), starts)
 
 
 def score_trials(policies: Sequence[Policy], reward_fns: Sequence[RewardFunction], arena: ArenaSpec,
-                 episodes: int, steps: int, seeds: Sequence[int]) -> np.ndarray:
+                 episodes: int, steps: int, seeds: Sequence[int], deterministic: bool = True) -> np.ndarray:
     """Per-episode rewards of trial ``i`` (``policies[i]`` from start seed ``seeds[i]``) under every reward,
     shape (rewards, trials, episodes). A trial's robot moves the same whatever it is scored on, so one run
     scores it on several tasks' rewards (a primitive alone on each compound it belongs to)."""
@@ -120,7 +135,7 @@ def score_trials(policies: Sequence[Policy], reward_fns: Sequence[RewardFunction
         if callable(reset):
             reset(np.ones(trials, dtype=bool))
     draws = TrialDraws(seeds)
-    forward = actors_for(policies, world)
+    forward = actors_for(policies, world, deterministic)
     per_trial = np.zeros((len(reward_fns), trials, episodes))
     for e in range(episodes):
         for _ in range(steps):
@@ -145,9 +160,11 @@ def run_trajectory(policy: Policy, arena: ArenaSpec, steps: int = 1500, seed: in
     return world
 
 
-def actors_for(policies: Sequence[Policy], world: World) -> StackedActors | GaussianActors:
+def actors_for(policies: Sequence[Policy], world: World, deterministic: bool = True
+               ) -> StackedActors | GaussianActors:
     """What draws the trials' actions in ``world``: the fused categorical kernel, or, for a robot with continuous
-    actions, the Gaussian skills' means. A skill of another robot than the world's is refused."""
+    actions, the Gaussian skills' means (``deterministic=False``: draws around them). A skill of another robot
+    than the world's is refused."""
     robot = world.robot.name
     for p in policies:
         if p.actor is not None and p.robot is not None and p.robot != robot:
@@ -155,19 +172,24 @@ def actors_for(policies: Sequence[Policy], world: World) -> StackedActors | Gaus
                              f"({world.spec.name}): evaluate it in an arena of its own robot")
     space = world.single_action_space
     if isinstance(space, spaces.Box):  # continuous (v, w)
-        return GaussianActors(policies, world.features, space.shape[0])
+        return GaussianActors(policies, world.features, space.shape[0], deterministic)
     return StackedActors(policies, world.features)
 
 
 class GaussianActors:
     """Skills with a Gaussian head act by their mean (the policy's mode, as Stable-Baselines3 evaluates with
-    ``deterministic=True``); the random policy draws each action dimension uniformly in [-1, 1] from the trial's
-    own stream. LeakyReLU skills of one shape run in one stacked kernel whatever their number (a test phase has
-    hundreds: one numpy pass each cost six times the world's step); any other runs one forward pass for the
-    trials that share it."""
+    ``deterministic=True``), or with ``deterministic=False`` draw ``mean + std * N(0, 1)`` as in training, the
+    normals by Box-Muller from the trial's own stream; the random policy draws each action dimension uniformly
+    in [-1, 1] from that stream. LeakyReLU skills of one shape run in one stacked kernel whatever their number
+    (a test phase has hundreds: one numpy pass each cost six times the world's step); any other runs one
+    forward pass for the trials that share it."""
 
-    def __init__(self, policies: Sequence[Policy], available: Sequence[str], dim: int) -> None:
+    def __init__(self, policies: Sequence[Policy], available: Sequence[str], dim: int,
+                 deterministic: bool = True) -> None:
         self.dim = dim
+        self.std = None if deterministic else np.zeros((len(policies), dim))
+        """Each trial's action standard deviations (the random policy's rows 0), where actions are drawn."""
+        self.random = np.array([p.actor is None for p in policies], bool)
         forwards: dict[int, NumpyForward] = {}
         stackable: dict[tuple, list[tuple[int, NumpyForward, list[int]]]] = {}
         others: dict[int, tuple[NumpyForward, list[int], list[int]]] = {}
@@ -181,6 +203,8 @@ class GaussianActors:
             if key not in forwards:
                 forwards[key] = numpy_actor(p.architecture, p.actor)
             forward, columns = forwards[key], feature_indices(p.features, available)
+            if self.std is not None:
+                self.std[i] = pm.exp_array(np.asarray(p.actor[LOG_STD], np.float64))
             if forward.leaky_layers is not None:
                 shape = tuple(w.shape for w in forward.leaky_layers[0])
                 stackable.setdefault(shape, []).append((i, forward, columns))
@@ -191,11 +215,19 @@ class GaussianActors:
         self.groups = [(forward, columns, np.array(rows)) for forward, columns, rows in others.values()]
 
     def sample(self, obs: np.ndarray, rng: np.random.Generator | TrialDraws) -> np.ndarray:
-        actions = np.stack([rng.random(len(obs)) for _ in range(self.dim)], axis=1) * 2.0 - 1.0
+        n = len(obs)
+        actions = np.stack([rng.random(n) for _ in range(self.dim)], axis=1) * 2.0 - 1.0
+        if self.std is not None:  # every trial draws its noise, so its streams do not depend on its batch
+            normal = (np.stack([rng.normal(n) for _ in range(self.dim)], axis=1) if isinstance(rng, TrialDraws)
+                      else pm.standard_normal(rng, (n, self.dim)))
+            random = actions[self.random]
         for stack in self.stacks:
             stack(obs, actions)
         for forward, columns, rows in self.groups:
             actions[rows] = forward(obs[rows][:, columns].astype(np.float32))
+        if self.std is not None:
+            actions += self.std * normal
+            actions[self.random] = random
         return actions
 
 

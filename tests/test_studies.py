@@ -311,3 +311,21 @@ def test_ppo_head_speed_trains_both_paths_to_one_actor():
     study = _study("ppo_head_speed")
     (_, fused), (_, plain) = study.rate(2048, True), study.rate(2048, False)
     assert all(torch.equal(fused[k], plain[k]) for k in fused)
+
+
+def test_the_burger_test_protocol_study_runs(tmp_path, monkeypatch):
+    """studies/burger_test_protocol.py on two tiny stored B1 scratch skills: each tested by its mean and by
+    draws from the same starts, beside the random policy."""
+    from lifelong import Budget, Library, TrainRun
+
+    protocol = _study("burger_test_protocol")
+    monkeypatch.setattr(protocol, "WHO", {"scratch": protocol.WHO["scratch"]})
+    lib = Library(str(tmp_path / "kb.db"))
+    lib.add_builtin_tasks("turtlebot3-burger")
+    lib.train_tagged([TrainRun(f"{protocol.SCALE}/B1/scratch/t{i}", "B1", seed=i) for i in range(2)],
+                     Budget(1, 2048), executor="inline")
+    rows = protocol.per_trial(lib, "B1", 2, 1, 60)
+    assert set(rows) == {"mean", "drawn"} and rows["mean"]["random"] == rows["drawn"]["random"]
+    assert rows["mean"]["scratch"] != rows["drawn"]["scratch"]
+    text = protocol.table({"B1": rows})
+    assert "| B1 | scratch | mean |" in text and "| B1 | scratch | drawn |" in text

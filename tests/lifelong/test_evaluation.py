@@ -2,10 +2,10 @@
 
 import numpy as np
 from lifelong.arenas import FEATURES
+from lifelong.arenas.robot_world import make_world
 
 from lifelong.agents.networks import architecture, initial_networks
-from lifelong.arenas.robot_world import make_world
-from lifelong.evaluation import RANDOM, Policy, StackedActors, TrialDraws, evaluate_trials
+from lifelong.evaluation import RANDOM, GaussianActors, Policy, StackedActors, TrialDraws, evaluate_trials
 from lifelong.tasks import builtin_tasks
 
 
@@ -72,8 +72,9 @@ def test_a_gaussian_trial_scores_the_same_in_any_batch():
     """The Burger's skills act by their means, LeakyReLU ones stacked in one kernel and others one pass each:
     a trial scores as alone beside skills of other shapes, other features, another activation and the random
     policy."""
-    from lifelong.agents.spec import gaussian
     from lifelong.arenas import load_arena
+
+    from lifelong.agents.spec import gaussian
     from lifelong.burger import TEST_ARENA
 
     task = builtin_tasks("turtlebot3-burger")["B4"]
@@ -87,9 +88,30 @@ def test_a_gaussian_trial_scores_the_same_in_any_batch():
     a, b = burger(features, (16, 16), 0), burger(features[::2], (16, 16), 1)
     c, d = burger(features, 8, 2), burger(features, (16, 16), 3, activation="tanh")
     reward = task.reward_function()
-    alone = evaluate_trials([a], reward, world, 2, 150, seeds=[5]).per_trial
-    mixed = evaluate_trials([b, RANDOM, a, c, d, a, b], reward, world, 2, 150, seeds=[6, 4, 5, 9, 3, 8, 7]).per_trial
-    assert mixed[2] == alone[0]
-    assert [evaluate_trials([p], reward, world, 2, 150, seeds=[s]).per_trial[0]
-            for p, s in ((b, 6), (c, 9), (d, 3))] == [mixed[0], mixed[3], mixed[4]]
-    assert mixed[2] != mixed[5]  # other seeds, other starts
+    def run(policies, seeds, deterministic):
+        return evaluate_trials(policies, reward, world, 2, 150, seeds=seeds, deterministic=deterministic).per_trial
+
+    for drawn in (False, True):
+        alone = run([a], [5], not drawn)
+        mixed = run([b, RANDOM, a, c, d, a, b], [6, 4, 5, 9, 3, 8, 7], not drawn)
+        assert mixed[2] == alone[0]
+        assert [run([p], [s], not drawn)[0] for p, s in ((b, 6), (c, 9), (d, 3))] == [mixed[0], mixed[3], mixed[4]]
+        assert run([RANDOM], [4], not drawn)[0] == mixed[1]
+        assert mixed[2] != mixed[5]  # other seeds, other starts
+    assert run([a], [5], False) != run([a], [5], True)  # drawn, not the mean
+
+
+def test_drawn_gaussian_actions_are_the_mean_plus_the_skills_own_noise():
+    from lifelong.agents.spec import LOG_STD, gaussian
+
+    actor, _ = initial_networks(("l0", "l1"), 4, 0, head=gaussian(2, [-1, -1], [1, 1]))
+    state = {k: v * 0 for k, v in actor.state_dict().items()}
+    state["2.bias"][:] = state["2.bias"].new_tensor([0.2, -0.1])
+    state[LOG_STD][:] = state[LOG_STD].new_tensor(np.log([0.3, 0.05]))
+    skill = Policy(state, architecture(actor), ("l0", "l1"), "turtlebot3-burger")
+    actors = GaussianActors([skill, RANDOM], ("l0", "l1"), 2, deterministic=False)
+    draws = TrialDraws([1, 2])
+    actions = np.array([actors.sample(np.zeros((2, 2), np.float32), draws) for _ in range(20_000)])
+    np.testing.assert_allclose(actions[:, 0].mean(axis=0), [0.2, -0.1], atol=0.01)
+    np.testing.assert_allclose(actions[:, 0].std(axis=0), [0.3, 0.05], rtol=0.03)
+    assert actions[:, 1].min() >= -1 and actions[:, 1].max() <= 1 and actions[:, 1].std() > 0.5  # uniform
