@@ -786,6 +786,9 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                trials: int | None = typer.Option(None, "--trials", help="Run only the scale's first N trials "
                                                  "(default: all, 5 quick, 10 paper), or more. Trial i is the same "
                                                  "run whatever N, so a later run with more trials reuses these."),
+               increment: int | None = typer.Option(None, "--increment", help="stream, limit: solve's training "
+                                                    "increment in steps (default: one episode of the scale, 5,000 "
+                                                    "quick, 20,000 paper); another one's runs are stored apart."),
                ) -> None:
     """Run an experiment: table2, table3, finetune, stream, limit or kinds. Table II: primitives, scaffolded vs
     non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
@@ -807,9 +810,11 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     for name, flag, given, run in (("stream", "--stream", stream_file, lifelong.experiments.stream),
                                    ("limit", "--limit-file", limit_file, lifelong.experiments.limit)):
         if table == name:
-            runners[name] = partial(run, path=given)
+            runners[name] = partial(run, path=given, increment=increment)
         elif given is not None:
             raise InputError(f"{flag} is an option of experiment {name}, not of {table}")
+    if increment is not None and table not in ("stream", "limit"):
+        raise InputError(f"--increment is an option of experiments stream and limit, not of {table}")
     if table == "kinds":
         runners["kinds"] = partial(lifelong.experiments.kinds, compounds=compound or None)
     elif compound:

@@ -34,7 +34,7 @@ from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.runner import Experiment, suite
 from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import over_random, summary
-from lifelong.experiments.stream import plan_robot, settings
+from lifelong.experiments.stream import plan_robot, settings, solve_prefix
 from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.solve import SolveRequest, reward_at
@@ -182,15 +182,17 @@ def _same_constituents(task: TaskSpec, parts: tuple[TaskSpec, ...]) -> bool:
 
 def limit(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
           gamma: float | None = None, *, learner: str | None = None, path: str | Path | None = None,
-          robot: str | None = None) -> dict:
+          robot: str | None = None, increment: int | None = None) -> dict:
     """The experiment of the module docstring, on the limit file at ``path`` (default: ``robot``'s built-in
-    limit file, p1-p3 on the e-puck)."""
+    limit file, p1-p3 on the e-puck), fine-tuning in increments of ``increment`` steps (default: one training
+    episode of the scale)."""
     started = time.perf_counter()
     if path is None and robot is not None:
         path = suite(robot).limit
     plan = read_limit(path, lib)  # a bad file stops here, with nothing stored
     robot = plan_robot(plan.primitives, robot, experiment_file("limit", path))
     base = scale_named(scale, gamma, learner, robot)
+    check, limits = settings(base, increment)  # a bad increment stops here too
     exp = Experiment(lib, replace(base, test_episodes=TEST_EPISODES.get(base.name, base.test_episodes)), executor,
                      workers)
     s, trials = exp.scale, range(exp.scale.trials)
@@ -204,9 +206,9 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
     reps = sorted({op.representation for op in ops} | {FULL})
     prim = exp.primitives([p.name for p in plan.primitives], reps)
     scratch = exp.scratch([c.task.name for c in plan.compounds])
-    check, limits = settings(s)
     limits = replace(limits, fine_tune_cap=limits.cap)  # fine-tune only: no scratch fallback
     solver = lib.solver(check, limits, executor, workers)
+    prefix = solve_prefix(s, f"limit-{plan.name}", limits)
     refused: dict[tuple[str, str], str] = {}  # an operator that does not apply to a compound is a finding, not a stop
     composed = exp.composed_many([(c.task.name, op) for c in plan.compounds for op in ops], prim, refused)
     requests = []
@@ -216,8 +218,7 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
                              solver.rewards(c.task, [None])[0])
         for i in trials:
             known = {p: prim[RunTag.primitive(s.name, p, True, FULL, i)] for p in c.task.constituent_names}
-            requests.append(SolveRequest(c.task.name, goal, i, known, tag=f"{s.name}/limit-{plan.name}/"
-                                         f"{c.task.name}/solve/t{i}"))
+            requests.append(SolveRequest(c.task.name, goal, i, known, tag=f"{prefix}/{c.task.name}/solve/t{i}"))
     solved = solver.solve(requests)
     groups: dict[tuple[str, str], Group] = {}
     for k, c in enumerate(plan.compounds):

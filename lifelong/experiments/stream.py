@@ -93,13 +93,23 @@ def read_stream(path: str | Path | None, lib: Library) -> Stream:
     return Stream(data.name or path.stem, data.target, tuple(order))
 
 
-def settings(scale: Scale) -> tuple[Check, Limits]:
-    """Solve's check and limits at ``scale``: increments of one training episode, capped at the full budget,
-    fine-tuning as the robot's experiments do."""
+def settings(scale: Scale, increment: int | None = None) -> tuple[Check, Limits]:
+    """Solve's check and limits at ``scale``: increments of one training episode (or ``increment`` steps),
+    capped at the full budget, fine-tuning as the robot's experiments do."""
     base = scale.name.split("-")[0]
     check = CHECKS.get(base, CHECKS["quick"])
-    return check, Limits(increment=scale.steps, cap=scale.episodes * scale.steps, config=scale.config,
+    cap = scale.episodes * scale.steps
+    if increment is not None and not 0 < increment <= cap:
+        raise InputError(f"--increment must be between 1 and the scale's budget ({cap:,} steps), got {increment:,}")
+    return check, Limits(increment=increment or scale.steps, cap=cap, config=scale.config,
                          tuning=suite(scale.robot).fine_tuning)
+
+
+def solve_prefix(scale: Scale, kind: str, limits: Limits) -> str:
+    """Where an experiment's solve runs are stored (``paper/stream-burger``); another increment than the
+    scale's episode makes other runs, stored apart (``paper/stream-burger-every5000``)."""
+    every = "" if limits.increment == scale.steps else f"-every{limits.increment}"
+    return f"{scale.name}/{kind}{every}"
 
 
 def plan_robot(tasks: Sequence[TaskSpec], robot: str | None, where: Path) -> str:
@@ -115,16 +125,18 @@ def plan_robot(tasks: Sequence[TaskSpec], robot: str | None, where: Path) -> str
 
 def stream(lib: Library, scale: str = "quick", executor: str = "process", workers: int | None = None,
            gamma: float | None = None, *, learner: str | None = None, path: str | Path | None = None,
-           robot: str | None = None) -> dict:
+           robot: str | None = None, increment: int | None = None) -> dict:
     """The experiment of the module docstring, on the stream file at ``path`` (default: ``robot``'s built-in
-    stream, the paper's on the e-puck)."""
+    stream, the paper's on the e-puck), solving in increments of ``increment`` steps (default: one training
+    episode of the scale)."""
     started = time.perf_counter()
     if path is None and robot is not None:
         path = suite(robot).stream
     plan = read_stream(path, lib)  # a bad stream stops here, with nothing stored
     robot = plan_robot(plan.tasks, robot, experiment_file("stream", path))
-    exp = Experiment(lib, scale_named(scale, gamma, learner, robot), executor, workers)
-    s, trials = exp.scale, range(exp.scale.trials)
+    s = scale_named(scale, gamma, learner, robot)
+    check, limits = settings(s, increment)  # a bad increment stops here too
+    exp, trials = Experiment(lib, s, executor, workers), range(s.trials)
     for spec in plan.tasks:  # every check passed: only now is anything stored
         if spec.name not in every_builtin_task():
             lib.add_task(spec, exist_ok=True)
@@ -132,12 +144,11 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
     specs = {t.name: t for t in plan.tasks}
     reference = exp.train([exp.run(_reference_tag(s, specs[n], i), FULL) for n in names for i in trials])
     ref = {n: [reference[_reference_tag(s, specs[n], i)] for i in trials] for n in names}
-    check, limits = settings(s)
     solver = lib.solver(check, limits, executor, workers)
     baseline = {n: (float(np.mean(solver.rewards(specs[n], ref[n]))), solver.rewards(specs[n], [None])[0])
                 for n in names}
     goal = {n: reward_at(plan.target, *baseline[n]) for n in names}
-    prefix = f"{s.name}/stream-{plan.name}"
+    prefix = solve_prefix(s, f"stream-{plan.name}", limits)
 
     def request(k: int, spec: TaskSpec, i: int, arm: Strategy, known: dict[str, int]) -> SolveRequest:
         return SolveRequest(spec.name, goal[spec.name], i, known, arm, f"{prefix}/{arm}/t{i}/{k}-{spec.name}")

@@ -79,4 +79,9 @@ def test_experiment_stream_names_built_in_files_and_no_other_experiment_takes_on
     assert r.exit_code == 2 and "not the e-puck that --robot names" in r.output
     r = invoke(db, "experiment", "limit", "--limit-file", "b1-b6", "--robot", "e-puck")
     assert r.exit_code == 2 and "not the e-puck that --robot names" in r.output
+    r = invoke(db, "experiment", "table3", "--increment", "5000")
+    assert r.exit_code == 2 and "--increment is an option of experiments stream and limit" in r.output
+    for table in ("stream", "limit"):
+        r = invoke(db, "experiment", table, "--increment", "0")
+        assert r.exit_code == 2 and "--increment must be between 1 and the scale's budget (100,000" in r.output
     assert snapshot(db.parent) == before

@@ -144,3 +144,7 @@ def test_the_stream_runs_both_arms_and_a_rerun_trains_nothing(tmp_path):
     again = stream(lib, "quick", "process", 2, path=path)
     assert skill_count(lib) == count
     assert again["rows"] == rows
+    finer = stream(lib, "quick", "process", 2, path=path, increment=2_500)  # solve's runs anew, stored apart
+    assert finer["limits"]["increment"] == 2_500 and skill_count(lib) > count
+    assert [r["steps"]["full"] for r in finer["rows"]] == [r["steps"]["full"] for r in rows]  # the same references
+    assert lib.skill_id_by_tag("quick/stream-tiny-every2500/scratch/t0/0-p1/0-scratch") is not None
