@@ -2,7 +2,9 @@
 its own CPU, `lifelong train --executor ray` pointed at it by RAY_ADDRESS, and a worker node killed mid-batch.
 
 The cluster runs in a network namespace of its own (`unshare -n`) that holds only the loopback interface, so
-that Ray, which advertises a node's primary address, talks to 127.0.0.1 alone."""
+that Ray, which advertises a node's primary address, talks to 127.0.0.1 alone; and in a process namespace of its
+own (`-p --mount-proc`), so that its `ray stop --force` stops this cluster only, not the local Ray of another
+test running beside it (it killed that one's raylet once)."""
 
 import os
 import shutil
@@ -46,8 +48,8 @@ def cluster(tmp_path: Path, body: str) -> subprocess.CompletedProcess:
         exit $status
         """))
     try:
-        return subprocess.run(["unshare", "-n", "--", "bash", str(script)], capture_output=True, text=True,
-                              cwd=tmp_path)
+        return subprocess.run(["unshare", "-n", "-p", "-f", "--mount-proc", "--", "bash", str(script)],
+                              capture_output=True, text=True, cwd=tmp_path)
     finally:
         shutil.rmtree(temp, ignore_errors=True)
 
