@@ -4,7 +4,7 @@ its own CPU, `lifelong train --executor ray` pointed at it by RAY_ADDRESS, and a
 The cluster runs in a network namespace of its own (`unshare -n`) that holds only the loopback interface, so
 that Ray, which advertises a node's primary address, talks to 127.0.0.1 alone; and in a process namespace of its
 own (`-p --mount-proc`), so that its `ray stop --force` stops this cluster only, not the local Ray of another
-test running beside it (it killed that one's raylet once)."""
+test running beside it (the likely end of a raylet that died with no log line, in a loaded clean-clone run)."""
 
 import os
 import shutil
