@@ -180,9 +180,9 @@ class GaussianActors:
     """Skills with a Gaussian head act by their mean (the policy's mode, as Stable-Baselines3 evaluates with
     ``deterministic=True``), or with ``deterministic=False`` draw ``mean + std * N(0, 1)`` as in training, the
     normals from the trial's second stream (:meth:`TrialDraws.normal`); the random policy draws each action
-    dimension uniformly in [-1, 1] from its first. LeakyReLU skills of one shape run in one stacked kernel whatever their number
-    (a test phase has hundreds: one numpy pass each cost six times the world's step); any other runs one
-    forward pass for the trials that share it."""
+    dimension uniformly in [-1, 1] from its first. LeakyReLU skills of one shape run in one stacked kernel
+    whatever their number (a test phase has hundreds: one numpy pass each cost six times the world's step); any
+    other runs one forward pass for the trials that share it."""
 
     def __init__(self, policies: Sequence[Policy], available: Sequence[str], dim: int,
                  deterministic: bool = True) -> None:
