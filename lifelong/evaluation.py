@@ -188,8 +188,8 @@ class GaussianActors:
                  deterministic: bool = True) -> None:
         self.dim = dim
         self.std = None if deterministic else np.zeros((len(policies), dim))
-        """Each trial's action standard deviations (the random policy's rows 0), where actions are drawn."""
-        self.random = np.array([p.actor is None for p in policies], bool)
+        """Each trial's action standard deviations where actions are drawn; the random policy's rows are 0, so
+        its uniform actions get no noise."""
         forwards: dict[int, NumpyForward] = {}
         stackable: dict[tuple, list[tuple[int, NumpyForward, list[int]]]] = {}
         others: dict[int, tuple[NumpyForward, list[int], list[int]]] = {}
@@ -220,14 +220,12 @@ class GaussianActors:
         if self.std is not None:  # every trial draws its noise, so its streams do not depend on its batch
             normal = (np.stack([rng.normal(n) for _ in range(self.dim)], axis=1) if isinstance(rng, TrialDraws)
                       else pm.standard_normal(rng, (n, self.dim)))
-            random = actions[self.random]
         for stack in self.stacks:
             stack(obs, actions)
         for forward, columns, rows in self.groups:
             actions[rows] = forward(obs[rows][:, columns].astype(np.float32))
         if self.std is not None:
             actions += self.std * normal
-            actions[self.random] = random
         return actions
 
 
