@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 import typer
-from lifelong.cli.options import EvalSeed, Executor, FineTuneLr, FineTuneRobots, Json, Trials, Workers
+from lifelong.cli.options import Actions, EvalSeed, Executor, FineTuneLr, FineTuneRobots, Json, Trials, Workers
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -415,6 +415,7 @@ def solve(task: str = typer.Argument(..., help="A task of the library (a primiti
           constituent_episodes: int = typer.Option(20, help="Episodes of each constituent with no skill yet, "
                                                    "trained first (as compose --train-missing does)."),
           constituent_steps: int = typer.Option(5000, help="Steps per episode of those constituents."),
+          actions: Actions = "mean",
           workers: Workers = None,
           as_json: Json = False) -> None:
     """Get a skill of TASK that meets a target, as cheaply as the library allows: reuse a stored skill that
@@ -425,8 +426,10 @@ def solve(task: str = typer.Argument(..., help="A task of the library (a primiti
 
     Example: lifelong solve C1 --target-reward 150 --cap 50000
     """
-    sol = _library().solve(task, target, target_reward,
-                           lifelong.Check(check_trials, check_episodes, check_steps, arena=arena),
+    from lifelong.evaluation import by_mean
+
+    check = lifelong.Check(check_trials, check_episodes, check_steps, arena=arena, deterministic=by_mean(actions))
+    sol = _library().solve(task, target, target_reward, check,
                            lifelong.Limits(increment, cap, fine_tune_cap), seed, workers=workers,
                            constituent_budget=_budget(constituent_episodes, constituent_steps))
     for step in (h for h in sol.history if h.action == "train-constituent"):
@@ -461,12 +464,17 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
                                                                 "instead (a baseline on the same seeds; not stored)."),
              on: str | None = typer.Option(None, "--on", help="Score the skill on this task's reward instead of "
                                            "its own (a constituent on its compound's), in that task's arena."),
+             actions: Actions = "mean",
              as_json: Json = False) -> None:
     """Evaluate a skill: average reward per episode +/- std over trials; stored in the knowledge base.
 
     Example: lifelong evaluate C1 --trials 10 --json ; lifelong evaluate C1 --random ;
-    lifelong evaluate quick/C1/scratch/t1 --trials 1 --seed 50001 ; lifelong evaluate p1 --on C1
+    lifelong evaluate quick/C1/scratch/t1 --trials 1 --seed 50001 ; lifelong evaluate p1 --on C1 ;
+    lifelong evaluate B1 --actions drawn
     """
+    from lifelong.evaluation import by_mean
+
+    deterministic = by_mean(actions)
     lib = _library()
     kw = {"arena": arena, "trials": trials, "episodes": episodes, "steps": steps, "seed": seed}
     if random:
@@ -476,7 +484,8 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
             raise InputError("--on scores a skill on another task's reward; --random already takes the task")
         result = lib.evaluate_random(lib.task(target).name, **kw)
     else:
-        result = lib.evaluate(target, lib.task(on).name if on is not None else None, **kw)
+        result = lib.evaluate(target, lib.task(on).name if on is not None else None, **kw,
+                              deterministic=deterministic)
     if as_json:
         print(json.dumps(result.to_dict()))
     else:
@@ -789,6 +798,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                increment: int | None = typer.Option(None, "--increment", help="stream, limit: solve's training "
                                                     "increment in steps (default: one episode of the scale, 5,000 "
                                                     "quick, 20,000 paper); another one's runs are stored apart."),
+               actions: Actions = "mean",
                ) -> None:
     """Run an experiment: table2, table3, finetune, stream, limit or kinds. Table II: primitives, scaffolded vs
     non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
@@ -823,7 +833,8 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
         raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream, limit or kinds")
     if first_seed and table in ("stream", "limit"):
         raise InputError(f"--first-seed is an option of experiments table2, table3, finetune and kinds, not of {table}")
-    scale = lifelong.experiments.with_trials(lifelong.experiments.with_first_seed(scale, first_seed), trials)
+    scale = lifelong.experiments.with_first_seed(scale, first_seed)
+    scale = lifelong.experiments.with_trials(lifelong.experiments.with_actions(scale, actions), trials)
     if fine_tune_robots is not None or fine_tune_lr is not None:
         if table != "finetune":
             raise InputError("--fine-tune-robots and --fine-tune-lr are options of experiment finetune, "

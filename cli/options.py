@@ -18,3 +18,6 @@ FineTuneRobots = Annotated[int | None, typer.Option("--fine-tune-robots", min=1,
 FineTuneLr = Annotated[float | None, typer.Option("--fine-tune-lr", help="Learning rate while fine-tuning "
                                                   "(default 0.005 on the e-puck, the paper's is 0.01; another "
                                                   "robot's skills keep their own).")]
+Actions = Annotated[str, typer.Option("--actions", help="mean | drawn: how skills with continuous actions act "
+                                      "(the Burger's): by their Gaussian mean, or drawing mean + std * N(0, 1) as "
+                                      "in training. Discrete skills (the e-puck's) always draw. Stored apart.")]

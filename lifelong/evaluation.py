@@ -45,6 +45,24 @@ DRAWS = "per-trial"
 """How evaluations draw actions, as stored with them: one stream per trial, from its seed. Evaluations stored
 before it (``draws`` empty) drew from one stream per batch, and are not reused as if they were equal."""
 
+DRAWN = "per-trial+gaussian-drawn"
+"""The same, where Gaussian skills drew ``mean + std * N(0, 1)`` instead of acting by their mean
+(``deterministic=False``); stored apart, since the two give different rewards."""
+
+
+def by_mean(actions: str) -> bool:
+    """Whether ``--actions`` (``mean`` or ``drawn``) has Gaussian skills act by their mean; other values are
+    refused."""
+    if actions not in ("mean", "drawn"):
+        raise InputError(f"--actions must be mean (a Gaussian skill acts by its mean) or drawn (it draws "
+                         f"mean + std * N(0, 1) as in training), got {actions!r}")
+    return actions == "mean"
+
+
+def draws_label(deterministic: bool = True) -> str:
+    """What an evaluation stores as its ``draws``: :data:`DRAWS`, or :data:`DRAWN` where Gaussian skills drew."""
+    return DRAWS if deterministic else DRAWN
+
 
 class TrialDraws:
     """The uniforms behind every trial's action draws: trial ``i``'s come from its own stream, keyed by its
@@ -103,11 +121,14 @@ class EvalResult(NamedTuple):
 
 
 def evaluate_policy(policy: Policy, reward_fn: RewardFunction, arena: ArenaSpec, trials: int = 10,
-                    episodes: int = 5, steps: int = 2000, seed: int = 10_000) -> EvalResult:
-    """Run ``trials`` independent robots for ``episodes`` x ``steps`` steps, sampling from the policy."""
+                    episodes: int = 5, steps: int = 2000, seed: int = 10_000,
+                    deterministic: bool = True) -> EvalResult:
+    """Run ``trials`` independent robots for ``episodes`` x ``steps`` steps, sampling from the policy
+    (a Gaussian skill acts by its mean, or with ``deterministic=False`` draws as in training)."""
     for name, value in (("trials", trials), ("episodes", episodes), ("steps", steps)):
         positive_integer(name, value)
-    return evaluate_trials([policy] * trials, reward_fn, arena, episodes, steps, seed_checked(seed))
+    return evaluate_trials([policy] * trials, reward_fn, arena, episodes, steps, seed_checked(seed),
+                           deterministic=deterministic)
 
 
 def evaluate_trials(policies: Sequence[Policy], reward_fn: RewardFunction, arena: ArenaSpec, episodes: int = 5,

@@ -28,11 +28,14 @@ class Evaluator:
         self.store, self.catalog = store, catalog
 
     def evaluate(self, skill: int | str, task: str | None = None, arena: str | None = None, trials: int = 10,
-                 episodes: int = 5, steps: int = 2000, seed: int = 10_000) -> EvaluationSummary:
+                 episodes: int = 5, steps: int = 2000, seed: int = 10_000,
+                 deterministic: bool = True) -> EvaluationSummary:
         """Evaluate a stored skill (an id, a run tag, or a task name for its newest skill) on ``task``'s reward
         (default: its own task) and store the result.
 
         Default arena: the task's test arena for a compound, its scaffolded arena for a primitive.
+        ``deterministic=False``: a Gaussian skill draws its actions as in training instead of acting by its
+        mean (a discrete skill always draws).
         """
         for name, count in (("trials", trials), ("episodes", episodes), ("steps", steps)):
             positive_integer(name, count)
@@ -40,8 +43,10 @@ class Evaluator:
         policy = self.store.policy(skill_id)
         spec = self.catalog.task(task or self.store.skill_task(skill_id))
         arena_spec = spec.resolve_arena(arena)
-        result = evaluate_policy(policy, spec.reward_function(), arena_spec, trials, episodes, steps, seed)
-        self.store.add_evaluation(skill_id, spec.name, arena_spec.name, result.per_trial, result.seeds, steps)
+        result = evaluate_policy(policy, spec.reward_function(), arena_spec, trials, episodes, steps, seed,
+                                 deterministic)
+        self.store.add_evaluation(skill_id, spec.name, arena_spec.name, result.per_trial, result.seeds, steps,
+                                  deterministic=deterministic)
         return _summary(spec.name, skill_id, arena_spec.name, result, episodes)
 
     def evaluate_random(self, task: str, arena: str | None = None, trials: int = 10, episodes: int = 5,
@@ -53,15 +58,15 @@ class Evaluator:
         return _summary(task, None, arena_spec.name, result, episodes)
 
     def stored_evaluation(self, skill_id: int | None, task: str, arena: str, episodes: int, steps: int,
-                          seeds: list[int]) -> list[list[float]] | None:
+                          seeds: list[int], deterministic: bool = True) -> list[list[float]] | None:
         """Per-trial rewards of an evaluation already stored with exactly these settings."""
         if skill_id is None:
             return None
-        return self.store.stored_evaluation(skill_id, task, arena, episodes, steps, seeds)
+        return self.store.stored_evaluation(skill_id, task, arena, episodes, steps, seeds, deterministic)
 
     def store_evaluation(self, skill_id: int, task: str, arena: str, per_trial: list[list[float]],
-                         seeds: list[int], steps: int, purpose: str = "test") -> None:
-        self.store.add_evaluation(skill_id, task, arena, per_trial, seeds, steps, purpose)
+                         seeds: list[int], steps: int, purpose: str = "test", deterministic: bool = True) -> None:
+        self.store.add_evaluation(skill_id, task, arena, per_trial, seeds, steps, purpose, deterministic)
 
     def plot_curves(self, skill_ids: Sequence[int], path: str | Path) -> Path:
         """The skills' training curves as PNG: one mean ± std band per task (skills of different tasks are

@@ -42,13 +42,15 @@ Strategy = Literal["library", "scratch"]
 @dataclass(frozen=True)
 class Check:
     """How a skill is judged: ``trials`` x ``episodes`` x ``steps`` on the task's reward from start seeds
-    ``seed`` + i, in ``arena`` (default: a compound's test arena, a primitive's scaffold)."""
+    ``seed`` + i, in ``arena`` (default: a compound's test arena, a primitive's scaffold), Gaussian skills
+    acting by their mean (``deterministic=False``: drawing as in training)."""
 
     trials: int = 5
     episodes: int = 2
     steps: int = 2000
     seed: int = 30_000
     arena: str | None = None
+    deterministic: bool = True
 
     def __post_init__(self) -> None:
         for name in ("trials", "episodes", "steps"):
@@ -217,7 +219,7 @@ class Solver:
         todo: list[int] = []
         for i, skill in enumerate(skills):
             stored = None if skill is None else self.evaluator.stored_evaluation(
-                skill, task.name, arena.name, c.episodes, c.steps, seeds)
+                skill, task.name, arena.name, c.episodes, c.steps, seeds, c.deterministic)
             if stored is None:
                 todo.append(i)
             else:
@@ -225,12 +227,13 @@ class Solver:
         if todo:
             policies = [RANDOM if skills[i] is None else self.store.policy(skills[i]) for i in todo]
             result = evaluate_trials([p for p in policies for _ in seeds], task.reward_function(), arena,
-                                     c.episodes, c.steps, seeds=seeds * len(todo))
+                                     c.episodes, c.steps, seeds=seeds * len(todo), deterministic=c.deterministic)
             for n, i in enumerate(todo):
                 rows = result.per_trial[n * c.trials:(n + 1) * c.trials]
                 out[i] = float(np.mean(rows)), True
                 if skills[i] is not None:
-                    self.evaluator.store_evaluation(skills[i], task.name, arena.name, rows, seeds, c.steps, "check")
+                    self.evaluator.store_evaluation(skills[i], task.name, arena.name, rows, seeds, c.steps, "check",
+                                                    c.deterministic)
         return [out[i] for i in range(len(skills))]
 
     def _checked(self, found: Sequence[tuple[_Attempt, int]]) -> list[float]:

@@ -28,7 +28,7 @@ from lifelong.arenas.robots import EPUCK
 from lifelong.checkpoints import Lock, process_alive
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
-from lifelong.evaluation import DRAWS, Policy
+from lifelong.evaluation import Policy, draws_label
 from lifelong.scheduler import TrainJob
 from lifelong.skills_db import NewRun, NewSkill
 from lifelong.skills_db import repository as repo
@@ -380,16 +380,17 @@ class Store:
     # --- evaluations ----------------------------------------------------------------------------------------
 
     def add_evaluation(self, skill_id: int, task: str, arena: str, per_trial: list[list[float]],
-                       seeds: list[int], steps: int, purpose: str = "test") -> None:
-        """``purpose``: "test", or "check" (solve's checks against a target, on seeds of their own)."""
+                       seeds: list[int], steps: int, purpose: str = "test", deterministic: bool = True) -> None:
+        """``purpose``: "test", or "check" (solve's checks against a target, on seeds of their own);
+        ``deterministic``: whether Gaussian skills acted by their mean (stored as the evaluation's draws)."""
         with self.write() as s:
-            repo.add_evaluation(s, skill_id, arena, per_trial, seeds, steps, task, DRAWS, purpose)
+            repo.add_evaluation(s, skill_id, arena, per_trial, seeds, steps, task, draws_label(deterministic), purpose)
 
     def stored_evaluation(self, skill_id: int, task: str, arena: str, episodes: int, steps: int,
-                          seeds: list[int]) -> list[list[float]] | None:
+                          seeds: list[int], deterministic: bool = True) -> list[list[float]] | None:
         """Per-trial rewards of an evaluation already stored with exactly these settings and today's draws."""
         with self.read() as s:
-            row = repo.find_evaluation(s, skill_id, task, arena, episodes, steps, seeds, DRAWS)
+            row = repo.find_evaluation(s, skill_id, task, arena, episodes, steps, seeds, draws_label(deterministic))
             return None if row is None else row.per_trial
 
     def own_task_reward_per_step(self, skill_id: int) -> float | None:

@@ -28,7 +28,7 @@ from lifelong.experiments.limit import limit, read_limit
 from lifelong.experiments.primitives import table2
 from lifelong.experiments.render import markdown, table
 from lifelong.experiments.runner import COMPOUNDS, EVAL_SEED, PRIMITIVES, Experiment
-from lifelong.experiments.scales import SCALES, Scale, scale_named, with_first_seed, with_trials
+from lifelong.experiments.scales import SCALES, Scale, scale_named, with_actions, with_first_seed, with_trials
 from lifelong.experiments.stats import ALPHA, one_sided_mwu, over_random, over_scratch, summary
 from lifelong.experiments.stream import read_stream, stream
 
@@ -43,4 +43,5 @@ def figures(result: dict, out_dir: str | Path) -> list[Path]:
 __all__ = ["ALPHA", "COMPOUNDS", "EVAL_SEED", "FINE_TUNE_SHARES", "PRIMITIVES", "SCALES", "CompoundKey",
            "Experiment", "Group", "PrimitiveKey", "RunTag", "Scale", "figures", "finetune_cost", "kinds", "markdown",
            "limit", "one_sided_mwu", "over_random", "over_scratch", "read_limit", "read_stream", "scale_named",
-           "stream", "summary", "table", "table2", "table3", "with_first_seed", "with_trials"]
+           "stream", "summary", "table", "table2", "table3", "with_actions", "with_first_seed",
+           "with_trials"]

@@ -17,6 +17,11 @@ def _test(m: dict) -> str:
     return f"p = {m['p_value']:.2f}: {'yes' if m['reject_h0'] else 'no'}, A = {m['effect_a']:.2f}"
 
 
+def _acting(scale: dict) -> str:
+    """What a caption adds where Gaussian skills drew their actions in the tests (``--actions drawn``)."""
+    return "" if scale.get("deterministic", True) else ", Gaussian skills drawing their actions"
+
+
 def _num(value: float | None) -> str:
     return "" if value is None else f"{value:.2f}"
 
@@ -26,11 +31,11 @@ def table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     s = result["scale"]
     where = suite(s.get("robot", EPUCK)).test_arena
     caption = (f"Scale {s['name']}: {s['episodes']} x {s['steps']} training steps, {s['trials']} trials; tests "
-               f"{s['test_episodes']} x {s['test_steps']} steps in {where}. "
+               f"{s['test_episodes']} x {s['test_steps']} steps{_acting(s)} in {where}. "
                f"Wall time {result['wall_time_s']:.0f} s.")
     if result["experiment"] == "finetune":
         caption = (f"Scale {s['name']}: scratch {s['episodes']} x {s['steps']} steps, {s['trials']} trials; tests "
-                   f"{s['test_episodes']} x {s['test_steps']} steps in {where}; normalized (x − random) / "
+                   f"{s['test_episodes']} x {s['test_steps']} steps{_acting(s)} in {where}; normalized (x − random) / "
                    f"(scratch − random) after fine-tuning with a fraction of scratch's steps"
                    f"{_fine_tuning(result.get('fine_tuning') or {})}. Wall time {result['wall_time_s']:.0f} s.")
         shares = result.get("shares", result["fractions"])  # the shares of scratch's steps trained
@@ -82,8 +87,8 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                f"from scratch to the same target {result['totals']['scratch']:,.0f} "
                f"({_num(result['ratio_scratch_to_library'])}x), scratch's full budget "
                f"{result['totals']['full']:,.0f} ({_num(result['ratio_full_to_library'])}x). Forward transfer "
-               f"{_num(ft)}. Final tests {s['test_episodes']} x {s['test_steps']} steps, normalized (x − random) / "
-               f"(full-budget scratch − random). Wall time {result['wall_time_s']:.0f} s.")
+               f"{_num(ft)}. Final tests {s['test_episodes']} x {s['test_steps']} steps{_acting(s)}, normalized "
+               f"(x − random) / (full-budget scratch − random). Wall time {result['wall_time_s']:.0f} s.")
     header = ["#", "task", "library: how", "library steps", "scratch steps", "cumulative, library / scratch / full",
               "final, library", "final, scratch", "forward transfer"]
     rows = []
@@ -100,7 +105,7 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
 def _limit_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     s = result["scale"]
     caption = (f"Composition limit {result['limit']} at scale {s['name']}: scratch {s['episodes']} x {s['steps']} "
-               f"steps, {s['trials']} trials; tests {s['test_episodes']} x {s['test_steps']} steps in each "
+               f"steps, {s['trials']} trials; tests {s['test_episodes']} x {s['test_steps']} steps{_acting(s)} in each "
                "compound's test arena; normalized (x − random) / (scratch − random). Fine-tuning: solve's best "
                f"zero-shot start, in increments of {s['steps']:,} steps, to {result['target']:.2f} of scratch on "
                f"its check. Wall time {result['wall_time_s']:.0f} s.")
@@ -126,8 +131,8 @@ def _limit_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
 def _kinds_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     s = result["scale"]
     caption = (f"Compounds by kind at scale {s['name']}: scratch {s['episodes']} x {s['steps']} steps, {s['trials']} "
-               f"trials; tests {s['test_episodes']} x {s['test_steps']} steps in each compound's test arena; "
-               "normalized (x − random) / (scratch − random); measured kind with its shares (agree / opposed / "
+               f"trials; tests {s['test_episodes']} x {s['test_steps']} steps{_acting(s)} in each compound's test "
+               "arena; normalized (x − random) / (scratch − random); measured kind with its shares (agree / opposed / "
                "indifferent or different); H: m1's action entropy (1 = uniform) and its normalized score on each "
                f"constituent's own reward. Wall time {result['wall_time_s']:.0f} s.")
     labels = list(dict.fromkeys(label for r in result["rows"] for label in r["variants"]))

@@ -152,7 +152,7 @@ class Experiment:
                 if (group.reward, k, seed) in scores or group.reward in robots.get((k, seed), ()):
                     continue
                 stored = None if k is None else self.lib.stored_evaluation(k, group.reward, name, s.test_episodes,
-                                                                           s.test_steps, [seed])
+                                                                           s.test_steps, [seed], s.deterministic)
                 if stored is None:
                     robots.setdefault((k, seed), set()).add(group.reward)
                 else:
@@ -162,7 +162,8 @@ class Experiment:
         for share in shares:
             tasks = [self.lib.task(t) for t in sorted({t for robot in share for t in robots[robot]})]
             policies = [RANDOM if k is None else _numpy_weights(self.lib.policy(k)) for k, _ in share]
-            jobs.append(WorkerShare(tasks, policies, [seed for _, seed in share], arena, s.test_episodes, s.test_steps))
+            jobs.append(WorkerShare(tasks, policies, [seed for _, seed in share], arena, s.test_episodes, s.test_steps,
+                                    s.deterministic))
 
         def keep(index: int, result: list[list[list[float]]]) -> None:
             for task, per_robot in zip(jobs[index].tasks, result):
@@ -170,7 +171,8 @@ class Experiment:
                     if task.name in robots[(k, seed)]:
                         scores[(task.name, k, seed)] = row
                         if k is not None:
-                            self.lib.store_evaluation(k, task.name, name, [row], [seed], s.test_steps)
+                            self.lib.store_evaluation(k, task.name, name, [row], [seed], s.test_steps,
+                                                      deterministic=s.deterministic)
 
         parallel_map(_run_share, jobs, self.executor, self.workers, on_result=keep)
         return {key: np.array([scores[(group.reward, k, seed)] for k, seed in zip(group.skills, seeds)])
@@ -186,6 +188,7 @@ class WorkerShare(NamedTuple):
     arena: str | ArenaSpec
     episodes: int
     steps: int
+    deterministic: bool = True
 
 
 SHARE_ROBOTS = 128
@@ -210,4 +213,4 @@ def _run_share(share: WorkerShare) -> list[list[list[float]]]:
     """Per-episode rewards of every robot of a share under every one of its tasks' rewards, in one world."""
     world = share.arena if isinstance(share.arena, ArenaSpec) else load_arena(share.arena)
     return score_trials(share.policies, [t.reward_function() for t in share.tasks], world, share.episodes,
-                        share.steps, share.seeds).tolist()
+                        share.steps, share.seeds, share.deterministic).tolist()

@@ -35,6 +35,11 @@ class Scale:
     """Trial i trains from seed ``first_seed + i`` and is tested from ``EVAL_SEED + first_seed + i``
     (``lifelong experiment --first-seed``): another realization of the same experiment."""
 
+    deterministic: bool = True
+    """Whether Gaussian skills act by their mean in the tests and solve's checks, or draw as in training
+    (``lifelong experiment --actions drawn``). Training is the same either way, so the runs keep their tags;
+    the evaluations are stored apart, and so are the solve runs a check stops."""
+
     def seed(self, trial: int) -> int:
         return self.first_seed + trial
 
@@ -80,6 +85,21 @@ def with_trials(name: str, trials: int | None) -> str:
         raise InputError(f"--trials must be at least 2 (the tables compare trials by a rank test), got {trials}")
     derived = f"{name}-trials{trials}"
     SCALES[derived] = replace(SCALES[name], trials=trials)
+    return derived
+
+
+def with_actions(name: str, actions: str) -> str:
+    """The name of scale ``name`` whose tests and checks have Gaussian skills act as ``actions`` says
+    (``lifelong experiment --actions``: mean or drawn), registered in :data:`SCALES` under ``paper-drawn``. Its
+    runs keep the scale's own tags (the training is the same), and its evaluations are stored by how they drew."""
+    from lifelong.evaluation import by_mean
+
+    if name not in SCALES:
+        raise InputError(f"unknown scale {name!r}: choose one of {', '.join(SCALES)}")
+    if by_mean(actions):
+        return name
+    derived = f"{name}-drawn"
+    SCALES[derived] = replace(SCALES[name], deterministic=False)
     return derived
 
 

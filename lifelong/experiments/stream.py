@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -101,15 +101,18 @@ def settings(scale: Scale, increment: int | None = None) -> tuple[Check, Limits]
     cap = scale.episodes * scale.steps
     if increment is not None and not 0 < increment <= cap:
         raise InputError(f"--increment must be between 1 and the scale's budget ({cap:,} steps), got {increment:,}")
+    check = replace(check, deterministic=scale.deterministic)
     return check, Limits(increment=increment or scale.steps, cap=cap, config=scale.config,
                          tuning=suite(scale.robot).fine_tuning)
 
 
 def solve_prefix(scale: Scale, kind: str, limits: Limits) -> str:
     """Where an experiment's solve runs are stored (``paper/stream-burger``); another increment than the
-    scale's episode makes other runs, stored apart (``paper/stream-burger-every5000``)."""
+    scale's episode, or checks whose Gaussian skills draw, make other runs, stored apart
+    (``paper/stream-burger-every5000``, ``paper/stream-burger-drawn``)."""
     every = "" if limits.increment == scale.steps else f"-every{limits.increment}"
-    return f"{scale.name}/{kind}{every}"
+    drawn = "" if scale.deterministic else "-drawn"
+    return f"{scale.name}/{kind}{every}{drawn}"
 
 
 def plan_robot(tasks: Sequence[TaskSpec], robot: str | None, where: Path) -> str:

@@ -3,6 +3,8 @@ experiment; and every refusal the second robot brings, each one line, exit 2, th
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -38,6 +40,40 @@ def test_compose_and_evaluate_a_burger_compound(burger_lib):
     assert result.arena == "Burger_Test_Arena" and np.isfinite(result.mean_reward_per_episode)
     with pytest.raises(InputError, match="does not compose skills with continuous actions"):
         burger_lib.compose("B1", method="arbitration")
+
+
+def test_drawn_actions_are_evaluated_and_stored_apart_from_the_mean(burger_lib):
+    """``evaluate(..., deterministic=False)`` (``--actions drawn``) scores the skill drawing its actions, and
+    its evaluation is stored apart: a lookup for the mean's never returns it, nor the reverse."""
+    skill = burger_lib.store.latest_skill_id("b1")
+    kw = {"trials": 2, "episodes": 1, "steps": 40, "seed": 7}
+    mean = burger_lib.evaluate(skill, **kw)
+    drawn = burger_lib.evaluate(skill, **kw, deterministic=False)
+    assert drawn.per_trial != mean.per_trial
+    again = burger_lib.evaluate(skill, **kw, deterministic=False)
+    assert again.per_trial == drawn.per_trial  # each trial's noise comes from its own seed
+    found = {d: burger_lib.stored_evaluation(skill, "b1", mean.arena, 1, 40, [7, 8], d) for d in (True, False)}
+    assert [np.mean(t) for t in found[True]] == pytest.approx(mean.per_trial)
+    assert [np.mean(t) for t in found[False]] == pytest.approx(drawn.per_trial)
+
+
+def test_cli_evaluate_takes_actions_drawn_and_refuses_other_actions(tmp_path):
+    import json
+
+    db = tmp_path / "kb.db"
+    with Library(str(db)) as lib:
+        lib.train_many(["b1"], TINY, executor="inline")
+    r = invoke(db, "evaluate", "b1", "--actions", "drawn", "--trials", "2", "--episodes", "1", "--steps", "30",
+               "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.output)["trials"] == 2
+    before = snapshot(tmp_path)
+    for args in (("evaluate", "b1", "--actions", "sideways"), ("solve", "b1", "--actions", "mode"),
+                 ("experiment", "stream", "--robot", "turtlebot3-burger", "--actions", "median")):
+        r = invoke(db, *args)
+        assert r.exit_code == 2 and "--actions must be mean" in r.output and "Traceback" not in r.output, r.output
+        assert len(r.output.strip().splitlines()) == 1, r.output
+    assert snapshot(tmp_path) == before
 
 
 def test_a_burger_skill_is_refused_in_an_e_puck_arena(burger_lib):
@@ -111,7 +147,7 @@ def test_stable_baselines3_ppo_trains_on_the_registered_burger_env():
 @pytest.mark.slow
 def test_the_stream_and_the_limit_run_on_the_burger(tmp_path, monkeypatch):
     monkeypatch.setitem(SCALES, "tiny", tiny_scale(steps=2048, test_steps=20))
-    from lifelong.experiments import limit, stream
+    from lifelong.experiments import limit, markdown, stream, with_actions
 
     (tmp_path / "s.toml").write_text('name = "short"\ntasks = ["b1", "b3", "B1"]\n')
     (tmp_path / "l.toml").write_text('name = "two"\nprimitives = ["b1", "b3"]\narena = "Burger_Test_Arena"\n'
@@ -122,6 +158,14 @@ def test_the_stream_and_the_limit_run_on_the_burger(tmp_path, monkeypatch):
         with pytest.raises(InputError, match="its tasks are for the turtlebot3-burger, not the e-puck"):
             stream(lib, "tiny", "inline", path=tmp_path / "s.toml", robot="e-puck")
         bounded = limit(lib, "tiny", "inline", path=tmp_path / "l.toml")
+        # --actions drawn: the checks and tests draw, so solve's runs are stored apart; the references are shared
+        monkeypatch.setitem(SCALES, "tiny-drawn", replace(SCALES["tiny"], deterministic=False))
+        drawn = stream(lib, with_actions("tiny", "drawn"), "inline", path=tmp_path / "s.toml")
+        assert drawn["scale"]["deterministic"] is False and drawn["scale"]["name"] == result["scale"]["name"]
+        assert [r["steps"]["full"] for r in drawn["rows"]] == [r["steps"]["full"] for r in result["rows"]]
+        assert lib.skill_id_by_tag("tiny-turtlebot3-burger/stream-short-drawn/scratch/t0/0-b1/0-scratch")
+        assert drawn["rows"][0]["test"]["reference"] != result["rows"][0]["test"]["reference"]  # tested drawing
+        assert "Gaussian skills drawing their actions" in markdown(drawn)
     assert bounded["robot"] == "turtlebot3-burger" and [r["task"] for r in bounded["rows"]] == ["B1"]
 
 

@@ -59,6 +59,10 @@ def test_a_trial_scores_the_same_in_any_batch():
     only_random = evaluate_trials([RANDOM], task.reward_function(), task.arena(), 2, 200, seeds=[3]).per_trial
     assert mixed[2] == alone[0] and mixed[4] == alone[1] == only_random[0]
     assert mixed[0] != mixed[3]  # other seeds, other draws
+    # discrete skills always draw from their softmax: --actions drawn changes nothing on the e-puck
+    drawn = evaluate_trials([a, RANDOM], task.reward_function(), task.arena(), 2, 200, seeds=[5, 3],
+                            deterministic=False).per_trial
+    assert drawn == alone
 
 
 def test_trial_draws_are_keyed_by_seed_alone():
