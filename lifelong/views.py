@@ -125,6 +125,9 @@ class StoredEvaluation(Record):
     """Trial i started from seeds[i] (None: stored before seeds were kept)."""
     purpose: str | None = None
     """"test", or "check" (solve checking a start against its target); None: stored before it was kept."""
+    draws: str | None = None
+    """How the actions were drawn (:data:`lifelong.evaluation.DRAWS`; ``per-trial+gaussian-drawn``: Gaussian
+    skills drew instead of acting by their mean); None: stored before it was kept."""
 
 
 @dataclass(frozen=True, eq=True)
@@ -219,6 +222,6 @@ def skill_info(k: SkillRow) -> SkillInfo:
         run=None if run is None else RunView(run.episodes, run.steps_per_episode, run.episode_rewards,
                                              run.wall_time, run.package_version, run.machine),
         evaluations=[StoredEvaluation(e.task, e.arena, e.trials, e.episodes, e.steps_per_episode, e.mean, e.std,
-                                      e.seeds, e.purpose) for e in k.evaluations],
+                                      e.seeds, e.purpose, e.draws) for e in k.evaluations],
         created_at=k.created_at.isoformat())
 

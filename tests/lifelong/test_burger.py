@@ -55,6 +55,8 @@ def test_drawn_actions_are_evaluated_and_stored_apart_from_the_mean(burger_lib):
     found = {d: burger_lib.stored_evaluation(skill, "b1", mean.arena, 1, 40, [7, 8], d) for d in (True, False)}
     assert [np.mean(t) for t in found[True]] == pytest.approx(mean.per_trial)
     assert [np.mean(t) for t in found[False]] == pytest.approx(drawn.per_trial)
+    shown = {e.draws for e in burger_lib.store.skill_info(skill).evaluations if e.steps == 40}
+    assert shown == {"per-trial", "per-trial+gaussian-drawn"}  # `lifelong show` says which is which
 
 
 def test_cli_evaluate_takes_actions_drawn_and_refuses_other_actions(tmp_path):
