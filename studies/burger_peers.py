@@ -9,7 +9,8 @@ robots or envs, 64 steps each per rollout, minibatches of 64, 10 epochs, lr 3e-4
 0.9); SAC keeps SB3's defaults (one env, a gradient step per step, batch 256) with gamma 0.9 and the same net.
 After each increment the policy is checked exactly as the stream's solve checks a skill: its deterministic
 action (our and SB3 PPO's Gaussian mean, SAC's squashed mean) on the stream's check seeds (3 trials x 2 x
-1,000 steps from seed 30,000 at the quick scale) in the task's test arena. The target of each task is the one
+1,000 steps from seed 30,000 at the quick scale; with ``--stream-json``, the check that stream recorded: 5 x 2 x
+2,000 at the paper scale) in the task's test arena. The target of each task is the one
 the stream used, read from its JSON (``lifelong experiment stream --robot turtlebot3-burger --json``). The
 curves' steps are what each learner trained: both train whole rollouts of 2,048 steps, so an increment of
 5,000 trains 4,096 of ours and, carried over, about 5,000 of SB3's.
@@ -33,6 +34,7 @@ import argparse
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -53,21 +55,32 @@ TEST_SEED, TEST_TRIALS = 50_000, 10
 """The full-budget test: the experiments' test seeds, more trials than a check."""
 
 
-def check(act, task, features, trials: int = TRIALS, seed: int = CHECK_SEED) -> float:
+class Shape(NamedTuple):
+    """How a check runs: ``trials`` x ``episodes`` x ``steps`` from start seeds ``seed`` + i. A stream's JSON
+    says its own (``check``: 5 x 2 x 2,000 at the paper scale), and its targets are rewards per such episode."""
+
+    trials: int
+    episodes: int
+    steps: int
+    seed: int
+
+
+def check(act, task, features, trials: int = TRIALS, seed: int = CHECK_SEED, shape: Shape | None = None) -> float:
     """Mean reward per check episode of the policy ``act`` (a batch of observations of ``features``, in that
-    order -> actions)."""
+    order -> actions); ``shape`` (default: the quick scale's check) overrides ``trials`` and ``seed``."""
+    shape = shape or Shape(trials, EPISODES, STEPS, seed)
     arena = task.resolve_arena(None)
-    world = make_world(arena, trials)
+    world = make_world(arena, shape.trials)
     columns = [world.features.index(f) for f in features]
-    readings = world.reset_all([seed + i for i in range(trials)])
+    readings = world.reset_all([shape.seed + i for i in range(shape.trials)])
     reward = task.reward_function()
     if hasattr(reward, "reset"):
-        reward.reset(np.ones(trials, dtype=bool))
-    total = np.zeros(trials)
-    for _ in range(EPISODES * STEPS):
+        reward.reset(np.ones(shape.trials, dtype=bool))
+    total = np.zeros(shape.trials)
+    for _ in range(shape.episodes * shape.steps):
         readings = world.step(act(readings.state[:, columns]))
         total += reward(readings)
-    return float(total.mean() / EPISODES)
+    return float(total.mean() / shape.episodes)
 
 
 def _test(act, task, features) -> float:
@@ -75,7 +88,7 @@ def _test(act, task, features) -> float:
 
 
 def ours(task, seed: int, increment: int, cap: int, target: float, stop: bool = True,
-         changes: dict | None = None) -> dict:
+         changes: dict | None = None, shape: Shape | None = None) -> dict:
     torch.set_num_threads(1)
     features = features_for(FULL, task.features, ROBOT)
     config = PPOConfig(hidden=(64, 64), **(changes or {}))
@@ -89,13 +102,14 @@ def ours(task, seed: int, increment: int, cap: int, target: float, stop: bool = 
         def act(x, f=forward):
             return f(x.astype(np.float32))
 
-        curve.append((spent, check(act, task, features)))
+        curve.append((spent, check(act, task, features, shape=shape)))
         if stop and curve[-1][1] >= target:
             break
     return {"curve": curve} | ({} if stop else {"test": _test(act, task, features)})
 
 
-def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float, stop: bool = True) -> dict:
+def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float, stop: bool = True,
+        shape: Shape | None = None) -> dict:
     from stable_baselines3 import PPO as SB3PPO
     from stable_baselines3 import SAC
     from stable_baselines3.common.logger import Logger
@@ -120,7 +134,8 @@ def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float, sto
     for _ in range(increment, cap + 1, increment):
         model.learn(total_timesteps=increment, reset_num_timesteps=False)
         spent = model.num_timesteps  # SB3 too trains whole rollouts, and carries the overshoot to the next call
-        curve.append((spent, check(lambda x: model.predict(x, deterministic=True)[0], task, observed)))
+        curve.append((spent, check(lambda x: model.predict(x, deterministic=True)[0], task, observed,
+                                   shape=shape)))
         if stop and curve[-1][1] >= target:
             break
     test = {} if stop else {"test": _test(lambda x: model.predict(x, deterministic=True)[0], task, observed)}
@@ -128,14 +143,15 @@ def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float, sto
 
 
 def run(job: tuple) -> dict:
-    """One learner on one task: ``(learner, task, seed, increment, cap, target[, stop])``; without ``stop`` it
-    trains to the cap and is tested there."""
+    """One learner on one task: ``(learner, task, seed, increment, cap, target[, stop[, shape]])``; without
+    ``stop`` it trains to the cap and is tested there; ``shape``: the stream's check (default the quick one)."""
     who, name, seed, increment, cap, target, *rest = job
     stop = rest[0] if rest else True
+    shape = rest[1] if len(rest) > 1 else None
     task = builtin_tasks(ROBOT)[name]
     start = time.perf_counter()
-    out = (ours(task, seed, increment, cap, target, stop, OURS[who]) if who in OURS
-           else sb3(who, task, seed, increment, cap, target, stop))
+    out = (ours(task, seed, increment, cap, target, stop, OURS[who], shape) if who in OURS
+           else sb3(who, task, seed, increment, cap, target, stop, shape))
     reached = next((steps for steps, reward in out["curve"] if reward >= target), None)
     return {"learner": who, "task": name, "seed": seed, "target": target, "reached_at": reached,
             "best": max(r for _, r in out["curve"]), "curve": out["curve"], "test": out.get("test"),
@@ -160,16 +176,19 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="out/burger_peers.json")
     args = parser.parse_args()
-    targets = {}
+    targets, shape = {}, None
     if args.stream_json:
-        targets = {row["task"]: row["target"] for row in json.loads(open(args.stream_json).read())["rows"]}
+        streamed = json.loads(open(args.stream_json).read())
+        targets = {row["task"]: row["target"] for row in streamed["rows"]}
+        c = streamed.get("check")  # the stream's own check, in whose episodes its targets are rewards
+        shape = None if c is None else Shape(c["trials"], c["episodes"], c["steps"], c["seed"])
     targets |= {name: float(value) for name, _, value in (given.partition("=") for given in args.targets)}
     missing = [t for t in args.tasks if t not in targets]
     if missing and not args.full_budget:
         parser.error(f"no target for {', '.join(missing)}: give --stream-json or --targets TASK=REWARD")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     jobs = [(who, t, seed, args.increment, args.sac_cap if who == "sb3-sac" and args.sac_cap else args.cap,
-             targets.get(t, float("inf")), not args.full_budget)
+             targets.get(t, float("inf")), not args.full_budget, shape)
             for t in args.tasks for who in args.learners for seed in seeds]
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(run, jobs))

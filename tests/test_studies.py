@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -257,6 +258,13 @@ def test_the_burger_studies_run(monkeypatch):
     monkeypatch.setattr(peers, "TEST_TRIALS", 2)
     full = peers.run(("ours", "B1", 0, 2048, 4096, -1e9, False))  # --full-budget: on to the cap, then tested
     assert len(full["curve"]) == 2 and full["reached_at"] == 2048 and isinstance(full["test"], float)
+    # a stream's own check (--stream-json): its shape, not the quick one, scores every increment
+    shaped = peers.run(("ours", "B1", 0, 2048, 2048, 1e9, True, peers.Shape(2, 1, 15, 30_000)))
+    assert len(shaped["curve"]) == 1 and shaped["curve"][0][1] != mine["curve"][0][1]
+    b1 = peers.builtin_tasks("turtlebot3-burger")["B1"]
+    turn = peers.check(lambda x: np.tile([0.0, 1.0], (len(x), 1)), b1, ["l00"], 2, 30_000)
+    assert turn == peers.check(lambda x: np.tile([0.0, 1.0], (len(x), 1)), b1, ["l00"],
+                               shape=peers.Shape(2, peers.EPISODES, 20, 30_000))
 
 
 def test_the_burger_collapse_study_runs(monkeypatch):
