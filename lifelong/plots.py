@@ -12,10 +12,12 @@ import numpy as np
 
 
 def _scale_label(result: dict) -> str:
-    """The scale in a figure's file name; ``-drawn`` where Gaussian skills drew in the tests, so that a run with
-    ``--actions drawn`` does not overwrite the same scale's figure by the mean."""
-    scale = result["scale"]
-    return scale["name"] + ("" if scale.get("deterministic", True) else "-drawn")
+    """The scale in a figure's file name, with what sets a run apart from the scale's own: ``-every5000``
+    where solve's increment was not one episode (``--increment``), ``-drawn`` where Gaussian skills drew in the
+    tests (``--actions drawn``); so that neither overwrites the same scale's default figure."""
+    scale, limits = result["scale"], result.get("limits")
+    every = "" if limits is None or limits["increment"] == scale["steps"] else f"-every{limits['increment']}"
+    return scale["name"] + every + ("" if scale.get("deterministic", True) else "-drawn")
 
 
 def _pyplot():

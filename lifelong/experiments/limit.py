@@ -262,7 +262,8 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
                                    "fraction": float(np.mean([x.steps for x in mine])) / full,  # as trained
                                    "met": sum(x.met for x in mine), "normalized": norm("fine-tuned")}})
     return {"experiment": "limit", "robot": robot, "limit": plan.name, "path": str(path), "scale": asdict(s),
-            "operators": [op.label for op in ops], "target": plan.target, "rows": rows, "by_size": by_size(rows),
+            "operators": [op.label for op in ops], "target": plan.target,
+            "limits": {"increment": limits.increment, "cap": limits.cap}, "rows": rows, "by_size": by_size(rows),
             "wall_time_s": time.perf_counter() - started}
 
 

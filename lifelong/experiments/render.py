@@ -104,10 +104,11 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
 
 def _limit_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
     s = result["scale"]
+    increment = result.get("limits", {}).get("increment", s["steps"])  # results before --increment: an episode
     caption = (f"Composition limit {result['limit']} at scale {s['name']}: scratch {s['episodes']} x {s['steps']} "
                f"steps, {s['trials']} trials; tests {s['test_episodes']} x {s['test_steps']} steps{_acting(s)} in each "
                "compound's test arena; normalized (x − random) / (scratch − random). Fine-tuning: solve's best "
-               f"zero-shot start, in increments of {s['steps']:,} steps, to {result['target']:.2f} of scratch on "
+               f"zero-shot start, in increments of {increment:,} steps, to {result['target']:.2f} of scratch on "
                f"its check. Wall time {result['wall_time_s']:.0f} s.")
     ops = result["operators"]
     header = ["n", "compound", *(f"{op}, zero-shot" for op in ops), "best constituent alone",

@@ -149,7 +149,7 @@ def test_stable_baselines3_ppo_trains_on_the_registered_burger_env():
 @pytest.mark.slow
 def test_the_stream_and_the_limit_run_on_the_burger(tmp_path, monkeypatch):
     monkeypatch.setitem(SCALES, "tiny", tiny_scale(steps=2048, test_steps=20))
-    from lifelong.experiments import limit, markdown, stream, with_actions
+    from lifelong.experiments import figures, limit, markdown, stream, with_actions
 
     (tmp_path / "s.toml").write_text('name = "short"\ntasks = ["b1", "b3", "B1"]\n')
     (tmp_path / "l.toml").write_text('name = "two"\nprimitives = ["b1", "b3"]\narena = "Burger_Test_Arena"\n'
@@ -168,6 +168,7 @@ def test_the_stream_and_the_limit_run_on_the_burger(tmp_path, monkeypatch):
         assert lib.skill_id_by_tag("tiny-turtlebot3-burger/stream-short-drawn/scratch/t0/0-b1/0-scratch")
         assert drawn["rows"][0]["test"]["reference"] != result["rows"][0]["test"]["reference"]  # tested drawing
         assert "Gaussian skills drawing their actions" in markdown(drawn)
+        assert [p.name for p in figures(drawn, tmp_path)] == ["stream_short_tiny-turtlebot3-burger-drawn.png"]
     assert bounded["robot"] == "turtlebot3-burger" and [r["task"] for r in bounded["rows"]] == ["B1"]
 
 

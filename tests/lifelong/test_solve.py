@@ -148,3 +148,6 @@ def test_the_stream_runs_both_arms_and_a_rerun_trains_nothing(tmp_path):
     assert finer["limits"]["increment"] == 2_500 and skill_count(lib) > count
     assert [r["steps"]["full"] for r in finer["rows"]] == [r["steps"]["full"] for r in rows]  # the same references
     assert lib.skill_id_by_tag("quick/stream-tiny-every2500/scratch/t0/0-p1/0-scratch") is not None
+    from lifelong.experiments import figures
+
+    assert [p.name for p in figures(finer, tmp_path)] == ["stream_tiny_quick-every2500.png"]  # not the default's
