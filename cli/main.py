@@ -246,14 +246,19 @@ def add_task(name: str = typer.Argument(..., help="Task name."),
              description: str = typer.Option("", help="What the task is."),
              from_file: Path | None = typer.Option(None, "--from-file", help="A task .toml (see docs/cli.md)."),
              test_arena: str | None = typer.Option(None, "--test-arena", help="Where the task is tested: a built-in "
-                                                   "name or a .toml path (default Test_Arena_4).")
+                                                   "name or a .toml path (default Test_Arena_4)."),
+             and_reward: str = typer.Option("mean", "--and-reward", help="An AND's reward per step: mean of its "
+                                            "constituents' (the paper's) or min (no partial credit: what its "
+                                            "worst-done constituent earns).")
              ) -> None:
     """Register a task: a primitive (--reward --features --arena), an AND (--and p1 --and p3), an OR (--or p1
     --or p3), or a file.
 
-    Example: lifelong add-task C5 --and p1 --and p2 --arena Test_Arena_3
+    Example: lifelong add-task C5 --and p1 --and p2 --arena Test_Arena_3 ; lifelong add-task C1-min --and p1
+    --and p3 --and-reward min
     """
-    spec = _library().define_task(name, and_, reward, features, arena, description, from_file, test_arena, or_)
+    spec = _library().define_task(name, and_, reward, features, arena, description, from_file, test_arena, or_,
+                                  and_reward)
     err.print(f"added {spec.connective if spec.compound else spec.kind} task {spec.name}")
 
 

@@ -111,12 +111,17 @@ def _specs() -> dict:
     compounds = {"B1": ("b1", "b3"), "B2": ("b2", "b3"), "B3": ("b1", "b2"), "B4": ("b1", "b2", "b3"),
                  "B5": ("b1", "b2", "b3", "b4"), "B6": ("b1", "b2", "b3", "b4", "b5"),
                  "B7": ("b1", "b2", "b3", "b4", "b5", "b6")}
-    return parts | {name: conjunction(name, [parts[p] for p in members], TEST_ARENA, test_arena=TEST_ARENA)
-                    for name, members in compounds.items()}
+    ands = {name: conjunction(name, [parts[p] for p in members], TEST_ARENA, test_arena=TEST_ARENA)
+            for name, members in compounds.items()}
+    by_min = {f"{name}-min": conjunction(f"{name}-min", [parts[p] for p in members], TEST_ARENA,
+                                         test_arena=TEST_ARENA, and_reward="min")
+              for name, members in compounds.items()}  # the same ANDs with no partial credit
+    return parts | ands | by_min
 
 
 def burger_tasks() -> dict:
     """b1-b6 with their scaffolds; B1-B4 the paper's four compounds on the Burger (b1^b3, b2^b3, b1^b2,
-    b1^b2^b3), B5-B7 the ANDs of the first 4, 5 and 6 primitives; every compound trains and is tested in
+    b1^b2^b3), B5-B7 the ANDs of the first 4, 5 and 6 primitives; B1-min ... B7-min the same ANDs whose reward
+    is the constituents' min, not their mean (no partial credit). Every compound trains and is tested in
     ``Burger_Test_Arena``."""
     return dict(_specs())

@@ -53,11 +53,13 @@ class Catalog:
     def define(self, name: str, constituents: Sequence[str] = (), reward: str | None = None,
                features: Sequence[str] = (), arena: str | None = None, description: str = "",
                from_file: str | Path | None = None, test_arena: str | None = None,
-               alternatives: Sequence[str] = ()) -> TaskSpec:
+               alternatives: Sequence[str] = (), and_reward: str = "mean") -> TaskSpec:
         """Store the task ``lifelong add-task`` describes: a task file, an AND of ``constituents``, an OR of
         ``alternatives``, or a primitive (``reward``, ``features`` and ``arena`` all given); ``test_arena`` is
-        where it is tested (default Test_Arena_4)."""
+        where it is tested (default Test_Arena_4); ``and_reward`` an AND's reward, its constituents' mean or min."""
         tested = {} if test_arena is None else {"test_arena": test_arena}
+        if and_reward != "mean" and not constituents:
+            raise InputError("--and-reward is an AND's: give --and twice with it (a task file says and_reward)")
         if constituents and alternatives:
             raise InputError("a task is an AND or an OR: give --and or --or, not both (define the other as a task "
                              "of its own)")
@@ -70,7 +72,7 @@ class Catalog:
         elif constituents or alternatives:
             kind, names = ("and", constituents) if constituents else ("or", alternatives)
             spec = compound(kind, name, [self.task(t) for t in constituent_names(name, names, kind)], arena,
-                            description, **tested)
+                            description, **tested, and_reward=and_reward)
         elif reward and features and arena:
             spec = primitive(name, reward, list(features), arena, description=description, **tested)
         else:
@@ -79,12 +81,14 @@ class Catalog:
         return self.add(spec)
 
     def same_set(self, spec: TaskSpec) -> str | None:
-        """The known compound of ``spec``'s kind (AND or OR), other than ``spec``, of the same set of constituents.
-        The paper's compounds count too, where this library's tasks of their constituents' names are theirs."""
+        """The known compound of ``spec``'s kind (AND or OR) and reward, other than ``spec``, of the same set of
+        constituents. The paper's compounds count too, where this library's tasks of their constituents' names are
+        theirs."""
         stored = {t.name: t for t in self.store.tasks()}
         builtin = [t for t in builtin_tasks().values() if t.compound and t.name not in stored
                    and all(stored.get(c.name, c) == c for c in t.constituents)]
         return next((t.name for t in (*builtin, *stored.values()) if t.kind == spec.kind and t.name != spec.name
+                     and t.and_reward == spec.and_reward
                      and set(t.constituent_names) == set(spec.constituent_names)), None)
 
     def add_file(self, path: str | Path, exist_ok: bool = False) -> TaskSpec:

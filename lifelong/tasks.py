@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Literal, TypeVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_serializer, model_validator
 
 from lifelong import rewards as builtin_rewards
 from lifelong.arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
@@ -131,6 +131,11 @@ _TASK_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
 COMPOUND_KINDS = ("and", "or")
 """A compound's reward per step is the mean of its constituents' (AND, the paper's) or their max (OR)."""
 
+AND_REWARDS = ("mean", "min")
+"""How an AND's reward per step combines its constituents': their mean (the paper's: a robot doing one of them
+well earns part of the reward) or their min (Boolean task algebra's AND: no partial credit, it earns what its
+worst-done constituent earns)."""
+
 
 class TaskSpec(BaseModel):
     """A primitive task or an AND or OR of primitives, validated and self-contained."""
@@ -150,6 +155,23 @@ class TaskSpec(BaseModel):
     test_arena: dict
     """Full definition of the non-scaffolded arena."""
     constituents: tuple[TaskSpec, ...] = ()
+    and_reward: Literal["mean", "min"] = "mean"
+    """An AND's reward per step: the constituents' mean (the paper's) or min (:data:`AND_REWARDS`). Stored
+    only where it is min, so every task stored before it keeps its definition to the byte."""
+
+    @model_validator(mode="after")
+    def _and_reward_on_an_and(self) -> TaskSpec:
+        if self.and_reward != "mean" and self.kind != "and":
+            raise ValueError(f"and_reward is an AND's (its reward: the constituents' mean or min), not a "
+                             f"{self.kind}'s")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        data = handler(self)
+        if self.and_reward == "mean":
+            data.pop("and_reward", None)
+        return data
 
     @field_validator("name")
     @classmethod
@@ -193,11 +215,14 @@ class TaskSpec(BaseModel):
 
     def reward_function(self) -> RewardFunction:
         """The batched reward, fresh for one environment; an AND's is the mean of its constituents' (paper,
-        Section III), an OR's their max (Boolean task algebra's OR: satisfied when any constituent is)."""
+        Section III) or, with ``and_reward = "min"``, their min (Boolean task algebra's AND), an OR's their max
+        (Boolean task algebra's OR: satisfied when any constituent is)."""
         if self.kind == "primitive":
             return make_reward(resolve_reward(self.reward))
         parts = [c.reward_function() for c in self.constituents]
-        return AndReward(parts) if self.kind == "and" else OrReward(parts)
+        if self.kind == "or":
+            return OrReward(parts)
+        return MinAndReward(parts) if self.and_reward == "min" else AndReward(parts)
 
 
 class AndReward:
@@ -227,6 +252,14 @@ class OrReward(AndReward):
 
     def __call__(self, readings: Readings) -> np.ndarray:
         return np.max([p(readings) for p in self.parts], axis=0)
+
+
+class MinAndReward(AndReward):
+    """An AND with no partial credit: the min of the constituents' rewards, per robot and step (every
+    constituent's memory still advances)."""
+
+    def __call__(self, readings: Readings) -> np.ndarray:
+        return np.min([p(readings) for p in self.parts], axis=0)
 
 
 def _arena_dict(arena: str | Path | ArenaSpec | dict) -> dict:
@@ -272,10 +305,12 @@ def primitive(name: str, reward: str | RewardFunction, features: Sequence[str], 
 
 
 def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
-                description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA) -> TaskSpec:
-    """Define ``part_1 AND part_2 AND ...``, trained in ``arena`` and tested in ``test_arena``. Nested ANDs
-    flatten; identity is the set of primitives."""
-    return compound("and", name, parts, arena, description, test_arena)
+                description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA,
+                and_reward: str = "mean") -> TaskSpec:
+    """Define ``part_1 AND part_2 AND ...``, trained in ``arena`` and tested in ``test_arena``; its reward per
+    step is the parts' mean, or with ``and_reward="min"`` their min (:data:`AND_REWARDS`). Nested ANDs of the
+    same reward flatten; identity is the set of primitives and the reward."""
+    return compound("and", name, parts, arena, description, test_arena, and_reward)
 
 
 def disjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
@@ -286,14 +321,23 @@ def disjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaS
 
 
 def compound(kind: str, name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
-             description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA) -> TaskSpec:
+             description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA,
+             and_reward: str = "mean") -> TaskSpec:
     """An AND or OR (``kind``) of ``parts``; :func:`conjunction` and :func:`disjunction` say more."""
     word = kind.upper()
+    if and_reward not in AND_REWARDS:
+        raise InputError(f"task {name}: and_reward must be mean (the constituents' mean, the paper's) or min (no "
+                         f"partial credit), got {and_reward!r}")
+    if and_reward != "mean" and kind != "and":
+        raise InputError(f"task {name}: and_reward is an AND's; an {word}'s reward is its constituents' max")
     flat: dict[str, TaskSpec] = {}
     for part in parts:
         if part.compound and part.kind != kind:
             raise InputError(f"task {name}: {part.name} is an {part.connective}, and an {word} is built on "
                              f"primitives (or on {word}s, which flatten); define the {word} over primitives")
+        if part.compound and part.and_reward != and_reward:
+            raise InputError(f"task {name}: {part.name} is an AND by its constituents' {part.and_reward}, and this "
+                             f"one by their {and_reward}; define it over primitives")
         for p in (part.constituents if part.kind == kind else (part,)):
             flat[p.name] = p
     if len(parts) != len({p.name for p in parts}):
@@ -313,9 +357,10 @@ def compound(kind: str, name: str, parts: Sequence[TaskSpec], arena: str | Path 
         if (definition.get("robot") or EPUCK) != robots[0]:
             raise InputError(f"task {name}: its {which} {definition['name']} is for the "
                              f"{definition.get('robot') or EPUCK}, its constituents for the {robots[0]}")
-    return _make(name=name, kind=kind, description=description or f" {word} ".join(flat),
+    by_min = " (by their min)" if and_reward == "min" else ""
+    return _make(name=name, kind=kind, description=description or f" {word} ".join(flat) + by_min,
                  features=canonical(f for c in constituents for f in c.features), scaffold_arena=training,
-                 test_arena=_arena_dict(test_arena), constituents=constituents)
+                 test_arena=_arena_dict(test_arena), constituents=constituents, and_reward=and_reward)
 
 
 def _make(**fields) -> TaskSpec:
@@ -354,6 +399,8 @@ class TaskFile(BaseModel):
     """An AND's constituents, by name (each already known); give `and` or `or`, not both."""
     or_: list[str] = Field(default=[], alias="or")
     """An OR's constituents, by name: its reward per step is their max."""
+    and_reward: str = "mean"
+    """An AND's reward per step: `mean` of its constituents' (the paper's) or `min` (no partial credit)."""
 
 
 M = TypeVar("M", bound=BaseModel)
@@ -394,7 +441,10 @@ def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskS
         if data.and_ or data.or_:
             kind, names = ("and", data.and_) if data.and_ else ("or", data.or_)
             return compound(kind, data.name, [lookup(n) for n in constituent_names(data.name, names, kind)],
-                            arena(data.arena) if data.arena else None, data.description, arena(data.test_arena))
+                            arena(data.arena) if data.arena else None, data.description, arena(data.test_arena),
+                            data.and_reward)
+        if data.and_reward != "mean":
+            raise InputError("and_reward is an AND's: give 'and' with it")
         if not (data.reward and data.features and data.arena):
             raise InputError("a primitive needs reward, features and arena (or give 'and' or 'or' for a compound)")
         return primitive(data.name, data.reward, data.features, arena(data.arena), arena(data.test_arena),

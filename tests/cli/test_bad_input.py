@@ -88,6 +88,40 @@ def test_an_or_of_the_same_set_is_the_same_task_and_an_and_of_it_is_not(tmp_path
     assert invoke(db, "add-task", "Y", "--from-file", str(task)).exit_code == 0
 
 
+@pytest.mark.parametrize(("args", "says"), [
+    (["add-task", "X", "--and", "p1", "--and", "p3", "--and-reward", "max"], "and_reward must be mean"),
+    (["add-task", "X", "--or", "p1", "--or", "p2", "--and-reward", "min"], "--and-reward is an AND's"),
+    (["add-task", "X", "--and", "p3", "--and", "p1", "--and-reward", "min"], "which is task M9 already"),
+    (["add-task", "X", "--and", "M9", "--and", "p2"], "M9 is an AND by its constituents' min, and this one by"),
+], ids=["unknown", "on-an-or", "same-set", "nested-mix"])
+def test_bad_and_rewards_are_one_line_exit_2_and_store_nothing(tmp_path, args, says):
+    db = tmp_path / "kb.db"
+    assert invoke(db, "add-task", "M9", "--and", "p1", "--and", "p3", "--and-reward", "min").exit_code == 0
+    before = snapshot(tmp_path)
+    r = invoke(db, *args)
+    assert r.exit_code == 2 and says in r.output and len(r.output.strip().splitlines()) == 1, r.output
+    assert snapshot(tmp_path) == before
+
+
+def test_an_and_by_the_min_is_another_task_than_the_and_by_the_mean(tmp_path):
+    """C1 is p1 AND p3 by the mean; the same set by the min is a task of its own, from the CLI or a file."""
+    from lifelong.tasks import builtin_tasks
+
+    db = tmp_path / "kb.db"
+    assert invoke(db, "add-task", "C1-min", "--and", "p1", "--and", "p3", "--and-reward", "min").exit_code == 0
+    task = tmp_path / "m.toml"
+    task.write_text('name = "C4-min"\nand = ["p1", "p2", "p3"]\nand_reward = "min"\n')
+    assert invoke(db, "add-task", "C4-min", "--from-file", str(task)).exit_code == 0
+    task.write_text('name = "Y"\nreward = "lifelong.rewards:avoid_black"\nfeatures = ["gL"]\n'
+                    'arena = "Training_Arena_3"\nand_reward = "min"\n')
+    r = invoke(db, "add-task", "Y", "--from-file", str(task))
+    assert r.exit_code == 2 and "and_reward is an AND's" in r.output
+    with Library(str(db)) as lib:
+        assert lib.task("C1-min").and_reward == "min" and lib.task("C4-min").and_reward == "min"
+        assert lib.task("C1").and_reward == "mean"
+    assert "and_reward" not in builtin_tasks()["C1"].model_dump(mode="json")  # stored tasks keep their bytes
+
+
 @pytest.mark.parametrize("name", ["Ç9", "a b", "", "9lives", "x" * 65, "p1\n"])
 def test_a_bad_task_name_is_one_line_that_says_the_rule(tmp_path, name):
     """Not pydantic's three lines and a link to its docs."""

@@ -27,6 +27,20 @@ def test_and_reward_is_the_mean():
     np.testing.assert_allclose(t["C4"].reward_function()(r), sum(parts) / 3)
 
 
+def test_an_and_by_the_min_gives_no_partial_credit():
+    """and_reward="min": the AND earns what its worst-done constituent earns, per robot and step."""
+    t = builtin_tasks()
+    rng = np.random.default_rng(0)
+    r = Readings(rng.integers(0, 2, (6, 12)).astype(np.int8), rng.uniform(0, 4000, (6, 8)),
+                 rng.uniform(0, 1000, (6, 3)), rng.integers(0, 3, 6), rng.integers(0, 3, 6), rng.uniform(0, 0.01, 6))
+    parts = np.array([t[p].reward_function()(r) for p in ("p1", "p2", "p3")])
+    by_min = conjunction("C4-min", [t["p1"], t["p2"], t["p3"]], and_reward="min")
+    np.testing.assert_array_equal(by_min.reward_function()(r), parts.min(axis=0))
+    assert (parts.min(axis=0) < parts.mean(axis=0)).any()  # the readings are ones where it differs
+    with pytest.raises(InputError, match="and_reward must be mean"):
+        conjunction("x", [t["p1"], t["p3"]], and_reward="product")
+
+
 @pytest.mark.parametrize("bad", [[], ["pX"], ["pFR", "nope"]])
 def test_bad_features(bad):
     with pytest.raises(InputError, match="feature"):
