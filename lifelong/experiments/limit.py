@@ -153,7 +153,7 @@ def read_limit(path: str | Path | None, lib: Library) -> LimitPlan:
     except ArenaError as exc:
         raise InputError(f"{path}: arena: {exc}") from None
     stored = {frozenset(t.constituent_names): t for t in (*every_builtin_task().values(), *lib.tasks())
-              if t.kind == "and"}
+              if t.kind == "and" and t.and_reward == "mean"}  # a limit is of ANDs by the mean
     draw = random.Random(data.seed)
     compounds = []
     for n in sorted(set(sizes)):

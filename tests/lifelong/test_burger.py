@@ -170,6 +170,11 @@ def test_the_stream_and_the_limit_run_on_the_burger(tmp_path, monkeypatch):
         assert "Gaussian skills drawing their actions" in markdown(drawn)
         assert [p.name for p in figures(drawn, tmp_path)] == ["stream_short_tiny-turtlebot3-burger-drawn.png"]
     assert bounded["robot"] == "turtlebot3-burger" and [r["task"] for r in bounded["rows"]] == ["B1"]
+    (tmp_path / "m.toml").write_text('name = "short-min"\ntasks = ["b1", "b3", "B1-min"]\n')  # no partial credit
+    with Library(str(tmp_path / "kb.db")) as lib:
+        by_min = stream(lib, "tiny", "inline", path=tmp_path / "m.toml")
+        assert lib.task("B1-min").and_reward == "min"
+    assert by_min["rows"][2]["check_random"] < result["rows"][2]["check_random"]  # the min is never above the mean
 
 
 def test_fine_tuning_fractions_are_said_as_the_steps_ppo_trains():
