@@ -43,6 +43,7 @@ from lifelong.arenas.robot_world import make_world
 
 from lifelong import PPO, Budget, PPOConfig, builtin_tasks
 from lifelong.agents.networks import numpy_actor
+from lifelong.agents.spec import LOG_STD
 from lifelong.representation import FULL, features_for
 
 ROBOT = "turtlebot3-burger"
@@ -56,13 +57,15 @@ TEST_SEED, TEST_TRIALS = 50_000, 10
 
 
 class Shape(NamedTuple):
-    """How a check runs: ``trials`` x ``episodes`` x ``steps`` from start seeds ``seed`` + i. A stream's JSON
-    says its own (``check``: 5 x 2 x 2,000 at the paper scale), and its targets are rewards per such episode."""
+    """How a check runs: ``trials`` x ``episodes`` x ``steps`` from start seeds ``seed`` + i, the policy acting by
+    its mean or, with ``drawn``, drawing its actions (``--actions drawn``). A stream's JSON says its own
+    (``check``: 5 x 2 x 2,000 at the paper scale), and its targets are rewards per such episode."""
 
     trials: int
     episodes: int
     steps: int
     seed: int
+    drawn: bool = False
 
 
 def check(act, task, features, trials: int = TRIALS, seed: int = CHECK_SEED, shape: Shape | None = None) -> float:
@@ -98,9 +101,12 @@ def ours(task, seed: int, increment: int, cap: int, target: float, stop: bool = 
         result = agent.learn(Budget(1, increment))
         spent += result.steps  # whole rollouts of 2,048: 4,096 for an increment of 5,000
         forward = numpy_actor(result.architecture, result.actor)
+        std = np.exp(result.actor[LOG_STD].numpy()) if shape is not None and shape.drawn else None
+        noise = np.random.default_rng(seed)
 
-        def act(x, f=forward):
-            return f(x.astype(np.float32))
+        def act(x, f=forward, std=std, noise=noise):
+            mean = f(x.astype(np.float32))
+            return mean if std is None else mean + std * noise.standard_normal(mean.shape)
 
         curve.append((spent, check(act, task, features, shape=shape)))
         if stop and curve[-1][1] >= target:
@@ -130,11 +136,12 @@ def sb3(kind: str, task, seed: int, increment: int, cap: int, target: float, sto
         env = RobotEnv(task.arena(), reward_fn=task.reward_function())
         model = SAC("MlpPolicy", env, gamma=0.9, device="cpu", seed=seed, policy_kwargs=net | {"net_arch": [64, 64]})
     model.set_logger(Logger(None, []))
+    drawn = shape is not None and shape.drawn  # the stream's checks drew their actions (--actions drawn)
     curve = []
     for _ in range(increment, cap + 1, increment):
         model.learn(total_timesteps=increment, reset_num_timesteps=False)
         spent = model.num_timesteps  # SB3 too trains whole rollouts, and carries the overshoot to the next call
-        curve.append((spent, check(lambda x: model.predict(x, deterministic=True)[0], task, observed,
+        curve.append((spent, check(lambda x: model.predict(x, deterministic=not drawn)[0], task, observed,
                                    shape=shape)))
         if stop and curve[-1][1] >= target:
             break
@@ -181,7 +188,8 @@ def main() -> None:
         streamed = json.loads(open(args.stream_json).read())
         targets = {row["task"]: row["target"] for row in streamed["rows"]}
         c = streamed.get("check")  # the stream's own check, in whose episodes its targets are rewards
-        shape = None if c is None else Shape(c["trials"], c["episodes"], c["steps"], c["seed"])
+        shape = None if c is None else Shape(c["trials"], c["episodes"], c["steps"], c["seed"],
+                                             not c.get("deterministic", True))
     targets |= {name: float(value) for name, _, value in (given.partition("=") for given in args.targets)}
     missing = [t for t in args.tasks if t not in targets]
     if missing and not args.full_budget:

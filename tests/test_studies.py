@@ -261,6 +261,8 @@ def test_the_burger_studies_run(monkeypatch):
     # a stream's own check (--stream-json): its shape, not the quick one, scores every increment
     shaped = peers.run(("ours", "B1", 0, 2048, 2048, 1e9, True, peers.Shape(2, 1, 15, 30_000)))
     assert len(shaped["curve"]) == 1 and shaped["curve"][0][1] != mine["curve"][0][1]
+    drawn = peers.run(("ours", "B1", 0, 2048, 2048, 1e9, True, peers.Shape(2, 1, 15, 30_000, drawn=True)))
+    assert drawn["curve"][0][1] != shaped["curve"][0][1]  # the same skill, checked drawing its actions
     b1 = peers.builtin_tasks("turtlebot3-burger")["B1"]
     turn = peers.check(lambda x: np.tile([0.0, 1.0], (len(x), 1)), b1, ["l00"], 2, 30_000)
     assert turn == peers.check(lambda x: np.tile([0.0, 1.0], (len(x), 1)), b1, ["l00"],
