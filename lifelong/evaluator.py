@@ -18,6 +18,7 @@ from lifelong.tasks import TaskSpec
 from lifelong.views import EvaluationSummary
 
 if TYPE_CHECKING:
+    from lifelong.arenas.spec import ArenaSpec
     from lifelong.diagnostics import Diagnosis
 
 
@@ -51,10 +52,14 @@ class Evaluator:
 
     def evaluate_random(self, task: str, arena: str | None = None, trials: int = 10, episodes: int = 5,
                         steps: int = 2000, seed: int = 10_000) -> EvaluationSummary:
-        """The uniform random policy on the same seeds (a baseline; not stored)."""
+        """The uniform random policy on the same seeds: a baseline, kept once per setting, so that a skill
+        tested on these seeds gets a normalized score (``report --html``)."""
+        for name, count in (("trials", trials), ("episodes", episodes), ("steps", steps)):
+            positive_integer(name, count)
         spec = self.catalog.task(task)
         arena_spec = spec.resolve_arena(arena)
         result = evaluate_policy(RANDOM, spec.reward_function(), arena_spec, trials, episodes, steps, seed)
+        self.store.add_baseline(spec.name, arena_spec.name, result.per_trial, result.seeds, steps)
         return _summary(task, None, arena_spec.name, result, episodes)
 
     def stored_evaluation(self, skill_id: int | None, task: str, arena: str, episodes: int, steps: int,
@@ -135,9 +140,15 @@ class Evaluator:
     def trajectory_png(self, skill_id: int, arena: str | None, path: str | Path, steps: int = 1500,
                        seed: int = 10_000) -> Path:
         """Run a skill once from a random start and save its trajectory over the arena (like Fig. 10)."""
-        path = png_file(path)
         spec = self.catalog.task(self.store.skill_task(skill_id))
-        arena_spec, policy = spec.resolve_arena(arena), self.store.policy(skill_id)
+        return self.trajectory_in(skill_id, spec, spec.resolve_arena(arena), path, steps, seed)
+
+    def trajectory_in(self, skill_id: int, spec: TaskSpec, arena_spec: ArenaSpec, path: str | Path,
+                      steps: int = 1500, seed: int = 10_000) -> Path:
+        """:meth:`trajectory_png` in an arena already loaded (a task's test arena as stored, which a plugin's
+        arena file may no longer name)."""
+        path = png_file(path)
+        policy = self.store.policy(skill_id)
         # the same start and draws as a one-trial evaluation from this seed, so its reward is this path's
         reward = evaluate_policy(policy, spec.reward_function(), arena_spec, 1, 1, steps, seed).mean
         info = self.store.skill_info(skill_id)

@@ -34,7 +34,17 @@ from lifelong.skills_db import NewRun, NewSkill
 from lifelong.skills_db import repository as repo
 from lifelong.skills_db.models import EvaluationRow, LeaseRow, RunRow, SkillRow, TaskRow
 from lifelong.tasks import TaskSpec, resolve_reward
-from lifelong.views import ImportedBundle, SkillInfo, TaskView, skill_info, task_views
+from lifelong.views import (
+    ImportedBundle,
+    LibraryContents,
+    SkillInfo,
+    TaskView,
+    baseline,
+    skill_info,
+    stored_experiment,
+    task_views,
+    trial_means,
+)
 
 
 class Constituents(NamedTuple):
@@ -415,6 +425,28 @@ class Store:
             return [CompositionScore(name, len(spec.get("constituents") or ()), method, mean / steps, spec["kind"])
                     for name, spec, method, task, arena, mean, steps in s.execute(query)
                     if task in (None, name) and arena == spec["test_arena"]["name"]]
+
+    def add_baseline(self, task: str, arena: str, per_trial: list[list[float]], seeds: list[int],
+                     steps: int) -> None:
+        """Keep the random policy's rewards on ``task`` (once per setting): a normalized score's zero."""
+        with self.write() as s:
+            repo.add_baseline(s, task, arena, per_trial, seeds, steps)
+
+    def save_experiment(self, name: str, result: dict) -> None:
+        """Keep an experiment's result (its ``--json``) under ``name``, replacing a former run's."""
+        with self.write() as s:
+            repo.save_experiment(s, name, result["experiment"], result)
+
+    def contents(self) -> LibraryContents:
+        """Every task, skill, evaluation, baseline and experiment result, read in one session."""
+        with self.read() as s:
+            tasks, skills, baselines, experiments = repo.site(s)
+            return LibraryContents(
+                [TaskSpec.model_validate(t.spec) for t in tasks],
+                {t.name: t.measured_kind for t in tasks if t.measured_kind},
+                [skill_info(k) for k in skills],
+                {k.id: [trial_means(e.per_trial) for e in k.evaluations] for k in skills},
+                [baseline(b) for b in baselines], [stored_experiment(e) for e in experiments])
 
     # --- bundles --------------------------------------------------------------------------------------------
 

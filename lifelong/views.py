@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from lifelong.skills_db.models import EvaluationRow, SkillRow, TaskRow
+from lifelong.skills_db.models import BaselineRow, EvaluationRow, ExperimentRow, SkillRow, TaskRow
 
 
 class Record:
@@ -131,6 +131,32 @@ class StoredEvaluation(Record):
 
 
 @dataclass(frozen=True, eq=True)
+class Baseline(Record):
+    """The random policy on a task's reward, as ``evaluate --random`` stored it: a normalized score's zero."""
+
+    task: str
+    arena: str
+    trials: int
+    episodes: int
+    steps: int
+    mean: float
+    std: float
+    seeds: list[int]
+    per_trial: list[float]
+    """Each trial's mean reward per episode."""
+
+
+@dataclass(frozen=True, eq=True)
+class StoredExperiment(Record):
+    """An experiment's result as the experiment stored it (its ``--json``), under the name of what it ran."""
+
+    name: str
+    experiment: str
+    result: dict
+    created_at: str
+
+
+@dataclass(frozen=True, eq=True)
 class SkillInfo(Record):
     """Everything stored about one skill except its weights."""
 
@@ -189,6 +215,21 @@ class ImportedBundle(Record):
     (the ``lifelong.rewards`` entry-point group, or ``lifelong.register_reward``) before using those tasks."""
 
 
+@dataclass(frozen=True)
+class LibraryContents:
+    """Everything stored, read at once for ``report --html``: every task and skill, the per-trial rewards of every
+    evaluation (``trials[skill][i]``: the skill's i-th stored evaluation, a mean per trial), the random baselines
+    and the experiments' results."""
+
+    tasks: list[Any]
+    """The stored tasks' definitions (:class:`lifelong.tasks.TaskSpec`), oldest first."""
+    measured_kinds: dict[str, dict]
+    skills: list[SkillInfo]
+    trials: dict[int, list[list[float]]]
+    baselines: list[Baseline]
+    experiments: list[StoredExperiment]
+
+
 def _last_evaluation(evaluations: Sequence[EvaluationRow]) -> EvaluationView | None:
     if not evaluations:
         return None
@@ -225,3 +266,17 @@ def skill_info(k: SkillRow) -> SkillInfo:
                                       e.seeds, e.purpose, e.draws) for e in k.evaluations],
         created_at=k.created_at.isoformat())
 
+
+
+def trial_means(per_trial: Sequence[Sequence[float]]) -> list[float]:
+    """Each trial's mean reward per episode, from a stored row's per-episode rewards."""
+    return [sum(t) / len(t) for t in per_trial]
+
+
+def baseline(row: BaselineRow) -> Baseline:
+    return Baseline(row.task, row.arena, row.trials, row.episodes, row.steps_per_episode, row.mean, row.std,
+                    list(row.seeds), trial_means(row.per_trial))
+
+
+def stored_experiment(row: ExperimentRow) -> StoredExperiment:
+    return StoredExperiment(row.name, row.experiment, row.result, row.created_at.isoformat())

@@ -158,3 +158,33 @@ class LeaseRow(Base):
     host: Mapped[str] = mapped_column(String(255))
     pid: Mapped[int]
     renewed_at: Mapped[float]
+
+
+class BaselineRow(Base):
+    """The uniform random policy tested on a task's reward (``lifelong evaluate TASK --random``): what a skill's
+    normalized score (x − random) / (scratch − random) needs beside the scratch skill, on the same seeds."""
+
+    __tablename__ = "baselines"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    task: Mapped[str] = mapped_column(String(64), index=True)
+    arena: Mapped[str] = mapped_column(String(128))
+    trials: Mapped[int]
+    episodes: Mapped[int]
+    steps_per_episode: Mapped[int]
+    per_trial: Mapped[list] = mapped_column(JSON)
+    mean: Mapped[float]
+    std: Mapped[float]
+    seeds: Mapped[list] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=_now)
+
+
+class ExperimentRow(Base):
+    """An experiment's result (what its ``--json`` prints), kept under a name that says which one it was
+    (``table3-quick``, ``stream-paper-quick-every5000``): a rerun of the same one replaces it."""
+
+    __tablename__ = "experiment_results"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    experiment: Mapped[str] = mapped_column(String(32))
+    result: Mapped[dict] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=_now)

@@ -7,11 +7,22 @@ from __future__ import annotations
 import difflib
 import platform
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from typing import Any
 
 import torch
 from lifelong.skills_db.errors import Conflict, CorruptWeights, NotFound
-from lifelong.skills_db.models import EvaluationRow, InitRow, RunRow, SkillParent, SkillRow, TaskConstituent, TaskRow
+from lifelong.skills_db.models import (
+    BaselineRow,
+    EvaluationRow,
+    ExperimentRow,
+    InitRow,
+    RunRow,
+    SkillParent,
+    SkillRow,
+    TaskConstituent,
+    TaskRow,
+)
 from lifelong.skills_db.weights import from_blob, sha256_of, to_blob
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
@@ -225,6 +236,50 @@ def add_evaluation(session: Session, skill_id: int, arena: str, per_trial: list[
     session.add(row)
     session.flush()
     return row
+
+
+def add_baseline(session: Session, task: str, arena: str, per_trial: list[list[float]], seeds: list[int],
+                 steps_per_episode: int) -> BaselineRow:
+    """Store the random policy's rewards on ``task`` once per setting: the same seeds give the same rewards."""
+    import numpy as np
+
+    same = session.scalars(select(BaselineRow).where(
+        BaselineRow.task == task, BaselineRow.arena == arena, BaselineRow.episodes == len(per_trial[0]),
+        BaselineRow.steps_per_episode == steps_per_episode)).all()
+    for row in same:
+        if row.seeds == seeds:
+            return row
+    trial_means = np.array([np.mean(t) for t in per_trial])
+    row = BaselineRow(task=task, arena=arena, trials=len(per_trial), episodes=len(per_trial[0]),
+                      steps_per_episode=steps_per_episode, per_trial=per_trial, mean=float(trial_means.mean()),
+                      std=float(trial_means.std()), seeds=seeds)
+    session.add(row)
+    session.flush()
+    return row
+
+
+def save_experiment(session: Session, name: str, experiment: str, result: dict) -> ExperimentRow:
+    """Keep an experiment's result under ``name``, replacing the one a former run of it kept."""
+    row = session.scalar(select(ExperimentRow).where(ExperimentRow.name == name))
+    if row is None:
+        row = ExperimentRow(name=name, experiment=experiment, result=result)
+        session.add(row)
+    else:
+        row.experiment, row.result, row.created_at = experiment, result, datetime.now(UTC)
+    session.flush()
+    return row
+
+
+def site(session: Session) -> tuple[list[TaskRow], list[SkillRow], list[BaselineRow], list[ExperimentRow]]:
+    """Everything ``report --html`` shows, in a few queries (eager-loaded, so rendering issues no more)."""
+    tasks = list(session.scalars(select(TaskRow).order_by(TaskRow.id).options(selectinload(TaskRow.constituents))))
+    skills = list(session.scalars(select(SkillRow).order_by(SkillRow.id).options(
+        selectinload(SkillRow.task), selectinload(SkillRow.init), selectinload(SkillRow.run),
+        selectinload(SkillRow.evaluations), selectinload(SkillRow.parents).selectinload(SkillParent.parent)
+        .selectinload(SkillRow.task))))
+    baselines = list(session.scalars(select(BaselineRow).order_by(BaselineRow.id)))
+    experiments = list(session.scalars(select(ExperimentRow).order_by(ExperimentRow.name)))
+    return tasks, skills, baselines, experiments
 
 
 def report(session: Session) -> list[TaskRow]:

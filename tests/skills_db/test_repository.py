@@ -189,7 +189,7 @@ def test_migrations_match_the_models(engine):
     assert diff == [], f"models and migrations differ: add a migration for {diff}"
 
 
-REVISIONS = ["0001", "0002", "0003", "0004", "0005", "0006", "0007"]
+REVISIONS = ["0001", "0002", "0003", "0004", "0005", "0006", "0007", "0008"]
 
 
 @pytest.mark.parametrize("start", [None, *REVISIONS[:-1]], ids=["empty", *REVISIONS[:-1]])
