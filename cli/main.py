@@ -466,7 +466,8 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
              steps: int = typer.Option(2000, help="Steps per episode."),
              seed: EvalSeed = 10_000,
              random: bool = typer.Option(False, "--random", help="Evaluate the uniform random policy on the task "
-                                                                "instead (a baseline on the same seeds; not stored)."),
+                                         "instead: a baseline on the same seeds, kept so that skills tested on them "
+                                         "get a normalized score."),
              on: str | None = typer.Option(None, "--on", help="Score the skill on this task's reward instead of "
                                            "its own (a constituent on its compound's), in that task's arena."),
              actions: Actions = "mean",
@@ -560,12 +561,24 @@ def _sparkline(values: list[float]) -> str:
 @app.command()
 @handled
 def report(tasks: list[str] = typer.Option([], "--task", help="Only these tasks (repeat)."),
+           html: Path | None = typer.Option(None, "--html", help="Write the library as a static site to this "
+                                            "folder instead (index.html; it replaces the site there)."),
+           trajectories: bool = typer.Option(True, "--trajectories/--no-trajectories", help="--html: draw each "
+                                             "task's best skill's path in its test arena (runs the simulator)."),
+           logs: Path | None = typer.Option(None, "--logs", help="--html: the folder `train --log-dir` wrote, so "
+                                            "that skill pages link their training logs."),
            as_json: Json = False) -> None:
     """The skill library as a tree: compounds under their constituents' names, skills with lineage; the built-in
-    tasks not stored yet are listed too, marked as built in.
+    tasks not stored yet are listed too, marked as built in. With --html, a site of plain pages to open in a
+    browser: every task, skill and stored experiment, lineage graphs, curves and normalized scores.
 
-    Example: lifelong report ; lifelong report --task C1 --task p1
+    Example: lifelong report ; lifelong report --task C1 --task p1 ; lifelong report --html out/site
     """
+    if html is not None:
+        _report_site(html, tasks, trajectories, logs, as_json)
+        return
+    if logs is not None or not trajectories:
+        raise InputError("--logs and --no-trajectories are options of report --html")
     data = _library().report(builtin=True)
     unknown = set(tasks) - {t.name for t in data}
     if unknown:
@@ -576,6 +589,21 @@ def report(tasks: list[str] = typer.Option([], "--task", help="Only these tasks 
         print(json.dumps([t.to_dict() for t in data]))
         return
     out.print(_report_tree(data))
+
+
+def _report_site(html: Path, tasks: list[str], trajectories: bool, logs: Path | None, as_json: bool) -> None:
+    from lifelong.site import site_folder, write_site
+
+    if tasks:
+        raise InputError("--task picks tasks of the text report; report --html writes every task")
+    if logs is not None and not logs.is_dir():
+        raise InputError(f"--logs {logs}: no such folder; give the folder `lifelong train --log-dir` wrote")
+    site_folder(html)  # before the knowledge base is opened: a folder it cannot write is refused at once
+    site = write_site(_library(), html, trajectories, logs)
+    err.print(f"wrote {html / 'index.html'}: {plural(site.pages, 'page')} ({plural(site.tasks, 'task')}, "
+              f"{plural(site.skills, 'skill')}, {plural(site.experiments, 'experiment')}) in {site.wall_time_s:.1f}s")
+    if as_json:
+        print(json.dumps(site.to_dict()))
 
 
 def _report_tree(data: list[TaskView]) -> Tree:
@@ -804,6 +832,8 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                                                     "increment in steps (default: one episode of the scale, 5,000 "
                                                     "quick, 20,000 paper); another one's runs are stored apart."),
                actions: Actions = "mean",
+               html: Path | None = typer.Option(None, "--html", help="Also write the experiment's page, with its "
+                                                "table and figures, to this folder (index.html)."),
                ) -> None:
     """Run an experiment: table2, table3, finetune, stream, limit or kinds. Table II: primitives, scaffolded vs
     non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
@@ -851,6 +881,10 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     output_folder(figures, "figures")
     if markdown is not None:
         output_file(markdown, "table")
+    if html is not None:
+        from lifelong.site import site_folder
+
+        site_folder(html)
     db = _state["db"]
     if db is None:
         db = EXPERIMENTS_DB
@@ -863,6 +897,8 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     with heartbeat(f"experiment {table}", lib):
         result = runners[table](lib, scale, executor, workers, gamma, learner=learner,
                                 robot=robot if table in ("stream", "limit") else robot or "e-puck")
+    name = lifelong.experiments.result_name(result)
+    lib.store.save_experiment(name, result)  # `lifelong report --html` shows it
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)
     if markdown is not None:
@@ -876,6 +912,10 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
         for row in rows:
             rich_table.add_row(*row)
         out.print(rich_table)
+    if html is not None:
+        from lifelong.site import write_experiment_site
+
+        err.print(f"page: {write_experiment_site(result, name, html)}")
     err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
 
 

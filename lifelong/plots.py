@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 
-def _scale_label(result: dict) -> str:
+def scale_label(result: dict) -> str:
     """The scale in a figure's file name, with what sets a run apart from the scale's own: ``-every5000``
     where solve's increment was not one episode (``--increment``), ``-drawn`` where Gaussian skills drew in the
     tests (``--actions drawn``); so that neither overwrites the same scale's default figure."""
@@ -80,7 +80,7 @@ def finetune_figure(result: dict, out_dir: str | Path) -> list[Path]:
         ax.set_xlabel("fine-tuning steps, % of scratch's")
     axes[0][0].set_ylabel("normalized test reward")
     axes[0][-1].legend(fontsize=7)
-    return [_saved(fig, Path(out_dir) / f"finetune_{_scale_label(result)}{result.get('variant', '')}.png")]
+    return [_saved(fig, Path(out_dir) / f"finetune_{scale_label(result)}{result.get('variant', '')}.png")]
 
 
 def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
@@ -120,7 +120,7 @@ def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
     name = "table3_fig11" if table3 else "table2_training"  # the scale in the name, as the other experiments'
-    return [_save(fig, Path(out_dir) / f"{name}_{_scale_label(result)}.png")]
+    return [_save(fig, Path(out_dir) / f"{name}_{scale_label(result)}.png")]
 
 
 def trajectory_png(world, path: str | Path, caption: list[str] | None = None) -> Path:
@@ -147,9 +147,9 @@ def stream_figure(result: dict, out_dir: str | Path) -> Path:
     ax.set_yscale("log")
     ax.set_xlabel("tasks seen")
     ax.set_ylabel("cumulative training steps (mean over trials)")
-    ax.set_title(f"stream {result['stream']}, scale {_scale_label(result)}")
+    ax.set_title(f"stream {result['stream']}, scale {scale_label(result)}")
     ax.legend(fontsize=8)
-    return _saved(fig, Path(out_dir) / f"stream_{result['stream']}_{_scale_label(result)}.png")
+    return _saved(fig, Path(out_dir) / f"stream_{result['stream']}_{scale_label(result)}.png")
 
 
 def limit_figure(result: dict, out_dir: str | Path) -> Path:
@@ -174,9 +174,9 @@ def limit_figure(result: dict, out_dir: str | Path) -> Path:
     ax.set_xticks(sizes)
     ax.set_xlabel("constituents n")
     ax.set_ylabel("normalized: (x − random) / (scratch − random)")
-    ax.set_title(f"composition limit {result['limit']}, scale {_scale_label(result)}")
+    ax.set_title(f"composition limit {result['limit']}, scale {scale_label(result)}")
     ax.legend(fontsize=8)
-    return _saved(fig, Path(out_dir) / f"limit_{result['limit']}_{_scale_label(result)}.png")
+    return _saved(fig, Path(out_dir) / f"limit_{result['limit']}_{scale_label(result)}.png")
 
 
 def kinds_figure(result: dict, out_dir: str | Path) -> Path:
@@ -200,9 +200,9 @@ def kinds_figure(result: dict, out_dir: str | Path) -> Path:
     ax.set_xticks(range(len(groups)))
     ax.set_xticklabels([f"{g}\n({', '.join(result['by_kind'][g]['compounds'])})" for g in groups], fontsize=8)
     ax.set_ylabel("normalized: (x − random) / (scratch − random)")
-    ax.set_title(f"zero-shot composition by kind of compound, scale {_scale_label(result)}")
+    ax.set_title(f"zero-shot composition by kind of compound, scale {scale_label(result)}")
     ax.legend(fontsize=7, ncol=2)
-    return _saved(fig, Path(out_dir) / f"kinds_{_scale_label(result)}.png")
+    return _saved(fig, Path(out_dir) / f"kinds_{scale_label(result)}.png")
 
 
 def _saved(fig, path: Path) -> Path:

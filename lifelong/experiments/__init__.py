@@ -26,7 +26,7 @@ from lifelong.experiments.keys import CompoundKey, Group, PrimitiveKey, RunTag
 from lifelong.experiments.kinds import kinds
 from lifelong.experiments.limit import limit, read_limit
 from lifelong.experiments.primitives import table2
-from lifelong.experiments.render import markdown, table
+from lifelong.experiments.render import markdown, result_name, table
 from lifelong.experiments.runner import COMPOUNDS, EVAL_SEED, PRIMITIVES, Experiment
 from lifelong.experiments.scales import SCALES, Scale, scale_named, with_actions, with_first_seed, with_trials
 from lifelong.experiments.stats import ALPHA, one_sided_mwu, over_random, over_scratch, summary
@@ -42,6 +42,6 @@ def figures(result: dict, out_dir: str | Path) -> list[Path]:
 
 __all__ = ["ALPHA", "COMPOUNDS", "EVAL_SEED", "FINE_TUNE_SHARES", "PRIMITIVES", "SCALES", "CompoundKey",
            "Experiment", "Group", "PrimitiveKey", "RunTag", "Scale", "figures", "finetune_cost", "kinds", "markdown",
-           "limit", "one_sided_mwu", "over_random", "over_scratch", "read_limit", "read_stream", "scale_named",
-           "stream", "summary", "table", "table2", "table3", "with_actions", "with_first_seed",
+           "limit", "one_sided_mwu", "over_random", "over_scratch", "read_limit", "read_stream", "result_name",
+           "scale_named", "stream", "summary", "table", "table2", "table3", "with_actions", "with_first_seed",
            "with_trials"]

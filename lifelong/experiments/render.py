@@ -6,6 +6,7 @@ from __future__ import annotations
 from lifelong.arenas.robots import EPUCK
 from lifelong.experiments.runner import suite
 from lifelong.experiments.stats import over_random
+from lifelong.plots import scale_label
 
 
 def _pm(s: dict) -> str:
@@ -24,6 +25,15 @@ def _acting(scale: dict) -> str:
 
 def _num(value: float | None) -> str:
     return "" if value is None else f"{value:.2f}"
+
+
+def result_name(result: dict) -> str:
+    """The name an experiment's result is kept under (``table3-quick``, ``stream-paper-quick-every5000``): what
+    sets its runs apart, as its figures' file names say it, so that a rerun of the same one replaces it."""
+    experiment, label = result["experiment"], scale_label(result)
+    if experiment in ("stream", "limit"):
+        return f"{experiment}-{result[experiment]}-{label}"
+    return f"{experiment}-{label}{result.get('variant', '')}"
 
 
 def table(result: dict) -> tuple[str, list[str], list[list[str]]]:

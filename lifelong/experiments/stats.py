@@ -41,3 +41,27 @@ def over_scratch(tested: Mapping[CompoundKey, dict], task: str, value: float) ->
     """``value`` normalized against ``task``'s scratch and random groups among ``tested`` (their summaries)."""
     scratch, random = tested[CompoundKey(task, "scratch", "scratch")], tested[CompoundKey(task, "random", "random")]
     return over_random(value, scratch["mean"], random["mean"])
+
+
+INTERVAL = 0.95
+"""The confidence level of every interval the project reports."""
+
+
+def bootstrap_normalized(value: Sequence[float], reference: Sequence[float], random: Sequence[float],
+                         resamples: int = 2000, seed: int = 0) -> tuple[float, float] | None:
+    """A 95 % percentile-bootstrap interval of ``over_random`` over trials, paired: trial i of each of the three
+    ran from the same seed, so a resample draws the same trial indices for all three. None with fewer than two
+    trials, or when the three do not have the same trials. The generator has a fixed seed, so a page or a table
+    shows the same interval every time."""
+    x, s, r = (np.asarray(a, dtype=float) for a in (value, reference, random))
+    if not len(x) == len(s) == len(r) or len(x) < 2:
+        return None
+    picks = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
+    top, bottom = x[picks].mean(1) - r[picks].mean(1), s[picks].mean(1) - r[picks].mean(1)
+    kept = bottom != 0
+    if not kept.any():
+        return None
+    ratios = top[kept] / bottom[kept]
+    tail = (1 - INTERVAL) / 2 * 100
+    low, high = np.percentile(ratios, [tail, 100 - tail])
+    return float(low), float(high)
