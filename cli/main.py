@@ -975,7 +975,8 @@ def bench_db(skills: int = typer.Option(1000, min=1, help="Skills in the tempora
              url: str | None = typer.Option(None, "--url", help="Also measure on this empty database (e.g. a "
                                             "PostgreSQL URL), beside a temporary SQLite file."),
              as_json: Json = False) -> None:
-    """Knowledge-base speed: ms to store a skill, seconds for the library report over N skills.
+    """Knowledge-base speed: ms to store a skill, seconds for the library report over N skills and for its site
+    (report --html, without and with the best skills' trajectories).
 
     Example: lifelong bench db --skills 1000 ; lifelong bench db --url postgresql+psycopg://me@localhost/empty
     """
@@ -986,7 +987,8 @@ def bench_db(skills: int = typer.Option(1000, min=1, help="Skills in the tempora
     for result in results:
         out.print(f"{result['backend']}: store a skill (weights + run + lineage in one transaction, then an "
                   f"evaluation): {result['store_ms_per_skill']:.2f} ms; library report over "
-                  f"{result['report_skills']} skills: {result['report_s']:.3f} s")
+                  f"{result['report_skills']} skills: {result['report_s']:.3f} s; its site (report --html): "
+                  f"{result['html_s']:.2f} s, {result['html_with_trajectories_s']:.2f} s with trajectories")
 
 
 @bench_app.command("env")

@@ -283,6 +283,8 @@ def bench_db(skills: int = 1000, url: str | None = None) -> dict:
 
 
 def _bench_db(db: str, skills: int) -> dict:
+    import tempfile
+
     from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
     from lifelong.agents.networks import architecture, initial_networks
     from lifelong.errors import InputError
@@ -308,9 +310,19 @@ def _bench_db(db: str, skills: int) -> dict:
     report = fresh.report()
     query = time.perf_counter() - start
     fresh.close()
+    html = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        from lifelong.site import write_site
+
+        for trajectories in (False, True):  # as `lifelong report --html` does, from a fresh library each time
+            start = time.perf_counter()
+            with Library(db) as site_lib:
+                write_site(site_lib, Path(tmp) / "site", trajectories)
+            html["html_with_trajectories_s" if trajectories else "html_s"] = time.perf_counter() - start
     lib.close()
     return {"skills": skills, "backend": lib.store.engine.url.get_backend_name(), "store_ms_per_skill": store * 1e3,
-            "report_s": query, "report_tasks": len(report), "report_skills": sum(len(t.skills) for t in report)}
+            "report_s": query, "report_tasks": len(report), "report_skills": sum(len(t.skills) for t in report),
+            **html}
 
 
 def bench_update(batch: int = 512, steps: int = 300) -> list[dict]:

@@ -107,13 +107,14 @@ def test_every_page_loads_cleanly_and_every_link_and_image_resolves(site, browse
     root, alone, _, _ = site
     files = sorted(root.rglob("*.html")) + sorted(alone.rglob("*.html"))
     assert {p.parent.name for p in files} >= {"site", "tasks", "skills", "experiments", "table3"}
+    page, problems = _open(browser, files[0])  # one tab visits every page: a new one each costs more than the page
     for path in files:
-        page, problems = _open(browser, path)
+        problems.clear()
+        page.goto(path.as_uri())
         links = page.eval_on_selector_all("a", "els => els.map(a => new URL(a.getAttribute('href'), "
                                           "document.baseURI).href)")
         images = page.eval_on_selector_all("img", "els => els.map(i => [i.src, i.complete && i.naturalWidth > 0])")
         assert page.eval_on_selector_all("script", "els => els.length") == 0, path
-        page.close()
         assert problems == [], f"{path}: {problems}"
         for link in links:
             assert link.startswith("file://") and _local(link).exists(), f"{path}: {link} does not resolve"
