@@ -128,8 +128,6 @@ def _entries(lib: Library, contents: LibraryContents, scores: Scores) -> list[Ta
         spec = specs.get(name) or builtin[name]
         skills = by_task.get(name, [])
         definition = _definition(spec)
-        if spec.description:
-            definition = {"description": pages.h(spec.description), **definition}
         entries.append(TaskEntry(name, spec.kind, spec.and_reward if spec.kind == "and" else "max",
                                  spec.description, spec.robot, list(spec.constituent_names), definition, skills,
                                  contents.measured_kinds.get(name), name not in specs,
@@ -166,7 +164,7 @@ def _trajectory(lib: Library, entry: TaskEntry, spec: TaskSpec | None, out: Path
     except (LifelongError, ValueError, KeyError) as exc:  # a plugin that is not loaded, a skill of no robot here
         return None, f"No trajectory: {exc}"
     return (f"../img/{name}", f"Skill {entry.best.skill}, the best skill of {entry.name}, in {arena.name} from seed "
-            f"10,000's start for {TRAJECTORY_STEPS:,} steps (navy: its path; the start is marked).")
+            f"10,000's start for {TRAJECTORY_STEPS:,} steps (navy: its path from the marked start; red: the robot where it ended; blue: the blue robot).")
 
 
 def _children(skills: list[SkillInfo]) -> dict[int, list[tuple[int, str]]]:
