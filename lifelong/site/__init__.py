@@ -146,8 +146,7 @@ def _log_folder(skill: SkillInfo, spec: TaskSpec | None, logs: Path | None, page
     folder = logs / name
     if not folder.is_dir():
         return None
-    target = next(iter(sorted(folder.glob("*.csv"))), folder)
-    return Path(os.path.relpath(target.resolve(), page_dir.resolve())).as_posix()
+    return Path(os.path.relpath(folder.resolve(), page_dir.resolve())).as_posix() + "/"
 
 
 def _trajectory(lib: Library, entry: TaskEntry, spec: TaskSpec | None, out: Path) -> tuple[str | None, str]:
@@ -164,7 +163,8 @@ def _trajectory(lib: Library, entry: TaskEntry, spec: TaskSpec | None, out: Path
     except (LifelongError, ValueError, KeyError) as exc:  # a plugin that is not loaded, a skill of no robot here
         return None, f"No trajectory: {exc}"
     return (f"../img/{name}", f"Skill {entry.best.skill}, the best skill of {entry.name}, in {arena.name} from seed "
-            f"10,000's start for {TRAJECTORY_STEPS:,} steps (navy: its path from the marked start; red: the robot where it ended; blue: the blue robot).")
+            f"10,000's start for {TRAJECTORY_STEPS:,} steps (navy: its path from the marked start; red: the robot "
+            "where it ended; blue: the blue robot).")
 
 
 def _children(skills: list[SkillInfo]) -> dict[int, list[tuple[int, str]]]:

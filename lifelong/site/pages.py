@@ -301,7 +301,8 @@ def skill_page(skill: SkillInfo, every: dict[int, SkillInfo], children: dict[int
         rows["wall time"] = f"{number(run.wall_time_s, 'wall-time', 1)} s"
         rows["trained by"] = h(f"lifelong {run.package_version} on {run.machine}")
     if log is not None:
-        rows["training log"] = f'<a href="{h(log)}">{h(log.rsplit("/", 1)[-1])}</a>'
+        folder = log.rstrip("/").rsplit("/", 1)[-1]
+        rows["training log"] = f'<a href="{h(log)}">{h(folder)}</a> (CSV and TensorBoard events)'
     definition = "".join(f"<tr><th>{h(k)}</th><td>{v}</td></tr>" for k, v in rows.items())
     up = "".join(f'<li><a href="{skill_href(p.skill)}">skill {p.skill}</a> ({h(p.task)} v{p.version}, {h(p.role)})</li>'
                  for p in skill.parents) or "<li>none: learned from scratch</li>"

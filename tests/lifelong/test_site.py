@@ -86,3 +86,14 @@ def test_the_svg_escapes_its_labels_and_draws_an_edge_per_link():
                           [Edge(3, 1, "constituent"), Edge(3, 2, "constituent")])
     assert graph.count('class="edge"') == 2 and graph.count('class="node') == 3
     assert line_chart([], "x", "y").startswith("<p")
+
+
+def test_a_skill_page_links_the_training_log_its_run_wrote(tmp_path):
+    db, logs = tmp_path / "kb.db", tmp_path / "logs"
+    assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "64", "--log-dir", str(logs)).exit_code == 0
+    r = invoke(db, "report", "--html", str(tmp_path / "site"), "--logs", str(logs), "--no-trajectories")
+    assert r.exit_code == 0, r.output
+    page = (tmp_path / "site" / "skills" / "1.html").read_text()
+    href = page.split('training log</th><td><a href="')[1].split('"')[0]
+    assert (tmp_path / "site" / "skills" / href).resolve().parent == logs.resolve() and href.endswith("/")
+    assert invoke(db, "report", "--logs", str(logs)).exit_code == 2  # an option of --html only
