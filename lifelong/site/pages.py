@@ -326,13 +326,30 @@ def skill_page(skill: SkillInfo, every: dict[int, SkillInfo], children: dict[int
     return document(f"skill {skill.id}", "".join(body), generated)
 
 
+FIGURE_CAPTIONS = {
+    "table2": "Training reward per episode of each primitive, scaffolded against learned in the test arena "
+              "(representation #1; mean ± std over trials).",
+    "table3": "Test reward per episode of each compound learned from scratch and composed by method 1 (mean ± std "
+              "over trials), as the paper's Fig. 11.",
+    "finetune": "Normalized test reward against the share of scratch's steps spent fine-tuning: a line per "
+                "composed start, and scratch trained with the same steps; the grey line is the target.",
+    "stream": "Cumulative training steps (log scale, means over trials) against the tasks seen: with the library, "
+              "from scratch to the same target, and scratch's full budget.",
+    "limit": "Normalized zero-shot score against the number of constituents: a line per operator (the mean over "
+             "the compounds of each size, a band from their min to max), the best constituent alone and fine-tuning.",
+    "kinds": "Normalized zero-shot score by kind of compound, a bar per operator, beside the best constituent alone.",
+}
+"""What each experiment's figure shows (lifelong.plots draws them)."""
+
+
 def experiment_page(stored: StoredExperiment, caption: str, header: Sequence[str], rows: Sequence[Sequence[str]],
                     figures: Sequence[str], generated: str, root: str = "../") -> str:
     result = stored.result
     scale = result.get("scale", {})
     body_rows = "".join("<tr>" + "".join(f"<td>{h(c)}</td>" for c in row) + "</tr>" for row in rows)
-    pictures = "".join(f'<figure><img src="{h(f)}" alt="{h(stored.name)} figure"><figcaption>{h(caption)}'
-                       "</figcaption></figure>" for f in figures)
+    what = FIGURE_CAPTIONS.get(stored.experiment, "")
+    pictures = "".join(f'<figure><img src="{h(f)}" alt="{h(stored.name)} figure"><figcaption>{h(what)} '
+                       f"{h(caption)}</figcaption></figure>" for f in figures)
     facts = {"experiment": stored.experiment, "scale": scale.get("name", ""), "robot": scale.get("robot", ""),
              "trials": scale.get("trials", ""), "wall time": f"{result.get('wall_time_s', 0):.0f} s",
              "stored": stored.created_at[:19]}
