@@ -11,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from lifelong.agents.a2c import Budget
+from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import state_arrays, state_tensors
 from lifelong.arenas.robots import load_robot
 from lifelong.catalog import Catalog
@@ -64,6 +65,8 @@ class Composer:
             self.trainer.train_many(missing, budget, representation, seed, executor, workers, reuse_after=mark)
         ids = [chosen.get(c) or self.store.latest_skill_id(c, origin="trained", representation=representation)
                for c in spec.constituent_names]
+        if fine_tune is not None:  # a fine-tuning that would be refused is refused before anything is composed
+            config_from_stored(self.store.constituents(ids).hyperparameters)
         composed = self.compose_skills(task, ids, method, coefficients)
         if fine_tune is None:
             return composed
@@ -134,6 +137,7 @@ class Composer:
         coefficients = run.coefficients
         if coefficients is not None:  # numbers and finite, before any warning; the operator checks the rest
             coefficients = checked_coefficients(coefficients, negative=True)
+        check_requirements(op, sources.parts)  # before the calibration, which may store an evaluation
         if op.calibrated and coefficients is None:
             coefficients = self._calibration(run.skills, sources.tasks)
         if op.shared_init and not sources.shares_init:
@@ -145,7 +149,6 @@ class Composer:
             warnings.warn(f"{run.task}: the coefficients sum to {total:g}, so the composed parameters, Σ c_i θ_i, "
                           f"are {total:g} × a weighted average; divide the coefficients by their sum for one",
                           stacklevel=3)
-        check_requirements(op, sources.parts)
         self.catalog.stored(spec)
         return CompositionJob(run.method, sources.parts, coefficients, spec.kind, sources)
 

@@ -46,8 +46,9 @@ def register_learner(learner: type, config: type[A2CConfig]) -> LearnerEntry:
 
 def learner_named(name: str) -> LearnerEntry:
     if name not in LEARNERS:
-        raise InputError(f"unknown learner {name!r}: choose one of {', '.join(LEARNERS)} (a plugin can register "
-                         "more with lifelong.register_learner)")
+        raise InputError(f"unknown learner {name!r}: choose one of {', '.join(LEARNERS)}, or load the plugin that "
+                         "registers it (--plugin MODULE, $LIFELONG_PLUGINS, or an installed package's entry point; "
+                         "lifelong.register_learner)")
     return LEARNERS[name]
 
 

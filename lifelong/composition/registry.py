@@ -64,6 +64,8 @@ class Operator:
     """It needs each constituent's stored initial networks (refused without them)."""
     same_architecture: bool = True
     """The constituents' hidden layers must have one width."""
+    any_depth: bool = False
+    """It composes networks of different depths (no built-in operator does: each merges or stacks layers)."""
     critics: bool = True
     """It composes the critics too, so every constituent must have a stored critic."""
     check: Callable[[Sequence[Constituent]], None] | None = None
@@ -139,10 +141,18 @@ def check_requirements(op: Operator, parts: Sequence[Constituent]) -> None:
     if op.initial_networks and any(p.init is None for p in parts):
         raise InputError(NO_INIT.format(op.name))
     shapes = {tuple((k, tuple(v.shape[:1])) for k, v in sorted(p.actor.items())) for p in parts}
+    widths = sorted({tuple(int(p.actor[w].shape[0]) for w, _ in linear_keys(p.actor)[:-1]) for p in parts})
+    if not op.any_depth and len({len(w) for w in widths}) > 1:
+        takers = [o.name for o in OPERATORS.values() if o.any_depth]
+        raise InputError(f"method {op.name} needs constituents of one depth; these skills have hidden layers "
+                         f"{widths}. " + (f"Choose --method {' or '.join(takers)}, which take any depth"
+                                          if takers else "No operator composes networks of different depths: "
+                                          "train the constituents with as many --hidden layers"))
     if op.same_architecture and len(shapes) > 1:
-        widths = sorted({tuple(int(p.actor[w].shape[0]) for w, _ in linear_keys(p.actor)[:-1]) for p in parts})
+        takers = [o.name for o in OPERATORS.values() if not o.same_architecture]
         raise InputError(f"method {op.name} merges parameters and needs one network shape; these skills have "
-                         f"hidden layers {widths} (choose --method ensemble)")
+                         f"hidden layers {widths} (choose --method {', '.join(takers)}: they take layers of any "
+                         "widths, one depth)")
     if op.same_learner and len({p.learner for p in parts}) > 1:
         raise InputError(f"method {op.name} reads each policy through its learner's objective, and these skills "
                          f"come from different learners ({', '.join(sorted({p.learner for p in parts}))}); "
