@@ -315,10 +315,13 @@ def train(task: str = typer.Argument(..., help="Task name."),
     layers = (hidden[0] if len(hidden) == 1 else tuple(hidden)) if hidden else None
     config = robot_defaults(lib.task(task).robot, learner, n_steps=n_steps, gamma=gamma, weight_init=weight_init,
                             grad_clip=grad_clip, hidden=layers)
-    same = lib.same_runs(task, representation, budget, seed, not non_scaffolded, config, trials, arena)
-    seeds = [seed + i for i, skill in enumerate(same) if not (reuse and skill is not None)]
-    if any(same) and not reuse:
-        err.print(f"note: skill(s) {', '.join(str(k) for k in same if k)} already hold runs with these settings; "
+    plan = lib.trainer.plan(task, representation, budget, seed, not non_scaffolded, config, trials, arena,
+                            lib.checkpoint_dir)
+    returned = plan.reused(reuse)
+    seeds = [seed + i for i in range(trials) if i not in returned]
+    again = [k for i, k in enumerate(plan.same) if k is not None and i not in returned]
+    if again:
+        err.print(f"note: skill(s) {', '.join(map(str, again))} already hold runs with these settings; "
                   "this stores new ones (--reuse returns those instead)")
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=err, transient=True) as progress:
@@ -348,7 +351,9 @@ def train(task: str = typer.Argument(..., help="Task name."),
             err.print(f"interrupted: {done}{where}; resume with the same command, in {shlex.quote(os.getcwd())}:"
                       "\n  lifelong " + " ".join(map(shlex.quote, sys.argv[1:])))
             raise typer.Exit(_interrupted_exit()) from None
-    took = f"trained {plural(len(seeds), 'run')}" + (f", reused {trials - len(seeds)}" if len(seeds) < trials else "")
+    resumed = len([i for i in plan.checkpointed if i not in returned])
+    took = (f"trained {plural(len(seeds), 'run')}" + (f" ({resumed} resumed from checkpoints)" if resumed else "")
+            + (f", returned {len(returned)} already stored" if returned else ""))
     err.print(f"{task}: {took}; skill(s) {', '.join(map(str, ids))} in {time.perf_counter() - start:.1f}s"
               + (f"; logs in {log_dir}" if log_dir is not None else ""))
     print(json.dumps({"task": task, "skills": ids}))

@@ -134,6 +134,24 @@ def _renewing(store: Store, keys: Sequence[str]) -> threading.Event:
     return done
 
 
+@dataclass(frozen=True)
+class TrainPlan:
+    """What ``Trainer.train`` with given arguments does with each of its runs, known before it runs (so that a
+    command can say it truly)."""
+
+    same: list[int | None]
+    """Per run, a stored skill trained with exactly its settings (``reuse`` returns it instead)."""
+    finished: dict[int, int]
+    """Runs that an interrupted call of this very batch had finished: run index -> the skill it returns again."""
+    checkpointed: list[int]
+    """Runs that resume from a checkpoint an interrupted call left."""
+
+    def reused(self, reuse: bool) -> dict[int, int]:
+        """Run index -> the stored skill returned for it rather than trained."""
+        same = {i: k for i, k in enumerate(self.same) if k is not None} if reuse else {}
+        return same | self.finished
+
+
 class Trainer:
     """Turns run requests into jobs, runs them and stores what they return."""
 
@@ -206,6 +224,21 @@ class Trainer:
                           stacklevel=3)
             out.append(job)
         return out, locks
+
+    def plan(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
+             scaffolded: bool = True, config: A2CConfig | None = None, trials: int = 1, arena: str | None = None,
+             checkpoint_dir: str | Path | None = None) -> TrainPlan:
+        """What :meth:`train` with these arguments will store, return and resume, found without storing."""
+        every = self._jobs(task, representation, budget, seed, scaffolded, config, trials, arena, False)
+        finished: dict[int, int] = {}
+        checkpointed = []
+        if checkpoint_dir is not None:
+            done = checkpoints.read_finished(checkpoints.batch_record(checkpoint_dir, [j.identity for j in every]))
+            finished = {i: done[j.identity] for i, j in enumerate(every)
+                        if j.identity in done and self.store.skill_exists(done[j.identity])}
+            checkpointed = [i for i, j in enumerate(every) if i not in finished
+                            and (Path(checkpoint_dir) / f"{j.name}-{j.identity}.safetensors").exists()]
+        return TrainPlan([self.store.same_run(j) for j in every], finished, checkpointed)
 
     def same_runs(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
                   scaffolded: bool = True, config: A2CConfig | None = None, trials: int = 1,

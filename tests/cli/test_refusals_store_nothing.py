@@ -57,3 +57,39 @@ def test_a_fine_tuning_whose_learner_is_not_loaded_is_refused_before_the_composi
     r = invoke(db, "compose", "C1", "--skill", "p1=1", "--skill", "p3=2", "--method", "1", "--fine-tune", "1")
     assert r.exit_code == 2 and snapshot(tmp_path) == before, r.output
     assert "unknown learner 'wandering-test'" in r.output and "--plugin" in r.output
+
+
+def test_the_resume_of_an_interrupted_train_says_what_it_returns_resumes_and_trains(tmp_path):
+    """Interrupted after two of four runs (the third left a checkpoint), the same command returns the two, resumes
+    the third and trains the fourth, and says exactly that."""
+    from lifelong import Interrupted
+    from lifelong.stop import STOP_REQUESTED
+
+    db = tmp_path / "kb.db"
+    args = ("train", "p1", "--episodes", "2", "--steps", "256", "--trials", "4", "--executor", "inline")
+    lib = lifelong.Library(str(db))
+
+    armed = []
+
+    def after_two(index: int, outcome) -> None:
+        armed.append(index)
+
+    def stop_in_the_third(episode: int, total: int, reward: float) -> None:
+        if len(armed) == 2:  # what Ctrl-C sets: the third run stops at its next update, checkpointed
+            STOP_REQUESTED.request()
+
+    config = lifelong.agents.learners.robot_defaults("e-puck")
+    with pytest.raises(Interrupted):
+        lib.train("p1", budget=Budget(2, 256), trials=4, config=config, executor="inline",
+                  checkpoint_dir=lib.checkpoint_dir, on_job=after_two, on_episode=stop_in_the_third)
+    STOP_REQUESTED.clear()
+    stored = [k.id for t in lib.report() for k in t.skills]
+    lib.close()
+    assert len(stored) == 2
+    r = invoke(db, *args)
+    assert r.exit_code == 0, r.output
+    assert "already hold runs" not in r.output  # it stores nothing new for the two that finished
+    assert "trained 2 runs (1 resumed from checkpoints), returned 2 already stored" in r.output
+    assert r.output.count("skill(s) 1, 2, 3, 4") == 1
+    again = invoke(db, *args)  # a fresh batch of the same runs: four more skills, and it says so
+    assert "note: skill(s) 1, 2, 3, 4 already hold runs" in again.output and "trained 4 runs;" in again.output
