@@ -160,11 +160,33 @@ def _describe_operators(command) -> None:
 
 
 _opened: list[lifelong.Library] = []
+_created: list[Path] = []
+"""SQLite files that the command's libraries made: a refusal removes them, so it leaves no new file behind."""
 
 
-def _library(db: str | None = None) -> lifelong.Library:
-    """The command's library (``--db``, or ``db``); its connections close when the command ends."""
-    lib = lifelong.Library(db or _state["db"])
+def _new_sqlite_file(db: str | None) -> Path | None:
+    """The file ``db`` names, if it is a SQLite path (or the default) with no file there yet."""
+    target = str(db or os.environ.get("LIFELONG_DB") or lifelong.skills_db.DEFAULT_PATH)
+    if "://" in target:
+        url = lifelong.skills_db.database_url(target)
+        if not url.startswith("sqlite:///") or url in ("sqlite:///", "sqlite:///:memory:"):
+            return None
+        target = url.removeprefix("sqlite:///")
+    path = Path(target).expanduser()
+    return None if path.exists() else path
+
+
+def _library(db: str | None = None, read_only: bool = False) -> lifelong.Library:
+    """The command's library (``--db``, or ``db``); its connections close when the command ends. ``read_only``
+    (a command that only reads): where no SQLite file exists yet, an empty library in memory, so that reading
+    it makes no file."""
+    db = db or _state["db"]
+    new = _new_sqlite_file(db)
+    if read_only and new is not None and new.parent.is_dir():  # (a path that cannot be one is refused as such)
+        db, new = "sqlite://", None
+    lib = lifelong.Library(db)
+    if new is not None:
+        _created.append(new)
     _opened.append(lib)
     return lib
 
@@ -174,6 +196,16 @@ def _close_libraries() -> None:
     in-process callers (tests, notebooks) see the database as a finished command leaves it."""
     while _opened:
         _opened.pop().close()
+
+
+def _remove_created() -> None:
+    """After a refusal: the SQLite files the command made (their schema only, since a refusal stores nothing)
+    go, with their WAL and shared-memory files."""
+    _close_libraries()
+    while _created:
+        made = _created.pop()
+        for leftover in (made, *(made.with_name(made.name + x) for x in ("-wal", "-shm"))):
+            leftover.unlink(missing_ok=True)
 
 
 def _unexpected(exc: Exception) -> NoReturn:
@@ -193,6 +225,7 @@ def handled(fn: Callable) -> Callable:
         try:
             return fn(*args, **kwargs)
         except InputError as exc:
+            _remove_created()
             err.print(f"error: {exc}")
             raise typer.Exit(2) from None
         except LifelongError as exc:
@@ -202,6 +235,7 @@ def handled(fn: Callable) -> Callable:
             arena_errors = sys.modules.get("lifelong.arenas.errors")  # loaded by then if an arena or sensor raised it
             if arena_errors is None or not isinstance(exc, arena_errors.ArenaError):
                 _unexpected(exc)
+            _remove_created()
             err.print(f"error: {exc}")
             raise typer.Exit(2) from None
         except KeyboardInterrupt:
@@ -216,6 +250,7 @@ def handled(fn: Callable) -> Callable:
             _unexpected(exc)
         finally:
             _close_libraries()
+            _created.clear()
 
     return wrapper
 
@@ -396,19 +431,23 @@ def compose(task: str = typer.Argument(..., help="A compound task (an AND or an 
     skill = lib.compose(task, method, weights or None, train_missing,
                         _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps), seed,
                         fine_tuning=settings, skills=chosen or None)
-    fidelity = lib.skill_info(skill).fidelity
-    kept = ("" if fidelity is None
-            else f" (distilled into one network: it keeps the most likely action in {fidelity:.1%} of states)")
+    final = lib.skill_info(skill)
+    composed = final if fine_tune is None else lib.skill_info(
+        next(p.skill for p in final.parents if p.role == "fine-tuned-from"))
+    kept = ("" if composed.fidelity is None else
+            f" (distilled into one network: it keeps the most likely action in {composed.fidelity:.1%} of states)")
     if missing:
         err.print(f"trained the missing constituents first: {', '.join(missing)} ({episodes} x {steps:,} steps each)")
-    parents = ", ".join(f"{p.task} skill {p.skill}" for p in lib.skill_info(skill).parents if p.role == "constituent")
-    err.print(f"composed {task} by method {method} from {parents or 'its constituents'}: skill {skill}{kept}")
-    print(json.dumps({"task": task, "skill": skill}))
+    parents = ", ".join(f"{p.task} skill {p.skill}" for p in composed.parents if p.role == "constituent")
+    err.print(f"composed {task} by method {method} from {parents}: skill {composed.id}{kept}"
+              + ("" if fine_tune is None else f"; fine-tuned it for {plural(fine_tune, 'episode')} of {steps:,} "
+                                              f"steps: skill {skill}"))
+    print(json.dumps({"task": task, "skill": skill, "composed": composed.id}))
 
 
 @app.command()
 @handled
-def solve(task: str = typer.Argument(..., help="A task of the library (a primitive or an AND)."),
+def solve(task: str = typer.Argument(..., help="A task of the library: a primitive, an AND or an OR."),
           target: float | None = typer.Option(None, help="Normalized target, (x − random) / (scratch − random) "
                                               "against the task's best skill learned from scratch (e.g. 0.95)."),
           target_reward: float | None = typer.Option(None, help="Target as a reward per check episode instead."),
@@ -500,8 +539,13 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
     if as_json:
         print(json.dumps(result.to_dict()))
     else:
-        who = "random policy" if random else f"skill {result.skill}"
-        out.print(f"{result.task} {who} in {result.arena}: "
+        if random:
+            who = f"{result.task} random policy"
+        else:
+            own = lib.skill_info(result.skill).task
+            who = f"skill {result.skill}" + (f" ({own}'s) on {result.task}'s reward" if own != result.task
+                                             else f" of {result.task}")
+        out.print(f"{who} in {result.arena}: "
                   f"{result.mean_reward_per_episode:.1f} ± {result.std_reward_per_episode:.1f} "
                   f"per episode ({plural(trials, 'trial')} × {plural(episodes, 'episode')} × {plural(steps, 'step')})")
 
@@ -584,7 +628,7 @@ def report(tasks: list[str] = typer.Option([], "--task", help="Only these tasks 
         return
     if logs is not None or not trajectories:
         raise InputError("--logs and --no-trajectories are options of report --html")
-    data = _library().report(builtin=True)
+    data = _library(read_only=True).report(builtin=True)
     unknown = set(tasks) - {t.name for t in data}
     if unknown:
         raise InputError(f"no task named {', '.join(sorted(unknown))} in the library")
@@ -604,7 +648,7 @@ def _report_site(html: Path, tasks: list[str], trajectories: bool, logs: Path | 
     if logs is not None and not logs.is_dir():
         raise InputError(f"--logs {logs}: no such folder; give the folder `lifelong train --log-dir` wrote")
     site_folder(html)  # before the knowledge base is opened: a folder it cannot write is refused at once
-    site = write_site(_library(), html, trajectories, logs)
+    site = write_site(_library(read_only=True), html, trajectories, logs)
     err.print(f"wrote {html / 'index.html'}: {plural(site.pages, 'page')} ({plural(site.tasks, 'task')}, "
               f"{plural(site.skills, 'skill')}, {plural(site.experiments, 'experiment')}) in {site.wall_time_s:.1f}s")
     if as_json:
@@ -654,7 +698,7 @@ def show(target: str = typer.Argument(..., help="A task name, a skill id or an e
 
     Example: lifelong show C1 ; lifelong show 7 --json ; lifelong show paper/p2/scaffolded/rep1/t0
     """
-    lib = _library()
+    lib = _library(read_only=True)
     skill = lib.skill_reference(target)
     info = (lib.skill_info(skill) if skill is not None else lib.task_info(target)).to_dict()
     if as_json:
@@ -703,15 +747,10 @@ def import_(bundle: Path = typer.Argument(..., help="A bundle written by `lifelo
     from lifelong.bundle_check import check_bundle
 
     check_bundle(bundle)  # before the knowledge base is opened: a refused bundle leaves no new file behind
-    target = _state["db"] or os.environ.get("LIFELONG_DB") or lifelong.skills_db.DEFAULT_PATH
-    new_file = None if "://" in str(target) or Path(target).exists() else Path(target)
     try:
         result = _library().import_skills(bundle)
-    except BaseException:
-        if new_file is not None:  # the import made the file (its schema only): remove it with the refusal
-            _close_libraries()
-            for leftover in (new_file, *(new_file.with_name(new_file.name + x) for x in ("-wal", "-shm"))):
-                leftover.unlink(missing_ok=True)
+    except BaseException:  # a refusal, or a failure: the file the import made (its schema only) goes
+        _remove_created()
         raise
     added = len(result.skills) - len(result.reused_skills)
     err.print(f"imported {plural(added, 'skill')} ({len(result.reused_skills)} already here), "

@@ -35,7 +35,9 @@ if TYPE_CHECKING:
     from lifelong.composer import Composer
     from lifelong.evaluator import Evaluator
 
-Action = Literal["train-constituent", "reuse", "compose", "constituent", "fine-tune", "scratch"]
+Action = Literal["train-constituent", "reuse", "compose", "constituent", "alone", "fine-tune", "scratch"]
+"""What a step did; ``constituent``: checked a constituent's own skill on the task, ``alone``: stored that
+constituent's network as a skill of the task (method 1 with a one-hot weight), because it beat the composition."""
 Strategy = Literal["library", "scratch"]
 
 
@@ -333,7 +335,7 @@ class Solver:
                 one_hot = [1.0 if skill == top.skill else 0.0 for skill in parts.values()]
                 made.append((a, self._compose(a, parts, "1", one_hot)[0], top.note))
         for (a, skill, note), reward in zip(made, self._checked([(a, k) for a, k, _ in made])):
-            a.history.append(SolveStep("compose", skill, 0, 0, reward, "1", f"{note}, stored as a skill of "
+            a.history.append(SolveStep("alone", skill, 0, 0, reward, None, f"{note}, stored as a skill of "
                                        f"{a.spec.name}"))
         for a in attempts:
             if a.met:

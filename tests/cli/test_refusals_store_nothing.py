@@ -3,6 +3,7 @@ and says what is true (the skills and counts it names), not only that something 
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -93,3 +94,26 @@ def test_the_resume_of_an_interrupted_train_says_what_it_returns_resumes_and_tra
     assert r.output.count("skill(s) 1, 2, 3, 4") == 1
     again = invoke(db, *args)  # a fresh batch of the same runs: four more skills, and it says so
     assert "note: skill(s) 1, 2, 3, 4 already hold runs" in again.output and "trained 4 runs;" in again.output
+
+
+def test_evaluate_on_and_compose_fine_tune_name_the_skills_they_are_about(tmp_path):
+    db = tmp_path / "kb.db"
+    assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "64").exit_code == 0
+    assert invoke(db, "train", "p3", "--episodes", "1", "--steps", "64").exit_code == 0
+    r = invoke(db, "evaluate", "1", "--on", "C1", "--trials", "1", "--episodes", "1", "--steps", "20")
+    assert r.exit_code == 0 and r.output.startswith("skill 1 (p1's) on C1's reward in Test_Arena_4:"), r.output
+    r = invoke(db, "compose", "C1", "--fine-tune", "1", "--steps", "64")
+    assert r.exit_code == 0, r.output
+    done = json.loads(r.stdout.splitlines()[-1])
+    assert done == {"task": "C1", "skill": 4, "composed": 3}
+    assert "from p1 skill 1, p3 skill 2: skill 3; fine-tuned it for 1 episode of 64 steps: skill 4" in r.output
+    assert "an OR" in invoke(db, "solve", "--help").output
+
+
+@pytest.mark.parametrize("args", [["report"], ["report", "--json"], ["show", "p1"], ["solve", "C1"],
+                                  ["solve", "nope", "--target", "0.9"], ["evaluate", "p1"],
+                                  ["compose", "C1", "--method", "nope"]])
+def test_reading_or_a_refusal_on_a_path_with_no_knowledge_base_makes_no_file(tmp_path, args):
+    r = invoke(tmp_path / "kb.db", *args)
+    assert r.exit_code in (0, 2), r.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
