@@ -26,7 +26,7 @@ from rich.table import Table
 from rich.tree import Tree
 
 import lifelong
-from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, plural, raised
+from lifelong.errors import MAX_SEED, TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, plural, raised
 from lifelong.stop import STOP_REQUESTED, STOPS_ITSELF
 
 if TYPE_CHECKING:
@@ -303,7 +303,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
           representation: int = typer.Option(1, help="1: shared state (the paper's 12 features, plus those of "
                                              "any other sensor the task reads); 2: task-specific."),
           episodes: int = typer.Option(20, help="Episodes."), steps: int = typer.Option(5000, help="Steps/episode."),
-          seed: int = typer.Option(0, min=0, help="Seed of the first trial."),
+          seed: int = typer.Option(0, min=0, max=MAX_SEED, help="Seed of the first trial."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
           arena: str | None = typer.Option(None, help="Train here instead (built-in name or .toml path)."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
@@ -407,7 +407,7 @@ def compose(task: str = typer.Argument(..., help="A compound task (an AND or an 
             fine_tune_lr: FineTuneLr = None,
             episodes: int = typer.Option(20, help="Episodes for missing constituents."),
             steps: int = typer.Option(5000, help="Steps per episode (training and fine-tuning)."),
-            seed: int = typer.Option(0, min=0,
+            seed: int = typer.Option(0, min=0, max=MAX_SEED,
                                      help="Seed of the missing constituents' training and of fine-tuning."),
             skill: list[str] = typer.Option([], "--skill", help="CONSTITUENT=SKILL: compose from this skill (an "
                                             "id or run tag) of that constituent instead of its newest (repeat).")
@@ -460,7 +460,7 @@ def solve(task: str = typer.Argument(..., help="A task of the library: a primiti
           check_steps: int = typer.Option(2000, help="Steps per check episode."),
           arena: str | None = typer.Option(None, help="Check in this arena (default: the task's test arena for a "
                                            "compound, its scaffold for a primitive)."),
-          seed: int = typer.Option(0, min=0, help="Seed of the runs solve trains."),
+          seed: int = typer.Option(0, min=0, max=MAX_SEED, help="Seed of the runs solve trains."),
           constituent_episodes: int = typer.Option(20, help="Episodes of each constituent with no skill yet, "
                                                    "trained first (as compose --train-missing does)."),
           constituent_steps: int = typer.Option(5000, help="Steps per episode of those constituents."),
@@ -820,7 +820,7 @@ def plot_curves(skills: list[int] = typer.Argument(..., help="Skill ids: their t
 def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experiment's run tag."),
                     arena: str = typer.Option("Test_Arena_4", help="Arena name or .toml path."),
                     steps: int = typer.Option(1500, min=1, help="Steps to run."),
-                    seed: int = typer.Option(10_000, min=0, help="Start seed."),
+                    seed: int = typer.Option(10_000, min=0, max=MAX_SEED, help="Start seed."),
                     output: Path = typer.Option(Path("out/trajectory.png"), "--out", help="PNG to write.")) -> None:
     """The skill's path over the arena from a random start, seen from above (like Fig. 10).
 
@@ -866,8 +866,9 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
                                                 "tables; the burger stream; the b1-b6 limit); runs are stored apart "
                                                 "(tags quick-turtlebot3-burger/...). With --stream or --limit-file: "
                                                 "the file's robot, which --robot, when given, must be."),
-               first_seed: int = typer.Option(0, "--first-seed", help="table2, table3, finetune, kinds: trial i "
-                                              "trains from seed FIRST+i and is tested from 50,000+FIRST+i, another "
+               first_seed: int = typer.Option(0, "--first-seed", min=0, max=MAX_SEED, help="table2, table3, "
+                                              "finetune, kinds: trial i trains from seed FIRST+i and is tested from "
+                                              "50,000+FIRST+i, another "
                                               "realization; runs are stored apart (tags paper-from10/...)."),
                trials: int | None = typer.Option(None, "--trials", help="Run only the scale's first N trials "
                                                  "(default: all, 5 quick, 10 paper), or more. Trial i is the same "

@@ -7,10 +7,12 @@ from typing import Annotated
 
 import typer
 
+from lifelong.errors import MAX_SEED
+
 Json = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
 Executor = Annotated[str, typer.Option(help="inline | process (local pool) | ray ($RAY_ADDRESS, else a local Ray).")]
 Workers = Annotated[int | None, typer.Option(min=1, help="Worker processes (default: one a core).")]
-EvalSeed = Annotated[int, typer.Option(min=0, help="Seed of the first trial (trial i uses seed + i).")]
+EvalSeed = Annotated[int, typer.Option(min=0, max=MAX_SEED, help="Seed of the first trial (trial i uses seed + i).")]
 Trials = Annotated[int, typer.Option(help="Trials: independent runs from their own random starts.")]
 FineTuneRobots = Annotated[int | None, typer.Option("--fine-tune-robots", min=1, help="Robots per update while "
                                                     "fine-tuning (default 4 on the e-puck, where the paper's "

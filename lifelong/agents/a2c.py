@@ -37,7 +37,7 @@ from lifelong.agents.spec import LOG_STD
 from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
 from lifelong.arenas import ArenaSpec, EPuckVectorEnv
 from lifelong.arenas import portable_math as pm
-from lifelong.errors import InputError, Interrupted, TrainingFailed
+from lifelong.errors import MAX_COUNT, InputError, Interrupted, TrainingFailed
 from lifelong.representation import feature_indices
 from lifelong.rewards import load_reward_state, reward_state
 from lifelong.tasks import RewardFunction
@@ -145,6 +145,9 @@ class Budget:
         if any(isinstance(v, bool) or not isinstance(v, numbers.Integral) or v <= 0 for v in counts):
             raise InputError(f"budget must have whole numbers of episodes > 0 and steps > 0, got {self.episodes!r} x "
                              f"{self.steps!r}")
+        if self.episodes * self.steps > MAX_COUNT:
+            raise InputError(f"a budget of {self.episodes:,} x {self.steps:,} steps is more than the knowledge base "
+                             f"stores for a run ({MAX_COUNT:,} steps)")
 
 
 class TrainResult(NamedTuple):

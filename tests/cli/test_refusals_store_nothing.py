@@ -117,3 +117,23 @@ def test_reading_or_a_refusal_on_a_path_with_no_knowledge_base_makes_no_file(tmp
     r = invoke(tmp_path / "kb.db", *args)
     assert r.exit_code in (0, 2), r.output
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("args", [["train", "p1", "--seed", "3000000000"],
+                                  ["train", "p1", "--seed", "2147483647", "--trials", "2"],
+                                  ["evaluate", "p1", "--seed", str(2**63)],
+                                  ["solve", "p1", "--target", "0.9", "--seed", str(2**31)],
+                                  ["train", "p1", "--episodes", "100000", "--steps", "100000"]])
+def test_a_seed_or_budget_beyond_what_the_database_holds_is_refused_before_training(tmp_path, args):
+    db = tmp_path / "kb.db"
+    assert invoke(db, "train", "p1", "--episodes", "1", "--steps", "32").exit_code == 0
+    before = snapshot(tmp_path)
+    r = invoke(db, *args)
+    assert r.exit_code == 2 and snapshot(tmp_path) == before, r.output
+    assert "2147483647" in r.output.replace(",", "") or "knowledge base stores" in r.output
+
+
+def test_the_python_api_refuses_such_a_seed_too(tmp_path):
+    lib = lifelong.Library(str(tmp_path / "kb.db"))
+    with pytest.raises(lifelong.InputError, match="a seed is a whole number from 0 to 2,147,483,647"):
+        lib.train("p1", budget=Budget(1, 32), seed=2**63, executor="inline")
