@@ -472,8 +472,11 @@ class Store:
                 with self.write() as s:
                     done = skills_db.import_bundle(s, path)
                 break
-            except sqlalchemy.exc.IntegrityError:  # another import stored one of its tasks meanwhile: retry,
-                if attempt == 2:                    # and the task it stored is now reused (same definition)
+            except sqlalchemy.exc.IntegrityError as exc:  # another import stored one of its tasks meanwhile:
+                if not _task_name_taken(exc):           # retry, and the task it stored is now reused
+                    raise InputError(f"{path}: the knowledge base refused one of its records "
+                                     f"({str(exc.orig).splitlines()[0]}); nothing was imported") from None
+                if attempt == 2:
                     raise InputError(f"{path}: other imports kept storing the same tasks at the same time; "
                                      "import it again") from None
         missing = []
@@ -510,6 +513,13 @@ def _live(row: LeaseRow) -> bool:
     if time.time() - row.renewed_at > LEASE_TTL:
         return False
     return row.host != socket.gethostname() or process_alive(row.pid)
+
+
+def _task_name_taken(exc: sqlalchemy.exc.IntegrityError) -> bool:
+    """Whether the constraint that failed is the tasks' unique name (what a concurrent import of the same tasks
+    trips), as SQLite and PostgreSQL name it."""
+    text = str(exc.orig)
+    return "tasks.name" in text or "tasks_name_key" in text
 
 
 def _cannot_open(db: str | None, exc: BaseException) -> InputError:

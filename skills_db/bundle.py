@@ -131,33 +131,81 @@ def _json(data: Any) -> bytes:
 
 # --- import -----------------------------------------------------------------------------------------------------
 
+MAX_PART = 256 * 2**20
+"""The largest part a bundle may hold, unpacked (a skill's weights are kilobytes; a 1,000-skill bundle's
+metadata a few megabytes)."""
+MAX_TOTAL = 1024 * 2**20
+"""The most a bundle may hold, unpacked, all parts together."""
+
+
+def _members(zf: zipfile.ZipFile, path: Path) -> list[zipfile.ZipInfo]:
+    """The zip's members, refused from its directory alone, before anything is unpacked: too large, encrypted,
+    or packed by a method this reader does not unpack."""
+    members = zf.infolist()
+    for info in members:
+        if info.flag_bits & 0x1:
+            raise BundleError(f"{path}: {info.filename} is encrypted; a bundle is never encrypted")
+        if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+            raise BundleError(f"{path}: {info.filename} is packed by a method lifelong does not unpack (zip method "
+                              f"{info.compress_type}); a bundle is stored or deflated")
+        if info.file_size > MAX_PART:
+            raise BundleError(f"{path}: {info.filename} unpacks to {info.file_size:,} bytes, more than a bundle's "
+                              f"part may ({MAX_PART:,})")
+    if sum(i.file_size for i in members) > MAX_TOTAL:
+        raise BundleError(f"{path}: the bundle unpacks to more than {MAX_TOTAL:,} bytes")
+    return members
+
+
+def _read(zf: zipfile.ZipFile, info: zipfile.ZipInfo) -> bytes:
+    """A member's bytes, at most its declared size (a member that unpacks to more than it says is refused)."""
+    with zf.open(info) as member:
+        blob = member.read(info.file_size + 1)
+    if len(blob) > info.file_size:
+        raise zipfile.BadZipFile(f"{info.filename} unpacks to more than its declared size")
+    return blob
+
+
 def read_bundle(path: str | Path) -> dict[str, bytes]:
-    """Every part of a bundle, verified against its manifest (format, completeness, sha256)."""
+    """Every part of a bundle, verified against its manifest (format, completeness, sha256). Its members' sizes
+    are checked from the zip's directory first, and only the parts the manifest lists are unpacked."""
     path = Path(path)
     try:
         with zipfile.ZipFile(path) as zf:
-            files = {name: zf.read(name) for name in zf.namelist()}
+            members = {i.filename: i for i in _members(zf, path)}
+            if "manifest.json" not in members:
+                raise BundleError(f"{path}: the bundle has no valid manifest.json")
+            manifest_blob = _read(zf, members["manifest.json"])
+            listed = _listed(manifest_blob, path)
+            missing, extra = sorted(set(listed) - set(members)), sorted(set(members) - set(listed) - {"manifest.json"})
+            if missing or extra:
+                raise BundleError(f"{path}: the bundle does not match its manifest (missing {missing or 'none'}, "
+                                  f"unlisted {extra or 'none'})")
+            files = {name: _read(zf, members[name]) for name in listed}
     except FileNotFoundError:
         raise BundleError(f"{path}: no such bundle") from None
-    except (zipfile.BadZipFile, EOFError, OSError, zipfile.LargeZipFile, zlib.error) as exc:
+    except (zipfile.BadZipFile, EOFError, OSError, zipfile.LargeZipFile, zlib.error, RuntimeError,
+            NotImplementedError) as exc:
         raise BundleError(f"{path}: not a readable bundle ({exc}); it may be truncated — export it again") from None
-    try:
-        manifest = json.loads(files.pop("manifest.json"))
-        fmt, listed = manifest["format"], manifest["parts"]
-    except (KeyError, TypeError, ValueError):
-        raise BundleError(f"{path}: the bundle has no valid manifest.json") from None
-    if not isinstance(fmt, int) or fmt > FORMAT:
-        raise BundleError(f"{path}: bundle format {fmt!r} is newer than this lifelong reads (format {FORMAT}); "
-                          "upgrade lifelong to import it")
-    missing, extra = sorted(set(listed) - set(files)), sorted(set(files) - set(listed))
-    if missing or extra:
-        raise BundleError(f"{path}: the bundle does not match its manifest (missing {missing or 'none'}, unlisted "
-                          f"{extra or 'none'})")
     altered = [name for name, blob in files.items() if sha256_of(blob) != listed[name]]
     if altered:
         raise BundleError(f"{path}: {', '.join(altered)} do not match their sha256 in the manifest: the bundle was "
                           "altered or damaged")
     return files
+
+
+def _listed(manifest_blob: bytes, path: Path) -> dict[str, str]:
+    """The parts a manifest lists, name -> sha256, its format checked."""
+    try:
+        manifest = json.loads(manifest_blob)
+        fmt, listed = manifest["format"], manifest["parts"]
+    except (KeyError, TypeError, ValueError, RecursionError):
+        raise BundleError(f"{path}: the bundle has no valid manifest.json") from None
+    if not isinstance(fmt, int) or fmt > FORMAT:
+        raise BundleError(f"{path}: bundle format {fmt!r} is newer than this lifelong reads (format {FORMAT}); "
+                          "upgrade lifelong to import it")
+    if not isinstance(listed, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in listed.items()):
+        raise BundleError(f"{path}: the bundle has no valid manifest.json")
+    return listed
 
 
 def import_bundle(session: Session, path: str | Path) -> Imported:

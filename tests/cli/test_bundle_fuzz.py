@@ -43,7 +43,9 @@ def source(tmp_path_factory) -> tuple[dict[str, bytes], Path]:
 
 
 JSON = st.recursive(st.one_of(st.none(), st.booleans(), st.integers(-3, 20), st.floats(allow_nan=True),
-                              st.text(max_size=6)),
+                              st.text(max_size=6),
+                              # beyond what a column holds: 64-bit and larger integers, long strings, NUL
+                              st.sampled_from([2**31, 2**63, -(2**63), 10**30, "x" * 300, "a\x00b", 50_000_000])),
                     lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=4), inner,
                                                                                         max_size=3)), max_leaves=6)
 METADATA = ("skills.json", "tasks.json", "initializations.json")
@@ -128,7 +130,13 @@ def test_every_damaged_bundle_is_imported_faithfully_or_refused_with_the_target_
         lib.close()
         OUTCOMES["imported faithfully"] += 1
 
+    import resource
+
+    peak_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
     case()
+    grew = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - peak_before) / 1024
     total = sum(OUTCOMES.values())
-    print(f"\nbundle fuzz: {total} cases: " + ", ".join(f"{v} {k}" for k, v in OUTCOMES.items()))
+    print(f"\nbundle fuzz: {total} cases: " + ", ".join(f"{v} {k}" for k, v in OUTCOMES.items())
+          + f"; peak memory grew {grew:.0f} MB")
     assert total >= EXAMPLES
+    assert grew < 500, f"the cases took {grew:.0f} MB more at their peak: a check that is not bounded"
