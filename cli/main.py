@@ -365,14 +365,18 @@ def train(task: str = typer.Argument(..., help="Task name."),
         def on_episode(episode: int, total: int, reward: float) -> None:
             progress.update(bars[0], completed=episode, description=f"{task} seed {seeds[0]} (last {reward:.0f})")
 
+        finished: list[int] = []
+
         def on_job(index: int, outcome) -> None:
             progress.update(bars[index], completed=episodes)
+            finished.append(index)
 
         try:
-            ids = lib.train(task, representation, budget, seed, not non_scaffolded, trials=trials, config=config,
-                            executor=executor, workers=workers, checkpoint_dir=lib.checkpoint_dir, arena=arena,
-                            log_dir=log_dir, on_job=on_job, on_episode=on_episode if executor == "inline" else None,
-                            reuse=reuse)
+            with heartbeat(f"train {task}", lib, runs_left(finished, len(seeds))):
+                ids = lib.train(task, representation, budget, seed, not non_scaffolded, trials=trials, config=config,
+                                executor=executor, workers=workers, checkpoint_dir=lib.checkpoint_dir,
+                                arena=arena, log_dir=log_dir, on_job=on_job,
+                                on_episode=on_episode if executor == "inline" else None, reuse=reuse)
         except (KeyboardInterrupt, Interrupted) as exc:
             progress.stop()
             left = sorted(lib.checkpoint_dir.glob("*.safetensors")) if lib.checkpoint_dir.is_dir() else []
@@ -428,9 +432,10 @@ def compose(task: str = typer.Argument(..., help="A compound task (an AND or an 
     lib = _library()
     operator = lifelong.OPERATORS.get(method)
     missing = lib.missing_primitives(task, operator.representation) if train_missing and operator else []
-    skill = lib.compose(task, method, weights or None, train_missing,
-                        _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps), seed,
-                        fine_tuning=settings, skills=chosen or None)
+    with heartbeat(f"compose {task}", lib):
+        skill = lib.compose(task, method, weights or None, train_missing,
+                            _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps),
+                            seed, fine_tuning=settings, skills=chosen or None)
     final = lib.skill_info(skill)
     composed = final if fine_tune is None else lib.skill_info(
         next(p.skill for p in final.parents if p.role == "fine-tuned-from"))
@@ -478,9 +483,10 @@ def solve(task: str = typer.Argument(..., help="A task of the library: a primiti
     from lifelong.evaluation import by_mean
 
     check = lifelong.Check(check_trials, check_episodes, check_steps, arena=arena, deterministic=by_mean(actions))
-    sol = _library().solve(task, target, target_reward, check,
-                           lifelong.Limits(increment, cap, fine_tune_cap), seed, workers=workers,
-                           constituent_budget=_budget(constituent_episodes, constituent_steps))
+    lib = _library()
+    with heartbeat(f"solve {task}", lib):
+        sol = lib.solve(task, target, target_reward, check, lifelong.Limits(increment, cap, fine_tune_cap), seed,
+                        workers=workers, constituent_budget=_budget(constituent_episodes, constituent_steps))
     for step in (h for h in sol.history if h.action == "train-constituent"):
         err.print(f"trained {step.note.split()[0]} first: skill {step.skill}, {step.steps:,} steps")
     if as_json:
@@ -748,7 +754,9 @@ def import_(bundle: Path = typer.Argument(..., help="A bundle written by `lifelo
 
     check_bundle(bundle)  # before the knowledge base is opened: a refused bundle leaves no new file behind
     try:
-        result = _library().import_skills(bundle)
+        lib = _library()
+        with heartbeat(f"import {bundle}", lib):
+            result = lib.import_skills(bundle)
     except BaseException:  # a refusal, or a failure: the file the import made (its schema only) goes
         _remove_created()
         raise
@@ -774,7 +782,9 @@ def demo(scale: str = typer.Option("standard", help="standard (50 x 20,000 train
     """
 
     err.print(f"running the demo at scale {scale} (runs already in the knowledge base are reused)...")
-    result = lifelong.demo.run_demo(_library(), scale, out_dir)
+    lib = _library()
+    with heartbeat(f"demo at scale {scale}", lib):
+        result = lifelong.demo.run_demo(lib, scale, out_dir)
     steps = result.steps
     table = Table(title="Score on each compound's reward, normalized: (x − random) / (scratch − random); 1 is as "
                         "good as learning the compound from scratch, 0 no better than random")
@@ -968,10 +978,21 @@ HEARTBEAT_S = 60.0
 """How often a long command says it is still going when stderr is not a terminal (a log, a CI job)."""
 
 
+def runs_left(finished: list[int], total: int) -> Callable[[float], str]:
+    """A heartbeat's progress for ``total`` runs, ``len(finished)`` of them done: how many, and the time left
+    at the pace so far."""
+    def say(elapsed: float) -> str:
+        n = len(finished)
+        pace = f", about {elapsed / n * (total - n) / 60:.0f} min left" if 0 < n < total else ""
+        return f"{n} of {plural(total, 'run')} done{pace}"
+    return say
+
+
 @contextmanager
-def heartbeat(what: str, lib: lifelong.Library) -> Iterator[None]:
-    """While a long command runs with stderr not a terminal (where no progress bar shows), a line about once a
-    minute: the time so far and the skills the knowledge base holds."""
+def heartbeat(what: str, lib: lifelong.Library, progress: Callable[[float], str] | None = None) -> Iterator[None]:
+    """While a long command runs with stderr not a terminal (where no progress bar shows: a log, a CI job, a
+    pipe), a line about once a minute: the time so far, what is done and left (``progress(seconds so far)``,
+    where the command counts its work), and the skills the knowledge base holds."""
     if err.is_terminal:
         yield
         return
@@ -979,11 +1000,13 @@ def heartbeat(what: str, lib: lifelong.Library) -> Iterator[None]:
 
     def beat() -> None:
         while not done.wait(HEARTBEAT_S):
+            elapsed = time.monotonic() - start
             try:
                 held = f"; {plural(lib.store.skill_count(), 'skill')} in the knowledge base"
             except Exception:  # a read that fails now and then (a busy database) must not stop the command
                 held = ""
-            err.print(f"{what}: still running, {(time.monotonic() - start) / 60:.0f} min so far{held}")
+            counted = f"; {progress(elapsed)}" if progress is not None else ""
+            err.print(f"{what}: still running, {elapsed / 60:.0f} min so far{counted}{held}")
 
     thread = threading.Thread(target=beat, daemon=True)
     thread.start()

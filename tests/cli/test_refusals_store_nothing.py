@@ -137,3 +137,17 @@ def test_the_python_api_refuses_such_a_seed_too(tmp_path):
     lib = lifelong.Library(str(tmp_path / "kb.db"))
     with pytest.raises(lifelong.InputError, match="a seed is a whole number from 0 to 2,147,483,647"):
         lib.train("p1", budget=Budget(1, 32), seed=2**63, executor="inline")
+
+
+def test_long_commands_say_what_they_are_doing_when_stderr_is_a_log(tmp_path, monkeypatch):
+    from lifelong.cli import main
+
+    monkeypatch.setattr(main, "HEARTBEAT_S", 0.05)  # stderr is not a terminal here: a line every 50 ms
+    db = tmp_path / "kb.db"
+    r = invoke(db, "train", "p1", "--episodes", "4", "--steps", "2000", "--trials", "2", "--executor", "inline")
+    assert r.exit_code == 0 and "train p1: still running" in r.output and " of 2 runs done" in r.output, r.output
+    r = invoke(db, "compose", "C1", "--train-missing", "--episodes", "4", "--steps", "2000")
+    assert r.exit_code == 0 and "compose C1: still running" in r.output, r.output
+    r = invoke(db, "solve", "C3", "--target-reward", "-1e9", "--constituent-episodes", "4",
+               "--constituent-steps", "2000")
+    assert r.exit_code == 0 and "solve C3: still running" in r.output, r.output
