@@ -107,8 +107,8 @@ class Composer:
                 if refused is None:
                     raise
                 refused[i] = str(exc)
-        order = sorted(jobs)
         ids: dict[int, int] = {}
+        order = sorted(jobs)
 
         def store(index: int, composed: Composed) -> None:
             i = order[index]
@@ -117,6 +117,11 @@ class Composer:
                 raise InputError(f"{run.task}: composing with coefficients {list(composed.coefficients)} gives "
                                  "weights that are not finite (they overflow); a composed parameter is Σ c_i θ_i, "
                                  "so give coefficients of a usual size (summing to 1 for a weighted average)")
+            if run.tag is None:  # a composition is a pure function of its skills, operator and coefficients: the
+                found = self.store.same_composition(run.task, run.method, run.skills, composed.coefficients)
+                if found is not None:  # same ones again give the skill already stored
+                    ids[i] = found
+                    return
             composed = composed._replace(actor=state_tensors(composed.actor), critic=state_tensors(composed.critic))
             ids[i] = self.store.add_composed(run.task, composed, sources, run.method, run.skills, run.tag)
 
@@ -140,6 +145,11 @@ class Composer:
         check_requirements(op, sources.parts)  # before the calibration, which may store an evaluation
         if op.calibrated and coefficients is None:
             coefficients = self._calibration(run.skills, sources.tasks)
+        learners = sorted({p.learner for p in sources.parts})
+        if len(learners) > 1:
+            warnings.warn(f"{run.task}: composing skills of different learners ({', '.join(learners)}); the composed "
+                          f"skill keeps the first constituent's configuration ({sources.parts[0].learner}), which a "
+                          "fine-tuning of it trains with", stacklevel=3)
         if op.shared_init and not sources.shares_init:
             warnings.warn(f"{run.task}: the constituent skills do not share an initialization; averaging the weights "
                           "of independently initialised networks is known to fail (train them with one seed)",

@@ -35,8 +35,10 @@ class Interrupted(LifelongError):
 
 def positive_integer(name: str, value: object) -> int:
     """``value`` if it is a whole number >= 1 (a count of trials, episodes, steps), else bad input naming it."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 1 <= value <= MAX_COUNT:
-        raise InputError(f"{name} must be a whole number from 1 to {MAX_COUNT:,}, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise InputError(f"{name} must be a whole number >= 1, got {value!r}")
+    if value > MAX_COUNT:
+        raise InputError(f"{name} must be at most {MAX_COUNT:,} (what the knowledge base stores), got {value!r}")
     return value
 
 
@@ -50,7 +52,9 @@ MAX_COUNT = 2**31 - 1
 def seed_checked(seed: int) -> int:
     """``seed`` if it is a whole number from 0 to :data:`MAX_SEED`, else bad input (checked before any work: a
     seed too large for the database was refused only when the finished run was stored)."""
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed <= MAX_SEED:
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
+    if seed > MAX_SEED:
         raise InputError(f"a seed is a whole number from 0 to {MAX_SEED:,} (what the knowledge base stores), "
                          f"got {seed!r}")
     return seed

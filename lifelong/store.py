@@ -213,14 +213,27 @@ class Store:
 
     def add_composed(self, task: str, composed: Composed, sources: Constituents, method: str,
                      skill_ids: Sequence[int], tag: str | None = None) -> int:
-        """Store a composed skill; its parents are the constituent skills, in order."""
+        """Store a composed skill; its parents are the constituent skills, in order. Its hyperparameters are the
+        first constituent's (what a fine-tuning trains it with), with the hidden widths its network really has
+        (an ensemble's or a distilled operator's network is wider)."""
+        arch = state_architecture(composed.actor, sources.architecture)
+        hyperparameters = dict(sources.hyperparameters)
+        if "hidden" in hyperparameters and "hidden" in arch:
+            hyperparameters["hidden"] = arch["hidden"]
         with self.write() as s:
             return repo.add_skill(s, task, NewSkill(
                 origin="composed", representation=sources.representation, features=list(composed.features),
-                architecture=state_architecture(composed.actor, sources.architecture),
-                hyperparameters=sources.hyperparameters, arena="-", actor=composed.actor, critic=composed.critic,
+                architecture=arch,
+                hyperparameters=hyperparameters, arena="-", actor=composed.actor, critic=composed.critic,
                 method=method, coefficients=list(composed.coefficients), fidelity=composed.fidelity, tag=tag),
                 parents=[(i, "constituent") for i in skill_ids]).id
+
+    def same_composition(self, task: str, method: str, skill_ids: Sequence[int],
+                         coefficients: Sequence[float]) -> int | None:
+        """An untagged skill of ``task`` already composed by ``method`` from these skills and coefficients."""
+        with self.read() as s:
+            row = repo.same_composition(s, task, method, list(skill_ids), [float(c) for c in coefficients])
+            return None if row is None else row.id
 
     def constituents(self, skill_ids: Sequence[int]) -> Constituents:
         """Load skills (weights verified) to compose them."""

@@ -206,6 +206,20 @@ def same_run(session: Session, task_name: str, representation: int, seed: int, a
     return next((r for r in rows if r.hyperparameters == hyperparameters), None)
 
 
+def same_composition(session: Session, task_name: str, method: str, parents: list[int],
+                     coefficients: list[float]) -> SkillRow | None:
+    """The oldest untagged skill of ``task_name`` composed by ``method`` from exactly these constituent skills,
+    in this order, with these coefficients (a composition is a pure function of them: the same skill)."""
+    task = find_task(session, task_name)
+    if task is None:
+        return None
+    rows = session.scalars(select(SkillRow).where(
+        SkillRow.task_id == task.id, SkillRow.origin == "composed", SkillRow.method == method,
+        SkillRow.tag.is_(None)).order_by(SkillRow.version).options(selectinload(SkillRow.parents)))
+    return next((r for r in rows if r.coefficients == coefficients
+                 and [p.parent_id for p in sorted(r.parents, key=lambda p: p.position)] == parents), None)
+
+
 def load_actor(skill: SkillRow) -> dict[str, torch.Tensor]:
     """The actor's state dict alone, verified: all that evaluation needs (a skill stored without a critic is
     still evaluated)."""

@@ -142,12 +142,40 @@ def test_the_python_api_refuses_such_a_seed_too(tmp_path):
 def test_long_commands_say_what_they_are_doing_when_stderr_is_a_log(tmp_path, monkeypatch):
     from lifelong.cli import main
 
-    monkeypatch.setattr(main, "HEARTBEAT_S", 0.05)  # stderr is not a terminal here: a line every 50 ms
+    monkeypatch.setattr(main, "HEARTBEAT_S", 0.01)  # stderr is not a terminal here: a line every 10 ms
     db = tmp_path / "kb.db"
     r = invoke(db, "train", "p1", "--episodes", "4", "--steps", "2000", "--trials", "2", "--executor", "inline")
     assert r.exit_code == 0 and "train p1: still running" in r.output and " of 2 runs done" in r.output, r.output
-    r = invoke(db, "compose", "C1", "--train-missing", "--episodes", "4", "--steps", "2000")
+    r = invoke(db, "compose", "C1", "--train-missing", "--episodes", "8", "--steps", "2000")
     assert r.exit_code == 0 and "compose C1: still running" in r.output, r.output
     r = invoke(db, "solve", "C3", "--target-reward", "-1e9", "--constituent-episodes", "4",
                "--constituent-steps", "2000")
     assert r.exit_code == 0 and "solve C3: still running" in r.output, r.output
+
+
+def test_composing_the_same_skills_again_returns_the_stored_skill_whose_record_matches_its_network(tmp_path):
+    db = tmp_path / "kb.db"
+    lib = lifelong.Library(str(db))
+    p1, p3 = lib.train_many(["p1", "p3"], Budget(1, 64), executor="inline")
+    first = lib.compose_skills("C1", [p1, p3], "ensemble")
+    assert lib.compose_skills("C1", [p1, p3], "ensemble") == first
+    assert lib.compose_skills("C1", [p3, p1], "ensemble") != first  # another order is another network
+    assert lib.compose_skills("C1", [p1, p3], "1") != first
+    info = lib.skill_info(first)
+    assert info.hyperparameters["hidden"] == info.architecture["hidden"] == 64  # two networks of 32, side by side
+    count = lib.store.skill_count()
+    r = invoke(db, "compose", "C1", "--skill", f"p1={p1}", "--skill", f"p3={p3}", "--method", "ensemble")
+    assert r.exit_code == 0 and f"skill {first}" in r.output and lib.store.skill_count() == count
+
+
+def test_composing_skills_of_different_learners_says_whose_configuration_the_skill_keeps(tmp_path):
+    from lifelong.agents.ppo import PPOConfig
+
+    lib = lifelong.Library(str(tmp_path / "kb.db"))
+    (p1,) = lib.train("p1", budget=Budget(1, 256), config=A2CConfig(robots=4, n_steps=4), executor="inline")
+    (p3,) = lib.train("p3", budget=Budget(1, 256), config=PPOConfig(robots=4, n_steps=8, batch_size=16, n_epochs=1),
+                      executor="inline")
+    with pytest.warns(UserWarning, match=r"different learners \(a2c, ppo\); the composed skill keeps the first "
+                                         r"constituent's configuration \(a2c\)"):
+        composed = lib.compose_skills("C1", [p1, p3], "1")
+    assert lib.skill_info(composed).hyperparameters.get("learner", "a2c") == "a2c"
