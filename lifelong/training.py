@@ -189,8 +189,18 @@ class Trainer:
         if log_dir is not None:
             jobs = [replace(j, log_dir=str(output_folder(log_dir, "training logs"))) for j in jobs]
         stored: dict[int, int] = {}
+
+        def recorded(index: int, outcome: JobOutcome) -> None:
+            """Each run into the batch's record as it is stored, so that a kill -9 (which runs no handler) still
+            leaves the same command what it had finished."""
+            if record is not None and index in stored:
+                checkpoints.write_finished(record, {every[i].identity: k for i, k in done.items()}
+                                           | {jobs[i].identity: k for i, k in stored.items()})
+            if on_job is not None:
+                on_job(index, outcome)
+
         try:
-            trained = iter(self.run(jobs, executor, workers, on_job=on_job, on_episode=on_episode, stored=stored)
+            trained = iter(self.run(jobs, executor, workers, on_job=recorded, on_episode=on_episode, stored=stored)
                            if jobs else [])
         except LifelongError as exc:  # interrupted, or a run failed (its worker died): the rerun takes up from here
             if record is not None and (isinstance(exc, Interrupted) or stored):
@@ -372,6 +382,8 @@ class Trainer:
             done: dict[int, int] = {}
 
             def mine_done(index: int, outcome: JobOutcome) -> None:
+                if index in done:
+                    stored[mine[index]] = done[index]
                 if on_job is not None:
                     on_job(mine[index], outcome)
 

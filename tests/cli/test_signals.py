@@ -234,3 +234,29 @@ def test_a_resume_after_some_runs_finished_ends_with_exactly_the_runs_asked_for(
 
     again = reference.train("p3", budget=Budget(20, 10000), trials=3, executor="inline")
     assert [lib.skill_info(k).actor_sha256 for k in skills] == [reference.skill_info(k).actor_sha256 for k in again]
+
+
+def test_kill_9_then_the_same_command_ends_with_exactly_the_runs_asked_for(tmp_path):
+    """kill -9 runs no handler: the batch's record of its finished runs is written as each is stored, so the
+    same command returns those and trains only the rest (it stored 6 skills for 4 asked)."""
+    db = tmp_path / "kb.db"
+    args = [*TRAIN[:-1], "3", "--executor", "inline"]
+    proc = lifelong(db, *args)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        if db.exists():
+            with Library(str(db)) as lib:
+                if lib.store.skill_count() >= 1:
+                    break
+        time.sleep(0.1)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    with Library(str(db)) as lib:
+        first = lib.store.skill_count()
+    assert 1 <= first < 3
+    out, err = finished(lifelong(db, *args))
+    assert json.loads(out)["skills"][:first] == list(range(1, first + 1)), err
+    with Library(str(db)) as lib:
+        assert lib.store.skill_count() == 3, err
+    assert f"returned {first} already stored" in err
