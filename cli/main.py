@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 import typer
-from lifelong.cli.options import Actions, EvalSeed, Executor, FineTuneLr, FineTuneRobots, Json, Trials, Workers
+from lifelong.cli.options import Actions, EvalSeed, Executor, FineTuneLr, FineTuneRobots, Json, NoWait, Trials, Workers
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -166,9 +166,11 @@ _created: list[Path] = []
 
 def _new_sqlite_file(db: str | None) -> Path | None:
     """The file ``db`` names, if it is a SQLite path (or the default) with no file there yet."""
-    target = str(db or os.environ.get("LIFELONG_DB") or lifelong.skills_db.DEFAULT_PATH)
+    from lifelong.skills_db import DEFAULT_PATH, database_url
+
+    target = str(db or os.environ.get("LIFELONG_DB") or DEFAULT_PATH)
     if "://" in target:
-        url = lifelong.skills_db.database_url(target)
+        url = database_url(target)
         if not url.startswith("sqlite:///") or url in ("sqlite:///", "sqlite:///:memory:"):
             return None
         target = url.removeprefix("sqlite:///")
@@ -329,7 +331,8 @@ def train(task: str = typer.Argument(..., help="Task name."),
           log_dir: Path | None = typer.Option(None, "--log-dir", help="Write training logs here, a folder per run: "
                                               "CSV, and TensorBoard events with the 'tensorboard' extra."),
           reuse: bool = typer.Option(False, "--reuse", help="Return the stored skill of a seed already trained "
-                                     "with exactly these settings instead of training it again.")) -> None:
+                                     "with exactly these settings instead of training it again."),
+          no_wait: NoWait = False) -> None:
     """Train skills for a task from scratch and store them (a compound too: that is learning it from scratch).
 
     A progress bar follows each run. Ctrl-C, or SIGINT/SIGTERM to the process, leaves a checkpoint per
@@ -345,6 +348,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
     start = time.perf_counter()
     budget = _budget(episodes, steps)
     lib = _library()
+    lib.trainer.wait = not no_wait
     from lifelong.agents.learners import robot_defaults
 
     layers = (hidden[0] if len(hidden) == 1 else tuple(hidden)) if hidden else None
@@ -414,8 +418,8 @@ def compose(task: str = typer.Argument(..., help="A compound task (an AND or an 
             seed: int = typer.Option(0, min=0, max=MAX_SEED,
                                      help="Seed of the missing constituents' training and of fine-tuning."),
             skill: list[str] = typer.Option([], "--skill", help="CONSTITUENT=SKILL: compose from this skill (an "
-                                            "id or run tag) of that constituent instead of its newest (repeat).")
-            ) -> None:
+                                            "id or run tag) of that constituent instead of its newest (repeat)."),
+            no_wait: NoWait = False) -> None:
     """Compose a compound task's skill from its constituents' skills (each one's newest, or those --skill names).
 
     Example: lifelong compose C1 --method 1 --train-missing --fine-tune 2 ; lifelong compose C1 --skill p1=7
@@ -430,6 +434,7 @@ def compose(task: str = typer.Argument(..., help="A compound task (an AND or an 
         raise InputError("--fine-tune-robots and --fine-tune-lr change a fine-tuning: give --fine-tune EPISODES too")
     settings = _fine_tuning(fine_tune_robots, fine_tune_lr)
     lib = _library()
+    lib.trainer.wait = not no_wait
     operator = lifelong.OPERATORS.get(method)
     missing = lib.missing_primitives(task, operator.representation) if train_missing and operator else []
     with heartbeat(f"compose {task}", lib):
@@ -471,6 +476,7 @@ def solve(task: str = typer.Argument(..., help="A task of the library: a primiti
           constituent_steps: int = typer.Option(5000, help="Steps per episode of those constituents."),
           actions: Actions = "mean",
           workers: Workers = None,
+          no_wait: NoWait = False,
           as_json: Json = False) -> None:
     """Get a skill of TASK that meets a target, as cheaply as the library allows: reuse a stored skill that
     meets it; else compose the constituents' skills (the operator the stored evaluations favour) or take the
@@ -484,6 +490,7 @@ def solve(task: str = typer.Argument(..., help="A task of the library: a primiti
 
     check = lifelong.Check(check_trials, check_episodes, check_steps, arena=arena, deterministic=by_mean(actions))
     lib = _library()
+    lib.trainer.wait = not no_wait
     with heartbeat(f"solve {task}", lib):
         sol = lib.solve(task, target, target_reward, check, lifelong.Limits(increment, cap, fine_tune_cap), seed,
                         workers=workers, constituent_budget=_budget(constituent_episodes, constituent_steps))

@@ -12,6 +12,8 @@ from lifelong.errors import MAX_SEED
 Json = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
 Executor = Annotated[str, typer.Option(help="inline | process (local pool) | ray ($RAY_ADDRESS, else a local Ray).")]
 Workers = Annotated[int | None, typer.Option(min=1, help="Worker processes (default: one a core).")]
+NoWait = Annotated[bool, typer.Option("--no-wait", help="Give up at once (exit 1) on a run that another live "
+                                      "coordinator is training, instead of waiting to reuse its result.")]
 EvalSeed = Annotated[int, typer.Option(min=0, max=MAX_SEED, help="Seed of the first trial (trial i uses seed + i).")]
 Trials = Annotated[int, typer.Option(help="Trials: independent runs from their own random starts.")]
 FineTuneRobots = Annotated[int | None, typer.Option("--fine-tune-robots", min=1, help="Robots per update while "

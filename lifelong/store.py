@@ -6,7 +6,6 @@ records), never an ORM row, so no caller holds a session open.
 from __future__ import annotations
 
 import hashlib
-import os
 import socket
 import time
 from collections.abc import Iterator, Sequence
@@ -25,7 +24,7 @@ from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
 from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import architecture, initial_networks, robot_head, state_architecture
 from lifelong.arenas.robots import EPUCK
-from lifelong.checkpoints import Lock, process_alive
+from lifelong.checkpoints import Lock, holder_alive, me
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
 from lifelong.evaluation import Policy, draws_label
@@ -57,6 +56,18 @@ class Constituents(NamedTuple):
     representation: int
     shares_init: bool
     """One seed and width: one full initial network (representation 2 cuts columns from it)."""
+
+
+class LeaseHolder(NamedTuple):
+    """The coordinator that holds a run's lease: where it runs, and when it took the run (epoch seconds)."""
+
+    host: str
+    pid: int
+    taken: float | None
+
+    def __str__(self) -> str:
+        when = "" if self.taken is None else f", started {time.strftime('%H:%M:%S', time.localtime(self.taken))}"
+        return f"{self.host}:{self.pid}{when}"
 
 
 class CompositionScore(NamedTuple):
@@ -275,20 +286,23 @@ class Store:
     # --- leases: one coordinator trains a run, the others wait for it ---------------------------------------
 
     def take_lease(self, key: str) -> bool:
-        """Claim the run ``key`` for this process; False where a live coordinator holds it (one whose lease was
-        renewed within ``LEASE_TTL`` seconds and, on this host, whose process still runs)."""
+        """Claim the run ``key`` for this process; False where a live coordinator holds it: one whose lease was
+        renewed within ``LEASE_TTL`` seconds and, on this host, whose process (the same pid, started at the same
+        time: not one that was given its pid since) still runs."""
         if self.lease_dir is not None:
-            return Lock(self.lease_dir / key).acquire()
-        mine = LeaseRow(key=key, host=socket.gethostname(), pid=os.getpid(), renewed_at=time.time())
+            return Lock(self.lease_dir / key, LEASE_TTL).acquire()
+        mine = me()
         for _ in range(2):
             try:
                 with self.write() as s:
-                    s.add(LeaseRow(**{c: getattr(mine, c) for c in ("key", "host", "pid", "renewed_at")}))
+                    now = time.time()
+                    s.add(LeaseRow(key=key, host=mine["host"], pid=mine["pid"], started=mine["started"],
+                                   taken_at=now, renewed_at=now))
                 return True
             except sqlalchemy.exc.IntegrityError:
                 with self.write() as s:
                     held = s.get(LeaseRow, key)
-                    if held is not None and held.pid == mine.pid and held.host == mine.host:
+                    if held is not None and _mine(held):
                         return True  # this process holds it already (another job of one batch): still ours
                     if held is not None and _live(held):
                         return False
@@ -297,31 +311,47 @@ class Store:
         return False
 
     def renew_leases(self, keys: Sequence[str]) -> None:
+        """The holder's heartbeat: a lease not renewed for ``LEASE_TTL`` seconds has expired."""
         if self.lease_dir is not None:
-            return  # a lease file lives as long as its holder's process
+            for key in keys:
+                Lock(self.lease_dir / key, LEASE_TTL).renew()
+            return
         with self.write() as s:
             for row in s.scalars(select(LeaseRow).where(LeaseRow.key.in_(list(keys)))):
-                row.renewed_at = time.time()
+                if _mine(row):
+                    row.renewed_at = time.time()
 
     def release_leases(self, keys: Sequence[str]) -> None:
         if self.lease_dir is not None:
             for key in keys:
-                Lock(self.lease_dir / key).release()
+                lock = Lock(self.lease_dir / key, LEASE_TTL)
+                if not lock.held_by_another():
+                    lock.release()
             return
         if not keys:
             return
         with self.write() as s:
             for row in s.scalars(select(LeaseRow).where(LeaseRow.key.in_(list(keys)))):
-                if row.pid == os.getpid() and row.host == socket.gethostname():
+                if _mine(row):
                     s.delete(row)
+
+    def lease_holder(self, key: str) -> LeaseHolder | None:
+        """The live coordinator other than this one that holds ``key``, if any."""
+        if self.lease_dir is not None:
+            lock = Lock(self.lease_dir / key, LEASE_TTL)
+            held = lock.held()
+            if held is None or not lock.held_by_another():
+                return None
+            return LeaseHolder(str(held.get("host")), int(held.get("pid", 0)), held.get("taken"))
+        with self.read() as s:
+            row = s.get(LeaseRow, key)
+            if row is None or not _live(row) or _mine(row):
+                return None
+            return LeaseHolder(row.host, row.pid, row.taken_at)
 
     def lease_held(self, key: str) -> bool:
         """Whether a live coordinator other than this one holds ``key``."""
-        if self.lease_dir is not None:
-            return Lock(self.lease_dir / key).held_by_another()
-        with self.read() as s:
-            row = s.get(LeaseRow, key)
-            return row is not None and _live(row) and not (row.pid == os.getpid() and row.host == socket.gethostname())
+        return self.lease_holder(key) is not None
 
     def last_skill_id(self) -> int:
         """The newest skill's id (0 in an empty library): a watermark for what is stored after it."""
@@ -525,7 +555,12 @@ LEASE_TTL = 60.0
 def _live(row: LeaseRow) -> bool:
     if time.time() - row.renewed_at > LEASE_TTL:
         return False
-    return row.host != socket.gethostname() or process_alive(row.pid)
+    return row.host != socket.gethostname() or holder_alive(row.pid, row.started)
+
+
+def _mine(row: LeaseRow) -> bool:
+    mine = me()
+    return row.pid == mine["pid"] and row.host == mine["host"] and row.started in (None, mine["started"])
 
 
 def _task_name_taken(exc: sqlalchemy.exc.IntegrityError) -> bool:

@@ -157,6 +157,9 @@ class Trainer:
 
     def __init__(self, store: Store, catalog: Catalog) -> None:
         self.store, self.catalog = store, catalog
+        self.wait = True
+        """Whether a run that another live coordinator is training is waited for (its result then reused);
+        False gives up at once, with an error naming that coordinator (``--no-wait``)."""
 
     def train(self, task: str, representation: int = FULL, budget: Budget = Budget(20, 5000), seed: int = 0,
               scaffolded: bool = True, config: A2CConfig | None = None, trials: int = 1,
@@ -404,6 +407,13 @@ class Trainer:
                  mark: int) -> int:
         """The skill another coordinator is training for ``job``, once it is stored; trained here if that
         coordinator's lease ends with no run of these settings stored."""
+        holder = self.store.lease_holder(job.lease_key)
+        if holder is not None and not self.wait:
+            raise LifelongError(f"{job.task.name} seed {job.seed} is being trained by {holder}; not waiting for it "
+                                "(--no-wait): rerun once it is stored, or without --no-wait to reuse its result")
+        if holder is not None:
+            warnings.warn(f"{job.task.name} seed {job.seed}: waiting for {holder}'s run of it, to reuse its result "
+                          "(--no-wait gives up instead)", stacklevel=2)
         while self.store.lease_held(job.lease_key):
             time.sleep(LEASE_POLL_S)
         found = self._stored_run(job)  # the holder's result (or, had it stopped without one, an older equal run)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from datetime import UTC, datetime
 
-from sqlalchemy import JSON, ForeignKey, LargeBinary, String, UniqueConstraint
+from sqlalchemy import JSON, BigInteger, ForeignKey, LargeBinary, String, UniqueConstraint
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 
@@ -157,6 +157,10 @@ class LeaseRow(Base):
     key: Mapped[str] = mapped_column(String(64), primary_key=True)
     host: Mapped[str] = mapped_column(String(255))
     pid: Mapped[int]
+    started: Mapped[int | None] = mapped_column(BigInteger, nullable=True)
+    """When the holder's process started (clock ticks since its host booted): a pid reused by another process
+    after the holder died is not taken for the holder."""
+    taken_at: Mapped[float | None] = mapped_column(nullable=True)
     renewed_at: Mapped[float]
 
 

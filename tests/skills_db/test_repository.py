@@ -189,7 +189,7 @@ def test_migrations_match_the_models(engine):
     assert diff == [], f"models and migrations differ: add a migration for {diff}"
 
 
-REVISIONS = ["0001", "0002", "0003", "0004", "0005", "0006", "0007", "0008"]
+REVISIONS = ["0001", "0002", "0003", "0004", "0005", "0006", "0007", "0008", "0009"]
 
 
 @pytest.mark.parametrize("start", [None, *REVISIONS[:-1]], ids=["empty", *REVISIONS[:-1]])
@@ -223,8 +223,9 @@ def _coordinator(url, seed0):
     lib = Library(url)
     tiny = A2CConfig(robots=2, n_steps=2)
     for i in range(25):
-        lib.train("p1", budget=Budget(1, 8), seed=seed0 + i, config=tiny, executor="inline")
-        lib.compose("C1", train_missing=True, budget=Budget(1, 8), executor="inline")
+        (p1,) = lib.train("p1", budget=Budget(1, 8), seed=seed0 + i, config=tiny, executor="inline")
+        # from its own p1: a composition of skills already composed would return the stored skill
+        lib.compose("C1", train_missing=True, budget=Budget(1, 8), executor="inline", skills={"p1": p1})
 
 
 def test_coordinators_train_and_compose_the_same_tasks_at_once(database_url):
@@ -296,7 +297,8 @@ def test_two_coordinators_train_the_same_runs_once(database_url):
     assert len(report["p1"].skills) == 1 and len(report["p3"].skills) == 1
     composed = [k.id for k in report["C1"].skills]
     parents = {tuple(p.skill for p in lib.skill_info(k).parents) for k in composed}
-    assert len(composed) == 2 and parents == {(report["p1"].skills[0].id, report["p3"].skills[0].id)}
+    # one composition, which the second returns (or, where both composed at the same moment, two equal ones)
+    assert len(composed) in (1, 2) and parents == {(report["p1"].skills[0].id, report["p3"].skills[0].id)}
     outs = at_once("train", "p2", "--episodes", "50", "--steps", "20000", "--trials", "2", "--executor", "inline")
     assert len({tuple(json.loads(o)["skills"]) for o in outs}) == 1  # both return the same two skills
     assert len({t.name: t for t in lib.report()}["p2"].skills) == 2
