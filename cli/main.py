@@ -230,6 +230,9 @@ def handled(fn: Callable) -> Callable:
             _remove_created()
             err.print(f"error: {exc}")
             raise typer.Exit(2) from None
+        except Interrupted as exc:  # a stop that training turned into its own error (solve, compose, demo): still
+            err.print(f"interrupted: {exc}")  # the signal's exit code, as for a KeyboardInterrupt
+            raise typer.Exit(_interrupted_exit()) from None
         except LifelongError as exc:
             err.print(f"failed: {exc}")
             raise typer.Exit(1) from None

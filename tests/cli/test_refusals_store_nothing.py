@@ -179,3 +179,12 @@ def test_composing_skills_of_different_learners_says_whose_configuration_the_ski
                                          r"constituent's configuration \(a2c\)"):
         composed = lib.compose_skills("C1", [p1, p3], "1")
     assert lib.skill_info(composed).hyperparameters.get("learner", "a2c") == "a2c"
+
+
+def test_a_stop_during_solves_training_exits_with_the_signals_code_not_as_a_failure(tmp_path, monkeypatch):
+    def stopped(*args, **kwargs):
+        raise lifelong.Interrupted("training interrupted; 0 finished runs stored, 1 checkpoint left")
+
+    monkeypatch.setattr(lifelong.Library, "solve", stopped)
+    r = invoke(tmp_path / "kb.db", "solve", "C1", "--target", "0.9")
+    assert r.exit_code == 130 and r.output.startswith("interrupted: training interrupted"), r.output
