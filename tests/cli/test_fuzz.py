@@ -209,11 +209,11 @@ def test_task_files(library, text, name):
 
 VALUES = ["p1", "p2", "p3", "C1", "C4", "nope", "1", "2", "4", "99", "0", "-1", "x", "nan", "1.5", "--",
           "Test_Arena_4", "Nowhere", "fuzz/p1", "fuzz/nope", "inline", "slurm", "lifelong.rewards:avoid_black",
-          "os:system", "gL", "zz", "ensemble", "task-arithmetic", "7", "true"]
+          "os:system", "gL", "zz", "ensemble", "task-arithmetic", "7", "true", "3000000000", str(2**63)]
 OPTIONS = ["--episodes", "--steps", "--trials", "--seed", "--arena", "--representation", "--executor", "--workers",
            "--n-steps", "--gamma", "--weight-init", "--grad-clip", "--method", "--weights", "--fine-tune", "--and",
            "--reward", "--features", "--random", "--json", "--task", "--reuse", "--non-scaffolded", "--train-missing",
-           "--bogus", "--help"]
+           "--bogus", "--help", "--no-wait", "--on"]
 COMMANDS = [["add-task"], ["train"], ["compose"], ["evaluate"], ["report"], ["show"], ["plot", "curves"],
             ["plot", "trajectory"], ["nope"], []]
 SMALL = {"--episodes": "1", "--steps": "16", "--trials": "1", "--fine-tune": "1"}
