@@ -140,3 +140,77 @@ def test_every_damaged_bundle_is_imported_faithfully_or_refused_with_the_target_
           + f"; peak memory grew {grew:.0f} MB")
     assert total >= EXAMPLES
     assert grew < 500, f"the cases took {grew:.0f} MB more at their peak: a check that is not bounded"
+
+
+PG_EXAMPLES = max(EXAMPLES // 10, 20)
+"""The PostgreSQL lane's cases: a tenth of SQLite's (each import there is a round trip to the server)."""
+
+
+@st.composite
+def legal_edits(draw, parts: dict[str, bytes]) -> dict[str, bytes]:
+    """Edits the check lets through, to text fields PostgreSQL holds stricter than SQLite (any characters, up to
+    the column's length): run tags, evaluations' arenas, a task's description; the manifest recomputed."""
+    parts = dict(parts)
+    skills = json.loads(parts["skills.json"])
+    text = st.text(st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",)), max_size=200)
+    for k in skills:
+        if draw(st.booleans()):
+            k["tag"] = draw(st.none() | text)
+        for e in k["evaluations"]:
+            e["arena"] = draw(text.map(lambda t: t[:128]))
+    parts["skills.json"] = json.dumps(skills).encode()
+    if draw(st.booleans()):
+        tasks = json.loads(parts["tasks.json"])
+        tasks[-1]["spec"]["description"] = draw(text)
+        parts["tasks.json"] = json.dumps(tasks).encode()
+    parts["manifest.json"] = json.dumps({"format": 1, "parts": {
+        n: hashlib.sha256(b).hexdigest() for n, b in parts.items() if n != "manifest.json"}}).encode()
+    return parts
+
+
+def _rows(lib: Library) -> dict[str, int]:
+    from lifelong.skills_db.models import EvaluationRow, InitRow, RunRow, SkillParent, SkillRow, TaskRow
+    from sqlalchemy import func, select
+
+    with lib.store.read() as s:
+        return {m.__tablename__: s.scalar(select(func.count()).select_from(m))
+                for m in (TaskRow, SkillRow, SkillParent, RunRow, EvaluationRow, InitRow)}
+
+
+def test_every_damaged_bundle_that_passes_the_check_imports_into_postgresql_or_changes_no_row(source, postgres_server,
+                                                                                              tmp_path_factory):
+    """What the content check lets through meets PostgreSQL, whose columns are stricter than SQLite's (string
+    lengths, 32-bit integers, no NUL): a faithful import, or an exit 2 that leaves every table's rows as they
+    were."""
+    parts, _ = source
+    folder = tmp_path_factory.mktemp("pg-cases")
+    lib = Library(postgres_server.database())
+    outcomes = {"refused by the check": 0, "refused at import": 0, "imported": 0}
+
+    @settings(max_examples=PG_EXAMPLES, deadline=None, database=None,
+              suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+    @given(st.data())
+    def case(data):
+        changed = data.draw(legal_edits(parts)) if data.draw(st.booleans()) else data.draw(damaged(parts))[0]
+        path = folder / "case.zip"
+        with zipfile.ZipFile(path, "w") as zf:
+            for name, blob in changed.items():
+                zf.writestr(name, blob)
+        try:
+            check_bundle(path)
+        except InputError:
+            outcomes["refused by the check"] += 1
+            return
+        before = _rows(lib)
+        try:
+            lib.import_skills(path)
+        except InputError as exc:
+            assert "\n" not in str(exc) and _rows(lib) == before
+            outcomes["refused at import"] += 1
+            return
+        outcomes["imported"] += 1
+
+    case()
+    lib.close()
+    print(f"\nbundle fuzz on PostgreSQL: {PG_EXAMPLES} cases: " + ", ".join(f"{v} {k}" for k, v in outcomes.items()))
+    assert sum(outcomes.values()) >= PG_EXAMPLES

@@ -352,3 +352,15 @@ def test_the_zip_directory_is_checked_before_any_member_is_unpacked(bundle, tmp_
     unpacked.clear()
     r = invoke(tmp_path / "big.db", "import", str(bundle))
     assert r.exit_code == 2 and "more than a bundle's part may" in r.output and unpacked == [], r.output
+
+
+def test_a_manifest_nested_past_recursion_is_refused_plainly(bundle, tmp_path):
+    with zipfile.ZipFile(bundle) as zf:
+        parts = {n: zf.read(n) for n in zf.namelist()}
+    parts["manifest.json"] = b"[" * 200_000 + b"]" * 200_000
+    bad = tmp_path / "nested.zip"
+    with zipfile.ZipFile(bad, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, blob in parts.items():
+            zf.writestr(name, blob)
+    r = invoke(tmp_path / "kb.db", "import", str(bad))
+    assert r.exit_code == 2 and "has no valid manifest.json" in r.output and not (tmp_path / "kb.db").exists()
