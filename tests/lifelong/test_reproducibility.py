@@ -26,10 +26,23 @@ GOLDEN = {
     "C1 fine-tuned": "89ff4bf7d185165b8fecc8fa3fc9c284fea5164e2241aa2ca8c0e57d8bbe011c",
     "C1 arbitration": "d1fd61b84f5fa86cca401b632e94f6667321ba438c1995873a7868b6d13014ee",
     "b1": "fcb7d5b6ad96235dc532faeaf1f0d91cfcbc8b4477a5cf0517f42ca5c41cae16",
+    "b1 seed 1": "42c7c11c812e60ba5dea1a22b491bd42a3b2ddd886a31746f2a5c5107a6c331b",
+    "b3 seed 1": "89507d302082ec3c87ccd3c96d3096a11e2d6e0324cdd8efa30c3461a42efdcb",
+    "B1 1": "f09b1e5a67df256424e0027ab9d40ef615c950ce345273493e1ad68bba8a2bbd",
+    "B1 task-arithmetic": "97fc23319479ecf444571a0d21e39c0864e299abdbb74dd7fd6cb7f5f22b1b1c",
+    "B1 ensemble": "8362a6f93afa018439ef2882bcbe474ccfa4b845da7142012effdca594659ae3",
+    "B1 product-of-experts": "ad304c95f62ffa5fa59cba2cde408399d3a02511e6f5611e9a811202b5a62931",
+    "B1 1 fine-tuned": "c7b87f272da9c01a0bc520bd20226e25cc430af03730cf2f7470d75f213f98c0",
     "C1 evaluation": "[-106.27907387740315, 20.59943247077358]",
+    "B1 evaluation, mean": "[6.174442005574605, 6.9994343105078425]",
+    "B1 evaluation, drawn": "[11.51811641105672, 6.5947477270658865]",
+    "B1 solve": ("[('reuse', None, 0), ('compose', '1', 0), ('constituent', None, 0), ('constituent', None, 0), ('fine"
+                 "-tune', None, 2048), ('scratch', None, 2048), ('scratch', None, 2048), ('scratch', None, 2048)]"),
 }
 """Actor sha256 of a short p1 run, C1 composed by method 1, fine-tuned and composed by arbitration, a short
-Burger b1 run, and the per-trial rewards of one evaluation of C1 (``python studies/golden_run.py``)."""
+Burger b1 run, the Burger's b1 and b3, B1 composed by every operator that takes them and fine-tuned, the
+per-trial rewards of one evaluation of C1 and of B1 (by the mean, and drawing), and one solve of B1's path
+(``python studies/golden_run.py``)."""
 
 ANOTHER_CPU = {
     "OPENBLAS_CORETYPE": "Prescott",

@@ -57,9 +57,9 @@ def test_compose_trains_missing_once(tmp_path):
     lib.add_builtin_tasks()
     first = lib.compose("C1", train_missing=True, budget=Budget(1, 128), executor="inline")
     trained = [s for t in lib.report() for s in t.skills if s.origin == "trained"]
-    second = lib.compose("C1", executor="inline")  # idempotent: trains nothing
+    second = lib.compose("C1", executor="inline")  # idempotent: trains nothing, and composes the same skills again
     assert len([s for t in lib.report() for s in t.skills if s.origin == "trained"]) == len(trained) == 2
-    assert second != first
+    assert second == first  # into the skill already stored
 
 
 def test_failures_are_reported_against_their_task(tmp_path):
