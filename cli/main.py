@@ -6,6 +6,7 @@ from __future__ import annotations
 import atexit
 import json
 import os
+import re
 import shlex
 import signal
 import sys
@@ -56,6 +57,9 @@ bench_app = typer.Typer(help="Throughput benchmarks (ratios measured in the same
 app.add_typer(bench_app, name="bench")
 plot_app = typer.Typer(help="Figures: reward curves and trajectories (PNG).", no_args_is_help=True)
 app.add_typer(plot_app, name="plot")
+results_app = typer.Typer(help="Results kept as data (docs/results/*.json): record, check against a rerun, render "
+                          "docs/results.md's tables.", no_args_is_help=True)
+app.add_typer(results_app, name="results")
 _no_color = bool(os.environ.get("NO_COLOR"))
 def _console(stderr: bool = False) -> Console:
     """Messages print as one line each (soft wrap), and on a pipe or in a file, where rich would assume 80
@@ -982,6 +986,98 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
 
         err.print(f"page: {write_experiment_site(result, name, html)}")
     err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
+
+
+ResultsDir = typer.Option(Path("docs/results"), "--dir", help="Where the stored results are.")
+ResultsDoc = typer.Option(Path("docs/results.md"), "--doc", help="The document whose result blocks are rendered.")
+
+
+def _render_doc(doc: Path, folder: Path) -> list[str]:
+    """Rewrite ``doc``'s result blocks from the stored results; the names of the blocks it holds."""
+    from lifelong.experiments import records
+
+    if not doc.is_file():
+        raise InputError(f"{doc}: no such document (run from the repository's root, or give --doc)")
+    text = doc.read_text()
+    names = records.blocks_in(text)
+    missing = [n for n in names if not records.path_of(n, folder).is_file()]
+    if missing:
+        raise InputError(f"{doc} has result blocks with no stored result in {folder}: {', '.join(missing)}")
+    doc.write_text(records.rendered(text, [records.load(n, folder) for n in names]))
+    return names
+
+
+@results_app.command("record")
+@handled
+def results_record(name: str = typer.Argument(..., help="The result's name (its file: DIR/NAME.json)."),
+                   command: list[str] = typer.Argument(..., help="The lifelong arguments after `--`: experiment "
+                                                       "... (no --db, --figures or --json: the rerun adds them)."),
+                   folder: Path = ResultsDir, doc: Path = ResultsDoc) -> None:
+    """Run an experiment into a scratch knowledge base and keep its result as data, with its command, commit,
+    date, machine, wall time and every skill's sha256; then render DOC's block of it, if DOC has one.
+
+    Example: lifelong results record stream-paper-quick -- experiment stream --scale quick
+    """
+    from lifelong.experiments import records
+
+    if not re.fullmatch(r"[\w.-]+", name):
+        raise InputError(f"a result's name holds letters, digits, '_', '.' and '-' only, got {name!r}")
+    record = records.rerun(name, command)
+    err.print(f"wrote {records.save(record, folder)} ({record.wall_time_s:,.0f} s)")
+    if doc.is_file() and name in records.blocks_in(doc.read_text()):
+        _render_doc(doc, folder)
+        err.print(f"rendered its table in {doc}")
+
+
+@results_app.command("check")
+@handled
+def results_check(names: list[str] = typer.Argument(None, help="Stored results to check (default: all)."),
+                  update: bool = typer.Option(False, "--update", help="Store the rerun's result instead, and "
+                                              "render DOC's tables from it."),
+                  folder: Path = ResultsDir, doc: Path = ResultsDoc) -> None:
+    """Rerun each stored result's command into a scratch knowledge base and compare every step count, score and
+    skill sha256 with the stored one, exactly; print what differs, row by row; exit 1 if anything does.
+
+    Example: lifelong results check stream-paper-quick ; lifelong results check --update
+    """
+    from lifelong.experiments import records
+
+    names = names or records.stored_names(folder)
+    if not names:
+        raise InputError(f"no stored results in {folder}: `lifelong results record NAME -- experiment ...` first")
+    stored = [records.load(n, folder) for n in names]  # every name checked before anything runs
+    drifted = 0
+    for record in stored:
+        fresh = records.rerun(record.name, record.command)
+        diff = records.differences(record, fresh)
+        if update:
+            records.save(fresh, folder)
+        if diff:
+            drifted += 1
+            out.print(f"{record.name}: {plural(len(diff), 'value')} {'differs' if len(diff) == 1 else 'differ'} from "
+                      f"{records.path_of(record.name, folder)} "
+                      f"(stored {record.date}, commit {record.commit}):", markup=False)
+            for line in diff:
+                out.print(f"  {line}", markup=False)
+        else:
+            out.print(f"{record.name}: the rerun gives the stored result exactly ({fresh.wall_time_s:,.0f} s)")
+    if update and doc.is_file():
+        _render_doc(doc, folder)
+    if drifted and not update:
+        err.print(f"{drifted} of {plural(len(stored), 'result')} drifted: `lifelong results check --update` stores "
+                  "the reruns (say in docs/notes/ what moved them)")
+        raise typer.Exit(1)
+
+
+@results_app.command("render")
+@handled
+def results_render(folder: Path = ResultsDir, doc: Path = ResultsDoc) -> None:
+    """Rewrite DOC's result blocks from the stored results (no rerun): what a test holds DOC to.
+
+    Example: lifelong results render
+    """
+    names = _render_doc(doc, folder)
+    err.print(f"rendered {plural(len(names), 'result block')} in {doc}")
 
 
 HEARTBEAT_S = 60.0
