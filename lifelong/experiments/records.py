@@ -166,7 +166,7 @@ def block(record: ResultRecord) -> str:
 
     table = markdown(record.result).strip()
     return (f"<!-- result: {record.name} -->\n{table}\n\n*`lifelong {' '.join(record.command)}`: {record.date}, "
-            f"commit {record.commit}, {record.machine}, {record.wall_time_s:,.0f} s. Data: "
+            f"{record.machine}, {record.wall_time_s:,.0f} s (the commit is in its data). Data: "
             f"[results/{record.name}.json](results/{record.name}.json); `lifelong results check {record.name}` "
             "reruns it.*\n<!-- end result -->")
 
