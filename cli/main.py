@@ -498,9 +498,9 @@ def solve(task: str = typer.Argument(..., help="A task of the library: a primiti
     check = lifelong.Check(check_trials, check_episodes, check_steps, arena=arena, deterministic=by_mean(actions))
     lib = _library()
     lib.trainer.wait = not no_wait
-    with heartbeat(f"solve {task}", lib):
-        sol = lib.solve(task, target, target_reward, check, lifelong.Limits(increment, cap, fine_tune_cap), seed,
-                        workers=workers, constituent_budget=_budget(constituent_episodes, constituent_steps))
+    solver = lib.solver(check, lifelong.Limits(increment, cap, fine_tune_cap), workers=workers)
+    with heartbeat(f"solve {task}", lib, solver.progress):
+        sol = solver.solve_task(task, target, target_reward, seed, _budget(constituent_episodes, constituent_steps))
     for step in (h for h in sol.history if h.action == "train-constituent"):
         err.print(f"trained {step.note.split()[0]} first: skill {step.skill}, {step.steps:,} steps")
     if as_json:

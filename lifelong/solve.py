@@ -205,6 +205,8 @@ class Solver:
         self.store, self.trainer, self.composer, self.evaluator = store, trainer, composer, evaluator
         self.catalog = trainer.catalog
         self.check, self.limits, self.executor, self.workers = check, limits, executor, workers
+        self._attempts: list[_Attempt] = []
+        """The requests of the solve under way (what :meth:`progress` reports on)."""
 
     # --- judging ------------------------------------------------------------------------------------------
 
@@ -283,8 +285,20 @@ class Solver:
         trained = self.train_missing(spec, constituent_budget, seed)
         return self.solve([SolveRequest(spec.name, float(target_reward), seed)])[0].after(trained)
 
+    def progress(self, elapsed: float) -> str:
+        """What a long command says of the solve under way (a heartbeat's line): the increments trained of the
+        most the limits allow, and at that pace the longest it can still take."""
+        attempts = self._attempts
+        budgeted, cap = sum(a.budgeted for a in attempts), self.limits.cap * len(attempts)
+        settled = sum(a.verdict is not None for a in attempts)
+        pace = (f", at most about {elapsed / budgeted * (cap - budgeted) / 60:.0f} min left at this pace"
+                if 0 < budgeted < cap else "")
+        return (f"{budgeted:,} of at most {cap:,} training steps spent{pace}; "
+                f"{settled} of {plural(len(attempts), 'task')} settled")
+
     def solve(self, requests: Sequence[SolveRequest]) -> list[Solution]:
         attempts = [_Attempt(r, self.catalog.task(r.task)) for r in requests]
+        self._attempts = attempts
         library = [a for a in attempts if a.request.strategy == "library"]
         self._reuse(library)
         self._compose_all([a for a in library if a.verdict is None and a.spec.compound])

@@ -150,7 +150,7 @@ def test_long_commands_say_what_they_are_doing_when_stderr_is_a_log(tmp_path, mo
     assert r.exit_code == 0 and "compose C1: still running" in r.output, r.output
     r = invoke(db, "solve", "C3", "--target-reward", "-1e9", "--constituent-episodes", "4",
                "--constituent-steps", "2000")
-    assert r.exit_code == 0 and "solve C3: still running" in r.output, r.output
+    assert r.exit_code == 0 and "solve C3: still running" in r.output and "training steps spent" in r.output, r.output
 
 
 def test_composing_the_same_skills_again_returns_the_stored_skill_whose_record_matches_its_network(tmp_path):
@@ -185,6 +185,6 @@ def test_a_stop_during_solves_training_exits_with_the_signals_code_not_as_a_fail
     def stopped(*args, **kwargs):
         raise lifelong.Interrupted("training interrupted; 0 finished runs stored, 1 checkpoint left")
 
-    monkeypatch.setattr(lifelong.Library, "solve", stopped)
+    monkeypatch.setattr(lifelong.solve.Solver, "solve_task", stopped)
     r = invoke(tmp_path / "kb.db", "solve", "C1", "--target", "0.9")
     assert r.exit_code == 130 and r.output.startswith("interrupted: training interrupted"), r.output
