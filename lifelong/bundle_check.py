@@ -234,8 +234,8 @@ def _check(files: dict[str, bytes]) -> None:
             try:
                 config_from_stored(k.hyperparameters)
             except (InputError, TypeError) as exc:
-                raise ValueError(f"{what}: hyperparameters are not a {k.hyperparameters.get('learner', 'a2c')} "
-                                 f"configuration ({str(exc).splitlines()[0]})") from None
+                raise ValueError(f"{what}: hyperparameters are not a configuration of its learner, "
+                                 f"{k.hyperparameters.get('learner', 'a2c')} ({str(exc).splitlines()[0]})") from None
         spec = _spec(k.architecture, what)
         _weights(files, k.actor, spec, k.features, f"{what}'s actor")
         _weights(files, k.critic, _critic(spec), k.features, f"{what}'s critic", empty=True)

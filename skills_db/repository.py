@@ -239,34 +239,36 @@ def add_evaluation(session: Session, skill_id: int, arena: str, per_trial: list[
                    steps_per_episode: int, task: str | None = None, draws: str | None = None,
                    purpose: str | None = None) -> EvaluationRow:
     """Store every per-episode reward of every trial; mean and std are over the trials' averages."""
-    import numpy as np
-
-    trial_means = np.array([np.mean(t) for t in per_trial])
     skill = get_skill(session, skill_id)
-    row = EvaluationRow(skill_id=skill.id, task=task or skill.task.name, arena=arena, trials=len(per_trial),
-                        episodes=len(per_trial[0]), steps_per_episode=steps_per_episode, per_trial=per_trial,
-                        mean=float(trial_means.mean()), std=float(trial_means.std()), seeds=seeds, draws=draws,
-                        purpose=purpose)
+    row = EvaluationRow(skill_id=skill.id, task=task or skill.task.name, arena=arena,
+                        steps_per_episode=steps_per_episode, per_trial=per_trial, seeds=seeds, draws=draws,
+                        purpose=purpose, **_over_trials(per_trial))
     session.add(row)
     session.flush()
     return row
 
 
+def _over_trials(per_trial: list[list[float]]) -> dict[str, Any]:
+    """What a stored test records of its per-episode rewards: trials, episodes, and the mean and std over the
+    trials' averages."""
+    import numpy as np
+
+    trial_means = np.array([np.mean(t) for t in per_trial])
+    return {"trials": len(per_trial), "episodes": len(per_trial[0]), "mean": float(trial_means.mean()),
+            "std": float(trial_means.std())}
+
+
 def add_baseline(session: Session, task: str, arena: str, per_trial: list[list[float]], seeds: list[int],
                  steps_per_episode: int) -> BaselineRow:
     """Store the random policy's rewards on ``task`` once per setting: the same seeds give the same rewards."""
-    import numpy as np
-
     same = session.scalars(select(BaselineRow).where(
         BaselineRow.task == task, BaselineRow.arena == arena, BaselineRow.episodes == len(per_trial[0]),
         BaselineRow.steps_per_episode == steps_per_episode)).all()
     for row in same:
         if row.seeds == seeds:
             return row
-    trial_means = np.array([np.mean(t) for t in per_trial])
-    row = BaselineRow(task=task, arena=arena, trials=len(per_trial), episodes=len(per_trial[0]),
-                      steps_per_episode=steps_per_episode, per_trial=per_trial, mean=float(trial_means.mean()),
-                      std=float(trial_means.std()), seeds=seeds)
+    row = BaselineRow(task=task, arena=arena, steps_per_episode=steps_per_episode, per_trial=per_trial, seeds=seeds,
+                      **_over_trials(per_trial))
     session.add(row)
     session.flush()
     return row

@@ -190,6 +190,37 @@ def garbage_weights(parts):
     parts[name] = b"garbage instead of weights"
 
 
+def edit_task(edit):
+    def change(parts):
+        tasks = json.loads(parts["tasks.json"])
+        edit(tasks)
+        parts["tasks.json"] = json.dumps(tasks).encode()
+    return change
+
+
+def edit_evaluation(field, value):
+    def edit(parts):
+        skills = json.loads(parts["skills.json"])
+        skills[-1]["evaluations"][0][field] = value
+        parts["skills.json"] = json.dumps(skills).encode()
+    return edit
+
+
+def nan_obstacle(tasks):
+    arena = tasks[0]["spec"]["scaffold_arena"]
+    arena["obstacles"][0]["center"][0] = float("nan")
+
+
+def deeply_nested(parts):
+    parts["tasks.json"] = b"[" * 200_000 + b"]" * 200_000
+
+
+def nul_in_a_string(parts):
+    skills = json.loads(parts["skills.json"])
+    skills[0]["tag"] = "b/p1\x00"
+    parts["skills.json"] = json.dumps(skills).encode()
+
+
 @pytest.mark.parametrize("damage,needle", [
     (nan_weight, "hold NaN or infinite values"),
     (broken_header, "is not valid safetensors"),
@@ -201,8 +232,30 @@ def garbage_weights(parts):
     (edit_skill("task", "C9"), "a task the bundle does not hold"),
     (edit_skill("origin", KeyError), "origin: Field required"),
     (edit_skill("representation", "1"), "representation: Input should be 1 or 2"),
+    # every field bounded, every resource bounded before work (issue 50, items 12-15)
+    (edit_skill("hyperparameters", None), "hyperparameters: Input should be a valid dictionary"),
+    (edit_task(nan_obstacle), "finite number"),
+    (edit_skill("seed", -1), "seed: Input should be greater than or equal to 0"),
+    (edit_skill("seed", 2**63), "seed: Input should be less than or equal to 2147483647"),
+    (edit_skill("run", lambda r: r | {"episodes": -3}), "run.episodes: Input should be greater than or equal to 1"),
+    (edit_skill("run", lambda r: r | {"wall_time": -1.0}), "run.wall_time: Input should be greater than or equal"),
+    (edit_skill("run", lambda r: r | {"episode_rewards": [float("inf")]}), "must be a finite number"),
+    (edit_evaluation("trials", 0), "trials: Input should be greater than or equal to 1"),
+    (edit_evaluation("per_trial", [["a"]]), "per_trial.0.0"),
+    (edit_evaluation("mean", float("nan")), "mean: must be a finite number"),
+    (edit_skill("origin", "trained", which=2), "a trained skill has no parents"),
+    (edit_skill("tag", "x" * 201), "tag: String should have at most 200 characters"),
+    (nul_in_a_string, "NUL character"),
+    (edit_skill("arena", None), "arena: Input should be a valid string"),
+    (edit_skill("features", lambda f: [f[0]] * len(f)), "more than once"),
+    (edit_skill("architecture", lambda a: a | {"hidden": 50_000_000}), "more than a bundle may hold"),
+    (edit_skill("hyperparameters", lambda h: h | {"learning_rate": "fast"}), "not a configuration of its learner, a2c"),
+    (deeply_nested, "nested too deeply"),
 ], ids=["nan", "header", "garbage", "inputs-13", "short-features", "seed-abc", "lineage", "task", "no-origin",
-        "representation-str"])
+        "representation-str", "hyperparameters-null", "nan-obstacle", "negative-seed", "seed-2**63",
+        "negative-episodes", "negative-wall-time", "inf-reward", "zero-trials", "string-rewards", "nan-mean",
+        "relabelled", "long-tag", "nul", "arena-null", "duplicate-features", "huge-network", "bad-hyperparameters",
+        "nested"])
 def test_a_bundle_whose_content_is_wrong_is_refused_even_with_a_recomputed_manifest(bundle, tmp_path, damage,
                                                                                      needle):
     bad = rewritten(bundle, tmp_path / "bad.zip", recomputed(damage))
@@ -248,73 +301,6 @@ def test_imports_at_once_into_one_empty_knowledge_base_all_succeed(bundle, datab
     tasks = {t.name: t for t in lib.report()}
     assert len(tasks["C1"].skills) == 2 and len(tasks["p1"].skills) == 1  # each skill once
     lib.close()
-
-
-# --- every field bounded, every resource bounded before work (issue 50, items 12-15) ---------------------------
-
-def edit_task(edit):
-    def change(parts):
-        tasks = json.loads(parts["tasks.json"])
-        edit(tasks)
-        parts["tasks.json"] = json.dumps(tasks).encode()
-    return change
-
-
-def edit_evaluation(field, value):
-    def edit(parts):
-        skills = json.loads(parts["skills.json"])
-        skills[-1]["evaluations"][0][field] = value
-        parts["skills.json"] = json.dumps(skills).encode()
-    return edit
-
-
-def nan_obstacle(tasks):
-    arena = tasks[0]["spec"]["scaffold_arena"]
-    arena["obstacles"][0]["center"][0] = float("nan")
-
-
-def deeply_nested(parts):
-    parts["tasks.json"] = b"[" * 200_000 + b"]" * 200_000
-
-
-def nul_in_a_string(parts):
-    skills = json.loads(parts["skills.json"])
-    skills[0]["tag"] = "b/p1\x00"
-    parts["skills.json"] = json.dumps(skills).encode()
-
-
-@pytest.mark.parametrize("damage,needle", [
-    (edit_skill("hyperparameters", None), "hyperparameters: Input should be a valid dictionary"),
-    (edit_task(nan_obstacle), "finite number"),
-    (edit_skill("seed", -1), "seed: Input should be greater than or equal to 0"),
-    (edit_skill("seed", 2**63), "seed: Input should be less than or equal to 2147483647"),
-    (edit_skill("run", lambda r: r | {"episodes": -3}), "run.episodes: Input should be greater than or equal to 1"),
-    (edit_skill("run", lambda r: r | {"wall_time": -1.0}), "run.wall_time: Input should be greater than or equal"),
-    (edit_skill("run", lambda r: r | {"episode_rewards": [float("inf")]}), "must be a finite number"),
-    (edit_evaluation("trials", 0), "trials: Input should be greater than or equal to 1"),
-    (edit_evaluation("per_trial", [["a"]]), "per_trial.0.0"),
-    (edit_evaluation("mean", float("nan")), "mean: must be a finite number"),
-    (edit_skill("origin", "trained", which=2), "a trained skill has no parents"),
-    (edit_skill("tag", "x" * 201), "tag: String should have at most 200 characters"),
-    (nul_in_a_string, "NUL character"),
-    (edit_skill("arena", None), "arena: Input should be a valid string"),
-    (edit_skill("features", lambda f: [f[0]] * len(f)), "more than once"),
-    (edit_skill("architecture", lambda a: a | {"hidden": 50_000_000}), "more than a bundle may hold"),
-    (edit_skill("hyperparameters", lambda h: h | {"learning_rate": "fast"}), "hyperparameters are not a a2c"),
-    (deeply_nested, "nested too deeply"),
-], ids=["hyperparameters-null", "nan-obstacle", "negative-seed", "seed-2**63", "negative-episodes",
-        "negative-wall-time", "inf-reward", "zero-trials", "string-rewards", "nan-mean", "relabelled", "long-tag",
-        "nul", "arena-null", "duplicate-features", "huge-network", "bad-hyperparameters", "nested"])
-def test_every_field_of_every_record_is_bounded_before_anything_is_built_or_stored(bundle, tmp_path, damage,
-                                                                                  needle):
-    bad = rewritten(bundle, tmp_path / "bad.zip", recomputed(damage))
-    target = tmp_path / "target"
-    target.mkdir()
-    Library(str(target / "kb.db")).close()
-    before = snapshot(target)
-    r = invoke(target / "kb.db", "import", str(bad))
-    assert r.exit_code == 2 and needle in r.output.replace("\n", " "), r.output
-    assert "Error" not in r.output.split(":")[0] and "Traceback" not in r.output and snapshot(target) == before
 
 
 def test_the_zip_directory_is_checked_before_any_member_is_unpacked(bundle, tmp_path, monkeypatch):
