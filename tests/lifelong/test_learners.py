@@ -129,7 +129,8 @@ def test_and_min_refuses_skills_of_different_learners(tmp_path):
                                                                      batch_size=16, n_epochs=1), executor="inline")
     with pytest.raises(InputError, match="different learners \\(a2c, ppo\\)"):
         lib.compose_skills("C1", [p1, p3], "and-min")
-    assert lib.compose_skills("C1", [p1, p3], "1") > 0  # averaging does not read the policies
+    with pytest.warns(UserWarning, match="different learners"):  # which it says
+        assert lib.compose_skills("C1", [p1, p3], "1") > 0  # averaging does not read the policies
 
 
 def test_the_custom_learner_of_docs_api_md_trains_from_the_cli(tmp_path):
