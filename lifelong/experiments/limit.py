@@ -25,10 +25,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from lifelong.arenas import ArenaError, ArenaSpec, load_arena
-from lifelong.arenas.features import sensor_of
-from lifelong.arenas.robots import EPUCK
 from lifelong.composition import OPERATORS, operator
 from lifelong.errors import InputError
+from lifelong.experiments.draws import arena_lacks
 from lifelong.experiments.files import experiment_file
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.runner import Experiment, suite
@@ -87,35 +86,6 @@ class LimitPlan:
     """The composition operators measured zero-shot (`lifelong compose --help` lists them)."""
     target: float
     """Fine-tuning stops at this share of scratch's normalized score."""
-
-
-NEEDS = {"reflectance": "black floor", "camera_bins": "a blue robot", "light": "a light"}
-"""What an arena must hold for another robot's sensor of each type to read anything (the lidar always does)."""
-
-
-def arena_lacks(arena: ArenaSpec, features: tuple[str, ...]) -> list[str]:
-    """What ``arena`` lacks for these features ever to fire, one entry per sensor (``black floor (gL, gR)``)."""
-    by_sensor: dict[str, tuple[str, list[str]]] = {}
-    if arena.robot_name != EPUCK:
-        holds = {"reflectance": bool(arena.black_regions), "camera_bins": bool(arena.blue_robots),
-                 "light": bool(arena.lights)}
-        for feature in features:
-            kind = arena.robot_spec.sensor_of(feature).type
-            if not holds.get(kind, True):
-                by_sensor.setdefault(kind, (NEEDS[kind], []))[1].append(feature)
-        return [f"{what} ({', '.join(names)})" for what, names in by_sensor.values()]
-    for feature in features:
-        sensor = sensor_of(feature)
-        if sensor.name == "ground" and not arena.black_regions:
-            what = "black floor"
-        elif sensor.name == "camera" and not arena.blue_robots:
-            what = "a blue robot"
-        elif sensor.present is not None and not sensor.present(arena):
-            what = f"what the {sensor.name} sensor reads"
-        else:
-            continue
-        by_sensor.setdefault(sensor.name, (what, []))[1].append(feature)
-    return [f"{what} ({', '.join(names)})" for what, names in by_sensor.values()]
 
 
 def read_limit(path: str | Path | None, lib: Library) -> LimitPlan:
