@@ -15,15 +15,20 @@ curves (clipped to [0, 1], best skill so far, held after solve stops) over the t
 
 from __future__ import annotations
 
+import itertools
+import random
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from lifelong.arenas import ArenaError, load_arena
 from lifelong.errors import InputError
+from lifelong.experiments.draws import arena_lacks
 from lifelong.experiments.files import experiment_file
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.runner import Experiment, suite
@@ -32,15 +37,35 @@ from lifelong.experiments.stats import over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.solve import Check, Limits, Solution, SolveRequest, Strategy, reward_at
-from lifelong.tasks import TaskSpec, every_builtin_task, read_toml, task_from_file
+from lifelong.tasks import TaskSpec, conjunction, every_builtin_task, read_toml, task_from_file
 
 CHECKS = {"quick": Check(trials=3, episodes=2, steps=1_000), "paper": Check(trials=5, episodes=2, steps=2_000)}
 """Solve's check at each scale (scales with another gamma use their base scale's)."""
 
 
+class StreamDraw(BaseModel):
+    """A stream drawn rather than listed: its primitives first, then ``compounds`` ANDs of ``sizes[0]`` to
+    ``sizes[1]`` of them, every set at most once, in the order ``seed`` draws them."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    primitives: list[str] = Field(min_length=2)
+    """Names or task files (``*.toml``, relative to the stream file) of primitives."""
+    compounds: int = Field(ge=1)
+    """How many compounds to draw (at most as many sets of ``sizes`` as the primitives make)."""
+    sizes: tuple[int, int] = (2, 4)
+    """The fewest and the most primitives a compound has."""
+    and_reward: Literal["mean", "min"] = "mean"
+    """The ANDs' reward: the constituents' mean (the paper's) or their min (no partial credit)."""
+    seed: int = Field(0, ge=0)
+    """The draw's seed: the same seed, the same stream."""
+    arena: str | None = None
+    """Where a new compound is trained and tested (a built-in name or ``*.toml``); default: the robot's test
+    arena. A compound the library already has keeps its own."""
+
+
 class StreamFile(BaseModel):
     """A stream as written: ``tasks`` are names (the paper's, or stored) or task files (``*.toml``, relative
-    to the stream file), in the order they arrive."""
+    to the stream file), in the order they arrive; or ``[draw]`` draws them."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: str | None = None
@@ -49,8 +74,17 @@ class StreamFile(BaseModel):
     """One line for people."""
     target: float = Field(0.95, gt=0, le=2)
     """Each task counts as done at this share of its scratch skill's normalized score."""
-    tasks: list[str] = Field(min_length=1)
+    tasks: list[str] | None = Field(None, min_length=1)
     """The tasks in arrival order: names (built-in or stored) or task files (`*.toml`, relative to this file)."""
+    draw: StreamDraw | None = None
+    """Draw the tasks instead (``[draw]``): the built-in long streams (``paper-long``, ``paper-long-min``,
+    ``burger-long``, ``burger-long-min``) are drawn so."""
+
+    @model_validator(mode="after")
+    def _listed_or_drawn(self) -> StreamFile:
+        if (self.tasks is None) == (self.draw is None):
+            raise ValueError("a stream lists its tasks (tasks = [...]) or draws them ([draw]): one of the two")
+        return self
 
 
 @dataclass(frozen=True)
@@ -80,8 +114,12 @@ def read_stream(path: str | Path | None, lib: Library) -> Stream:
             raise InputError(f"{path}: unknown task {name!r}; the stream knows the built-in tasks "
                              f"({', '.join(every_builtin_task())}), the library's and task files (*.toml)") from None
 
-    for position, entry in enumerate(data.tasks):
-        spec = task_from_file(path.parent / entry, lookup) if entry.endswith(".toml") else lookup(entry)
+    def entry_spec(entry: str) -> TaskSpec:
+        return task_from_file(path.parent / entry, lookup) if entry.endswith(".toml") else lookup(entry)
+
+    # listed: read one by one, so that a task file may build on the ones before it (a generator, not a list)
+    entries = (entry_spec(e) for e in data.tasks) if data.draw is None else _drawn(path, data.draw, lib, entry_spec)
+    for position, spec in enumerate(entries):
         late = [c for c in spec.constituent_names if c not in seen]
         if late:
             raise InputError(f"{path}: tasks[{position}] {spec.name} arrives before its constituent "
@@ -91,6 +129,54 @@ def read_stream(path: str | Path | None, lib: Library) -> Stream:
         seen[spec.name] = spec
         order.append(spec)
     return Stream(data.name or path.stem, data.target, tuple(order))
+
+
+def _drawn(path: Path, draw: StreamDraw, lib: Library, entry_spec) -> list[TaskSpec]:
+    """The primitives, then the compounds ``draw`` asks for: each set of primitives at most once, a set the
+    library already has an AND of (of the same reward) as that task, every other a new AND tested in the
+    draw's arena, which must hold what each constituent's features read."""
+    prims = []
+    for i, entry in enumerate(draw.primitives):
+        try:
+            prims.append(entry_spec(entry))
+        except InputError as exc:  # the message names the file: it now names the key too
+            raise InputError(str(exc).replace(f"{path}: ", f"{path}: draw.primitives[{i}]: ", 1)) from None
+    for i, p in enumerate(prims):
+        if p.kind != "primitive":
+            raise InputError(f"{path}: draw.primitives[{i}] {p.name} is an {p.kind.upper()}; a draw lists primitives")
+    if len({p.name for p in prims}) != len(prims):
+        raise InputError(f"{path}: draw.primitives lists a primitive twice")
+    low, high = draw.sizes
+    if not 2 <= low <= high <= len(prims):
+        raise InputError(f"{path}: draw.sizes {list(draw.sizes)}: a compound has from 2 to the {len(prims)} "
+                         "primitives listed, the smaller size first")
+    sets = [c for n in range(low, high + 1) for c in itertools.combinations(prims, n)]
+    if draw.compounds > len(sets):
+        raise InputError(f"{path}: draw.compounds asks for {draw.compounds}, and {len(prims)} primitives make "
+                         f"{len(sets)} compounds of {low} to {high}; ask for at most {len(sets)}")
+    robot = plan_robot(prims, None, path)
+    try:
+        local = path.parent / draw.arena if draw.arena else None
+        arena = load_arena(local if draw.arena and draw.arena.endswith(".toml") else draw.arena
+                           or suite(robot).test_arena)
+    except ArenaError as exc:
+        raise InputError(f"{path}: draw.arena: {exc}") from None
+    stored = {frozenset(t.constituent_names): t for t in (*every_builtin_task().values(), *lib.tasks())
+              if t.kind == "and" and t.and_reward == draw.and_reward}
+    out = list(prims)
+    for parts in random.Random(draw.seed).sample(sets, draw.compounds):
+        names = [p.name for p in parts]
+        task = stored.get(frozenset(names))
+        if task is None:
+            prefix = "and-min-" if draw.and_reward == "min" else "and-"
+            task = conjunction(prefix + "-".join(names), parts, arena, test_arena=arena, and_reward=draw.and_reward)
+        where = task.resolve_arena(None)
+        lacks = [f"{what} for {p.name}" for p in parts for what in arena_lacks(where, p.features)]
+        if lacks:
+            raise InputError(f"{path}: {task.name} is tested in {where.name}, which lacks {'; '.join(lacks)}; "
+                             "give draw.arena one that holds them")
+        out.append(task)
+    return out
 
 
 def settings(scale: Scale, increment: int | None = None) -> tuple[Check, Limits]:
