@@ -19,10 +19,10 @@ BAD = {
 }
 
 
-def test_nine_builtin_arenas_of_the_e_puck_and_five_of_the_burger():
+def test_ten_builtin_arenas_of_the_e_puck_and_five_of_the_burger():
     names = builtin_arena_names()
     epuck = [n for n in names if load_arena(n).robot is None]
-    assert len(epuck) == 9 and len(names) == 14
+    assert len(epuck) == 10 and len(names) == 15 and "Mixed_Test_Arena" in epuck
     for name in epuck:
         assert load_arena(name).size == (2.0, 2.0)
     for name in set(names) - set(epuck):

@@ -55,7 +55,8 @@ def test_solve_stops_at_its_cap_and_says_so_then_reuses(db):
 @pytest.mark.parametrize("text, message", [
     ('tasks = ["C1", "p1", "p3"]', "C1 arrives before its constituent p1, p3"),
     ('tasks = ["p1", "nope"]', "unknown task 'nope'"),
-    ("name = 3", "tasks"),
+    ('name = "no tasks"', "lists its tasks (tasks = [...]) or draws them ([draw])"),
+    ("name = 3", "name: Input should be a valid string"),
 ])
 def test_experiment_stream_refuses_a_bad_stream_byte_identical(db, text, message):
     stream = db.parent.parent / "s.toml"
