@@ -6,6 +6,7 @@ records), never an ORM row, so no caller holds a session open.
 from __future__ import annotations
 
 import hashlib
+import math
 import socket
 import time
 from collections.abc import Iterator, Sequence
@@ -476,9 +477,10 @@ class Store:
             repo.add_baseline(s, task, arena, per_trial, seeds, steps)
 
     def save_experiment(self, name: str, result: dict) -> None:
-        """Keep an experiment's result (its ``--json``) under ``name``, replacing a former run's."""
+        """Keep an experiment's result (its ``--json``) under ``name``, replacing a former run's. A value that
+        is not finite is kept as null: PostgreSQL's JSON holds no NaN."""
         with self.write() as s:
-            repo.save_experiment(s, name, result["experiment"], result)
+            repo.save_experiment(s, name, result["experiment"], _finite(result))
 
     def contents(self) -> LibraryContents:
         """Every task, skill, evaluation, baseline and experiment result, read in one session."""
@@ -561,6 +563,17 @@ def _live(row: LeaseRow) -> bool:
 def _mine(row: LeaseRow) -> bool:
     mine = me()
     return row.pid == mine["pid"] and row.host == mine["host"] and row.started in (None, mine["started"])
+
+
+def _finite(value):
+    """``value`` with every float that is not finite replaced by None (JSON as every database holds it)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
 
 
 def _task_name_taken(exc: sqlalchemy.exc.IntegrityError) -> bool:

@@ -97,3 +97,13 @@ def test_a_skill_page_links_the_training_log_its_run_wrote(tmp_path):
     href = page.split('training log</th><td><a href="')[1].split('"')[0]
     assert (tmp_path / "site" / "skills" / href).resolve().parent == logs.resolve() and href.endswith("/")
     assert invoke(db, "report", "--logs", str(logs)).exit_code == 2  # an option of --html only
+
+
+def test_an_experiment_result_with_nan_is_kept_on_every_back_end(database_url):
+    from lifelong import Library
+
+    with Library(database_url) as lib:  # PostgreSQL's JSON holds no NaN: it is kept as null
+        lib.store.save_experiment("stream-x", {"experiment": "stream", "ratio": float("nan"), "rows": [1.5]})
+        lib.store.save_experiment("stream-x", {"experiment": "stream", "ratio": 2.0, "rows": [float("inf")]})
+        (kept,) = lib.store.contents().experiments  # a rerun of the same one replaces it
+        assert kept.result == {"experiment": "stream", "ratio": 2.0, "rows": [None]}
