@@ -25,8 +25,10 @@ from lifelong.errors import InputError, LifelongError
 
 RESULTS = Path("docs/results")
 DOC = Path("docs/results.md")
-VOLATILE = frozenset({"wall_time_s"})
-"""Keys whose values differ from run to run by nature (how long it took), left out of the comparison."""
+VOLATILE = frozenset({"wall_time_s", "skills", "skill"})
+"""Keys of a result whose values differ from run to run by nature, left out of the comparison: how long it took,
+and skill ids, which a knowledge base assigns in the order runs finish (a process pool's order). The skills
+themselves are compared by their run tags' sha256 (the record's own ``skills``)."""
 BLOCK = re.compile(r"<!-- result: (?P<name>[\w.-]+) -->\n.*?<!-- end result -->", re.S)
 
 
@@ -127,14 +129,15 @@ def rerun(name: str, command: list[str]) -> ResultRecord:
                         round(wall, 1), skills, result)
 
 
-def _flat(value, path: str = "") -> Iterator[tuple[str, object]]:
+def _flat(value, path: str = "", skip: bool = True) -> Iterator[tuple[str, object]]:
+    """Every leaf of ``value`` by its path; with ``skip``, the :data:`VOLATILE` keys left out."""
     if isinstance(value, dict):
         for key in sorted(value):
-            if key not in VOLATILE:
-                yield from _flat(value[key], f"{path}.{key}" if path else str(key))
+            if not (skip and key in VOLATILE):
+                yield from _flat(value[key], f"{path}.{key}" if path else str(key), skip)
     elif isinstance(value, list):
         for i, item in enumerate(value):
-            yield from _flat(item, f"{path}[{i}]")
+            yield from _flat(item, f"{path}[{i}]", skip)
     else:
         yield path, value
 
@@ -149,7 +152,8 @@ def differences(stored: ResultRecord, fresh: ResultRecord) -> list[str]:
     """Every value that differs, one line each: ``result.rows[2].steps.library: stored 4992, now 5120``."""
     out = []
     for part in ("result", "skills"):
-        old, new = dict(_flat(getattr(stored, part), part)), dict(_flat(getattr(fresh, part), part))
+        old, new = dict(_flat(getattr(stored, part), part, part == "result")), dict(
+            _flat(getattr(fresh, part), part, part == "result"))
         for key in sorted(old.keys() | new.keys()):
             if key not in new:
                 out.append(f"{key}: stored {old[key]!r}, now missing")
