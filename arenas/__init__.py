@@ -5,6 +5,7 @@ Knows nothing about tasks, rewards or learning (docs/architecture.md).
 
 from lifelong.arenas import light  # noqa: E402,F401  (registers the built-in light sensor)
 from lifelong.arenas.env import EPuckEnv, EPuckVectorEnv, RewardFn, RobotEnv, RobotVectorEnv
+from lifelong.arenas.epuck_body import FEATURES
 from lifelong.arenas.errors import ArenaError
 from lifelong.arenas.features import (
     PAPER_FEATURES,
@@ -17,9 +18,8 @@ from lifelong.arenas.features import (
 )
 from lifelong.arenas.registry import env_id, register_arenas
 from lifelong.arenas.render import draw_arena, save_png
-from lifelong.arenas.robot import FEATURES
+from lifelong.arenas.robot_files import RobotSpec, load_robot, register_robot, robot_names
 from lifelong.arenas.robot_world import RobotReadings, RobotWorld, make_world
-from lifelong.arenas.robots import RobotSpec, load_robot, register_robot, robot_names
 from lifelong.arenas.spec import (
     ArenaSpec,
     arena_from_dict,

@@ -12,11 +12,12 @@ from __future__ import annotations
 import math
 import sys
 
-from lifelong.arenas import portable_math as pm
-from lifelong.arenas import robot
-from lifelong.arenas.kernel_cache import forget_if_changed
-from lifelong.arenas.robot import ACTION_VELOCITIES, BODY_RADIUS
+from lifelong.arenas import epuck_body as robot
+from lifelong.arenas.epuck_body import ACTION_VELOCITIES, BODY_RADIUS
 from numba import njit
+
+from lifelong.numerics import portable_math as pm
+from lifelong.numerics.kernel_cache import forget_if_changed
 
 _CONTACT_PASSES = 3
 """Push-out passes per step: enough for a disc wedged between a wall and an obstacle to settle."""

@@ -18,8 +18,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from lifelong.arenas.errors import ArenaError
-from lifelong.arenas.robot import (
+from lifelong.arenas.epuck_body import (
     CAMERA_NAME,
     GROUND_BLACK_RAW,
     GROUND_NAMES,
@@ -29,6 +28,7 @@ from lifelong.arenas.robot import (
     IR_NAMES,
     IR_THRESHOLD,
 )
+from lifelong.arenas.errors import ArenaError
 
 if TYPE_CHECKING:
     from lifelong.arenas.spec import ArenaSpec

@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from lifelong.arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
-from lifelong.arenas.robots import EPUCK as EPUCK_ROBOT
+from lifelong.arenas.epuck_body import BODY_RADIUS, IR_BEARINGS, IR_RANGE
+from lifelong.arenas.robot_files import EPUCK as EPUCK_ROBOT
 from lifelong.arenas.spec import LIGHT_RADIUS, ArenaSpec, Box
 from PIL import Image, ImageDraw
 

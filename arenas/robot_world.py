@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import spaces
 from lifelong.arenas.dynamics import step_velocities
 from lifelong.arenas.features import SensorError
-from lifelong.arenas.robots import EPUCK, CameraBins, Lidar, LightSensor, Reflectance
+from lifelong.arenas.robot_files import EPUCK, CameraBins, Lidar, LightSensor, Reflectance
 from lifelong.arenas.scanners import (
     beam_directions,
     camera_bins,
@@ -49,7 +49,7 @@ class RobotReadings:
 
     @property
     def robot(self):
-        """The robot's :class:`~lifelong.arenas.robots.RobotSpec` (its limits scale a reward's progress)."""
+        """The robot's :class:`~lifelong.arenas.robot_files.RobotSpec` (its limits scale a reward's progress)."""
         return self._world.robot
 
     @property
@@ -212,7 +212,7 @@ class RobotWorld(World):
 
 def probe_readings(robot: str, robots: int = 2) -> RobotReadings:
     """Plain readings of ``robots`` robots of ``robot`` in an empty arena, at rest: what a reward is checked on."""
-    from lifelong.arenas.robots import load_robot
+    from lifelong.arenas.robot_files import load_robot
 
     radius = load_robot(robot).body.radius
     side = max(2.0, 12 * radius)

@@ -15,11 +15,12 @@ import math
 import sys
 
 import numpy as np
-from lifelong.arenas import portable_math as pm
 from lifelong.arenas import sensors
-from lifelong.arenas.kernel_cache import forget_if_changed
 from lifelong.arenas.sensors import _on_black, _ray_disc, _ray_segment, cast_ray
 from numba import njit
+
+from lifelong.numerics import portable_math as pm
+from lifelong.numerics.kernel_cache import forget_if_changed
 
 TWO_PI = 2.0 * math.pi
 

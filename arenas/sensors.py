@@ -11,10 +11,8 @@ import math
 import sys
 
 import numpy as np
-from lifelong.arenas import portable_math as pm
-from lifelong.arenas import robot
-from lifelong.arenas.kernel_cache import forget_if_changed
-from lifelong.arenas.robot import (
+from lifelong.arenas import epuck_body as robot
+from lifelong.arenas.epuck_body import (
     BODY_RADIUS,
     CAMERA_FOV,
     GROUND_BLACK_RAW,
@@ -28,6 +26,9 @@ from lifelong.arenas.robot import (
     camera_range,
 )
 from numba import njit
+
+from lifelong.numerics import portable_math as pm
+from lifelong.numerics.kernel_cache import forget_if_changed
 
 CAMERA_RANGE = camera_range()
 NO_HIT = math.inf

@@ -12,11 +12,12 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from lifelong.arenas import portable_math as pm
 from lifelong.arenas.errors import ArenaError
 from lifelong.arenas.files import parse_toml, read_text, validated
-from lifelong.arenas.robots import EPUCK, RobotSpec, load_robot
+from lifelong.arenas.robot_files import EPUCK, RobotSpec, load_robot
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
+
+from lifelong.numerics import portable_math as pm
 
 Point = tuple[float, float]
 START_CLEARANCE = 0.02
@@ -121,7 +122,7 @@ class ArenaSpec(_Strict):
     lights: tuple[Light, ...] | None = None
     """Light sources (`[[lights]]`) for the light sensor; none if absent."""
     robot: str | None = None
-    """The robot that drives here, by name (:mod:`lifelong.arenas.robots`); None: the e-puck. Blue robots are
+    """The robot that drives here, by name (:mod:`lifelong.arenas.robot_files`); None: the e-puck. Blue robots are
     robots of the same kind."""
 
     @property

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from gymnasium import spaces
-from lifelong.arenas import portable_math as pm
 from lifelong.arenas.dynamics import step_bodies
+from lifelong.arenas.epuck_body import ACTION_NAMES, BLUE_PROBE, BODY_RADIUS, CONTROL_PERIOD
 from lifelong.arenas.features import (
     PAPER_FEATURES,
     PAPER_SENSORS,
@@ -26,9 +26,10 @@ from lifelong.arenas.features import (
     unknown_features_message,
 )
 from lifelong.arenas.geometry import Geometry, build_geometry
-from lifelong.arenas.robot import ACTION_NAMES, BLUE_PROBE, BODY_RADIUS, CONTROL_PERIOD
 from lifelong.arenas.sensors import blue_clearance, ray_distances, sense
 from lifelong.arenas.spec import ArenaSpec, free_start_cells
+
+from lifelong.numerics import portable_math as pm
 
 _PAPER_WIDTH = len(PAPER_FEATURES)
 

@@ -28,10 +28,10 @@ from rich.tree import Tree
 
 import lifelong
 from lifelong.errors import MAX_SEED, TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, plural, raised
-from lifelong.stop import STOP_REQUESTED, STOPS_ITSELF
+from lifelong.rooms.stop import STOP_REQUESTED, STOPS_ITSELF
 
 if TYPE_CHECKING:
-    from lifelong.views import TaskView
+    from lifelong.rooms.views import TaskView
 
 def _flags_take_no_value() -> None:
     """Typer 0.29 prints a ``<bool>`` type beside every flag (``--json <bool>``, even ``--help <bool>``), and users
@@ -493,7 +493,7 @@ def solve(task: str = typer.Argument(..., help="A task of the library: a primiti
 
     Example: lifelong solve C1 --target-reward 150 --cap 50000
     """
-    from lifelong.evaluation import by_mean
+    from lifelong.measure.trials import by_mean
 
     check = lifelong.Check(check_trials, check_episodes, check_steps, arena=arena, deterministic=by_mean(actions))
     lib = _library()
@@ -542,7 +542,7 @@ def evaluate(target: str = typer.Argument(..., help="A task name (its latest ski
     lifelong evaluate quick/C1/scratch/t1 --trials 1 --seed 50001 ; lifelong evaluate p1 --on C1 ;
     lifelong evaluate B1 --actions drawn
     """
-    from lifelong.evaluation import by_mean
+    from lifelong.measure.trials import by_mean
 
     deterministic = by_mean(actions)
     lib = _library()
@@ -661,7 +661,7 @@ def report(tasks: list[str] = typer.Option([], "--task", help="Only these tasks 
 
 
 def _report_site(html: Path, tasks: list[str], trajectories: bool, logs: Path | None, as_json: bool) -> None:
-    from lifelong.site import site_folder, write_site
+    from lifelong.tools.site import site_folder, write_site
 
     if tasks:
         raise InputError("--task picks tasks of the text report; report --html writes every task")
@@ -764,7 +764,7 @@ def import_(bundle: Path = typer.Argument(..., help="A bundle written by `lifelo
 
     Example: lifelong --db other.db import out/c1.lifelong.zip
     """
-    from lifelong.bundle_check import check_bundle
+    from lifelong.rooms.bundle_check import check_bundle
 
     check_bundle(bundle)  # before the knowledge base is opened: a refused bundle leaves no new file behind
     try:
@@ -916,7 +916,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     Example: lifelong experiment table3 --scale quick --markdown out/table3.md ; lifelong experiment stream
     --robot turtlebot3-burger
     """
-    from lifelong.arenas.robots import load_robot
+    from lifelong.arenas.robot_files import load_robot
 
     load_robot(robot or "e-puck")  # an unknown robot is refused before anything runs
     runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3,
@@ -951,7 +951,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     if markdown is not None:
         output_file(markdown, "table")
     if html is not None:
-        from lifelong.site import site_folder
+        from lifelong.tools.site import site_folder
 
         site_folder(html)
     db = _state["db"]
@@ -982,7 +982,7 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
             rich_table.add_row(*row)
         out.print(rich_table)
     if html is not None:
-        from lifelong.site import write_experiment_site
+        from lifelong.tools.site import write_experiment_site
 
         err.print(f"page: {write_experiment_site(result, name, html)}")
     err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
@@ -1215,7 +1215,7 @@ def bench_eval(groups: int = typer.Option(11, min=1, help="Policies, each tested
 
     Example: lifelong bench eval --robot turtlebot3-burger --groups 20 --json
     """
-    from lifelong.arenas.robots import load_robot
+    from lifelong.arenas.robot_files import load_robot
 
     load_robot(robot or "e-puck")  # an unknown robot is refused before anything runs
     result = lifelong.bench.bench_eval(groups, trials, steps, robot)

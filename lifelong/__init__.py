@@ -45,21 +45,21 @@ _EXPORTS = {
     "InputError": "lifelong.errors", "Interrupted": "lifelong.errors", "LifelongError": "lifelong.errors",
     "TrainingFailed": "lifelong.errors",
     "Library": "lifelong.library",
-    "Check": "lifelong.solve", "Limits": "lifelong.solve", "Solution": "lifelong.solve",
+    "Check": "lifelong.rooms.solve", "Limits": "lifelong.rooms.solve", "Solution": "lifelong.rooms.solve",
     "load_plugins": "lifelong.plugins", "plugin_names": "lifelong.plugins",
-    "FineTuneRun": "lifelong.training", "TrainRun": "lifelong.training", "FineTuning": "lifelong.training",
-    "FEW_ROBOTS": "lifelong.training",
+    "FineTuneRun": "lifelong.rooms.training", "TrainRun": "lifelong.rooms.training",
+    "FineTuning": "lifelong.rooms.training", "FEW_ROBOTS": "lifelong.rooms.training",
     "TaskSpec": "lifelong.tasks", "builtin_tasks": "lifelong.tasks", "conjunction": "lifelong.tasks",
     "disjunction": "lifelong.tasks", "primitive": "lifelong.tasks", "register_reward": "lifelong.tasks",
     "StatefulReward": "lifelong.rewards",
     "Feature": "lifelong.arenas.features", "Sensor": "lifelong.arenas.features",
     "register_sensor": "lifelong.arenas.features",
     "Readings": "lifelong.arenas.world", "Facts": "lifelong.arenas.world", "register_arena": "lifelong.arenas.spec",
-    "register_robot": "lifelong.arenas.robots", "load_robot": "lifelong.arenas.robots",
-    "RobotSpec": "lifelong.arenas.robots", "RobotReadings": "lifelong.arenas.robot_world",
+    "register_robot": "lifelong.arenas.robot_files", "load_robot": "lifelong.arenas.robot_files",
+    "RobotSpec": "lifelong.arenas.robot_files", "RobotReadings": "lifelong.arenas.robot_world",
     "robot_defaults": "lifelong.agents.learners",
 }
-_MODULES = ("bench", "demo", "experiments")
+_MODULES = {"bench": "lifelong.tools.bench", "demo": "lifelong.tools.demo", "experiments": "lifelong.experiments"}
 __all__ = ["A2C", "A2CConfig", "Budget", "Check", "Constituent", "FEW_ROBOTS", "Facts", "Feature", "FineTuneRun",
            "FineTuning", "InputError", "Interrupted", "LEARNERS", "Library", "LifelongError", "Limits",
            "NetworkSpec", "OPERATORS", "Operator", "PPO", "PPOConfig", "Readings", "RobotReadings", "RobotSpec",
@@ -73,7 +73,7 @@ __all__ = ["A2C", "A2CConfig", "Budget", "Check", "Constituent", "FEW_ROBOTS", "
 
 def __getattr__(name: str) -> Any:
     if name in _MODULES:
-        return importlib.import_module(f"lifelong.{name}")
+        return importlib.import_module(_MODULES[name])
     if name not in _EXPORTS:
         raise AttributeError(f"module 'lifelong' has no attribute {name!r}")
     value = getattr(importlib.import_module(_EXPORTS[name]), name)
@@ -103,14 +103,14 @@ _register_environments()
 
 
 if TYPE_CHECKING:
-    from lifelong import bench, demo, experiments
+    from lifelong import experiments
     from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
     from lifelong.agents.learners import LEARNERS, learner_config, register_learner, robot_defaults
     from lifelong.agents.ppo import PPO, PPOConfig
     from lifelong.agents.spec import NetworkSpec
     from lifelong.arenas.features import Feature, Sensor, register_sensor
+    from lifelong.arenas.robot_files import RobotSpec, load_robot, register_robot
     from lifelong.arenas.robot_world import RobotReadings
-    from lifelong.arenas.robots import RobotSpec, load_robot, register_robot
     from lifelong.arenas.spec import register_arena
     from lifelong.arenas.world import Facts, Readings
     from lifelong.composition import OPERATORS, Constituent, Operator, compose, method_1, method_2, register_operator
@@ -118,6 +118,7 @@ if TYPE_CHECKING:
     from lifelong.library import Library
     from lifelong.plugins import load_plugins, plugin_names
     from lifelong.rewards import StatefulReward
-    from lifelong.solve import Check, Limits, Solution
+    from lifelong.rooms.solve import Check, Limits, Solution
+    from lifelong.rooms.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun
     from lifelong.tasks import TaskSpec, builtin_tasks, conjunction, disjunction, primitive, register_reward
-    from lifelong.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun
+    from lifelong.tools import bench, demo

@@ -1,10 +1,10 @@
 """The public Python API: a skill library over a knowledge base.
 
 ``Library`` is a facade and nothing else: every method hands its call to the room that does the work, so the
-logic lives, and is tested, in one place each. The rooms: :mod:`lifelong.store` (sessions, weights, tags,
-evaluations, lineage), :mod:`lifelong.catalog` (tasks and the AND identity rule), :mod:`lifelong.training`
-(runs, jobs, storing results), :mod:`lifelong.composer` (checks, calibration, composing in parallel),
-:mod:`lifelong.evaluator` (evaluation, diagnosis, figures) and :mod:`lifelong.solve` (a skill that meets a
+logic lives, and is tested, in one place each. The rooms: :mod:`lifelong.rooms.store` (sessions, weights, tags,
+evaluations, lineage), :mod:`lifelong.rooms.catalog` (tasks and the AND identity rule), :mod:`lifelong.rooms.training`
+(runs, jobs, storing results), :mod:`lifelong.rooms.composer` (checks, calibration, composing in parallel),
+:mod:`lifelong.rooms.evaluator` (evaluation, diagnosis, figures) and :mod:`lifelong.rooms.solve` (a skill that meets a
 target). Use it as a context manager, or call :meth:`Library.close`, to close its connections.
 """
 
@@ -16,12 +16,12 @@ from pathlib import Path
 from typing import Any, Concatenate, ParamSpec, TypeVar
 
 from lifelong.agents.a2c import Budget
-from lifelong.catalog import Catalog
-from lifelong.composer import Composer
-from lifelong.evaluator import Evaluator
-from lifelong.solve import Check, Limits, Solution, Solver
-from lifelong.store import Store
-from lifelong.training import Trainer
+from lifelong.rooms.catalog import Catalog
+from lifelong.rooms.composer import Composer
+from lifelong.rooms.evaluator import Evaluator
+from lifelong.rooms.solve import Check, Limits, Solution, Solver
+from lifelong.rooms.store import Store
+from lifelong.rooms.training import Trainer
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -95,7 +95,7 @@ class Library:
               check: Check = Check(), limits: Limits = Limits(), seed: int = 0, executor: str = "process",
               workers: int | None = None, constituent_budget: Budget = Budget(20, 5000)) -> Solution:
         """A skill of ``task`` that meets the target, as cheaply as the library allows
-        (:meth:`lifelong.solve.Solver.solve_task` says how)."""
+        (:meth:`lifelong.rooms.solve.Solver.solve_task` says how)."""
         solver = self.solver(check, limits, executor, workers)
         return solver.solve_task(task, target, target_reward, seed, constituent_budget)
 

@@ -19,7 +19,7 @@ from lifelong.arenas.features import (
     full_features,
     unknown_features_message,
 )
-from lifelong.arenas.robots import EPUCK, load_robot
+from lifelong.arenas.robot_files import EPUCK, load_robot
 from lifelong.errors import InputError
 
 FULL = 1

@@ -25,10 +25,11 @@ import sys
 import numpy as np
 from numba import njit
 
-from lifelong.arenas import Readings, robot
-from lifelong.arenas.kernel_cache import forget_if_changed
-from lifelong.arenas.robot import GROUND_THRESHOLD, IR_MAX_RAW, MAX_STEP
+from lifelong.arenas import Readings
+from lifelong.arenas import epuck_body as robot
+from lifelong.arenas.epuck_body import GROUND_THRESHOLD, IR_MAX_RAW, MAX_STEP
 from lifelong.errors import InputError
+from lifelong.numerics.kernel_cache import forget_if_changed
 
 PROGRESS = 0.25
 """P: reward for a full forward step while the task is satisfied."""

@@ -21,8 +21,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_serial
 
 from lifelong import rewards as builtin_rewards
 from lifelong.arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.arenas.robot_world import probe_readings
-from lifelong.arenas.robots import EPUCK
 from lifelong.errors import InputError, raised
 from lifelong.representation import canonical, validate_features
 from lifelong.rewards import StatefulReward
@@ -32,6 +32,18 @@ RewardSource = RewardFunction | type[StatefulReward]
 """What is registered: a function of the readings, or a :class:`StatefulReward` class (one instance per env)."""
 NON_SCAFFOLDED_ARENA = "Test_Arena_4"
 _REWARDS: dict[str, RewardSource] = {}
+
+
+MOVED_REWARD_MODULES = {"lifelong.burger": "lifelong.profiles.burger",
+                        "lifelong.kind_tasks": "lifelong.profiles.epuck_kinds"}
+"""Modules whose rewards moved when the core became packages: a knowledge base or a bundle written before names
+the old module, and its reference reads as the new one."""
+
+
+def current_ref(ref: str) -> str:
+    """``ref`` with a moved module's old name replaced by its new one (:data:`MOVED_REWARD_MODULES`)."""
+    module, sep, name = ref.partition(":")
+    return MOVED_REWARD_MODULES.get(module, module) + sep + name
 
 
 def reward_ref(fn: Callable) -> str:
@@ -107,6 +119,7 @@ def _check_state(reward: StatefulReward, ref: str, robots: int) -> None:
 
 def resolve_reward(ref: str) -> RewardSource:
     """The registered function or class behind ``ref``; never imports an arbitrary callable."""
+    ref = current_ref(ref)
     if ref in _REWARDS:
         return _REWARDS[ref]
     for ep in entry_points(group="lifelong.rewards"):
@@ -172,6 +185,11 @@ class TaskSpec(BaseModel):
         if self.and_reward == "mean":
             data.pop("and_reward", None)
         return data
+
+    @field_validator("reward")
+    @classmethod
+    def _moved(cls, reward: str | None) -> str | None:
+        return None if reward is None else current_ref(reward)
 
     @field_validator("name")
     @classmethod
@@ -462,10 +480,10 @@ def constituent_names(name: str, parts: Sequence[str], kind: str = "and") -> lis
 
 def builtin_tasks(robot: str = EPUCK) -> dict[str, TaskSpec]:
     """The paper's Table I: p1-p3 with their scaffolds, C1-C4 with the test arenas they train in; for
-    ``robot="turtlebot3-burger"`` the Burger's b1-b6 and B1-B7 (:mod:`lifelong.burger`)."""
+    ``robot="turtlebot3-burger"`` the Burger's b1-b6 and B1-B7 (:mod:`lifelong.profiles.burger`)."""
     if robot == EPUCK:
         return dict(_builtin_specs())
-    from lifelong.burger import ROBOT, burger_tasks
+    from lifelong.profiles.burger import ROBOT, burger_tasks
 
     if robot != ROBOT:
         raise InputError(f"no built-in tasks for the robot {robot!r}: the e-puck and the {ROBOT} have them")
@@ -474,7 +492,7 @@ def builtin_tasks(robot: str = EPUCK) -> dict[str, TaskSpec]:
 
 def every_builtin_task() -> dict[str, TaskSpec]:
     """The built-in tasks of every robot, by name (their names never clash)."""
-    from lifelong.burger import ROBOT
+    from lifelong.profiles.burger import ROBOT
 
     return builtin_tasks() | builtin_tasks(ROBOT)
 

@@ -30,7 +30,8 @@ class TaskRow(Base):
     test_arena: Mapped[dict] = mapped_column(JSON)
     spec: Mapped[dict] = mapped_column(JSON)
     measured_kind: Mapped[dict | None] = mapped_column(JSON, nullable=True)
-    """A compound's kind as ``lifelong diagnose`` last measured it (lifelong.kinds.CompoundKind), or None."""
+    """A compound's kind as ``lifelong diagnose`` last measured it (lifelong.measure.compound_kinds.CompoundKind),
+    or None."""
     created_at: Mapped[datetime] = mapped_column(default=_now)
     constituents: Mapped[list[TaskRow]] = relationship(
         secondary="task_constituents", primaryjoin="TaskRow.id == TaskConstituent.task_id",

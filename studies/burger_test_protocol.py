@@ -21,8 +21,8 @@ import numpy as np
 import torch
 
 from lifelong import Library
-from lifelong.evaluation import RANDOM, evaluate_trials
 from lifelong.experiments import EVAL_SEED, RunTag
+from lifelong.measure.trials import RANDOM, evaluate_trials
 
 SCALE = "paper-turtlebot3-burger"
 WHO = {"scratch": lambda task, i: RunTag.scratch(SCALE, task, i),

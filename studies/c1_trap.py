@@ -35,12 +35,12 @@ from dataclasses import replace
 
 import numpy as np
 from lifelong.arenas import Readings, load_arena
-from lifelong.arenas.robot import GROUND_NAMES
+from lifelong.arenas.epuck_body import GROUND_NAMES
 
 from lifelong import A2C, Budget, builtin_tasks
 from lifelong.agents.networks import numpy_actor
-from lifelong.evaluation import RANDOM, Policy, evaluate_trials
 from lifelong.experiments import SCALES
+from lifelong.measure.trials import RANDOM, Policy, evaluate_trials
 from lifelong.representation import FULL, features_for
 from lifelong.rewards import FAILING, FAILING_FORWARD, PROGRESS, black_failure, obstacle_failure, progress
 

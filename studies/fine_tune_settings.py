@@ -94,8 +94,8 @@ from lifelong.agents.update import Losses, a2c_gradients, categorical_log_prob
 from lifelong.composition import operator
 from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
 from lifelong.representation import FULL
-from lifelong.scheduler import TrainJob
-from lifelong.training import FineTuneRun, FineTuning, TrainRun
+from lifelong.rooms.scheduler import TrainJob
+from lifelong.rooms.training import FineTuneRun, FineTuning, TrainRun
 
 OWN = FineTuning()
 """Every setting is a change to the skills' own settings (the paper's: 32 robots, lr 0.01), not to the library's

@@ -3,9 +3,9 @@
 docs/notes/2026-12-18-kinds.md: which reading of the issue's definition recovers the kinds the compounds were
 built to be. For each AND compound, on the states its method-1 skills visit (two robots from the test seeds,
 2,000 steps each, every trial), a constituent is indifferent where its policy is near uniform and either
-(at rest) every feature it reads is 0 there, or (never vary, what lifelong.kinds ships) its features never
-vary over the visits; a pair is opposed where one's best action is the other's worst (one-sided, shipped) or
-both ways (mutual).
+(at rest) every feature it reads is 0 there, or (never vary, what lifelong.measure.compound_kinds ships) its
+features never vary over the visits; a pair is opposed where one's best action is the other's worst (one-sided,
+shipped) or both ways (mutual).
 
     lifelong --db out/kinds.db experiment kinds --scale quick
     python studies/kinds_readings.py out/kinds.db --scale quick
@@ -18,13 +18,13 @@ import argparse
 import numpy as np
 
 import lifelong
-from lifelong.diagnostics import rollout
 from lifelong.experiments.keys import RunTag
 from lifelong.experiments.kinds import KIND_STEPS, built_as
 from lifelong.experiments.runner import EVAL_SEED
 from lifelong.experiments.scales import scale_named
-from lifelong.kind_tasks import register_rewards
-from lifelong.kinds import UNIFORM_ENTROPY, kind_of, normalized_entropy, outputs
+from lifelong.measure.compound_kinds import UNIFORM_ENTROPY, kind_of, normalized_entropy, outputs
+from lifelong.measure.diagnostics import rollout
+from lifelong.profiles.epuck_kinds import register_rewards
 
 READINGS = {"at rest, one-sided": ("rest", "one"), "never vary, one-sided (shipped)": ("vary", "one"),
             "never vary, mutual": ("vary", "mutual"), "at rest, mutual": ("rest", "mutual")}

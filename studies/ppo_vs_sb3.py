@@ -21,7 +21,7 @@ import torch
 from lifelong.arenas import EPuckEnv
 
 from lifelong import PPO, Budget, PPOConfig, builtin_tasks
-from lifelong.evaluation import RANDOM, Policy, evaluate_trials
+from lifelong.measure.trials import RANDOM, Policy, evaluate_trials
 from lifelong.representation import FULL, features_for
 
 TEST_SEED, TRIALS, EPISODES, STEPS = 30_000, 10, 2, 2_000

@@ -22,7 +22,7 @@ from lifelong import Library
 from lifelong.agents.a2c import Budget
 from lifelong.composition import operator
 from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
-from lifelong.training import FineTuneRun, FineTuning
+from lifelong.rooms.training import FineTuneRun, FineTuning
 
 ARENAS = ("Test_Arena_4", "Test_Arena_3")
 

@@ -21,7 +21,7 @@ import numpy as np
 from lifelong.arenas import load_arena
 
 from lifelong import A2C, A2CConfig, Budget, builtin_tasks
-from lifelong.evaluation import Policy, evaluate_policy
+from lifelong.measure.trials import Policy, evaluate_policy
 from lifelong.representation import FULL, features_for
 
 TYPES = {f.name: type(getattr(A2CConfig(), f.name)) for f in fields(A2CConfig)}

@@ -23,7 +23,7 @@ from lifelong.arenas import load_arena
 from lifelong.arenas.world import World
 
 from lifelong import Library
-from lifelong.evaluation import StackedActors
+from lifelong.measure.trials import StackedActors
 
 
 def main() -> None:

@@ -1,5 +1,6 @@
 """The import graph stays one-way: the world (``lifelong.arenas``) and the knowledge base (``lifelong.skills_db``)
-import nothing of the library's other modules or of the CLI, the composition package imports registry ←
+import nothing of the library's other modules or of the CLI but the numerics below them (``lifelong.numerics``,
+which imports nothing of ours), the composition package imports registry ←
 weights ← merge, value, and no module of ours takes part in an import cycle."""
 
 from __future__ import annotations
@@ -49,9 +50,13 @@ def graph() -> dict[str, set[str]]:
 
 
 def test_the_world_and_the_knowledge_base_import_nothing_of_the_library():
+    below = ("lifelong.arenas", "lifelong.skills_db", "lifelong.numerics")
     for name, deps in graph().items():
+        if name.startswith("lifelong.numerics"):
+            outside = {d for d in deps if not d.startswith("lifelong.numerics")}
+            assert not outside, f"{name} imports {sorted(outside)}"
         if name.startswith(("lifelong.arenas", "lifelong.skills_db")):
-            outside = {d for d in deps if not d.startswith(("lifelong.arenas", "lifelong.skills_db"))}
+            outside = {d for d in deps if not d.startswith(below)}
             assert not outside, f"{name} imports {sorted(outside)}"
 
 

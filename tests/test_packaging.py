@@ -82,5 +82,6 @@ def test_the_wheel_installs_one_import_root_and_runs_beside_a_users_folders(tmp_
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
     tasks = json.loads(r.stdout)  # a fresh library stores nothing: the built-in tasks are listed as such
     assert {"p1", "C4", "b1"} <= {t["name"] for t in tasks} and all(t["builtin"] for t in tasks)
-    r = run(python, "-c", "from lifelong.kind_tasks import task_file; print(task_file('O1').read_text())", cwd=project)
+    r = run(python, "-c", "from lifelong.profiles.epuck_kinds import task_file; print(task_file('O1').read_text())",
+            cwd=project)
     assert r.returncode == 0 and 'or = ["p1", "p3"]' in r.stdout, r.stderr  # the kinds' task files ship

@@ -36,8 +36,8 @@ from lifelong.agents.networks import (
 from lifelong.agents.spec import LOG_STD
 from lifelong.agents.update import FlatParameters, Losses, Optimizer, a2c_gradients
 from lifelong.arenas import ArenaSpec, EPuckVectorEnv
-from lifelong.arenas import portable_math as pm
 from lifelong.errors import MAX_COUNT, InputError, Interrupted, TrainingFailed
+from lifelong.numerics import portable_math as pm
 from lifelong.representation import feature_indices
 from lifelong.rewards import load_reward_state, reward_state
 from lifelong.tasks import RewardFunction

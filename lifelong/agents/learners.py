@@ -91,7 +91,7 @@ def robot_defaults(robot: str | None, learner: str | None = None, **changes) -> 
     """The configuration a skill of ``robot`` trains with unless told otherwise: the paper's A2C on the e-puck;
     on any other robot PPO with two hidden layers of 64 (A2C's paper settings diverge on a Gaussian head: its
     learning rate of 0.01 blows the log-std up within 50,000 steps). ``learner`` and ``changes`` override."""
-    from lifelong.arenas.robots import EPUCK
+    from lifelong.arenas.robot_files import EPUCK
 
     epuck = robot in (None, EPUCK)
     name = learner or ("a2c" if epuck else "ppo")

@@ -16,12 +16,13 @@ import torch
 from numba import njit
 from torch import nn
 
-from lifelong.agents import linalg, passes
+from lifelong.agents import passes
 from lifelong.agents import spec as spec_module
 from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, gaussian, value
-from lifelong.arenas import portable_math as pm
 from lifelong.arenas.features import PAPER_FEATURES
-from lifelong.arenas.kernel_cache import forget_if_changed
+from lifelong.numerics import linalg
+from lifelong.numerics import portable_math as pm
+from lifelong.numerics.kernel_cache import forget_if_changed
 
 HIDDEN_WEIGHT, HIDDEN_BIAS = "0.weight", "0.bias"
 """State-dict keys of the first linear layer, whose columns are the input features (composition widens it)."""
@@ -93,7 +94,7 @@ def orthogonalize(nets: tuple[Network, Network], features: Sequence[str], seed: 
     and its name alone: each column is a normal vector scaled to the gain, the norm an orthogonal matrix's
     column has (random columns of 64 units are nearly orthogonal to one another). The deeper layers are drawn
     from the seed and their place. Drawn with numpy and orthonormalized in a fixed order
-    (:func:`lifelong.agents.linalg.orthonormal_rows`), so a seed gives the same bits on every CPU."""
+    (:func:`lifelong.numerics.linalg.orthonormal_rows`), so a seed gives the same bits on every CPU."""
     for role, net, out_gain in zip(("actor", "critic"), nets, (POLICY_GAIN, VALUE_GAIN)):
         spec, state = net.spec, net.state_dict()
         with torch.no_grad():
@@ -127,7 +128,7 @@ def _orthogonal(key: str, shape: tuple[int, ...], gain: float) -> np.ndarray:
 def robot_head(robot: str | None) -> Head:
     """The actor head of a skill of ``robot``: the e-puck's three discrete actions, a diagonal Gaussian over
     (v, w) in [-1, 1]^2 for a robot with continuous actions, else a softmax over its robot file's actions."""
-    from lifelong.arenas.robots import load_robot
+    from lifelong.arenas.robot_files import load_robot
 
     spec = load_robot(robot)
     if spec.continuous:

@@ -2,7 +2,7 @@
 
 Why one call: a Burger minibatch (64 samples, 38-64-64 networks) is about ten small matrix products a network,
 and calling them one by one from Python, with an array allocated and transposed between each, cost as much
-again as the products (a third of a PPO minibatch). The loops are :mod:`lifelong.agents.linalg`'s, in the same
+again as the products (a third of a PPO minibatch). The loops are :mod:`lifelong.numerics.linalg`'s, in the same
 order and float32 throughout, so the bits are those of the layer-by-layer code they replace.
 
 Layouts: hidden layers are kept unit-major, (units, batch), so the fixed-order products run along the batch;
@@ -17,9 +17,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from lifelong.agents import linalg
 from lifelong.agents.spec import NEGATIVE_SLOPE
-from lifelong.arenas import portable_math as pm
+from lifelong.numerics import linalg
+from lifelong.numerics import portable_math as pm
 
 
 class Activations(NamedTuple):

@@ -14,11 +14,12 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from lifelong.agents import linalg, ppo_epoch
+from lifelong.agents import ppo_epoch
 from lifelong.agents.a2c import A2C, A2CConfig
 from lifelong.agents.networks import sample_actions
 from lifelong.agents.update import Losses, categorical_log_prob, gaussian_log_prob, ppo_gradients
 from lifelong.errors import InputError, TrainingFailed
+from lifelong.numerics import linalg
 
 
 @dataclass(frozen=True)

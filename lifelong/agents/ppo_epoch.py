@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from lifelong.agents import linalg, passes
+from lifelong.agents import passes
 from lifelong.agents.update import (
     ADAM_BETAS,
     ADAM_EPS,
@@ -26,6 +26,7 @@ from lifelong.agents.update import (
     _ppo_gaussian_actor,
     gaussian_entropy,
 )
+from lifelong.numerics import linalg
 
 
 @njit(cache=True, error_model="numpy")

@@ -26,11 +26,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from lifelong.agents.linalg import affine
 from lifelong.agents.torch_activation import leaky_relu
 from lifelong.agents.torch_linear import linear
-from lifelong.arenas import portable_math as pm
 from lifelong.errors import InputError
+from lifelong.numerics import portable_math as pm
+from lifelong.numerics.linalg import affine
 
 NEGATIVE_SLOPE = 0.01
 """LeakyReLU's slope for negative inputs (torch's default)."""

@@ -5,7 +5,7 @@ Why: torch hands a float32 matrix product to MKL, and MKL's small-matrix kernels
 its reproducible mode (``MKL_CBWR=COMPATIBLE``, which ``import lifelong`` sets): C1 composed by arbitration
 came out as one skill on an AMD EPYC (AVX2) and another on an Intel Xeon (AVX-512), and as a third and a
 fourth on the Xeon under ``MKL_CBWR=AUTO`` and ``SSE4_2``. Here every output element is the sum over the shared
-index in increasing order from +0 (:mod:`lifelong.agents.linalg`), whatever the CPU or MKL's setting.
+index in increasing order from +0 (:mod:`lifelong.numerics.linalg`), whatever the CPU or MKL's setting.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from lifelong.agents import linalg
+from lifelong.numerics import linalg
 
 
 def _array(t: torch.Tensor) -> np.ndarray:

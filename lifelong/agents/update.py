@@ -23,13 +23,14 @@ import numpy as np
 import torch
 from numba import njit
 
-from lifelong.agents import linalg, passes
+from lifelong.agents import passes
 from lifelong.agents import spec as network_spec
 from lifelong.agents.passes import Activations
 from lifelong.agents.spec import Network, NetworkSpec
-from lifelong.arenas import portable_math as pm
-from lifelong.arenas.kernel_cache import forget_if_changed
 from lifelong.errors import InputError
+from lifelong.numerics import linalg
+from lifelong.numerics import portable_math as pm
+from lifelong.numerics.kernel_cache import forget_if_changed
 
 ADAM_BETAS = (0.9, 0.999)
 ADAM_EPS = 1e-8

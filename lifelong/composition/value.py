@@ -36,11 +36,11 @@ from lifelong.agents.a2c import A2CConfig
 from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, OUTPUT_BIAS, OUTPUT_WEIGHT
 from lifelong.agents.spec import LOG_STD, linear_keys, torch_mlp
 from lifelong.agents.update import adam_step
-from lifelong.arenas import portable_math as pm
 from lifelong.composition.merge import method_1
 from lifelong.composition.registry import Composed, Constituent, Operator, need_two, register_operator
 from lifelong.composition.weights import aligned, coefficients_for, stack, widen
 from lifelong.errors import InputError
+from lifelong.numerics import portable_math as pm
 from lifelong.representation import FULL, canonical
 
 STATE_LIMIT = 16
@@ -242,7 +242,8 @@ def gaussian_product(actors: Sequence[dict[str, torch.Tensor]], coefficients: Se
     ``Σ c_i / σ_i²`` and whose mean is the precision-weighted mean ``Σ (c_i / σ_i²) μ_i / Σ (c_j / σ_j²)``. The
     log-stds are state-independent, so the weights are constants: one wide network whose output rows are the
     constituents' means scaled per action dimension, exactly."""
-    precision = torch.from_numpy(np.stack([  # (n, dim); exp and log as the simulator's (lifelong.arenas.portable_math)
+    # (n, dim); exp and log as the simulator's (lifelong.numerics.portable_math)
+    precision = torch.from_numpy(np.stack([
         c * pm.exp_array(-2.0 * np.asarray(a[LOG_STD], np.float64)) for c, a in zip(coefficients, actors)]))
     share = (precision / precision.sum(0)).float()
     out = stack(actors, [1.0] * len(actors))

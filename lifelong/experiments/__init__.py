@@ -13,7 +13,7 @@ one only re-renders.
   :mod:`~lifelong.experiments.stream` (a lifelong task stream, with the library vs from scratch),
   :mod:`~lifelong.experiments.limit` (ANDs of n primitives: where averaging stops working),
   :mod:`~lifelong.experiments.kinds` (complementary, contradictory and disjoint compounds, and ORs).
-- :mod:`~lifelong.experiments.render`: text, Markdown; figures are in :mod:`lifelong.plots`.
+- :mod:`~lifelong.experiments.render`: text, Markdown; figures are in :mod:`lifelong.tools.plots`.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from lifelong.experiments.stream import read_stream, stream
 
 def figures(result: dict, out_dir: str | Path) -> list[Path]:
     """Reward curves with a std band (Fig. 11 for Table III, training curves for Table II), as PNG."""
-    from lifelong.plots import experiment_figures
+    from lifelong.tools.plots import experiment_figures
 
     return experiment_figures(result, out_dir)
 

@@ -9,7 +9,7 @@ from dataclasses import asdict
 import numpy as np
 
 from lifelong.agents.a2c import Budget
-from lifelong.arenas.robots import EPUCK
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import operators_for
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
 from lifelong.experiments.runner import EVAL_SEED, Experiment
@@ -17,7 +17,7 @@ from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import one_sided_mwu, over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL, TASK_SPECIFIC
-from lifelong.training import FineTuneRun
+from lifelong.rooms.training import FineTuneRun
 
 FINE_TUNE_SHARES = (0.1, 0.2)
 """Fine-tuning budgets of the method-1 skill, as shares of the scratch budget's episodes."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from lifelong.arenas import ArenaSpec
 from lifelong.arenas.features import sensor_of
-from lifelong.arenas.robots import EPUCK
+from lifelong.arenas.robot_files import EPUCK
 
 NEEDS = {"reflectance": "black floor", "camera_bins": "a blue robot", "light": "a light"}
 """What an arena must hold for another robot's sensor of each type to read anything (the lidar always does)."""

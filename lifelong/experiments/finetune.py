@@ -13,7 +13,7 @@ import time
 from dataclasses import asdict
 
 from lifelong.agents.a2c import A2CConfig, Budget
-from lifelong.arenas.robots import EPUCK
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import operator
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
 from lifelong.experiments.runner import Experiment
@@ -21,7 +21,7 @@ from lifelong.experiments.scales import scale_named
 from lifelong.experiments.stats import over_scratch, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun
+from lifelong.rooms.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun
 
 FRACTIONS = (0.01, 0.02, 0.04, 0.06, 0.10)
 """Fine-tuning budgets as fractions of scratch's steps."""

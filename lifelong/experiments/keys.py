@@ -36,7 +36,7 @@ class RunTag:
 
     @classmethod
     def fine_tuned(cls, scale: str, task: str, share: float, trial: int, settings: str = "") -> RunTag:
-        """``settings``: the fine-tuning's :attr:`~lifelong.training.FineTuning.suffix`."""
+        """``settings``: the fine-tuning's :attr:`~lifelong.rooms.training.FineTuning.suffix`."""
         return cls(scale, task, f"fine-tuned{settings}-{share:.0%}", trial)
 
 

@@ -1,11 +1,11 @@
 """Experiment ``kinds``: the paper's second hypothesis tested on compounds of every kind, and ORs.
 
-For each compound of :mod:`lifelong.kind_tasks` (three contradictory, three complementary, the paper's
+For each compound of :mod:`lifelong.profiles.epuck_kinds` (three contradictory, three complementary, the paper's
 disjoint C1-C3, and the ORs of C1-C3's pairs), tested in its own test arena on the same seeds: scratch, every
 operator that composes its kind zero-shot, each constituent alone, method 1 fine-tuned with 2 % and 10 % of
 scratch's steps, and a random policy. For each composition, also its action entropy on the states it visits and
-its score on each constituent's own reward; for each compound, its measured kind (:mod:`lifelong.kinds`) on
-the states the method-1 skills visit.
+its score on each constituent's own reward; for each compound, its measured kind
+(:mod:`lifelong.measure.compound_kinds`) on the states the method-1 skills visit.
 """
 
 from __future__ import annotations
@@ -18,19 +18,19 @@ from pathlib import Path
 import numpy as np
 
 from lifelong.agents.a2c import Budget
-from lifelong.arenas.robots import EPUCK
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import operators_for
-from lifelong.diagnostics import rollout
 from lifelong.errors import InputError
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
 from lifelong.experiments.runner import EVAL_SEED, Experiment
 from lifelong.experiments.scales import Scale, scale_named
 from lifelong.experiments.stats import over_random, summary
-from lifelong.kind_tasks import COMPOUNDS, ORS, register_rewards, task_file, task_names
-from lifelong.kinds import KINDS, action_entropy, kind_of, measure_kind
 from lifelong.library import Library
+from lifelong.measure.compound_kinds import KINDS, action_entropy, kind_of, measure_kind
+from lifelong.measure.diagnostics import rollout
+from lifelong.profiles.epuck_kinds import COMPOUNDS, ORS, register_rewards, task_file, task_names
 from lifelong.representation import FULL, TASK_SPECIFIC
-from lifelong.training import FineTuneRun
+from lifelong.rooms.training import FineTuneRun
 
 TEST_STEPS = 100_000
 """Test steps per trial at most: the paper scale's 50 x 20,000 become 5 x 20,000. Table III keeps the paper's
@@ -68,7 +68,8 @@ def kinds(lib: Library, scale: str = "quick", executor: str = "process", workers
           compounds: Sequence[str] | None = None) -> dict:
     """Run the experiment (module docstring) on ``compounds`` (default all of :func:`built_as`)."""
     if robot != EPUCK:
-        raise InputError("experiment kinds runs on the e-puck's compounds of each kind (lifelong.kind_tasks); "
+        raise InputError("experiment kinds runs on the e-puck's compounds of each kind "
+                         "(lifelong.profiles.epuck_kinds); "
                          f"the {robot} has none yet")
     chosen = scale_named(scale, gamma, learner, robot)
     chosen = replace(chosen, test_episodes=min(chosen.test_episodes, max(1, TEST_STEPS // chosen.test_steps)))

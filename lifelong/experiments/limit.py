@@ -36,7 +36,7 @@ from lifelong.experiments.stats import over_random, summary
 from lifelong.experiments.stream import plan_robot, settings, solve_prefix
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.solve import SolveRequest, reward_at
+from lifelong.rooms.solve import SolveRequest, reward_at
 from lifelong.tasks import TaskSpec, conjunction, every_builtin_task, read_toml, task_from_file
 
 TEST_EPISODES = {"paper": 10}

@@ -7,7 +7,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from lifelong.arenas.robots import EPUCK
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.experiments.keys import Group, PrimitiveKey, RunTag
 from lifelong.experiments.runner import Experiment
 from lifelong.experiments.scales import scale_named

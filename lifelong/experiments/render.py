@@ -3,10 +3,10 @@ Running an experiment is elsewhere; this only reads its plain-data result (what 
 
 from __future__ import annotations
 
-from lifelong.arenas.robots import EPUCK
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.experiments.runner import suite
 from lifelong.experiments.stats import over_random
-from lifelong.plots import scale_label
+from lifelong.tools.plots import scale_label
 
 
 def _pm(s: dict) -> str:

@@ -11,19 +11,19 @@ import numpy as np
 
 from lifelong.agents.networks import state_arrays
 from lifelong.arenas import ArenaSpec, load_arena
-from lifelong.arenas.robots import EPUCK
-from lifelong.burger import ROBOT as BURGER
-from lifelong.burger import TEST_ARENA as BURGER_TEST_ARENA
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import Operator
 from lifelong.errors import InputError
-from lifelong.evaluation import RANDOM, Policy, score_trials
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.scales import Scale
 from lifelong.library import Library
+from lifelong.measure.trials import RANDOM, Policy, score_trials
+from lifelong.profiles.burger import ROBOT as BURGER
+from lifelong.profiles.burger import TEST_ARENA as BURGER_TEST_ARENA
 from lifelong.representation import FULL
-from lifelong.scheduler import parallel_map
+from lifelong.rooms.scheduler import parallel_map
+from lifelong.rooms.training import ComposeRun, FineTuning, TrainRun, default_fine_tuning
 from lifelong.tasks import NON_SCAFFOLDED_ARENA, TaskSpec
-from lifelong.training import ComposeRun, FineTuning, TrainRun, default_fine_tuning
 
 PRIMITIVES = ("p1", "p2", "p3")
 COMPOUNDS = ("C1", "C2", "C3", "C4")
@@ -142,7 +142,7 @@ class Experiment:
         s, arena = self.scale, arena or self.suite.test_arena
         name = arena.name if isinstance(arena, ArenaSpec) else arena
         seeds = [EVAL_SEED + s.seed(i) for i in range(s.trials)]
-        # A trial depends only on its policy and seed (lifelong.evaluation), so the test phase runs each distinct
+        # A trial depends only on its policy and seed (lifelong.measure.trials), so the test phase runs each distinct
         # (skill, seed) not stored yet once, scored on every task's reward it is tested on (a primitive alone on
         # each compound, the random policy on all), in batched worlds of at most SHARE_ROBOTS robots.
         scores: dict[tuple[str, int | None, int], list[float]] = {}

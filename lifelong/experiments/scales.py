@@ -6,7 +6,7 @@ from dataclasses import dataclass, replace
 
 from lifelong.agents.a2c import A2CConfig, Budget
 from lifelong.agents.learners import robot_defaults
-from lifelong.arenas.robots import EPUCK
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.errors import InputError
 
 
@@ -92,7 +92,7 @@ def with_actions(name: str, actions: str) -> str:
     """The name of scale ``name`` whose tests and checks have Gaussian skills act as ``actions`` says
     (``lifelong experiment --actions``: mean or drawn), registered in :data:`SCALES` under ``paper-drawn``. Its
     runs keep the scale's own tags (the training is the same), and its evaluations are stored by how they drew."""
-    from lifelong.evaluation import by_mean
+    from lifelong.measure.trials import by_mean
 
     if name not in SCALES:
         raise InputError(f"unknown scale {name!r}: choose one of {', '.join(SCALES)}")

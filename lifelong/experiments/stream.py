@@ -36,7 +36,7 @@ from lifelong.experiments.scales import Scale, scale_named
 from lifelong.experiments.stats import over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
-from lifelong.solve import Check, Limits, Solution, SolveRequest, Strategy, reward_at
+from lifelong.rooms.solve import Check, Limits, Solution, SolveRequest, Strategy, reward_at
 from lifelong.tasks import TaskSpec, conjunction, every_builtin_task, read_toml, task_from_file
 
 CHECKS = {"quick": Check(trials=3, episodes=2, steps=1_000), "paper": Check(trials=5, episodes=2, steps=2_000)}

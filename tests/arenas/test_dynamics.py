@@ -1,7 +1,7 @@
 import numpy as np
 import pymunk
 from lifelong.arenas import World, load_arena
-from lifelong.arenas.robot import BODY_RADIUS, CONTROL_PERIOD, FORWARD, MAX_SPEED, MAX_STEP
+from lifelong.arenas.epuck_body import BODY_RADIUS, CONTROL_PERIOD, FORWARD, MAX_SPEED, MAX_STEP
 
 
 def test_forward_step_and_wall_stop(empty):

@@ -7,8 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from lifelong.arenas import portable_math as pm
 from numba import njit
+
+from lifelong.numerics import portable_math as pm
 
 
 def ulps(ours: np.ndarray, reference: np.ndarray) -> float:

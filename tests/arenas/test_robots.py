@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from lifelong.arenas import ArenaError, load_arena
-from lifelong.arenas import robot as epuck
-from lifelong.arenas.robots import builtin_robot_file, load_robot, register_robot, robot_names
+from lifelong.arenas import epuck_body as epuck
+from lifelong.arenas.robot_files import builtin_robot_file, load_robot, register_robot, robot_names
 from lifelong.arenas.spec import parse_arena
 
 BURGER = builtin_robot_file("turtlebot3-burger").read_text()
@@ -105,7 +105,7 @@ def test_paper_arenas_name_no_robot_and_stay_the_e_pucks():
 
 def test_an_environment_observes_what_its_arena_lets_its_sensors_read():
     from lifelong.arenas import EPuckEnv, RobotEnv
-    from lifelong.arenas import robot as epuck
+    from lifelong.arenas import epuck_body as epuck
 
     env = EPuckEnv("Test_Arena_1")  # no lights: the light sensor reads nothing here, so it is not observed
     assert env.features == epuck.FEATURES and env.observation_space.n == 12

@@ -4,8 +4,8 @@ import numpy as np
 import pymunk
 import pytest
 from lifelong.arenas import World, load_arena
+from lifelong.arenas.epuck_body import BODY_RADIUS, FEATURES, IR_BEARINGS, IR_RANGE
 from lifelong.arenas.pymunk_reference import build_space
-from lifelong.arenas.robot import BODY_RADIUS, FEATURES, IR_BEARINGS, IR_RANGE
 from lifelong.arenas.spec import BlueRobot, Box, Circle
 
 from tests.arenas.conftest import readings_at

@@ -62,7 +62,7 @@ def test_unknown_arena_name_lists_the_choices():
 def test_free_start_cells_are_the_cells_clear_of_every_shape():
     """Checking each shape only near itself finds exactly the cells a check of every cell against every shape
     finds, in the same order (starts are drawn from them by index)."""
-    from lifelong.arenas.robot import BODY_RADIUS, GROUND_OFFSETS
+    from lifelong.arenas.epuck_body import BODY_RADIUS, GROUND_OFFSETS
     from lifelong.arenas.spec import START_CLEARANCE, free_start_cells, parse_arena
 
     text = 'name = "a"\nsize = [3.0, 2.0]\n'

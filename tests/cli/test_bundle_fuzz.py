@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lifelong import Budget, InputError, Library, TrainRun
-from lifelong.bundle_check import check_bundle
+from lifelong.rooms.bundle_check import check_bundle
 from tests.helpers import invoke, snapshot
 
 pytestmark = pytest.mark.slow  # make test-fast leaves these out

@@ -146,7 +146,7 @@ def test_show_and_plot(run, tmp_path):
 
 
 def test_demo_end_to_end_at_a_tiny_scale(run, tmp_path, monkeypatch):
-    from lifelong import demo
+    from lifelong.tools import demo
 
     monkeypatch.setitem(demo.DEMO_SCALES, "tiny", tiny_scale(1, 256, 2, 1, 50))
     r = run("demo", "--scale", "tiny", "--out-dir", str(tmp_path))

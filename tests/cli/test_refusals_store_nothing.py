@@ -64,7 +64,7 @@ def test_the_resume_of_an_interrupted_train_says_what_it_returns_resumes_and_tra
     """Interrupted after two of four runs (the third left a checkpoint), the same command returns the two, resumes
     the third and trains the fourth, and says exactly that."""
     from lifelong import Interrupted
-    from lifelong.stop import STOP_REQUESTED
+    from lifelong.rooms.stop import STOP_REQUESTED
 
     db = tmp_path / "kb.db"
     args = ("train", "p1", "--episodes", "2", "--steps", "256", "--trials", "4", "--executor", "inline")
@@ -185,6 +185,6 @@ def test_a_stop_during_solves_training_exits_with_the_signals_code_not_as_a_fail
     def stopped(*args, **kwargs):
         raise lifelong.Interrupted("training interrupted; 0 finished runs stored, 1 checkpoint left")
 
-    monkeypatch.setattr(lifelong.solve.Solver, "solve_task", stopped)
+    monkeypatch.setattr(lifelong.rooms.solve.Solver, "solve_task", stopped)
     r = invoke(tmp_path / "kb.db", "solve", "C1", "--target", "0.9")
     assert r.exit_code == 130 and r.output.startswith("interrupted: training interrupted"), r.output

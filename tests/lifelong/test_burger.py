@@ -86,9 +86,10 @@ def test_a_burger_skill_is_refused_in_an_e_puck_arena(burger_lib):
 
 def test_a_task_reading_a_sensor_its_robot_lacks_is_refused(tmp_path):
     with pytest.raises(InputError, match="the turtlebot3-burger carries no sensor that provides them"):
-        primitive("bad", "lifelong.burger:avoid_obstacles", ["pFR"], "Burger_Training_Arena_1", "Burger_Test_Arena")
+        primitive("bad", "lifelong.profiles.burger:avoid_obstacles", ["pFR"], "Burger_Training_Arena_1",
+                  "Burger_Test_Arena")
     with pytest.raises(InputError, match="a task's arenas are for one robot"):
-        primitive("bad", "lifelong.burger:avoid_obstacles", ["l00"], "Burger_Training_Arena_1", "Test_Arena_4")
+        primitive("bad", "lifelong.profiles.burger:avoid_obstacles", ["l00"], "Burger_Training_Arena_1", "Test_Arena_4")
 
 
 def test_an_and_of_two_robots_tasks_is_refused():
@@ -102,7 +103,7 @@ def test_cli_refusals_leave_the_knowledge_base_byte_identical(tmp_path):
                   "--arena", "Training_Arena_1").exit_code == 0
     before = snapshot(tmp_path)
     for args, message in (
-            (("add-task", "x1", "--reward", "lifelong.burger:avoid_obstacles", "--features", "pFR", "--arena",
+            (("add-task", "x1", "--reward", "lifelong.profiles.burger:avoid_obstacles", "--features", "pFR", "--arena",
               "Burger_Training_Arena_1"), "carries no sensor that provides them"),
             (("add-task", "x2", "--and", "p9", "--and", "b1"), "an AND of tasks of different robots"),
             (("experiment", "table3", "--robot", "hexapod"), "unknown robot 'hexapod'"),
@@ -203,12 +204,13 @@ def test_table2_and_the_fine_tuning_cost_run_on_the_burger(tmp_path, monkeypatch
 
 
 def test_a_fresh_process_resolves_the_burgers_rewards():
-    """A stored Burger task names lifelong.burger's rewards; a process that never built the Burger's tasks must
+    """A stored Burger task names lifelong.profiles.burger's rewards; a process that never built the Burger's tasks must
     still resolve them (evaluating a stored b1 in a new `lifelong` process did not)."""
     import subprocess
     import sys
 
-    code = "from lifelong.tasks import resolve_reward; print(resolve_reward('lifelong.burger:avoid_black').__name__)"
+    code = ("from lifelong.tasks import resolve_reward; "
+            "print(resolve_reward('lifelong.profiles.burger:avoid_black').__name__)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == "avoid_black", r.stderr
 

@@ -6,8 +6,8 @@ import sys
 from dataclasses import replace
 
 from lifelong import A2CConfig, Budget
-from lifelong.checkpoints import Lock, batch_record, read_finished, write_finished
-from lifelong.scheduler import TrainJob
+from lifelong.rooms.checkpoints import Lock, batch_record, read_finished, write_finished
+from lifelong.rooms.scheduler import TrainJob
 from lifelong.tasks import builtin_tasks
 
 
@@ -64,7 +64,7 @@ def test_a_lock_is_taken_when_another_release_removes_its_folder_in_between(tmp_
     mkdir and its create, the folder can be gone (a clean CI run failed so). The lock is taken all the same."""
     import os
 
-    from lifelong import checkpoints
+    from lifelong.rooms import checkpoints
 
     real_open, raced = os.open, []
 
@@ -94,7 +94,7 @@ def test_the_stop_flag_stops_an_inline_run_at_its_next_update_with_a_checkpoint(
     import pytest
 
     from lifelong import Interrupted, Library
-    from lifelong.stop import STOP_REQUESTED
+    from lifelong.rooms.stop import STOP_REQUESTED
 
     lib = Library(str(tmp_path / "kb.db"))
     try:
@@ -117,7 +117,7 @@ def test_ctrl_c_during_inline_training_raises_nothing_mid_update_and_still_stops
     from lifelong.cli.main import _interrupt
 
     from lifelong import Interrupted, Library
-    from lifelong.stop import STOP_REQUESTED, STOPS_ITSELF
+    from lifelong.rooms.stop import STOP_REQUESTED, STOPS_ITSELF
 
     raised = []
 
@@ -144,7 +144,7 @@ def test_ctrl_c_during_inline_training_raises_nothing_mid_update_and_still_stops
 SECOND_CTRL_C_INSIDE_THE_FIRST = """
 import signal, sys
 from lifelong.cli.main import _interrupt
-from lifelong.stop import STOP_REQUESTED, STOPS_ITSELF
+from lifelong.rooms.stop import STOP_REQUESTED, STOPS_ITSELF
 
 signal.signal(signal.SIGINT, _interrupt)
 STOPS_ITSELF.set()  # inline training: the handler only sets the flag

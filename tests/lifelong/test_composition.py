@@ -150,7 +150,7 @@ def test_compose_many_in_worker_processes_stores_what_one_at_a_time_would(tmp_pa
     """The distilled operators run in a process pool after the coordinator's own checks ran torch on every
     binary state: the workers must neither hang nor compose anything different."""
     from lifelong import Budget, Library
-    from lifelong.training import ComposeRun
+    from lifelong.rooms.training import ComposeRun
 
     lib = Library(str(tmp_path / "kb.db"))
     p1, p3 = lib.train_many(["p1", "p3"], Budget(1, 500), executor="inline")

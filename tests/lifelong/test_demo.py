@@ -1,5 +1,5 @@
-from lifelong.demo import DemoRow, Steps, story
-from lifelong.views import EvaluationSummary
+from lifelong.rooms.views import EvaluationSummary
+from lifelong.tools.demo import DemoRow, Steps, story
 
 
 def result(mean: float) -> EvaluationSummary:

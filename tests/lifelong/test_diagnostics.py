@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from lifelong.diagnostics import DWELL_STEPS, _dwell_spots, barrier_height
+from lifelong.measure.diagnostics import DWELL_STEPS, _dwell_spots, barrier_height
 
 DATABASE = Path(__file__).parents[1] / "data" / "kb-2026-12-15.db"
 EXE = str(Path(sys.executable).with_name("lifelong"))

@@ -5,7 +5,7 @@ from lifelong.arenas import FEATURES
 from lifelong.arenas.robot_world import make_world
 
 from lifelong.agents.networks import architecture, initial_networks
-from lifelong.evaluation import RANDOM, GaussianActors, Policy, StackedActors, TrialDraws, evaluate_trials
+from lifelong.measure.trials import RANDOM, GaussianActors, Policy, StackedActors, TrialDraws, evaluate_trials
 from lifelong.tasks import builtin_tasks
 
 
@@ -79,7 +79,7 @@ def test_a_gaussian_trial_scores_the_same_in_any_batch():
     from lifelong.arenas import load_arena
 
     from lifelong.agents.spec import gaussian
-    from lifelong.burger import TEST_ARENA
+    from lifelong.profiles.burger import TEST_ARENA
 
     task = builtin_tasks("turtlebot3-burger")["B4"]
     world = load_arena(TEST_ARENA)

@@ -3,9 +3,9 @@ import pytest
 from lifelong.arenas import load_arena
 
 from lifelong import InputError, Library, experiments
-from lifelong.evaluation import RANDOM, evaluate_trials
 from lifelong.experiments import one_sided_mwu, runner
 from lifelong.experiments.runner import _shares
+from lifelong.measure.trials import RANDOM, evaluate_trials
 from tests.helpers import tiny_scale
 
 

@@ -2,14 +2,14 @@
 
 from pathlib import Path
 
-from lifelong.formats import render
+from lifelong.tools.formats import render
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_docs_formats_md_is_the_models():
     assert (ROOT / "docs" / "formats.md").read_text() == render(), (
-        "docs/formats.md drifted from the models: run `python -m lifelong.formats docs/formats.md`")
+        "docs/formats.md drifted from the models: run `python -m lifelong.tools.formats docs/formats.md`")
 
 
 def test_every_key_of_every_file_says_what_it_is():

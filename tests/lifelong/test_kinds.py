@@ -10,8 +10,8 @@ from lifelong.agents.spec import NetworkSpec, categorical, gaussian
 from lifelong.composition import Constituent, compose, operators_for
 from lifelong.composition.value import _mlp, binary_states
 from lifelong.errors import InputError
-from lifelong.evaluation import Policy
-from lifelong.kinds import action_entropy, kind_of, measure_kind
+from lifelong.measure.compound_kinds import action_entropy, kind_of, measure_kind
+from lifelong.measure.trials import Policy
 from tests.lifelong.test_value_composition import constant_actor, critic_reading, net
 
 FEATURES = ("pFR", "gL")

@@ -13,7 +13,7 @@ from lifelong.agents.a2c import A2C, A2CConfig, Budget
 from lifelong.agents.learners import config_from_stored, learner_config, learner_for, learner_named
 from lifelong.agents.ppo import PPO, PPOConfig
 from lifelong.errors import InputError
-from lifelong.evaluation import RANDOM, Policy, evaluate_trials
+from lifelong.measure.trials import RANDOM, Policy, evaluate_trials
 from lifelong.representation import features_for
 from lifelong.tasks import builtin_tasks
 from tests.lifelong.test_a2c import interrupted

@@ -4,9 +4,9 @@ import pytest
 
 from lifelong import Budget, Library, TrainRun
 from lifelong.errors import InputError
-from lifelong.scheduler import TrainJob
+from lifelong.rooms.scheduler import TrainJob
+from lifelong.rooms.views import EvaluationSummary, SkillInfo, TaskView
 from lifelong.tasks import builtin_tasks
-from lifelong.views import EvaluationSummary, SkillInfo, TaskView
 
 
 @pytest.fixture

@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lifelong.agents import linalg, passes
+from lifelong.agents import passes
 from lifelong.agents.networks import initial_networks
 from lifelong.agents.update import FlatParameters
+from lifelong.numerics import linalg
 
 SIZES = [*range(1, 140), 255, 256, 257, 1000, 4096, 10_007]
 

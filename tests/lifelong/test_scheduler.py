@@ -4,7 +4,7 @@ import pytest
 from lifelong import Budget, Library
 from lifelong.agents.a2c import A2CConfig
 from lifelong.errors import InputError, LifelongError
-from lifelong.scheduler import TrainJob, parallel_map, run_jobs
+from lifelong.rooms.scheduler import TrainJob, parallel_map, run_jobs
 from lifelong.tasks import builtin_tasks
 
 TINY = A2CConfig(robots=4, n_steps=4)
@@ -88,7 +88,8 @@ def test_fine_tuning_starts_reach_process_workers_as_numpy(tmp_path, monkeypatch
     them); as numpy they hold none, and the fine-tuned weights are the same to the bit as inline."""
     import numpy as np
 
-    from lifelong import FineTuneRun, scheduler
+    from lifelong import FineTuneRun
+    from lifelong.rooms import scheduler
 
     lib = Library(str(tmp_path / "kb.db"))
     start = lib.train("p1", budget=Budget(1, 256), executor="inline")[0]

@@ -8,9 +8,9 @@ import pytest
 
 from lifelong import Budget
 from lifelong.experiments.stats import bootstrap_normalized
-from lifelong.site import MARKER, write_site
-from lifelong.site.pages import slug
-from lifelong.site.svg import Edge, Node, Series, line_chart, lineage_graph
+from lifelong.tools.site import MARKER, write_site
+from lifelong.tools.site.pages import slug
+from lifelong.tools.site.svg import Edge, Node, Series, line_chart, lineage_graph
 from tests.helpers import invoke, small_library, snapshot
 
 

@@ -9,8 +9,8 @@ import pytest
 from lifelong import Budget, Library
 from lifelong.errors import InputError
 from lifelong.experiments import read_stream, stream
-from lifelong.solve import Check, Limits, SolveRequest, choose_operator
-from lifelong.store import CompositionScore
+from lifelong.rooms.solve import Check, Limits, SolveRequest, choose_operator
+from lifelong.rooms.store import CompositionScore
 from tests.helpers import small_library
 
 CHECK = Check(trials=2, episodes=1, steps=300)

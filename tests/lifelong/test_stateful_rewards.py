@@ -7,7 +7,7 @@ from lifelong.arenas import EPuckVectorEnv
 
 from lifelong import InputError, StatefulReward, primitive
 from lifelong.agents.a2c import A2C, A2CConfig, Budget
-from lifelong.evaluation import RANDOM, evaluate_trials
+from lifelong.measure.trials import RANDOM, evaluate_trials
 from lifelong.representation import features_for
 from tests.lifelong.test_a2c import interrupted
 

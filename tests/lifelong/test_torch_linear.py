@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import torch
 
-from lifelong.agents import linalg
 from lifelong.agents.torch_linear import linear
+from lifelong.numerics import linalg
 
 
 def test_linear_is_torch_product_forward_and_backward():

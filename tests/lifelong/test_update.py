@@ -231,8 +231,9 @@ def test_joint_clipping_scales_both_networks_by_one_factor_from_their_norm_toget
 @pytest.mark.parametrize("activation,clip", [("leaky_relu", "per-network"), ("tanh", "per-network"),
                                              ("leaky_relu", "joint")])
 def test_a_ppo_epoch_in_one_call_is_the_minibatch_loop_bit_for_bit(activation, clip):
-    from lifelong.agents import linalg, ppo_epoch
+    from lifelong.agents import ppo_epoch
     from lifelong.agents.update import ppo_gradients
+    from lifelong.numerics import linalg
 
     def learner():
         actor, critic = initial_networks(FEATURES, (16, 8), seed=4, head=HEADS["gaussian"], activation=activation)

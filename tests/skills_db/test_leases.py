@@ -49,7 +49,7 @@ def test_a_lease_whose_pid_now_belongs_to_another_process_is_taken_over(database
     _plant(lib, key, live_process, socket.gethostname(), 12345, time.time())  # alive, but started at another time
     assert lib.store.lease_holder(key) is None and lib.store.take_lease(key)
     lib.store.release_leases([key])
-    from lifelong.checkpoints import process_started
+    from lifelong.rooms.checkpoints import process_started
 
     _plant(lib, key, live_process, socket.gethostname(), process_started(live_process), time.time())
     holder = lib.store.lease_holder(key)  # the same process, started when it says: the holder
@@ -58,7 +58,7 @@ def test_a_lease_whose_pid_now_belongs_to_another_process_is_taken_over(database
 
 
 def test_a_lease_from_another_host_expires_without_a_heartbeat(database_url):
-    from lifelong.store import LEASE_TTL
+    from lifelong.rooms.store import LEASE_TTL
 
     lib = Library(database_url)
     key = _key(lib)
@@ -69,7 +69,7 @@ def test_a_lease_from_another_host_expires_without_a_heartbeat(database_url):
 
 
 def test_a_coordinator_says_once_whom_it_waits_for_and_no_wait_gives_up_at_once(database_url, monkeypatch):
-    from lifelong import store, training
+    from lifelong.rooms import store, training
 
     lib = Library(database_url)
     key = _key(lib)

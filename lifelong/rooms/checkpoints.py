@@ -3,7 +3,7 @@ had finished.
 
 - A checkpoint belongs to one coordinator at a time: ``<checkpoint>.lock`` holds its pid and host. A second
   coordinator of the same run on the same knowledge base neither resumes it nor deletes it (the run's lease in
-  the knowledge base makes it wait for the first's result: :meth:`lifelong.training.Trainer.run`). A lock whose
+  the knowledge base makes it wait for the first's result: :meth:`lifelong.rooms.training.Trainer.run`). A lock whose
   holder died (same host, no such process) is taken over.
 - An interrupted ``train`` records, beside its checkpoints, the runs of the batch that had finished and were
   stored (``batch-<digest>.json``). The same command reads it back and returns those skills instead of
@@ -142,7 +142,7 @@ class Lock:
 
 
 def batch_record(folder: str | Path, identities: Sequence[str]) -> Path:
-    """Where an interrupted batch of these runs (their :attr:`~lifelong.scheduler.TrainJob.identity`) records
+    """Where an interrupted batch of these runs (their :attr:`~lifelong.rooms.scheduler.TrainJob.identity`) records
     what it had finished."""
     digest = hashlib.sha256("\n".join(identities).encode()).hexdigest()[:16]
     return Path(folder) / f"batch-{digest}.json"

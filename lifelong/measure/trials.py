@@ -21,9 +21,9 @@ from lifelong.agents.networks import NumpyForward, categorical_draw, numpy_actor
 from lifelong.agents.passes import StackedLeaky
 from lifelong.agents.spec import LOG_STD, NetworkSpec
 from lifelong.arenas import ArenaSpec, World
-from lifelong.arenas import portable_math as pm
 from lifelong.arenas.robot_world import make_world
 from lifelong.errors import InputError, positive_integer, seed_checked
+from lifelong.numerics import portable_math as pm
 from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction
 

@@ -1,5 +1,5 @@
 """docs/formats.md, generated from the pydantic models that read each file, so that it cannot drift from them:
-``python -m lifelong.formats docs/formats.md`` rewrites it, and a test fails when the file and the models
+``python -m lifelong.tools.formats docs/formats.md`` rewrites it, and a test fails when the file and the models
 disagree. A key's description is its attribute docstring in the model (or the model's own docstring for a
 table), its type and default are the model's.
 """
@@ -20,7 +20,7 @@ from pathlib import Path
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
-from lifelong.arenas.robots import RobotSpec
+from lifelong.arenas.robot_files import RobotSpec
 from lifelong.arenas.spec import ArenaSpec
 from lifelong.experiments.limit import LimitFile
 from lifelong.experiments.stream import StreamFile
@@ -30,7 +30,7 @@ HEADER = """# File formats
 
 Every file a user writes is TOML, read by a pydantic model that refuses unknown keys and wrong types with the
 file and the key named (exit 2). This page is generated from those models
-(`python -m lifelong.formats docs/formats.md`; a test fails when it drifts): each key with its type, its
+(`python -m lifelong.tools.formats docs/formats.md`; a test fails when it drifts): each key with its type, its
 default ("required" where it has none) and what it means. Lengths are metres, angles radians, speeds m/s and
 rad/s, times seconds, unless a key says otherwise.
 """
@@ -155,7 +155,7 @@ def render() -> str:
 
 def main(argv: list[str]) -> None:
     if len(argv) != 1:
-        raise SystemExit("usage: python -m lifelong.formats docs/formats.md")
+        raise SystemExit("usage: python -m lifelong.tools.formats docs/formats.md")
     Path(argv[0]).write_text(render())
     print(f"wrote {argv[0]}")
 

@@ -126,7 +126,7 @@ class StoredEvaluation(Record):
     purpose: str | None = None
     """"test", or "check" (solve checking a start against its target); None: stored before it was kept."""
     draws: str | None = None
-    """How the actions were drawn (:data:`lifelong.evaluation.DRAWS`; ``per-trial+gaussian-drawn``: Gaussian
+    """How the actions were drawn (:data:`lifelong.measure.trials.DRAWS`; ``per-trial+gaussian-drawn``: Gaussian
     skills drew instead of acting by their mean); None: stored before it was kept."""
 
 

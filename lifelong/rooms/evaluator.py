@@ -1,5 +1,5 @@
 """What a stored skill does: its evaluation on a task's reward (stored), the random baseline on the same seeds,
-why a composition fails (lifelong.diagnostics), and its figures (training curves, a trajectory)."""
+why a composition fails (lifelong.measure.diagnostics), and its figures (training curves, a trajectory)."""
 
 from __future__ import annotations
 
@@ -8,18 +8,18 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lifelong import plots
-from lifelong.catalog import Catalog
 from lifelong.errors import InputError, positive_integer
-from lifelong.evaluation import RANDOM, EvalResult, evaluate_policy, run_trajectory
+from lifelong.measure.trials import RANDOM, EvalResult, evaluate_policy, run_trajectory
 from lifelong.paths import png_file
-from lifelong.store import Store
+from lifelong.rooms.catalog import Catalog
+from lifelong.rooms.store import Store
+from lifelong.rooms.views import EvaluationSummary
 from lifelong.tasks import TaskSpec
-from lifelong.views import EvaluationSummary
+from lifelong.tools import plots
 
 if TYPE_CHECKING:
     from lifelong.arenas.spec import ArenaSpec
-    from lifelong.diagnostics import Diagnosis
+    from lifelong.measure.diagnostics import Diagnosis
 
 
 class Evaluator:
@@ -93,10 +93,10 @@ class Evaluator:
 
     def diagnose(self, task: str, skill_id: int | None = None, arena: str | None = None, trials: int = 5,
                  steps: int = 2000, seed: int = 10_000, figure: str | Path | None = None) -> Diagnosis:
-        """Why a composition of ``task`` fails (lifelong.diagnostics): its conflicts, each constituent's failure
+        """Why a composition of ``task`` fails (lifelong.measure.diagnostics): its conflicts, each constituent's failure
         share, the interpolation barrier between each pair of constituents and the dwell spots, for ``skill_id``
         (default: the task's newest composed skill) and the constituent skills it was built from."""
-        from lifelong.diagnostics import barrier_height, diagnose, interpolation_barrier
+        from lifelong.measure.diagnostics import barrier_height, diagnose, interpolation_barrier
 
         positive_integer("trials", trials)
         positive_integer("steps", steps)

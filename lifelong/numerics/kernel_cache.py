@@ -2,7 +2,7 @@
 
 Numba caches each ``cache=True`` kernel against its own source file and compiles the globals it reads in as
 constants; a change in another file is not noticed (numba's documented limitation). Editing, say,
-``CAMERA_MIN_PIXELS`` in ``arenas/robot.py`` would leave every later run silently simulating the old camera until
+``CAMERA_MIN_PIXELS`` in ``arenas/epuck_body.py`` would leave every later run silently simulating the old camera until
 someone deleted the cache. A kernel module calls :func:`forget_if_changed` at its end, naming the modules it takes
 constants from; when their contents differ from the ones its cache was built with, its cached kernels are
 deleted before anything loads them, and numba compiles them afresh.
@@ -21,7 +21,7 @@ from numba.core.registry import CPUDispatcher
 def forget_if_changed(module: ModuleType, *sources: ModuleType) -> None:
     """Delete ``module``'s cached kernels if the files of ``sources`` changed since they were compiled.
 
-    A source module with a ``SOURCE`` attribute (``lifelong.arenas.robot``: the e-puck's robot file) counts that
+    A source module with a ``SOURCE`` attribute (``lifelong.arenas.epuck_body``: the e-puck's robot file) counts that
     file's contents too. Call it at the end of ``module``, before any kernel runs. A cache directory that cannot
     be written is left alone (nothing could have been cached there either).
     """

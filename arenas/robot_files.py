@@ -2,7 +2,7 @@
 sensors it carries, validated here by pydantic.
 
 Two files ship in ``arenas/data/robots``: the paper's ``e-puck`` (every arena's robot unless the arena names
-another; :mod:`lifelong.arenas.robot` reads its constants from its file) and the ``turtlebot3-burger``. A plugin
+another; :mod:`lifelong.arenas.epuck_body` reads its constants from its file) and the ``turtlebot3-burger``. A plugin
 adds one with :func:`register_robot`. The e-puck runs in :class:`lifelong.arenas.world.World`, whose fused kernel
 is the e-puck's own; every other robot runs in :class:`lifelong.arenas.robot_world.RobotWorld`, which simulates
 the sensor types a robot of your own may carry: ``lidar``, ``camera_bins``, ``reflectance`` and ``light``.

@@ -24,17 +24,13 @@ from lifelong import skills_db
 from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
 from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import architecture, initial_networks, robot_head, state_architecture
-from lifelong.arenas.robots import EPUCK
-from lifelong.checkpoints import Lock, holder_alive, me
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
-from lifelong.evaluation import Policy, draws_label
-from lifelong.scheduler import TrainJob
-from lifelong.skills_db import NewRun, NewSkill
-from lifelong.skills_db import repository as repo
-from lifelong.skills_db.models import EvaluationRow, LeaseRow, RunRow, SkillRow, TaskRow
-from lifelong.tasks import TaskSpec, resolve_reward
-from lifelong.views import (
+from lifelong.measure.trials import Policy, draws_label
+from lifelong.rooms.checkpoints import Lock, holder_alive, me
+from lifelong.rooms.scheduler import TrainJob
+from lifelong.rooms.views import (
     ImportedBundle,
     LibraryContents,
     SkillInfo,
@@ -45,6 +41,10 @@ from lifelong.views import (
     task_views,
     trial_means,
 )
+from lifelong.skills_db import NewRun, NewSkill
+from lifelong.skills_db import repository as repo
+from lifelong.skills_db.models import EvaluationRow, LeaseRow, RunRow, SkillRow, TaskRow
+from lifelong.tasks import TaskSpec, resolve_reward
 
 
 class Constituents(NamedTuple):
@@ -508,8 +508,8 @@ class Store:
         verified, ids mapped, lineage kept, tasks of the same name and definition reused (another definition is
         refused). Rewards are never imported as code: ``missing_rewards`` names those this process cannot
         resolve, which a plugin must register before those tasks are trained or evaluated. The content is
-        checked first (lifelong.bundle_check): a bundle that fails is refused with the reason."""
-        from lifelong.bundle_check import check_bundle
+        checked first (lifelong.rooms.bundle_check): a bundle that fails is refused with the reason."""
+        from lifelong.rooms.bundle_check import check_bundle
 
         check_bundle(path)
         for attempt in range(3):

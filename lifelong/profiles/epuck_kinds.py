@@ -16,8 +16,8 @@ from importlib import resources
 import numpy as np
 
 from lifelong.arenas import Readings
-from lifelong.arenas import portable_math as pm
-from lifelong.arenas.robot import GROUND_THRESHOLD, IR_MAX_RAW
+from lifelong.arenas.epuck_body import GROUND_THRESHOLD, IR_MAX_RAW
+from lifelong.numerics import portable_math as pm
 from lifelong.rewards import FAILING, PROGRESS, progress, shaped
 
 LIGHT_REACH = 1.0

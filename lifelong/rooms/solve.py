@@ -24,16 +24,16 @@ from lifelong.agents.a2c import A2CConfig, Budget
 from lifelong.agents.learners import robot_defaults
 from lifelong.composition import OPERATORS
 from lifelong.errors import InputError, plural
-from lifelong.evaluation import RANDOM, evaluate_trials
+from lifelong.measure.trials import RANDOM, evaluate_trials
 from lifelong.representation import FULL
-from lifelong.scheduler import TrainJob
-from lifelong.store import CompositionScore, Store
+from lifelong.rooms.scheduler import TrainJob
+from lifelong.rooms.store import CompositionScore, Store
+from lifelong.rooms.training import FineTuneRun, FineTuning, Trainer
 from lifelong.tasks import TaskSpec
-from lifelong.training import FineTuneRun, FineTuning, Trainer
 
 if TYPE_CHECKING:
-    from lifelong.composer import Composer
-    from lifelong.evaluator import Evaluator
+    from lifelong.rooms.composer import Composer
+    from lifelong.rooms.evaluator import Evaluator
 
 Action = Literal["train-constituent", "reuse", "compose", "constituent", "alone", "fine-tune", "scratch"]
 """What a step did; ``constituent``: checked a constituent's own skill on the task, ``alone``: stored that
@@ -258,7 +258,7 @@ class Solver:
 
     def solve_task(self, task: str, target: float | None = None, target_reward: float | None = None, seed: int = 0,
                    constituent_budget: Budget = Budget(20, 5000)) -> Solution:
-        """A skill of ``task`` that meets the target, as cheaply as the library allows (lifelong.solve): reuse,
+        """A skill of ``task`` that meets the target, as cheaply as the library allows (lifelong.rooms.solve): reuse,
         compose, fine-tune in increments, and learn from scratch only as a last resort.
 
         ``target`` is a normalized score, (x − random) / (scratch − random), against the best skill of the task

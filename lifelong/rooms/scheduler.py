@@ -33,7 +33,7 @@ from lifelong.agents.logger import run_logger
 from lifelong.agents.networks import state_arrays
 from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised, seed_checked
 from lifelong.representation import features_for
-from lifelong.stop import STOP_REQUESTED, stops_itself
+from lifelong.rooms.stop import STOP_REQUESTED, stops_itself
 from lifelong.tasks import TaskSpec
 
 EXECUTORS = ("inline", "process", "ray")

@@ -7,9 +7,10 @@ import difflib
 from collections.abc import Sequence
 from pathlib import Path
 
-from lifelong.arenas.robots import EPUCK
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.errors import InputError
-from lifelong.store import Store
+from lifelong.rooms.store import Store
+from lifelong.rooms.views import TaskInfo, TaskView
 from lifelong.tasks import (
     TaskSpec,
     builtin_tasks,
@@ -19,7 +20,6 @@ from lifelong.tasks import (
     primitive,
     task_from_file,
 )
-from lifelong.views import TaskInfo, TaskView
 
 
 class Catalog:

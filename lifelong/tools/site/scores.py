@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from lifelong.experiments.stats import bootstrap_normalized, over_random
-from lifelong.views import Baseline, LibraryContents, SkillInfo, StoredEvaluation
+from lifelong.rooms.views import Baseline, LibraryContents, SkillInfo, StoredEvaluation
 
 
 def test_key(e: StoredEvaluation | Baseline) -> tuple | None:

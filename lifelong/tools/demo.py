@@ -18,8 +18,8 @@ from lifelong.errors import InputError
 from lifelong.experiments import COMPOUNDS, PRIMITIVES, SCALES, Scale
 from lifelong.library import Library
 from lifelong.paths import output_folder
-from lifelong.training import FineTuneRun, TrainRun
-from lifelong.views import EvaluationSummary
+from lifelong.rooms.training import FineTuneRun, TrainRun
+from lifelong.rooms.views import EvaluationSummary
 
 TEST_ARENA = "Test_Arena_4"
 TEST_SEED = 50_000

@@ -12,7 +12,7 @@ records every step's state bits, position and the constituents' rewards. From th
   (lined up by feature name), and how far it sags below the line between its ends;
 - **dwell spots**: 5 cm cells where a robot stayed 100 steps or more in a row, drawn on a top view;
 - **kind**: complementary, contradictory or disjoint, from how the constituents' preferences relate on the
-  visited states (:mod:`lifelong.kinds`).
+  visited states (:mod:`lifelong.measure.compound_kinds`).
 """
 
 from __future__ import annotations
@@ -28,11 +28,11 @@ import numpy as np
 from lifelong.agents.networks import HIDDEN_WEIGHT
 from lifelong.arenas import EPuckVectorEnv, save_png
 from lifelong.composition import widen
-from lifelong.evaluation import Policy, TrialDraws, actors_for, evaluate_trials, numpy_actor
-from lifelong.kinds import CompoundKind, measure_kind
+from lifelong.measure.compound_kinds import CompoundKind, measure_kind
+from lifelong.measure.trials import Policy, TrialDraws, actors_for, evaluate_trials, numpy_actor
 from lifelong.representation import canonical
+from lifelong.rooms.views import Record
 from lifelong.tasks import TaskSpec
-from lifelong.views import Record
 
 ACTIONS = ("left", "forward", "right")
 DWELL_CELL = 0.05
@@ -79,7 +79,7 @@ class Diagnosis(Record):
     dwell: list[DwellSpot] = field(default_factory=list)
     figure: str | None = None
     kind: CompoundKind | None = None
-    """Complementary, contradictory or disjoint, with the shares behind it (lifelong.kinds)."""
+    """Complementary, contradictory or disjoint, with the shares behind it (lifelong.measure.compound_kinds)."""
 
 
 def _greedy(policy: Policy, states: np.ndarray, features: Sequence[str]) -> np.ndarray:

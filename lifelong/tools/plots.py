@@ -124,7 +124,7 @@ def experiment_figures(result: dict, out_dir: str | Path) -> list[Path]:
 
 
 def trajectory_png(world, path: str | Path, caption: list[str] | None = None) -> Path:
-    """Robot 0's path over the arena of a world that has run (``lifelong.evaluation.run_trajectory``), under
+    """Robot 0's path over the arena of a world that has run (``lifelong.measure.trials.run_trajectory``), under
     ``caption``'s lines."""
     from lifelong.arenas import save_png
 

@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from lifelong.arenas import EPuckEnv, World, load_arena
+from lifelong.arenas.epuck_body import BODY_RADIUS, IR_BEARINGS, IR_RANGE
 from lifelong.arenas.pymunk_reference import build_space
-from lifelong.arenas.robot import BODY_RADIUS, IR_BEARINGS, IR_RANGE
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.arenas.robot_world import make_world
-from lifelong.arenas.robots import EPUCK
 
 BENCH_ARENA = "Test_Arena_4"
 
@@ -191,7 +191,7 @@ def _sb3_in_a_process(robots: int, sb3_steps: int, learner: str, robot: str | No
 
     env = os.environ | {name: "" for name in lifelong.PORTABLE_KERNELS_SET}
     call = f"sb3_rate({robots}, {sb3_steps}, {learner!r}, {robot!r})"
-    code = f"import json; from lifelong.bench import sb3_rate; print(json.dumps({call}))"
+    code = f"import json; from lifelong.tools.bench import sb3_rate; print(json.dumps({call}))"
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"the Stable-Baselines3 measurement failed: {done.stderr.strip().splitlines()[-1:]}")
@@ -245,7 +245,7 @@ def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000, robot: str
     from lifelong.agents.learners import robot_defaults
     from lifelong.agents.networks import architecture, initial_networks, robot_head
     from lifelong.arenas import FEATURES
-    from lifelong.evaluation import Policy, evaluate_trials
+    from lifelong.measure.trials import Policy, evaluate_trials
     from lifelong.tasks import builtin_tasks
 
     if robot in (None, EPUCK):
@@ -289,7 +289,7 @@ def _bench_db(db: str, skills: int) -> dict:
     from lifelong.agents.networks import architecture, initial_networks
     from lifelong.errors import InputError
     from lifelong.library import Library
-    from lifelong.scheduler import TrainJob
+    from lifelong.rooms.scheduler import TrainJob
 
     lib = Library(db)
     if lib.tasks():
@@ -312,7 +312,7 @@ def _bench_db(db: str, skills: int) -> dict:
     fresh.close()
     html = {}
     with tempfile.TemporaryDirectory() as tmp:
-        from lifelong.site import write_site
+        from lifelong.tools.site import write_site
 
         for trajectories in (False, True):  # as `lifelong report --html` does, from a fresh library each time
             start = time.perf_counter()

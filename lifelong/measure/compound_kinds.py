@@ -25,9 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from lifelong.agents.spec import NetworkSpec
-from lifelong.arenas import portable_math as pm
-from lifelong.evaluation import Policy, numpy_actor
-from lifelong.views import Record
+from lifelong.measure.trials import Policy, numpy_actor
+from lifelong.numerics import portable_math as pm
+from lifelong.rooms.views import Record
 
 UNIFORM_ENTROPY = 0.9
 """A discrete policy whose action entropy is at least this share of the maximum (log of the action count) is

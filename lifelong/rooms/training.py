@@ -1,6 +1,6 @@
 """What the library trains: typed run requests, the jobs they become, and storing each result as it comes back.
 
-Jobs are pure and run on any executor (:mod:`lifelong.scheduler`); this module is the coordinator's half, the
+Jobs are pure and run on any executor (:mod:`lifelong.rooms.scheduler`); this module is the coordinator's half, the
 only one that writes, which is what keeps SQLite safe under parallel training.
 """
 
@@ -15,16 +15,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from lifelong import checkpoints
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
 from lifelong.agents.learners import robot_defaults
-from lifelong.arenas.robots import EPUCK
-from lifelong.catalog import Catalog
+from lifelong.arenas.robot_files import EPUCK
 from lifelong.errors import InputError, Interrupted, LifelongError, plural, positive_integer
 from lifelong.paths import output_folder
 from lifelong.representation import FULL
-from lifelong.scheduler import JobOutcome, OnJob, TrainJob, run_jobs
-from lifelong.store import Store
+from lifelong.rooms import checkpoints
+from lifelong.rooms.catalog import Catalog
+from lifelong.rooms.scheduler import JobOutcome, OnJob, TrainJob, run_jobs
+from lifelong.rooms.store import Store
 from lifelong.tasks import TaskSpec
 
 
@@ -118,7 +118,7 @@ LEASE_POLL_S = 1.0
 
 def _renewing(store: Store, keys: Sequence[str]) -> threading.Event:
     """Renew ``keys``' leases every ``LEASE_TTL / 6`` seconds until the returned event is set."""
-    from lifelong.store import LEASE_TTL
+    from lifelong.rooms.store import LEASE_TTL
 
     done = threading.Event()
 

@@ -14,9 +14,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from html import escape
 
-from lifelong.site.scores import Best, Score, Scores
-from lifelong.site.svg import Edge, Node, Series, line_chart, lineage_graph
-from lifelong.views import Baseline, SkillInfo, StoredExperiment
+from lifelong.rooms.views import Baseline, SkillInfo, StoredExperiment
+from lifelong.tools.site.scores import Best, Score, Scores
+from lifelong.tools.site.svg import Edge, Node, Series, line_chart, lineage_graph
 
 
 def h(value: object) -> str:
@@ -339,7 +339,7 @@ FIGURE_CAPTIONS = {
              "the compounds of each size, a band from their min to max), the best constituent alone and fine-tuning.",
     "kinds": "Normalized zero-shot score by kind of compound, a bar per operator, beside the best constituent alone.",
 }
-"""What each experiment's figure shows (lifelong.plots draws them)."""
+"""What each experiment's figure shows (lifelong.tools.plots draws them)."""
 
 
 def experiment_page(stored: StoredExperiment, caption: str, header: Sequence[str], rows: Sequence[Sequence[str]],

@@ -27,15 +27,15 @@ from typing import TYPE_CHECKING
 
 from lifelong.errors import InputError
 from lifelong.paths import output_folder
-from lifelong.site import pages
-from lifelong.site.pages import TaskEntry
-from lifelong.site.scores import Scores
-from lifelong.views import StoredExperiment
+from lifelong.rooms.views import StoredExperiment
+from lifelong.tools.site import pages
+from lifelong.tools.site.pages import TaskEntry
+from lifelong.tools.site.scores import Scores
 
 if TYPE_CHECKING:
     from lifelong.library import Library
+    from lifelong.rooms.views import LibraryContents, SkillInfo
     from lifelong.tasks import TaskSpec
-    from lifelong.views import LibraryContents, SkillInfo
 
 MARKER = ".lifelong-site"
 """The file that marks a folder as a site this command wrote, and so one it may replace."""

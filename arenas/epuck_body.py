@@ -9,7 +9,7 @@ fine enough to keep a 0.84 rad camera view on a moving target.
 from __future__ import annotations
 
 import numpy as np
-from lifelong.arenas.robots import EPUCK, builtin_robot_file, load_robot
+from lifelong.arenas.robot_files import EPUCK, builtin_robot_file, load_robot
 
 SPEC = load_robot(EPUCK)
 SOURCE = builtin_robot_file(EPUCK)

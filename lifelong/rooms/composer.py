@@ -13,17 +13,17 @@ import numpy as np
 from lifelong.agents.a2c import Budget
 from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import state_arrays, state_tensors
-from lifelong.arenas.robots import load_robot
-from lifelong.catalog import Catalog
+from lifelong.arenas.robot_files import load_robot
 from lifelong.composition import Composed, Constituent, check_requirements, checked_coefficients, compose, operator
 from lifelong.composition.registry import refuse_continuous
 from lifelong.errors import InputError
-from lifelong.evaluator import Evaluator
 from lifelong.representation import validate_features
-from lifelong.scheduler import parallel_map
-from lifelong.store import Constituents, Store
+from lifelong.rooms.catalog import Catalog
+from lifelong.rooms.evaluator import Evaluator
+from lifelong.rooms.scheduler import parallel_map
+from lifelong.rooms.store import Constituents, Store
+from lifelong.rooms.training import ComposeRun, FineTuning, Trainer
 from lifelong.tasks import TaskSpec
-from lifelong.training import ComposeRun, FineTuning, Trainer
 
 
 class Composer:
