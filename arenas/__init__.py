@@ -13,13 +13,13 @@ from lifelong.arenas.features import (
     Sensor,
     SensorError,
     feature_names,
-    register_sensor,
     sensors,
 )
 from lifelong.arenas.registry import env_id, register_arenas
 from lifelong.arenas.render import draw_arena, save_png
 from lifelong.arenas.robot_files import RobotSpec, load_robot, register_robot, robot_names
 from lifelong.arenas.robot_world import RobotReadings, RobotWorld, make_world
+from lifelong.arenas.sensor_plugins import register_sensor
 from lifelong.arenas.spec import (
     ArenaSpec,
     arena_from_dict,

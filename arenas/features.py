@@ -91,10 +91,10 @@ PAPER_FEATURES = tuple(f.name for s in PAPER_SENSORS for f in s.features)
 _SENSORS: dict[str, Sensor] = {s.name: s for s in PAPER_SENSORS}
 
 
-def register_sensor(sensor: Sensor, probe: bool = True) -> Sensor:
-    """Add ``sensor`` to the registry, so worlds built from now on compute it and tasks may name its features.
-    ``probe``: run it once on a small world first, so that a broken one fails here (a built-in sensor, which
-    its tests run, skips it: building that world costs every process start about 0.2 s).
+def add_sensor(sensor: Sensor, probe: Callable[[Sensor], None] | None = None) -> Sensor:
+    """Add ``sensor`` to the registry, so worlds built from now on compute it and tasks may name its features;
+    ``probe`` runs it first (:func:`lifelong.arenas.sensor_plugins.register_sensor`, what a plugin calls,
+    probes it on a small world; a built-in sensor, which its tests run, is added without).
 
     Raises:
         SensorError: a bad or clashing sensor or feature name, no features, a threshold or range that is not
@@ -127,30 +127,10 @@ def register_sensor(sensor: Sensor, probe: bool = True) -> Sensor:
             raise SensorError(f"sensor {sensor.name!r}: feature {feature.name!r} needs a finite threshold and range")
         if feature.low > feature.high:
             raise SensorError(f"sensor {sensor.name!r}: feature {feature.name!r} has low > high")
-    if probe:
-        _probe(sensor)
+    if probe is not None:
+        probe(sensor)
     _SENSORS[sensor.name] = sensor
     return sensor
-
-
-def _probe(sensor: Sensor) -> None:
-    """Run the sensor once on a world of two robots in an empty arena, so that a broken one fails here, named,
-    and not in the middle of a training run."""
-    from lifelong.arenas.spec import ArenaSpec
-    from lifelong.arenas.world import World
-
-    world = World(ArenaSpec(name="probe"), 2)
-    world.reset_all([0, 1])
-    try:
-        raw = np.asarray(sensor.compute(world), dtype=np.float64)
-    except Exception as exc:  # a user's sensor can raise anything; say which and what, in one line
-        raise SensorError(f"sensor {sensor.name!r} failed on a world of 2 robots: {type(exc).__name__}: "
-                          f"{exc}") from None
-    if raw.shape != (2, len(sensor.features)):
-        raise SensorError(f"sensor {sensor.name!r} returned shape {raw.shape} for 2 robots; it must return "
-                          f"(robots, features) = (2, {len(sensor.features)})")
-    if not np.isfinite(raw).all():
-        raise SensorError(f"sensor {sensor.name!r} returned NaN or inf; raw readings must be finite")
 
 
 def _check_name(name: str, what: str) -> None:

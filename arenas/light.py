@@ -1,13 +1,13 @@
 """The light sensor: three sectors (left, front, right) that read the arena's lights along a clear line of sight.
 
-A built-in sensor registered like any plugin's, through :func:`lifelong.arenas.features.register_sensor`. Its kernel,
+A built-in sensor registered like any plugin's, through :func:`lifelong.arenas.features.add_sensor`. Its kernel,
 :func:`lifelong.arenas.sensors.sense_light`, is batched over robots and lights.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from lifelong.arenas.features import Feature, Sensor, register_sensor
+from lifelong.arenas.features import Feature, Sensor, add_sensor
 from lifelong.arenas.sensors import sense_light
 from lifelong.arenas.spec import ArenaSpec
 
@@ -26,10 +26,10 @@ def _has_lights(spec: ArenaSpec) -> bool:
 LIGHT_THRESHOLD = 0.05
 """A sector's bit is on when its brightest visible light reads above this: a light of intensity 1 within 2 m."""
 
-LIGHT_SENSOR = register_sensor(Sensor(
+LIGHT_SENSOR = add_sensor(Sensor(
     "light",
     tuple(Feature(name, LIGHT_THRESHOLD, 0.0, 1.0, f"brightest visible light {where}, intensity / (1 + (d/0.5)^2)")
           for name, where in (("lL", "to the left (30-180 deg)"), ("lF", "ahead (within 30 deg)"),
                               ("lR", "to the right (30-180 deg)"))),
     _read_lights, "ambient light sensor in three sectors, occluded by obstacles", present=_has_lights),
-    probe=False)  # built in: its tests run it (tests/arenas/test_features.py)
+)  # built in, so not probed: its tests run it (tests/arenas/test_features.py)

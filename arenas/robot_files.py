@@ -290,6 +290,13 @@ class RobotSpec(_Strict):
         return self.blue_robot.probe if self.blue_robot.probe is not None else self.body.radius
 
     @property
+    def epuck_world(self) -> bool:
+        """Whether :class:`lifelong.arenas.world.World` simulates this robot: the e-puck's own kernels, which read
+        the sensor registry (its IR, ground and camera, and every registered plugin sensor); any other robot
+        is a :class:`lifelong.arenas.robot_world.RobotWorld` of the sensors its file declares."""
+        return self.name == EPUCK
+
+    @property
     def continuous(self) -> bool:
         return self.actions.kind == "continuous"
 

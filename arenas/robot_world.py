@@ -24,7 +24,7 @@ from lifelong.arenas.scanners import (
 )
 from lifelong.arenas.sensors import blue_clearance, sense_light
 from lifelong.arenas.spec import ArenaSpec
-from lifelong.arenas.world import Facts, World
+from lifelong.arenas.world import Facts, Readings, World
 
 
 class RobotReadings:
@@ -210,10 +210,22 @@ class RobotWorld(World):
         return self._ranges.copy()
 
 
-def probe_readings(robot: str, robots: int = 2) -> RobotReadings:
+def robot_features(robot: str | None) -> tuple[str, ...]:
+    """Every feature a robot's world provides, in column order: the sensor registry's for the e-puck's world
+    (plugin sensors included), the robot file's sensors' for any other."""
+    from lifelong.arenas.features import feature_names
+    from lifelong.arenas.robot_files import load_robot
+
+    spec = load_robot(robot)
+    return tuple(feature_names()) if spec.epuck_world else spec.features
+
+
+def probe_readings(robot: str | None, robots: int = 2) -> RobotReadings:
     """Plain readings of ``robots`` robots of ``robot`` in an empty arena, at rest: what a reward is checked on."""
     from lifelong.arenas.robot_files import load_robot
 
+    if load_robot(robot).epuck_world:
+        return Readings.probe(robots)
     radius = load_robot(robot).body.radius
     side = max(2.0, 12 * radius)
     world = RobotWorld(ArenaSpec(name="probe", robot=robot, size=(side, side)), robots)
@@ -222,5 +234,5 @@ def probe_readings(robot: str, robots: int = 2) -> RobotReadings:
 
 def make_world(spec: ArenaSpec, num_robots: int = 1, record_trajectories: bool = False) -> World:
     """The world for ``spec``'s robot: :class:`World` for the e-puck, :class:`RobotWorld` for any other."""
-    cls = World if spec.robot_name == EPUCK else RobotWorld
+    cls = World if spec.robot_spec.epuck_world else RobotWorld
     return cls(spec, num_robots, record_trajectories)

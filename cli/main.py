@@ -1244,7 +1244,9 @@ def bench_train(robots: int = typer.Option(64, min=1, help="Parallel robots."),
     Example: lifelong bench train --robots 64 --json ; lifelong bench train --learner ppo ; lifelong bench train
     --robot turtlebot3-burger
     """
-    learner = learner or ("a2c" if robot in (None, "e-puck") else "ppo")
+    from lifelong.profiles import profile
+
+    learner = learner or profile(robot).learner
     if learner not in ("a2c", "ppo"):
         raise InputError(f"bench train compares a2c or ppo with Stable-Baselines3's, got {learner!r}")
     result = lifelong.bench.bench_train(robots, steps, log_overhead=log_overhead, learner=learner, robot=robot)

@@ -53,7 +53,7 @@ _EXPORTS = {
     "disjunction": "lifelong.tasks", "primitive": "lifelong.tasks", "register_reward": "lifelong.tasks",
     "StatefulReward": "lifelong.rewards",
     "Feature": "lifelong.arenas.features", "Sensor": "lifelong.arenas.features",
-    "register_sensor": "lifelong.arenas.features",
+    "register_sensor": "lifelong.arenas.sensor_plugins",
     "Readings": "lifelong.arenas.world", "Facts": "lifelong.arenas.world", "register_arena": "lifelong.arenas.spec",
     "register_robot": "lifelong.arenas.robot_files", "load_robot": "lifelong.arenas.robot_files",
     "RobotSpec": "lifelong.arenas.robot_files", "RobotReadings": "lifelong.arenas.robot_world",
@@ -108,9 +108,10 @@ if TYPE_CHECKING:
     from lifelong.agents.learners import LEARNERS, learner_config, register_learner, robot_defaults
     from lifelong.agents.ppo import PPO, PPOConfig
     from lifelong.agents.spec import NetworkSpec
-    from lifelong.arenas.features import Feature, Sensor, register_sensor
+    from lifelong.arenas.features import Feature, Sensor
     from lifelong.arenas.robot_files import RobotSpec, load_robot, register_robot
     from lifelong.arenas.robot_world import RobotReadings
+    from lifelong.arenas.sensor_plugins import register_sensor
     from lifelong.arenas.spec import register_arena
     from lifelong.arenas.world import Facts, Readings
     from lifelong.composition import OPERATORS, Constituent, Operator, compose, method_1, method_2, register_operator

@@ -19,7 +19,8 @@ from lifelong.arenas.features import (
     full_features,
     unknown_features_message,
 )
-from lifelong.arenas.robot_files import EPUCK, load_robot
+from lifelong.arenas.robot_files import load_robot
+from lifelong.arenas.robot_world import robot_features
 from lifelong.errors import InputError
 
 FULL = 1
@@ -29,11 +30,11 @@ TASK_SPECIFIC = 2
 def validate_features(features: Sequence[str], robot: str | None = None) -> tuple[str, ...]:
     """Check names against the registered sensors (another robot than the e-puck: its own features) and return
     them in canonical order."""
-    known = feature_names() if robot in (None, EPUCK) else load_robot(robot).features
+    known = robot_features(robot)
     if isinstance(features, str) or not features:
         raise InputError(f"the feature list is empty: name at least one of {', '.join(known)}")
     unknown = [f for f in features if f not in known]
-    if unknown and robot not in (None, EPUCK):
+    if unknown and not load_robot(robot).epuck_world:
         raise InputError(f"feature(s) {', '.join(unknown)}: the {robot} carries no sensor that provides them. "
                          f"Its features: {', '.join(known)}")
     if unknown:
@@ -54,7 +55,7 @@ def features_for(representation: int, task_features: Sequence[str], robot: str |
     """The input features of a skill of the given representation (1 or 2) of a task of ``robot`` (default the
     e-puck; another robot's representation #1 is every feature it has)."""
     if representation == FULL:
-        return full_features(task_features) if robot in (None, EPUCK) else canonical(load_robot(robot).features)
+        return full_features(task_features) if load_robot(robot).epuck_world else canonical(robot_features(robot))
     if representation == TASK_SPECIFIC:
         return canonical(task_features)
     raise InputError(f"representation must be 1 (shared state vector) or 2 (task-specific), got {representation}")

@@ -9,7 +9,6 @@ elsewhere cannot make the library call an arbitrary callable.
 
 from __future__ import annotations
 
-import functools
 import re
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
@@ -30,7 +29,6 @@ from lifelong.rewards import StatefulReward
 RewardFunction = Callable[[Readings], np.ndarray]
 RewardSource = RewardFunction | type[StatefulReward]
 """What is registered: a function of the readings, or a :class:`StatefulReward` class (one instance per env)."""
-NON_SCAFFOLDED_ARENA = "Test_Arena_4"
 _REWARDS: dict[str, RewardSource] = {}
 
 
@@ -84,7 +82,7 @@ def _check_reward_output(fn: RewardSource, ref: str, robot: str | None = None) -
     """Run the reward once on plain readings of two robots, so that a broken one fails at registration."""
     robots = 2
     try:
-        readings = Readings.probe(robots) if robot in (None, EPUCK) else probe_readings(robot, robots)
+        readings = probe_readings(robot, robots)
     except Exception as exc:  # the world runs every registered sensor: one of them, not the reward, failed
         raise InputError(f"a registered sensor failed on a world of {robots} robots (while checking reward {ref} "
                          f"on its readings): {raised(exc)}") from None
@@ -290,9 +288,10 @@ def _arena_dict(arena: str | Path | ArenaSpec | dict) -> dict:
 
 
 def primitive(name: str, reward: str | RewardFunction, features: Sequence[str], arena: str | Path | ArenaSpec,
-              test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA, description: str = "") -> TaskSpec:
-    """Define a primitive task: its reward, its task-specific features and its scaffolded arena. Every problem
-    with them is reported at once."""
+              test_arena: str | Path | ArenaSpec | None = None, description: str = "") -> TaskSpec:
+    """Define a primitive task: its reward, its task-specific features and its scaffolded arena, tested in
+    ``test_arena`` (None: its robot's profile's, :mod:`lifelong.profiles`). Every problem with them is reported
+    at once."""
     problems: list[str] = []
 
     def checked(make: Callable):
@@ -301,8 +300,9 @@ def primitive(name: str, reward: str | RewardFunction, features: Sequence[str], 
         except InputError as exc:
             problems.append(str(exc))
 
-    scaffold, test = checked(lambda: _arena_dict(arena)), checked(lambda: _arena_dict(test_arena))
+    scaffold = checked(lambda: _arena_dict(arena))
     robot = (scaffold or {}).get("robot") or EPUCK
+    test = checked(lambda: _arena_dict(test_arena if test_arena is not None else _profile_arena(robot, "test_arena")))
     if scaffold is not None and test is not None and (test.get("robot") or EPUCK) != robot:
         problems.append(f"the test arena {test['name']} is for the {test.get('robot') or EPUCK} but the arena "
                         f"{scaffold['name']} for the {robot}: a task's arenas are for one robot")
@@ -323,7 +323,7 @@ def primitive(name: str, reward: str | RewardFunction, features: Sequence[str], 
 
 
 def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
-                description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA,
+                description: str = "", test_arena: str | Path | ArenaSpec | None = None,
                 and_reward: str = "mean") -> TaskSpec:
     """Define ``part_1 AND part_2 AND ...``, trained in ``arena`` and tested in ``test_arena``; its reward per
     step is the parts' mean, or with ``and_reward="min"`` their min (:data:`AND_REWARDS`). Nested ANDs of the
@@ -332,14 +332,14 @@ def conjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaS
 
 
 def disjunction(name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
-                description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA) -> TaskSpec:
+                description: str = "", test_arena: str | Path | ArenaSpec | None = None) -> TaskSpec:
     """Define ``part_1 OR part_2 OR ...`` (its reward per step: the constituents' max), trained in ``arena`` and
     tested in ``test_arena``. Nested ORs flatten; identity is the set of primitives."""
     return compound("or", name, parts, arena, description, test_arena)
 
 
 def compound(kind: str, name: str, parts: Sequence[TaskSpec], arena: str | Path | ArenaSpec | None = None,
-             description: str = "", test_arena: str | Path | ArenaSpec = NON_SCAFFOLDED_ARENA,
+             description: str = "", test_arena: str | Path | ArenaSpec | None = None,
              and_reward: str = "mean") -> TaskSpec:
     """An AND or OR (``kind``) of ``parts``; :func:`conjunction` and :func:`disjunction` say more."""
     word = kind.upper()
@@ -367,10 +367,15 @@ def compound(kind: str, name: str, parts: Sequence[TaskSpec], arena: str | Path 
     if len(robots) > 1:
         raise InputError(f"task {name}: an {word} of tasks of different robots ({', '.join(robots)}) cannot be "
                          "done by one robot; compose tasks of one robot")
-    if robots[0] != EPUCK and arena is None:  # another robot's compound is done where its parts are tested
-        arena, test_arena = constituents[0].test_arena, constituents[0].test_arena
-    # a compound trains where it is meant to be done (the paper's C1-C4 train in their test arenas)
-    training = _arena_dict(arena if arena is not None else NON_SCAFFOLDED_ARENA)
+    # a compound trains where it is meant to be done (the paper's C1-C4 train in their test arenas): unless told,
+    # its robot's profile's compound arena, else where its constituents are tested; it is tested in its profile's
+    # test arena, else there too
+    from lifelong.profiles import profile
+
+    own = profile(robots[0])
+    arena = arena if arena is not None else own.compound_arena or constituents[0].test_arena
+    test_arena = test_arena if test_arena is not None else own.test_arena or constituents[0].test_arena
+    training = _arena_dict(arena)
     for which, definition in (("arena", training), ("test arena", _arena_dict(test_arena))):
         if (definition.get("robot") or EPUCK) != robots[0]:
             raise InputError(f"task {name}: its {which} {definition['name']} is for the "
@@ -411,8 +416,9 @@ class TaskFile(BaseModel):
     """A primitive's task-specific features (representation #2), by name."""
     arena: str | None = None
     """Built-in arena name, or a .toml path (relative to the task file)."""
-    test_arena: str = NON_SCAFFOLDED_ARENA
-    """Where the task is tested: a built-in name or a .toml path (relative to the task file)."""
+    test_arena: str | None = None
+    """Where the task is tested: a built-in name or a .toml path (relative to the task file); default its
+    robot's profile's (the e-puck's: Test_Arena_4)."""
     and_: list[str] = Field(default=[], alias="and")
     """An AND's constituents, by name (each already known); give `and` or `or`, not both."""
     or_: list[str] = Field(default=[], alias="or")
@@ -449,7 +455,9 @@ def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskS
     path = Path(path)
     data = read_toml(path, TaskFile, "task file")
 
-    def arena(ref: str) -> str | Path:
+    def arena(ref: str | None) -> str | Path | None:
+        if ref is None:
+            return None
         local = path.parent / ref
         return local if ref.endswith(".toml") and local.exists() else ref
 
@@ -459,7 +467,7 @@ def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskS
         if data.and_ or data.or_:
             kind, names = ("and", data.and_) if data.and_ else ("or", data.or_)
             return compound(kind, data.name, [lookup(n) for n in constituent_names(data.name, names, kind)],
-                            arena(data.arena) if data.arena else None, data.description, arena(data.test_arena),
+                            arena(data.arena), data.description, arena(data.test_arena),
                             data.and_reward)
         if data.and_reward != "mean":
             raise InputError("and_reward is an AND's: give 'and' with it")
@@ -471,6 +479,18 @@ def task_from_file(path: str | Path, lookup: Callable[[str], TaskSpec]) -> TaskS
         raise InputError(f"{path}: {exc}") from None
 
 
+def _profile_arena(robot: str, key: str) -> str:
+    """The arena a robot's profile names under ``key``, or an error that says to give one."""
+    from lifelong.profiles import profile
+
+    name = getattr(profile(robot), key)
+    if name is None:
+        raise InputError(f"the {robot}'s profile names no {key.replace('_', ' ')}: give the task one (test_arena = "
+                         f"\"NAME\" in a task file, --test-arena on the command line), or give the robot a profile "
+                         "that names it (lifelong.register_profile, docs/extending.md)")
+    return name
+
+
 def constituent_names(name: str, parts: Sequence[str], kind: str = "and") -> list[str]:
     """The names an AND or OR task ``name`` is built on, refusing one that names the task itself."""
     if name in parts:
@@ -479,38 +499,20 @@ def constituent_names(name: str, parts: Sequence[str], kind: str = "and") -> lis
 
 
 def builtin_tasks(robot: str = EPUCK) -> dict[str, TaskSpec]:
-    """The paper's Table I: p1-p3 with their scaffolds, C1-C4 with the test arenas they train in; for
-    ``robot="turtlebot3-burger"`` the Burger's b1-b6 and B1-B7 (:mod:`lifelong.profiles.burger`)."""
-    if robot == EPUCK:
-        return dict(_builtin_specs())
-    from lifelong.profiles.burger import ROBOT, burger_tasks
+    """A robot's built-in tasks, by name, from its profile (:mod:`lifelong.profiles`): the e-puck's are the
+    paper's Table I (p1-p3 with their scaffolds, C1-C4 in the arenas they train in), the Burger's b1-b6 and
+    B1-B7."""
+    from lifelong.profiles import profile
 
-    if robot != ROBOT:
-        raise InputError(f"no built-in tasks for the robot {robot!r}: the e-puck and the {ROBOT} have them")
-    return burger_tasks()
+    return profile(robot).builtin_tasks()
 
 
 def every_builtin_task() -> dict[str, TaskSpec]:
-    """The built-in tasks of every robot, by name (their names never clash)."""
-    from lifelong.profiles.burger import ROBOT
+    """The built-in tasks of every robot with a built-in or registered profile, by name (their names never
+    clash)."""
+    from lifelong.profiles import every_profile
 
-    return builtin_tasks() | builtin_tasks(ROBOT)
-
-
-@functools.cache
-def _builtin_specs() -> dict[str, TaskSpec]:
-    """Built once per process (about 20 ms: it loads seven arenas and probes three rewards); the specs are
-    frozen, and callers get a copy of the mapping."""
-    ir = ["pFR", "pRD", "pR", "pRR", "pRL", "pL", "pLD", "pFL"]
-    p1 = primitive("p1", builtin_rewards.avoid_obstacles, ir, "Training_Arena_1", description="Avoid obstacles")
-    p2 = primitive("p2", builtin_rewards.follow_blue, ["c"], "Training_Arena_2",
-                   description="Follow the randomly moving blue robot")
-    p3 = primitive("p3", builtin_rewards.avoid_black, ["gL", "gC", "gR"], "Training_Arena_3",
-                   description="Avoid the black regions on the floor")
-    return {
-        "p1": p1, "p2": p2, "p3": p3,
-        "C1": conjunction("C1", [p1, p3], "Test_Arena_1"),
-        "C2": conjunction("C2", [p2, p3], "Test_Arena_2"),
-        "C3": conjunction("C3", [p1, p2], "Test_Arena_3"),
-        "C4": conjunction("C4", [p1, p2, p3], "Test_Arena_4"),
-    }
+    tasks: dict[str, TaskSpec] = {}
+    for p in every_profile():
+        tasks |= p.builtin_tasks()
+    return tasks

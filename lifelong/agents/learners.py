@@ -82,18 +82,14 @@ register_learner(A2C, A2CConfig)
 register_learner(PPO, PPOConfig)
 
 
-ROBOT_HIDDEN = (64, 64)
-"""The hidden layers a robot other than the e-puck learns with by default: Stable-Baselines3's default MLP, for
-tens of continuous features where the e-puck has 12 bits."""
-
-
 def robot_defaults(robot: str | None, learner: str | None = None, **changes) -> A2CConfig:
-    """The configuration a skill of ``robot`` trains with unless told otherwise: the paper's A2C on the e-puck;
-    on any other robot PPO with two hidden layers of 64 (A2C's paper settings diverge on a Gaussian head: its
-    learning rate of 0.01 blows the log-std up within 50,000 steps). ``learner`` and ``changes`` override."""
-    from lifelong.arenas.robot_files import EPUCK
+    """The configuration a skill of ``robot`` trains with unless told otherwise: its profile's learner and
+    network (:mod:`lifelong.profiles`; the e-puck: the paper's A2C; the Burger and a robot without a profile:
+    PPO with two hidden layers of 64, since A2C's paper settings diverge on a Gaussian head: its learning rate of
+    0.01 blows the log-std up within 50,000 steps). ``learner`` and ``changes`` override."""
+    from lifelong.profiles import profile
 
-    epuck = robot in (None, EPUCK)
-    name = learner or ("a2c" if epuck else "ppo")
-    defaults = {} if epuck else {"hidden": ROBOT_HIDDEN}
+    own = profile(robot)
+    name = learner or own.learner
+    defaults = {} if own.hidden == "learner" else {"hidden": own.hidden}
     return learner_config(name, **(defaults | {k: v for k, v in changes.items() if v is not None}))

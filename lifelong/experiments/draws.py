@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from lifelong.arenas import ArenaSpec
 from lifelong.arenas.features import sensor_of
-from lifelong.arenas.robot_files import EPUCK
 
 NEEDS = {"reflectance": "black floor", "camera_bins": "a blue robot", "light": "a light"}
 """What an arena must hold for another robot's sensor of each type to read anything (the lidar always does)."""
@@ -14,7 +13,7 @@ NEEDS = {"reflectance": "black floor", "camera_bins": "a blue robot", "light": "
 def arena_lacks(arena: ArenaSpec, features: tuple[str, ...]) -> list[str]:
     """What ``arena`` lacks for these features ever to fire, one entry per sensor (``black floor (gL, gR)``)."""
     by_sensor: dict[str, tuple[str, list[str]]] = {}
-    if arena.robot_name != EPUCK:
+    if not arena.robot_spec.epuck_world:
         holds = {"reflectance": bool(arena.black_regions), "camera_bins": bool(arena.blue_robots),
                  "light": bool(arena.lights)}
         for feature in features:

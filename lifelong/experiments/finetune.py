@@ -26,8 +26,6 @@ from lifelong.rooms.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRu
 FRACTIONS = (0.01, 0.02, 0.04, 0.06, 0.10)
 """Fine-tuning budgets as fractions of scratch's steps."""
 TARGET = 0.95
-DEFAULT_STARTS = ("1", "ensemble", "task-arithmetic", "arbitration", "and-min")
-GAUSSIAN_STARTS = ("1", "ensemble", "task-arithmetic", "product-of-experts")
 """The default starts on a robot with continuous actions, where the distilling operators refuse."""
 
 
@@ -50,12 +48,13 @@ def finetune_cost(lib: Library, scale: str = "quick", executor: str = "process",
                   learner: str | None = None, robot: str = EPUCK) -> dict:
     """The experiment of the module docstring; ``starts`` names operators (``lifelong compose --method``).
     ``settings`` sets the fine-tunings' robots and learning rate (``FineTuning()``: the skills' own); each
-    setting's runs are stored under tags of their own. None: the robot's (the e-puck: :data:`DEFAULT_STARTS`
-    and ``FEW_ROBOTS``; the Burger: :data:`GAUSSIAN_STARTS` and its skills' own settings)."""
+    setting's runs are stored under tags of their own. None: the robot's profile's (``suite.fine_tune_starts``
+    and ``fine_tuning``: the e-puck's five operators and ``FEW_ROBOTS``; the Burger's four Gaussian ones and its
+    skills' own settings)."""
     exp, start_time = Experiment(lib, scale_named(scale, gamma, learner, robot), executor, workers), time.perf_counter()
     s, trials = exp.scale, range(exp.scale.trials)
-    compounds, epuck = exp.suite.compounds, robot == EPUCK
-    starts = starts or (DEFAULT_STARTS if epuck else GAUSSIAN_STARTS)
+    compounds = exp.suite.compounds
+    starts = starts or exp.suite.fine_tune_starts
     settings = settings or exp.suite.fine_tuning
     ops = [operator(name) for name in starts]
     total = s.episodes * s.steps

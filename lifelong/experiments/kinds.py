@@ -22,7 +22,7 @@ from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import operators_for
 from lifelong.errors import InputError
 from lifelong.experiments.keys import CompoundKey, Group, RunTag
-from lifelong.experiments.runner import EVAL_SEED, Experiment
+from lifelong.experiments.runner import EVAL_SEED, Experiment, suite
 from lifelong.experiments.scales import Scale, scale_named
 from lifelong.experiments.stats import over_random, summary
 from lifelong.library import Library
@@ -67,10 +67,10 @@ def kinds(lib: Library, scale: str = "quick", executor: str = "process", workers
           gamma: float | None = None, *, learner: str | None = None, robot: str = EPUCK,
           compounds: Sequence[str] | None = None) -> dict:
     """Run the experiment (module docstring) on ``compounds`` (default all of :func:`built_as`)."""
-    if robot != EPUCK:
+    if not suite(robot).kinds:
         raise InputError("experiment kinds runs on the e-puck's compounds of each kind "
                          "(lifelong.profiles.epuck_kinds); "
-                         f"the {robot} has none yet")
+                         f"the {robot}'s profile has none (suite.kinds)")
     chosen = scale_named(scale, gamma, learner, robot)
     chosen = replace(chosen, test_episodes=min(chosen.test_episodes, max(1, TEST_STEPS // chosen.test_steps)))
     exp, start = Experiment(lib, chosen, executor, workers), time.perf_counter()

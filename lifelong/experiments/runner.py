@@ -11,28 +11,26 @@ import numpy as np
 
 from lifelong.agents.networks import state_arrays
 from lifelong.arenas import ArenaSpec, load_arena
-from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import Operator
 from lifelong.errors import InputError
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.scales import Scale
 from lifelong.library import Library
 from lifelong.measure.trials import RANDOM, Policy, score_trials
-from lifelong.profiles.burger import ROBOT as BURGER
-from lifelong.profiles.burger import TEST_ARENA as BURGER_TEST_ARENA
+from lifelong.profiles import profile
 from lifelong.representation import FULL
 from lifelong.rooms.scheduler import parallel_map
 from lifelong.rooms.training import ComposeRun, FineTuning, TrainRun, default_fine_tuning
-from lifelong.tasks import NON_SCAFFOLDED_ARENA, TaskSpec
+from lifelong.tasks import TaskSpec
 
 PRIMITIVES = ("p1", "p2", "p3")
 COMPOUNDS = ("C1", "C2", "C3", "C4")
 
 
 class Suite(NamedTuple):
-    """What the paper's tables run on for one robot: its three primitives, its four compounds (C1-C4's
-    pattern: 1^3, 2^3, 1^2, 1^2^3), where compounds are tested, how fine-tunings run, and its built-in stream
-    and limit files."""
+    """What the paper's tables run on for one robot (its profile's ``[suite]``, :mod:`lifelong.profiles`): its
+    three primitives, its four compounds (C1-C4's pattern: 1^3, 2^3, 1^2, 1^2^3), where compounds are tested,
+    how fine-tunings run and from which operators, and its built-in stream and limit files."""
 
     primitives: tuple[str, ...]
     compounds: tuple[str, ...]
@@ -40,21 +38,15 @@ class Suite(NamedTuple):
     fine_tuning: FineTuning
     stream: str
     limit: str
-
-
-SUITES = {
-    EPUCK: Suite(PRIMITIVES, COMPOUNDS, NON_SCAFFOLDED_ARENA, default_fine_tuning(EPUCK), "paper", "p1-p3"),
-    BURGER: Suite(("b1", "b2", "b3"), ("B1", "B2", "B3", "B4"), BURGER_TEST_ARENA, default_fine_tuning(BURGER),
-                  "burger", "b1-b6"),
-}
-"""The e-puck's fine-tunings use 4 robots at lr 0.005 (measured for A2C, docs/results.md); the Burger's PPO
-skills fine-tune with their own settings (PPO's lr 3e-4: 0.005 would undo a Gaussian skill)."""
+    fine_tune_starts: tuple[str, ...]
+    kinds: bool
 
 
 def suite(robot: str) -> Suite:
-    if robot not in SUITES:
-        raise InputError(f"the experiments run on the {' and the '.join(SUITES)}, not on {robot!r}")
-    return SUITES[robot]
+    own = profile(robot)
+    s = own.experiment_suite()
+    return Suite(s.primitives, s.compounds, own.test_arena, default_fine_tuning(robot), s.stream, s.limit,
+                 s.fine_tune_starts, s.kinds)
 
 
 EVAL_SEED = 50_000

@@ -109,9 +109,12 @@ def scale_named(name: str, gamma: float | None = None, learner: str | None = Non
     knowledge base. ``learner`` None is the robot's default (a2c on the e-puck, ppo on another robot)."""
     if name not in SCALES:
         raise InputError(f"unknown scale {name!r}: choose one of {', '.join(SCALES)}")
-    scale, own = SCALES[name], "a2c" if robot == EPUCK else "ppo"
-    if robot != EPUCK:  # another robot's runs are named for it (quick-turtlebot3-burger), with its own learner
-        scale = replace(scale, name=f"{scale.name}-{robot}", robot=robot, learner=own)
+    from lifelong.profiles import profile
+
+    scale, mine = SCALES[name], profile(robot)
+    own = mine.learner
+    if mine.suffix or robot != scale.robot:  # another robot's runs are named for it (quick-turtlebot3-burger)
+        scale = replace(scale, name=f"{scale.name}{mine.suffix}", robot=robot, learner=own)
     learner = learner or own
     if gamma is not None and gamma != scale.gamma:
         scale = replace(scale, name=f"{scale.name}-gamma{gamma:g}", gamma=gamma)

@@ -17,7 +17,6 @@ from pathlib import Path
 
 from lifelong.agents.a2c import A2CConfig, Budget, ProgressCallback
 from lifelong.agents.learners import robot_defaults
-from lifelong.arenas.robot_files import EPUCK
 from lifelong.errors import InputError, Interrupted, LifelongError, plural, positive_integer
 from lifelong.paths import output_folder
 from lifelong.representation import FULL
@@ -85,7 +84,10 @@ def default_fine_tuning(robot: str) -> FineTuning:
     """How a skill of ``robot`` is fine-tuned unless told otherwise: :data:`FEW_ROBOTS` on the e-puck (measured
     for its A2C skills); another robot's skills with their own settings (PPO's lr of 3e-4: 0.005 would undo a
     Gaussian skill)."""
-    return FEW_ROBOTS if robot == EPUCK else FineTuning()
+    from lifelong.profiles import profile
+
+    own = profile(robot).fine_tuning
+    return FineTuning(robots=own.robots, learning_rate=own.learning_rate)
 
 
 @dataclass(frozen=True)

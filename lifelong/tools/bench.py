@@ -18,8 +18,9 @@ import numpy as np
 from lifelong.arenas import EPuckEnv, World, load_arena
 from lifelong.arenas.epuck_body import BODY_RADIUS, IR_BEARINGS, IR_RANGE
 from lifelong.arenas.pymunk_reference import build_space
-from lifelong.arenas.robot_files import EPUCK
+from lifelong.arenas.robot_files import EPUCK, load_robot
 from lifelong.arenas.robot_world import make_world
+from lifelong.errors import InputError
 
 BENCH_ARENA = "Test_Arena_4"
 
@@ -92,13 +93,21 @@ def _env_speed(arena, steps: int, robots: tuple[int, ...]) -> tuple[float, dict[
 
 
 def robot_arena(robot: str) -> str:
-    """The arena ``bench env --robot`` times: the robot's built-in test arena."""
+    """The arena ``bench env --robot`` times: the robot's test arena (its profile's)."""
+    from lifelong.profiles import profile
+
+    arena = profile(robot).test_arena
+    if arena is None:
+        raise InputError(f"the {robot}'s profile names no test arena for bench env to time: give --arena")
+    return arena
+
+
+def _bench_primitive(robot: str | None):
+    """The task ``bench train`` trains: the first primitive of the robot's experiment suite (p1, b1)."""
+    from lifelong.experiments.runner import suite
     from lifelong.tasks import builtin_tasks
 
-    if robot == EPUCK:
-        return BENCH_ARENA
-    tasks = builtin_tasks(robot)  # refuses a robot without built-in tasks, naming the ones that have them
-    return next(t for t in tasks.values() if t.kind == "and").test_arena["name"]
+    return builtin_tasks(robot)[suite(robot or EPUCK).primitives[0]]
 
 
 def bench_env(steps: int = 2000, robots: tuple[int, ...] = (1, 16, 64, 128), arena: str | Path | None = None) -> dict:
@@ -138,16 +147,12 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
     import torch
 
     from lifelong.agents.a2c import Budget
-    from lifelong.agents.learners import learner_config, learner_for, robot_defaults
+    from lifelong.agents.learners import learner_for, robot_defaults
     from lifelong.agents.networks import hidden_layers
     from lifelong.representation import features_for
-    from lifelong.tasks import builtin_tasks
 
     torch.set_num_threads(1)
-    if robot in (None, EPUCK):
-        task, config = builtin_tasks()["p1"], learner_config(learner, robots=robots)
-    else:
-        task, config = builtin_tasks(robot)["b1"], robot_defaults(robot, learner, robots=robots)
+    task, config = _bench_primitive(robot), robot_defaults(robot, learner, robots=robots)
     A2C = learner_for(config)  # noqa: N806  (the class of the learner measured)
 
     def rate(budget: Budget, logger=None) -> float:
@@ -203,9 +208,8 @@ def sb3_rate(robots: int, sb3_steps: int, learner: str = "a2c", robot: str | Non
     :func:`bench_train`; None when it is not installed."""
     import torch
 
-    from lifelong.agents.learners import learner_config, robot_defaults
+    from lifelong.agents.learners import robot_defaults
     from lifelong.agents.networks import hidden_layers
-    from lifelong.tasks import builtin_tasks
 
     torch.set_num_threads(1)
     try:
@@ -215,10 +219,7 @@ def sb3_rate(robots: int, sb3_steps: int, learner: str = "a2c", robot: str | Non
         from stable_baselines3.common.vec_env import DummyVecEnv
     except ImportError:
         return None
-    if robot in (None, EPUCK):
-        task, config = builtin_tasks()["p1"], learner_config(learner, robots=robots)
-    else:
-        task, config = builtin_tasks(robot)["b1"], robot_defaults(robot, learner, robots=robots)
+    task, config = _bench_primitive(robot), robot_defaults(robot, learner, robots=robots)
     reward_fn = task.reward_function()
     venv = DummyVecEnv([lambda: EPuckEnv(task.arena(), reward_fn=reward_fn) for _ in range(robots)])
     layers = list(hidden_layers(config.hidden))
@@ -245,13 +246,15 @@ def bench_eval(groups: int = 11, trials: int = 10, steps: int = 2000, robot: str
     from lifelong.agents.learners import robot_defaults
     from lifelong.agents.networks import architecture, initial_networks, robot_head
     from lifelong.arenas import FEATURES
+    from lifelong.experiments.runner import suite
     from lifelong.measure.trials import Policy, evaluate_trials
     from lifelong.tasks import builtin_tasks
 
-    if robot in (None, EPUCK):
-        task, arena, features, hidden = builtin_tasks()["C4"], load_arena(BENCH_ARENA), FEATURES, 32
+    task = builtin_tasks(robot)[suite(robot or EPUCK).compounds[-1]]  # C4's pattern: every primitive of the suite
+    if load_robot(robot).epuck_world:
+        arena, features, hidden = load_arena(BENCH_ARENA), FEATURES, 32
     else:
-        task, hidden = builtin_tasks(robot)["B4"], robot_defaults(robot).hidden
+        hidden = robot_defaults(robot).hidden
         arena = task.arena()
         features = make_world(arena, 1).features
     policies = []
@@ -287,7 +290,6 @@ def _bench_db(db: str, skills: int) -> dict:
 
     from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
     from lifelong.agents.networks import architecture, initial_networks
-    from lifelong.errors import InputError
     from lifelong.library import Library
     from lifelong.rooms.scheduler import TrainJob
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from lifelong.arenas import ArenaError, Feature, Sensor, SensorError, World, arena_from_dict, arena_to_dict, parse_arena
 from lifelong.arenas import features as registry
+from lifelong.arenas.sensor_plugins import register_sensor
 from lifelong.arenas.spec import ArenaSpec, BlueRobot, Box, Light
 
 from tests.arenas.conftest import readings_at
@@ -18,7 +19,7 @@ def _heading_bits(world: World) -> np.ndarray:
 
 @pytest.fixture
 def compass():
-    sensor = registry.register_sensor(Sensor("compass", (Feature("east", 0.5, -1.0, 1.0),
+    sensor = register_sensor(Sensor("compass", (Feature("east", 0.5, -1.0, 1.0),
                                                          Feature("north", 0.5, -1.0, 1.0)), _heading_bits))
     yield sensor
     registry._SENSORS.pop("compass")
@@ -34,7 +35,7 @@ def test_paper_features_come_first_in_the_paper_order(compass):
 def test_a_tasks_features_keep_their_order_when_its_sensor_is_not_registered():
     """A stored task of a plugin's sensor (bL, bF, bR: not alphabetical) read by a process without the plugin:
     the order is the stored one (it was sorted, bF, bL, bR, and a composition stored its columns so)."""
-    registry.register_sensor(Sensor("beacon", tuple(Feature(n, 0.5, 0.0, 1.0) for n in ("bL", "bF", "bR")),
+    register_sensor(Sensor("beacon", tuple(Feature(n, 0.5, 0.0, 1.0) for n in ("bL", "bF", "bR")),
                                     _heading_bits_3))
     try:
         stored = registry.canonical(["bR", "gL", "bL", "bF"])  # as the task was defined, with its plugin
@@ -69,7 +70,7 @@ def test_a_registered_sensor_is_computed_and_read_by_name(compass, empty):
 def test_bad_sensors_are_refused_with_the_reason(sensor, match):
     before = registry.feature_names()
     with pytest.raises(SensorError, match=match):
-        registry.register_sensor(sensor)
+        register_sensor(sensor)
     assert registry.feature_names() == before
 
 
@@ -80,7 +81,7 @@ def test_bad_sensors_are_refused_with_the_reason(sensor, match):
 ])
 def test_a_broken_sensor_is_refused_at_registration(compute, match):
     with pytest.raises(SensorError, match=match):
-        registry.register_sensor(Sensor("broken", (Feature("b1", 0.0),), compute))
+        register_sensor(Sensor("broken", (Feature("b1", 0.0),), compute))
     assert "broken" not in {s.name for s in registry.sensors()}
 
 
@@ -91,7 +92,7 @@ def test_a_sensor_that_breaks_later_is_named(empty):
         calls["n"] += 1
         return np.zeros((world.num_robots, 1)) if calls["n"] == 1 else np.zeros(3)
 
-    registry.register_sensor(Sensor("flaky", (Feature("f1", 0.0),), flaky))
+    register_sensor(Sensor("flaky", (Feature("f1", 0.0),), flaky))
     try:
         with pytest.raises(SensorError, match="'flaky' returned shape"):
             World(empty, 2).reset_all([0, 1])
