@@ -55,19 +55,22 @@ _EXPORTS = {
     "Feature": "lifelong.arenas.features", "Sensor": "lifelong.arenas.features",
     "register_sensor": "lifelong.arenas.sensor_plugins",
     "Readings": "lifelong.arenas.world", "Facts": "lifelong.arenas.world", "register_arena": "lifelong.arenas.spec",
-    "register_robot": "lifelong.arenas.robot_files", "load_robot": "lifelong.arenas.robot_files",
+    "register_robot": "lifelong.arenas.robot_files", "register_profile": "lifelong.profiles",
+    "Profile": "lifelong.profiles", "profile": "lifelong.profiles", "load_robot": "lifelong.arenas.robot_files",
     "RobotSpec": "lifelong.arenas.robot_files", "RobotReadings": "lifelong.arenas.robot_world",
     "robot_defaults": "lifelong.agents.learners",
 }
 _MODULES = {"bench": "lifelong.tools.bench", "demo": "lifelong.tools.demo", "experiments": "lifelong.experiments"}
 __all__ = ["A2C", "A2CConfig", "Budget", "Check", "Constituent", "FEW_ROBOTS", "Facts", "Feature", "FineTuneRun",
            "FineTuning", "InputError", "Interrupted", "LEARNERS", "Library", "LifelongError", "Limits",
-           "NetworkSpec", "OPERATORS", "Operator", "PPO", "PPOConfig", "Readings", "RobotReadings", "RobotSpec",
+           "NetworkSpec", "OPERATORS", "Operator", "PPO", "PPOConfig", "Profile", "Readings", "RobotReadings",
+           "RobotSpec",
            "Sensor", "Solution",
            "StatefulReward", "TaskSpec", "TrainResult", "TrainRun", "TrainingFailed", "bench", "builtin_tasks",
            "compose", "conjunction", "demo", "disjunction", "experiments", "learner_config", "load_plugins",
            "load_robot", "method_1", "method_2",
-           "plugin_names", "primitive", "register_arena", "register_learner", "register_operator", "register_reward",
+           "plugin_names", "primitive", "profile", "register_arena", "register_learner", "register_operator",
+           "register_profile", "register_reward",
            "register_robot", "register_sensor", "robot_defaults", "__version__"]
 
 
@@ -118,6 +121,7 @@ if TYPE_CHECKING:
     from lifelong.errors import InputError, Interrupted, LifelongError, TrainingFailed
     from lifelong.library import Library
     from lifelong.plugins import load_plugins, plugin_names
+    from lifelong.profiles import Profile, profile, register_profile
     from lifelong.rewards import StatefulReward
     from lifelong.rooms.solve import Check, Limits, Solution
     from lifelong.rooms.training import FEW_ROBOTS, FineTuneRun, FineTuning, TrainRun

@@ -76,7 +76,7 @@ class _Preferences:
 
     def __init__(self, policy: Policy, states: np.ndarray, features: Sequence[str]) -> None:
         x, out = outputs(policy, states, features)
-        self.continuous = _continuous(policy)
+        self.continuous = is_continuous(policy)
         idle = np.full(len(x), bool(np.all(x == x[:1], axis=0).all()))  # its inputs never vary: it cannot respond
         if self.continuous:
             self.mean = out
@@ -92,7 +92,7 @@ def outputs(policy: Policy, states: np.ndarray, features: Sequence[str]) -> tupl
     return x, numpy_actor(policy.architecture, policy.actor)(x).astype(np.float64)
 
 
-def _continuous(policy: Policy) -> bool:
+def is_continuous(policy: Policy) -> bool:
     return NetworkSpec.from_dict(policy.architecture, "categorical").head.kind == "gaussian"
 
 
@@ -106,7 +106,7 @@ def normalized_entropy(logits: np.ndarray) -> np.ndarray:
 def action_entropy(policy: Policy, states: np.ndarray, features: Sequence[str]) -> float | None:
     """A discrete policy's mean normalized action entropy over ``states`` (1: it acts uniformly at random, the
     "neutral" policy the paper expects of contradictory tasks averaged); None for continuous actions."""
-    if _continuous(policy):
+    if is_continuous(policy):
         return None
     return float(normalized_entropy(outputs(policy, states, features)[1]).mean())
 

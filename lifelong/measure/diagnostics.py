@@ -18,7 +18,7 @@ records every step's state bits, position and the constituents' rewards. From th
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -26,15 +26,15 @@ from typing import NamedTuple
 import numpy as np
 
 from lifelong.agents.networks import HIDDEN_WEIGHT
-from lifelong.arenas import EPuckVectorEnv, save_png
+from lifelong.arenas import EPuckVectorEnv, load_robot, save_png
+from lifelong.arenas.robot_files import DiscreteActions
 from lifelong.composition import widen
-from lifelong.measure.compound_kinds import CompoundKind, measure_kind
-from lifelong.measure.trials import Policy, TrialDraws, actors_for, evaluate_trials, numpy_actor
+from lifelong.measure.compound_kinds import CompoundKind, is_continuous, measure_kind, outputs
+from lifelong.measure.trials import Policy, TrialDraws, actors_for, evaluate_trials
 from lifelong.representation import canonical
 from lifelong.rooms.views import Record
 from lifelong.tasks import TaskSpec
 
-ACTIONS = ("left", "forward", "right")
 DWELL_CELL = 0.05
 DWELL_STEPS = 100
 ALPHAS = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -48,7 +48,8 @@ class ConflictState(Record):
     share: float
     """Of all the composed robot's steps."""
     wanted: dict[str, str]
-    """Constituent task -> its most likely action."""
+    """Constituent task -> its most likely action (its name on a discrete robot; ``(v +0.8, w -0.3)``, the
+    Gaussian's mean to a tenth, on a continuous one)."""
     chosen: str
     """The composed skill's most likely action."""
 
@@ -83,9 +84,28 @@ class Diagnosis(Record):
 
 
 def _greedy(policy: Policy, states: np.ndarray, features: Sequence[str]) -> np.ndarray:
-    """Most likely action of ``policy`` in each state (rows over ``features``)."""
-    x = states[:, [list(features).index(n) for n in policy.features]].astype(np.float32)
-    return numpy_actor(policy.architecture, policy.actor)(x).argmax(axis=1)
+    """Most likely action of ``policy`` in each state (rows over ``features``): (n,) action indices for a
+    discrete robot, (n, dims) a Gaussian's means for a continuous one, clipped to the action box and rounded to
+    tenths, so that two constituents "want the same" when their means agree to a tenth."""
+    x, out = outputs(policy, states, features)
+    if is_continuous(policy):
+        return np.round(np.clip(out, -1.0, 1.0), 1)
+    return out.argmax(axis=1)
+
+
+def _labels(robot: str) -> Callable[[np.ndarray], str]:
+    """Names one row of :func:`_greedy` for ``robot``: its action's name (its robot file's, any number of them),
+    or ``(v +0.8, w -0.3)`` for continuous actions."""
+    actions = load_robot(robot).actions
+    if isinstance(actions, DiscreteActions):
+        return lambda a: actions.names[int(a)]
+    return lambda a: "(" + ", ".join(f"{axis} {value:+.1f}" for axis, value in zip(("v", "w"), np.ravel(a))) + ")"
+
+
+def _disagree(wanted: np.ndarray) -> np.ndarray:
+    """(n,) whether the constituents' most likely actions (stacked (k, n) or (k, n, dims)) differ."""
+    differ = wanted != wanted[0]
+    return differ.reshape(len(wanted), wanted.shape[1], -1).any(axis=(0, 2))
 
 
 class Rollout(NamedTuple):
@@ -129,17 +149,17 @@ def diagnose(task: TaskSpec, composed: Policy, skill_id: int, constituents: dict
              top: int = 5) -> Diagnosis:
     """Run ``composed`` for ``trials`` x ``steps`` in ``arena`` and explain what it does (module docstring)."""
     states, features, failing, cells, env = rollout(task, composed, arena, trials, steps, seed)
-    names = list(constituents)
+    names, label = list(constituents), _labels(task.robot)
     wanted = np.stack([_greedy(constituents[n], states, features) for n in names])
-    disagree = (wanted != wanted[0]).any(axis=0)
+    disagree = _disagree(wanted)
     counts = Counter(tuple(row) for row in states[disagree])
     conflicts = []
     for state, n in counts.most_common(top):
         row = np.array(state)[None, :]
         conflicts.append(ConflictState(
             [f for f, bit in zip(features, state) if bit], n / len(states),
-            {name: ACTIONS[int(_greedy(constituents[name], row, features)[0])] for name in names},
-            ACTIONS[int(_greedy(composed, row, features)[0])]))
+            {name: label(_greedy(constituents[name], row, features)[0]) for name in names},
+            label(_greedy(composed, row, features)[0])))
     kind = measure_kind(constituents, states, features)
     dwell = _dwell_spots(cells)
     path = None

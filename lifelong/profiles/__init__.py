@@ -50,9 +50,9 @@ class Suite(_Strict):
     primitives: tuple[str, str, str]
     compounds: tuple[str, str, str, str]
     stream: str
-    """A built-in stream (``lifelong/data/NAME.stream.toml``) or a path."""
+    """A built-in stream (``lifelong/data/NAME.stream.toml``) or a .toml path, relative to the profile file."""
     limit: str
-    """A built-in limit file (``lifelong/data/NAME.limit.toml``) or a path."""
+    """A built-in limit file (``lifelong/data/NAME.limit.toml``) or a .toml path, relative to the profile file."""
     fine_tune_starts: tuple[str, ...] = ("1", "ensemble", "task-arithmetic", "product-of-experts")
     """The operators whose composed skills ``experiment finetune`` fine-tunes (those that suit its actions)."""
     kinds: bool = False
@@ -143,9 +143,14 @@ def read_profile(path: Path) -> Profile:
     from lifelong.arenas.files import parse_toml, read_text, validated
 
     try:
-        return validated(Profile, parse_toml(read_text(path, "robot profile"), str(path)), str(path))
+        spec = validated(Profile, parse_toml(read_text(path, "robot profile"), str(path)), str(path))
     except ArenaError as exc:
         raise InputError(str(exc)) from None
+    if spec.suite is None:
+        return spec
+    beside = {key: str(path.parent / getattr(spec.suite, key)) for key in ("stream", "limit")
+              if getattr(spec.suite, key).endswith(".toml") and not Path(getattr(spec.suite, key)).is_absolute()}
+    return spec.model_copy(update={"suite": spec.suite.model_copy(update=beside)})
 
 
 def profile(robot: str | None) -> Profile:
@@ -164,8 +169,16 @@ def register_profile(source: str | Path | Profile) -> Profile:
     where = f"{source}" if not isinstance(source, Profile) else f"the profile of {spec.robot}"
     if _builtin(spec.robot) is not None:
         raise InputError(f"{where}: robot: {spec.robot!r} has a built-in profile; give your robot another name")
-    _check(spec, where)
-    _REGISTERED[spec.robot] = spec
+    before = _REGISTERED.get(spec.robot)
+    _REGISTERED[spec.robot] = spec  # its tasks are built with it: their test arenas default to its
+    try:
+        _check(spec, where)
+    except BaseException:
+        if before is None:
+            del _REGISTERED[spec.robot]
+        else:
+            _REGISTERED[spec.robot] = before
+        raise
     return spec
 
 
