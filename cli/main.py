@@ -290,7 +290,8 @@ def add_task(name: str = typer.Argument(..., help="Task name."),
              description: str = typer.Option("", help="What the task is."),
              from_file: Path | None = typer.Option(None, "--from-file", help="A task .toml (see docs/cli.md)."),
              test_arena: str | None = typer.Option(None, "--test-arena", help="Where the task is tested: a built-in "
-                                                   "name or a .toml path (default Test_Arena_4)."),
+                                                   "name or a .toml path (default: its robot's profile's; the "
+                                                   "e-puck's Test_Arena_4)."),
              and_reward: str = typer.Option("mean", "--and-reward", help="An AND's reward per step: mean of its "
                                             "constituents' (the paper's) or min (no partial credit: what its "
                                             "worst-done constituent earns).")

@@ -48,7 +48,9 @@ class Suite(_Strict):
     from."""
 
     primitives: tuple[str, str, str]
+    """Three primitives, by name (among the profile's tasks), as the paper's p1-p3."""
     compounds: tuple[str, str, str, str]
+    """Four ANDs of them in C1-C4's pattern: 1^3, 2^3, 1^2, 1^2^3."""
     stream: str
     """A built-in stream (``lifelong/data/NAME.stream.toml``) or a .toml path, relative to the profile file."""
     limit: str
@@ -66,12 +68,14 @@ class Profile(_Strict):
     robot: str = Field(min_length=1, max_length=64)
     """The robot file's ``name``."""
     description: str = ""
+    """One line for people."""
     learner: str = "ppo"
     """The learner its skills train with unless told (``lifelong.LEARNERS``)."""
     hidden: tuple[PositiveInt, ...] | Literal["learner"] = (64, 64)
     """Hidden layers unless told; ``"learner"`` keeps the learner configuration's own (A2C's: the paper's one
-    layer of 12)."""
+    hidden layer of 32)."""
     fine_tuning: FineTuningDefaults = FineTuningDefaults()
+    """How its skills fine-tune unless told (``[fine_tuning]``)."""
     test_arena: str | None = None
     """Where a task of this robot is tested unless it says (a built-in arena name); None: a task must say."""
     compound_arena: str | None = None

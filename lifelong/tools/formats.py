@@ -24,6 +24,7 @@ from lifelong.arenas.robot_files import RobotSpec
 from lifelong.arenas.spec import ArenaSpec
 from lifelong.experiments.limit import LimitFile
 from lifelong.experiments.stream import StreamFile
+from lifelong.profiles import Profile
 from lifelong.tasks import TaskFile
 
 HEADER = """# File formats
@@ -47,6 +48,9 @@ SECTIONS = [
      "`lifelong experiment limit --limit-file FILE.toml`."),
     ("Robot files", RobotSpec, "lifelong.arenas.data.robots", "turtlebot3-burger.toml",
      "`lifelong.register_robot(path)`; an arena's `robot` names one (docs/extending.md, \"A robot of your own\")."),
+    ("Robot profiles", Profile, "lifelong.profiles.data", "e-puck.toml",
+     "`lifelong.register_profile(path)`, for a robot registered with `lifelong.register_robot`; the built-in "
+     "ones are in `lifelong/profiles/data/`."),
 ]
 
 
