@@ -20,7 +20,27 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 import typer
-from lifelong.cli.options import Actions, EvalSeed, Executor, FineTuneLr, FineTuneRobots, Json, NoWait, Trials, Workers
+from lifelong.cli.options import (
+    Actions,
+    EvalSeed,
+    Executor,
+    Figures,
+    FineTuneLr,
+    FineTuneRobots,
+    FirstSeed,
+    Gamma,
+    Html,
+    Increment,
+    Json,
+    Learner,
+    Markdown,
+    NoWait,
+    Robot,
+    Scale,
+    ScaleTrials,
+    Trials,
+    Workers,
+)
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -57,6 +77,13 @@ bench_app = typer.Typer(help="Throughput benchmarks (ratios measured in the same
 app.add_typer(bench_app, name="bench")
 plot_app = typer.Typer(help="Figures: reward curves and trajectories (PNG).", no_args_is_help=True)
 app.add_typer(plot_app, name="plot")
+experiment_app = typer.Typer(help="The experiments: table2 and table3 (the paper's Tables II and III), finetune "
+                             "(the cost of fine-tuning), stream (a lifelong task stream), limit (the composition "
+                             "limit) and kinds (compounds of every kind). Finished runs in the "
+                             "knowledge base are reused, so an interrupted experiment resumes. Runs are stored in "
+                             "out/experiments.db unless --db (or LIFELONG_DB) names another knowledge base, so that "
+                             "yours stays yours.", no_args_is_help=True)
+app.add_typer(experiment_app, name="experiment")
 results_app = typer.Typer(help="Results kept as data (docs/results/*.json): record, check against a rerun, render "
                           "docs/results.md's tables.", no_args_is_help=True)
 app.add_typer(results_app, name="results")
@@ -317,9 +344,7 @@ def train(task: str = typer.Argument(..., help="Task name."),
           trials: int = typer.Option(1, help="Independent runs (seeds seed, seed+1, ...)."),
           arena: str | None = typer.Option(None, help="Train here instead (built-in name or .toml path)."),
           non_scaffolded: bool = typer.Option(False, "--non-scaffolded", help="Train in the task's test arena."),
-          learner: str | None = typer.Option(None, "--learner", help="a2c | ppo | a learner a plugin registered "
-                                             "(lifelong.register_learner). Default: the task's robot's, a2c on "
-                                             "the e-puck, ppo on another robot."),
+          learner: Learner = None,
           hidden: list[int] = typer.Option([], "--hidden", help="Units of a hidden layer (repeat for several: "
                                            "--hidden 64 --hidden 64; default one layer of 32, the paper's, on "
                                            "the e-puck, two of 64 on another robot)."),
@@ -859,95 +884,18 @@ def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experi
     err.print(f"wrote {path}")
 
 
-@app.command()
-@handled
-def experiment(table: str = typer.Argument(..., help="table2 (primitives) | table3 (compound tasks) | finetune "
-                                                   "(steps each start needs to reach 95 % of scratch) | stream (a "
-                                                   "lifelong task stream, with the library vs from scratch) | limit "
-                                                   "(ANDs of n = 2 .. 6 primitives: where averaging stops working) | "
-                                                   "kinds (complementary, contradictory, disjoint compounds, ORs)."),
-               stream_file: str | None = typer.Option(None, "--stream", help="stream: a stream file (TOML) or a "
-                                                     "built-in one by name (default: paper, the paper's tasks)."),
-               limit_file: str | None = typer.Option(None, "--limit-file", help="limit: a limit file (TOML) or a "
-                                                    "built-in one by name (default: p1-p3; a longer one: "
-                                                    "examples/limit/p1-p6.toml)."),
-               scale: str = typer.Option("quick", help="quick | paper (50 x 20,000 steps, 10 trials)."),
-               executor: Executor = "process",
-               workers: Workers = None,
-               as_json: Json = False,
-               markdown: Path | None = typer.Option(None, help="Also write the table as Markdown here."),
-               figures: Path = typer.Option(Path("out/experiments"), help="Where the PNG figures go."),
-               gamma: float | None = typer.Option(
-                   None, help="Discount for every run, instead of the scale's (0.9); runs are stored apart."),
-               fine_tune_robots: FineTuneRobots = None,
-               fine_tune_lr: FineTuneLr = None,
-               learner: str | None = typer.Option(None, "--learner", help="Who trains every run: a2c (the paper's) "
-                                                  "or ppo; runs are stored apart (tags quick-ppo/...). Default: the "
-                                                  "robot's (a2c on the e-puck, ppo on the Burger)."),
-               compound: list[str] = typer.Option([], "--compound", help="kinds: only this compound (repeat; "
-                                                  "default all 12)."),
-               robot: str | None = typer.Option(None, "--robot", help="Whose tasks: e-puck (the default: the "
-                                                "paper's p1-p3, C1-C4) or turtlebot3-burger (b1-b3, B1-B4 for the "
-                                                "tables; the burger stream; the b1-b6 limit); runs are stored apart "
-                                                "(tags quick-turtlebot3-burger/...). With --stream or --limit-file: "
-                                                "the file's robot, which --robot, when given, must be."),
-               first_seed: int = typer.Option(0, "--first-seed", min=0, max=MAX_SEED, help="table2, table3, "
-                                              "finetune, kinds: trial i trains from seed FIRST+i and is tested from "
-                                              "50,000+FIRST+i, another "
-                                              "realization; runs are stored apart (tags paper-from10/...)."),
-               trials: int | None = typer.Option(None, "--trials", help="Run only the scale's first N trials "
-                                                 "(default: all, 5 quick, 10 paper), or more. Trial i is the same "
-                                                 "run whatever N, so a later run with more trials reuses these."),
-               increment: int | None = typer.Option(None, "--increment", help="stream, limit: solve's training "
-                                                    "increment in steps (default: one episode of the scale, 5,000 "
-                                                    "quick, 20,000 paper); another one's runs are stored apart."),
-               actions: Actions = "mean",
-               html: Path | None = typer.Option(None, "--html", help="Also write the experiment's page, with its "
-                                                "table and figures, to this folder (index.html)."),
-               ) -> None:
-    """Run an experiment: table2, table3, finetune, stream, limit or kinds. Table II: primitives, scaffolded vs
-    non-scaffolded, representations #1 and #2. Table III: compound tasks composed by every operator vs learned
-    from scratch. finetune: each start fine-tuned with 1-10 % of scratch's steps. stream: a lifelong task
-    stream, the library against scratch. limit: ANDs of n = 2 .. 6 primitives, where averaging stops working.
-    kinds: contradictory, complementary and disjoint compounds and ORs, every operator against scratch.
-
-    Finished runs in the knowledge base are reused, so an interrupted experiment resumes. Runs are stored in
-    out/experiments.db unless --db (or LIFELONG_DB) names another knowledge base, so that yours stays yours.
-
-    Example: lifelong experiment table3 --scale quick --markdown out/table3.md ; lifelong experiment stream
-    --robot turtlebot3-burger
-    """
+def _experiment(name: str, run: Callable, *, scale: str, executor: str, workers: int | None, as_json: bool,
+                markdown: Path | None, figures: Path, gamma: float | None, learner: str | None, robot: str | None,
+                trials: int | None, actions: str, html: Path | None, first_seed: int = 0) -> None:
+    """What every experiment command does: check the paths, run it on its knowledge base (reusing finished
+    runs), store its result, print its table and write its figures, Markdown and page."""
     from lifelong.arenas.robot_files import load_robot
 
-    load_robot(robot or "e-puck")  # an unknown robot is refused before anything runs
-    runners = {"table2": lifelong.experiments.table2, "table3": lifelong.experiments.table3,
-               "finetune": lifelong.experiments.finetune_cost}
-    for name, flag, given, run in (("stream", "--stream", stream_file, lifelong.experiments.stream),
-                                   ("limit", "--limit-file", limit_file, lifelong.experiments.limit)):
-        if table == name:
-            runners[name] = partial(run, path=given, increment=increment)
-        elif given is not None:
-            raise InputError(f"{flag} is an option of experiment {name}, not of {table}")
-    if increment is not None and table not in ("stream", "limit"):
-        raise InputError(f"--increment is an option of experiments stream and limit, not of {table}")
-    if table == "kinds":
-        runners["kinds"] = partial(lifelong.experiments.kinds, compounds=compound or None)
-    elif compound:
-        raise InputError(f"--compound is an option of experiment kinds, not of {table}")
-    if table not in runners:
-        raise InputError(f"unknown experiment {table!r}: choose table2, table3, finetune, stream, limit or kinds")
-    if first_seed and table in ("stream", "limit"):
-        raise InputError(f"--first-seed is an option of experiments table2, table3, finetune and kinds, not of {table}")
-    scale = lifelong.experiments.with_first_seed(scale, first_seed)
-    scale = lifelong.experiments.with_trials(lifelong.experiments.with_actions(scale, actions), trials)
-    if fine_tune_robots is not None or fine_tune_lr is not None:
-        if table != "finetune":
-            raise InputError("--fine-tune-robots and --fine-tune-lr are options of experiment finetune, "
-                             f"not of {table}")
-        runners["finetune"] = partial(lifelong.experiments.finetune_cost,
-                                      settings=_fine_tuning(fine_tune_robots, fine_tune_lr))
     from lifelong.paths import output_file, output_folder
 
+    load_robot(robot)  # an unknown robot is refused before anything runs (None: the e-puck)
+    scale = lifelong.experiments.with_first_seed(scale, first_seed)
+    scale = lifelong.experiments.with_trials(lifelong.experiments.with_actions(scale, actions), trials)
     output_folder(figures, "figures")
     if markdown is not None:
         output_file(markdown, "table")
@@ -961,14 +909,13 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
         Path(db).parent.mkdir(parents=True, exist_ok=True)
     from lifelong.skills_db import shown_url
 
-    err.print(f"running {table} at scale {scale} in {shown_url(db) if '://' in str(db) else db} "
+    err.print(f"running {name} at scale {scale} in {shown_url(db) if '://' in str(db) else db} "
               "(finished runs there are reused)...")
     lib = _library(db)
-    with heartbeat(f"experiment {table}", lib):
-        result = runners[table](lib, scale, executor, workers, gamma, learner=learner,
-                                robot=robot if table in ("stream", "limit") else robot or "e-puck")
-    name = lifelong.experiments.result_name(result)
-    lib.store.save_experiment(name, result)  # `lifelong report --html` shows it
+    with heartbeat(f"experiment {name}", lib):
+        result = run(lib, scale, executor, workers, gamma, learner=learner, robot=robot)
+    result_name = lifelong.experiments.result_name(result)
+    lib.store.save_experiment(result_name, result)  # `lifelong report --html` shows it
     paths = lifelong.experiments.figures(result, figures)
     text = lifelong.experiments.markdown(result)
     if markdown is not None:
@@ -985,8 +932,130 @@ def experiment(table: str = typer.Argument(..., help="table2 (primitives) | tabl
     if html is not None:
         from lifelong.tools.site import write_experiment_site
 
-        err.print(f"page: {write_experiment_site(result, name, html)}")
+        err.print(f"page: {write_experiment_site(result, result_name, html)}")
     err.print(f"figures: {', '.join(map(str, paths))}; wall time {result['wall_time_s']:.0f}s")
+
+
+FIGURES = Path("out/experiments")
+
+
+@experiment_app.command("table2")
+@handled
+def experiment_table2(scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
+                      as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES,
+                      gamma: Gamma = None, learner: Learner = None, robot: Robot = None, first_seed: FirstSeed = 0,
+                      trials: ScaleTrials = None, actions: Actions = "mean", html: Html = None) -> None:
+    """Table II: the robot's three primitives trained in their scaffolds vs in the test arena, with
+    representations #1 and #2.
+
+    Example: lifelong experiment table2 --scale quick --markdown out/table2.md
+    """
+    _experiment("table2", lifelong.experiments.table2, scale=scale, executor=executor, workers=workers,
+                as_json=as_json, markdown=markdown, figures=figures, gamma=gamma, learner=learner,
+                robot=robot or "e-puck", trials=trials, actions=actions, html=html, first_seed=first_seed)
+
+
+@experiment_app.command("table3")
+@handled
+def experiment_table3(scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
+                      as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES,
+                      gamma: Gamma = None, learner: Learner = None, robot: Robot = None, first_seed: FirstSeed = 0,
+                      trials: ScaleTrials = None, actions: Actions = "mean", html: Html = None) -> None:
+    """Table III: the robot's four compounds composed by every operator (and method 1 fine-tuned) vs learned
+    from scratch, against the best constituent alone and a random policy.
+
+    Example: lifelong experiment table3 --scale quick --markdown out/table3.md ; lifelong experiment table3
+    --robot turtlebot3-burger
+    """
+    _experiment("table3", lifelong.experiments.table3, scale=scale, executor=executor, workers=workers,
+                as_json=as_json, markdown=markdown, figures=figures, gamma=gamma, learner=learner,
+                robot=robot or "e-puck", trials=trials, actions=actions, html=html, first_seed=first_seed)
+
+
+@experiment_app.command("finetune")
+@handled
+def experiment_finetune(scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
+                        as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES,
+                        gamma: Gamma = None, learner: Learner = None, robot: Robot = None,
+                        first_seed: FirstSeed = 0, trials: ScaleTrials = None, actions: Actions = "mean",
+                        html: Html = None, fine_tune_robots: FineTuneRobots = None,
+                        fine_tune_lr: FineTuneLr = None) -> None:
+    """The cost of fine-tuning: each composed start fine-tuned with 1-10 % of scratch's steps, against the
+    steps scratch needs to reach 95 % of its final score.
+
+    Example: lifelong experiment finetune --scale quick --fine-tune-robots 4
+    """
+    settings = (_fine_tuning(fine_tune_robots, fine_tune_lr)
+                if fine_tune_robots is not None or fine_tune_lr is not None else None)
+    _experiment("finetune", partial(lifelong.experiments.finetune_cost, settings=settings), scale=scale,
+                executor=executor, workers=workers, as_json=as_json, markdown=markdown, figures=figures,
+                gamma=gamma, learner=learner, robot=robot or "e-puck", trials=trials, actions=actions, html=html,
+                first_seed=first_seed)
+
+
+@experiment_app.command("stream")
+@handled
+def experiment_stream(stream_file: str | None = typer.Option(None, "--stream", help="A stream file (TOML) or a "
+                                                             "built-in one by name (default: the robot's profile's; "
+                                                             "the e-puck's is paper, the paper's tasks). Its robot "
+                                                             "is the experiment's, which --robot, when given, must "
+                                                             "be."),
+                      scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
+                      as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES,
+                      gamma: Gamma = None, learner: Learner = None, robot: Robot = None,
+                      trials: ScaleTrials = None, actions: Actions = "mean", html: Html = None,
+                      increment: Increment = None) -> None:
+    """A lifelong task stream: tasks arrive one after another, and the library (reuse, compose, fine-tune,
+    scratch only as a last resort) is measured against learning each from scratch to the same target.
+
+    Example: lifelong experiment stream --stream paper-long-min ; lifelong experiment stream --robot
+    turtlebot3-burger
+    """
+    _experiment("stream", partial(lifelong.experiments.stream, path=stream_file, increment=increment),
+                scale=scale, executor=executor, workers=workers, as_json=as_json, markdown=markdown,
+                figures=figures, gamma=gamma, learner=learner, robot=robot, trials=trials, actions=actions,
+                html=html)
+
+
+@experiment_app.command("limit")
+@handled
+def experiment_limit(limit_file: str | None = typer.Option(None, "--limit-file", help="A limit file (TOML) or a "
+                                                           "built-in one by name (default: the robot's profile's; "
+                                                           "the e-puck's is p1-p3; a longer one: "
+                                                           "examples/limit/p1-p6.toml)."),
+                     scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
+                     as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES,
+                     gamma: Gamma = None, learner: Learner = None, robot: Robot = None,
+                     trials: ScaleTrials = None, actions: Actions = "mean", html: Html = None,
+                     increment: Increment = None) -> None:
+    """The composition limit: ANDs of n = 2 .. 6 primitives, each composed by the file's operators, against
+    scratch: where averaging stops working.
+
+    Example: lifelong experiment limit --limit-file examples/limit/p1-p6.toml
+    """
+    _experiment("limit", partial(lifelong.experiments.limit, path=limit_file, increment=increment),
+                scale=scale, executor=executor, workers=workers, as_json=as_json, markdown=markdown,
+                figures=figures, gamma=gamma, learner=learner, robot=robot, trials=trials, actions=actions,
+                html=html)
+
+
+@experiment_app.command("kinds")
+@handled
+def experiment_kinds(compound: list[str] = typer.Option([], "--compound", help="Only this compound (repeat; "
+                                                        "default all 12)."),
+                     scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
+                     as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES,
+                     gamma: Gamma = None, learner: Learner = None, robot: Robot = None, first_seed: FirstSeed = 0,
+                     trials: ScaleTrials = None, actions: Actions = "mean", html: Html = None) -> None:
+    """Compounds of every kind (contradictory, complementary, disjoint) and ORs, every operator against
+    scratch, with each compound's measured kind.
+
+    Example: lifelong experiment kinds --compound K1
+    """
+    _experiment("kinds", partial(lifelong.experiments.kinds, compounds=compound or None), scale=scale,
+                executor=executor, workers=workers, as_json=as_json, markdown=markdown, figures=figures,
+                gamma=gamma, learner=learner, robot=robot or "e-puck", trials=trials, actions=actions, html=html,
+                first_seed=first_seed)
 
 
 ResultsDir = typer.Option(Path("docs/results"), "--dir", help="Where the stored results are.")
@@ -1171,10 +1240,10 @@ def bench_db(skills: int = typer.Option(1000, min=1, help="Skills in the tempora
 def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing round."),
               arena: str | None = typer.Option(None, "--arena", help="Also time this arena (name or .toml path), "
                                                "as ratios to Test_Arena_4 in the same run."),
-              robot: str | None = typer.Option(None, "--robot", help="Also time this robot in its built-in test "
-                                               "arena (turtlebot3-burger: Burger_Test_Arena), as --arena does."),
+              robot: Robot = None,
               as_json: Json = False) -> None:
-    """Simulator speed: pymunk floor, single env, batched env at 1/16/64/128 robots.
+    """Simulator speed: pymunk floor, single env, batched env at 1/16/64/128 robots; with --robot, also that
+    robot in its profile's test arena (turtlebot3-burger: Burger_Test_Arena), as --arena does.
 
     Example: lifelong bench env --robot turtlebot3-burger ; lifelong bench env --arena
     examples/plugins/lifelong-extras/lifelong_extras/arenas/Crowd_Arena.toml
@@ -1208,11 +1277,10 @@ def bench_env(steps: int = typer.Option(2000, min=100, help="Steps per timing ro
 def bench_eval(groups: int = typer.Option(11, min=1, help="Policies, each tested on its own trials."),
                trials: int = typer.Option(10, min=1, help="Robots per policy."),
                steps: int = typer.Option(2000, min=10, help="Steps per robot."),
-               robot: str | None = typer.Option(None, "--robot", help="Whose skills: the e-puck's (C4 in "
-                                                "Test_Arena_4, the default) or turtlebot3-burger's (B4 in "
-                                                "Burger_Test_Arena)."),
+               robot: Robot = None,
                as_json: Json = False) -> None:
-    """Test-phase speed: each policy in its own world vs all in one batched world (what experiments do).
+    """Test-phase speed: each policy in its own world vs all in one batched world (what experiments do), on the
+    robot's fourth compound (the e-puck's C4 in Test_Arena_4, the Burger's B4 in Burger_Test_Arena).
 
     Example: lifelong bench eval --robot turtlebot3-burger --groups 20 --json
     """
@@ -1234,13 +1302,12 @@ def bench_train(robots: int = typer.Option(64, min=1, help="Parallel robots."),
                 steps: int = typer.Option(100_000, min=1000, help="Training steps for our A2C."),
                 log_overhead: bool = typer.Option(False, "--log-overhead",
                                                   help="Also measure training with logs (train --log-dir)."),
-                learner: str | None = typer.Option(None, "--learner", help="a2c | ppo: against Stable-Baselines3's "
-                                                   "same algorithm, network and batch (default: the robot's, a2c "
-                                                   "on the e-puck, ppo on another robot)."),
-                robot: str | None = typer.Option(None, "--robot", help="Time this robot's b1 instead of the "
-                                                 "e-puck's p1 (turtlebot3-burger)."),
+                learner: Learner = None,
+                robot: Robot = None,
                 as_json: Json = False) -> None:
-    """Trainer speed: our learner vs Stable-Baselines3's (the 'bench' extra) on the same env and robots.
+    """Trainer speed: our learner (a2c or ppo) vs Stable-Baselines3's same algorithm, network and batch (the
+    'bench' extra) on the same env and robots: the robot's first primitive in its scaffold (the e-puck's p1,
+    the Burger's b1).
 
     Example: lifelong bench train --robots 64 --json ; lifelong bench train --learner ppo ; lifelong bench train
     --robot turtlebot3-burger

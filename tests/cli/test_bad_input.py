@@ -198,7 +198,7 @@ def test_an_arena_too_large_to_sample_is_refused(tmp_path):
     (["compose", "C1", "--fine-tune-robots", "4"], "give --fine-tune EPISODES too"),
     (["compose", "C1", "--fine-tune", "1", "--fine-tune-lr", "nan"], "learning rate must be a finite number > 0"),
     (["compose", "C1", "--fine-tune", "1", "--fine-tune-robots", "0"], "Invalid value for '--fine-tune-robots'"),
-    (["experiment", "table3", "--scale", "quick", "--fine-tune-robots", "4"], "are options of experiment finetune"),
+    (["experiment", "table3", "--scale", "quick", "--fine-tune-robots", "4"], "No such option: --fine-tune-robots"),
     (["experiment", "finetune", "--scale", "quick", "--fine-tune-lr", "nan"], "must be a finite number > 0"),
     (["experiment", "table3", "--scale", "quick", "--trials", "1"], "--trials must be at least 2"),
 ])

@@ -72,7 +72,7 @@ def test_experiment_stream_names_built_in_files_and_no_other_experiment_takes_on
     r = invoke(db, "experiment", "stream", "--stream", "nope")
     assert r.exit_code == 2 and "no stream file 'nope'" in r.output and "paper" in r.output
     r = invoke(db, "experiment", "table3", "--stream", str(tmp_path / "s.toml"))
-    assert r.exit_code == 2 and "--stream is an option of experiment stream" in r.output
+    assert r.exit_code == 2 and "No such option: --stream" in r.output  # each experiment has its own options
     r = invoke(db, "experiment", "stream", "--stream", str(tmp_path / "missing.toml"))
     assert r.exit_code == 2 and "no such stream file" in r.output
     # --robot e-puck said outright is not the default: a Burger stream file is refused, not run on the Burger
@@ -81,7 +81,7 @@ def test_experiment_stream_names_built_in_files_and_no_other_experiment_takes_on
     r = invoke(db, "experiment", "limit", "--limit-file", "b1-b6", "--robot", "e-puck")
     assert r.exit_code == 2 and "not the e-puck that --robot names" in r.output
     r = invoke(db, "experiment", "table3", "--increment", "5000")
-    assert r.exit_code == 2 and "--increment is an option of experiments stream and limit" in r.output
+    assert r.exit_code == 2 and "No such option: --increment" in r.output
     for table in ("stream", "limit"):
         r = invoke(db, "experiment", table, "--increment", "0")
         assert r.exit_code == 2 and "--increment must be between 1 and the scale's budget (100,000" in r.output

@@ -51,7 +51,7 @@ def test_kinds_refuses_what_it_cannot_run(tmp_path):
     r = invoke(db, "experiment", "kinds", "--compound", "Q9")
     assert r.exit_code == 2 and "Q9 not among its compounds" in r.output
     r = invoke(db, "experiment", "table3", "--compound", "O1")
-    assert r.exit_code == 2 and "--compound is an option of experiment kinds" in r.output
+    assert r.exit_code == 2 and "No such option: --compound" in r.output
     r = invoke(db, "experiment", "kinds", "--robot", "turtlebot3-burger")
     assert r.exit_code == 2 and "e-puck's compounds" in r.output
 
