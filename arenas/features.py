@@ -195,3 +195,12 @@ def columns(features: Sequence[str], available: Sequence[str]) -> np.ndarray:
     if missing:
         raise SensorError(unknown_features_message(missing))
     return np.array([index[f] for f in features], dtype=np.int64)
+
+
+def robot_features(robot: str | None) -> tuple[str, ...]:
+    """Every feature a robot's world provides, in column order: the sensor registry's for the e-puck's world
+    (plugin sensors included), the robot file's sensors' for any other."""
+    from lifelong.arenas.robot_files import load_robot
+
+    spec = load_robot(robot)
+    return tuple(feature_names()) if spec.epuck_world else spec.features

@@ -6,13 +6,18 @@ A built-in sensor registered like any plugin's, through :func:`lifelong.arenas.f
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from lifelong.arenas.features import Feature, Sensor, add_sensor
-from lifelong.arenas.sensors import sense_light
-from lifelong.arenas.spec import ArenaSpec
+
+if TYPE_CHECKING:
+    from lifelong.arenas.spec import ArenaSpec
 
 
 def _read_lights(world) -> np.ndarray:
+    from lifelong.arenas.sensors import sense_light  # numba: loaded with the world that reads it
+
     g = world.geometry
     out = np.empty((world.num_robots, 3))
     sense_light(world.poses, g.lights, g.obstacle_segments, g.discs, out)

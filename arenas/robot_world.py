@@ -210,16 +210,6 @@ class RobotWorld(World):
         return self._ranges.copy()
 
 
-def robot_features(robot: str | None) -> tuple[str, ...]:
-    """Every feature a robot's world provides, in column order: the sensor registry's for the e-puck's world
-    (plugin sensors included), the robot file's sensors' for any other."""
-    from lifelong.arenas.features import feature_names
-    from lifelong.arenas.robot_files import load_robot
-
-    spec = load_robot(robot)
-    return tuple(feature_names()) if spec.epuck_world else spec.features
-
-
 def probe_readings(robot: str | None, robots: int = 2) -> RobotReadings:
     """Plain readings of ``robots`` robots of ``robot`` in an empty arena, at rest: what a reward is checked on."""
     from lifelong.arenas.robot_files import load_robot

@@ -33,9 +33,9 @@ except importlib.metadata.PackageNotFoundError:  # a source tree that was never 
     __version__ = "0+unknown"
 
 _EXPORTS = {
-    "A2C": "lifelong.agents.a2c", "A2CConfig": "lifelong.agents.a2c", "Budget": "lifelong.agents.a2c",
-    "TrainResult": "lifelong.agents.a2c",
-    "PPO": "lifelong.agents.ppo", "PPOConfig": "lifelong.agents.ppo",
+    "A2C": "lifelong.agents.a2c", "A2CConfig": "lifelong.agents.config", "Budget": "lifelong.agents.config",
+    "TrainResult": "lifelong.agents.config",
+    "PPO": "lifelong.agents.ppo", "PPOConfig": "lifelong.agents.config",
     "LEARNERS": "lifelong.agents.learners", "register_learner": "lifelong.agents.learners",
     "learner_config": "lifelong.agents.learners",
     "NetworkSpec": "lifelong.agents.spec",
@@ -107,9 +107,10 @@ _register_environments()
 
 if TYPE_CHECKING:
     from lifelong import experiments
-    from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
+    from lifelong.agents.a2c import A2C
+    from lifelong.agents.config import A2CConfig, Budget, PPOConfig, TrainResult
     from lifelong.agents.learners import LEARNERS, learner_config, register_learner, robot_defaults
-    from lifelong.agents.ppo import PPO, PPOConfig
+    from lifelong.agents.ppo import PPO
     from lifelong.agents.spec import NetworkSpec
     from lifelong.arenas.features import Feature, Sensor
     from lifelong.arenas.robot_files import RobotSpec, load_robot, register_robot

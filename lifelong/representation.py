@@ -17,10 +17,10 @@ from lifelong.arenas.features import (
     columns,
     feature_names,
     full_features,
+    robot_features,
     unknown_features_message,
 )
 from lifelong.arenas.robot_files import load_robot
-from lifelong.arenas.robot_world import robot_features
 from lifelong.errors import InputError
 
 FULL = 1

@@ -21,15 +21,18 @@ bit (tests/lifelong/test_rewards.py).
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
-from lifelong.arenas import Readings
 from lifelong.arenas import epuck_body as robot
 from lifelong.arenas.epuck_body import GROUND_THRESHOLD, IR_MAX_RAW, MAX_STEP
 from lifelong.errors import InputError
 from lifelong.numerics.kernel_cache import forget_if_changed
+
+if TYPE_CHECKING:
+    from lifelong.arenas.world import Readings
 
 PROGRESS = 0.25
 """P: reward for a full forward step while the task is satisfied."""

@@ -13,20 +13,23 @@ import re
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Literal, TypeVar
+from typing import TYPE_CHECKING, Literal, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_serializer, model_validator
 
 from lifelong import rewards as builtin_rewards
-from lifelong.arenas import ArenaError, ArenaSpec, Readings, arena_from_dict, arena_to_dict, load_arena
+from lifelong.arenas.errors import ArenaError
 from lifelong.arenas.robot_files import EPUCK
-from lifelong.arenas.robot_world import probe_readings
+from lifelong.arenas.spec import ArenaSpec, arena_from_dict, arena_to_dict, load_arena
 from lifelong.errors import InputError, raised
 from lifelong.representation import canonical, validate_features
 from lifelong.rewards import StatefulReward
 
-RewardFunction = Callable[[Readings], np.ndarray]
+if TYPE_CHECKING:
+    from lifelong.arenas.world import Readings
+
+RewardFunction = Callable[["Readings"], np.ndarray]
 RewardSource = RewardFunction | type[StatefulReward]
 """What is registered: a function of the readings, or a :class:`StatefulReward` class (one instance per env)."""
 _REWARDS: dict[str, RewardSource] = {}
@@ -82,6 +85,8 @@ def _check_reward_output(fn: RewardSource, ref: str, robot: str | None = None) -
     """Run the reward once on plain readings of two robots, so that a broken one fails at registration."""
     robots = 2
     try:
+        from lifelong.arenas.robot_world import probe_readings  # the simulator loads where a reward is probed
+
         readings = probe_readings(robot, robots)
     except Exception as exc:  # the world runs every registered sensor: one of them, not the reward, failed
         raise InputError(f"a registered sensor failed on a world of {robots} robots (while checking reward {ref} "

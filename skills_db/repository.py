@@ -8,9 +8,8 @@ import difflib
 import platform
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
 from lifelong.skills_db.errors import Conflict, CorruptWeights, NotFound
 from lifelong.skills_db.models import (
     BaselineRow,
@@ -26,6 +25,9 @@ from lifelong.skills_db.models import (
 from lifelong.skills_db.weights import from_blob, sha256_of, to_blob
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
+
+if TYPE_CHECKING:
+    import torch
 
 
 def add_task(session: Session, spec: dict[str, Any], constituents: list[str] = ()) -> TaskRow:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import hashlib
+from typing import TYPE_CHECKING
 
-import torch
 from lifelong.skills_db.errors import CorruptWeights
-from safetensors.torch import load, save
+
+if TYPE_CHECKING:
+    import torch
 
 
 def sha256_of(blob: bytes) -> str:
@@ -15,6 +17,8 @@ def sha256_of(blob: bytes) -> str:
 
 def to_blob(state: dict[str, torch.Tensor]) -> tuple[bytes, str]:
     """Serialise a state dict; returns (bytes, sha256 hex)."""
+    from safetensors.torch import save  # torch loads when weights are read or written, never for a listing
+
     blob = save({k: v.detach().contiguous().cpu() for k, v in state.items()})
     return blob, sha256_of(blob)
 
@@ -27,6 +31,8 @@ def from_blob(blob: bytes, sha256: str, what: str) -> dict[str, torch.Tensor]:
                              "damaged); retrain or restore this skill")
     if not blob:
         return {}
+    from safetensors.torch import load
+
     try:
         return load(blob)
     except Exception as exc:  # safetensors raises its own error types for malformed headers

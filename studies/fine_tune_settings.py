@@ -87,7 +87,8 @@ import numpy as np
 import torch
 
 from lifelong import LEARNERS, Library, register_learner
-from lifelong.agents.a2c import A2C, A2CConfig, Budget, TrainResult
+from lifelong.agents.a2c import A2C
+from lifelong.agents.config import A2CConfig, Budget, TrainResult
 from lifelong.agents.logger import UpdateRecord
 from lifelong.agents.networks import initial_networks
 from lifelong.agents.update import Losses, a2c_gradients, categorical_log_prob

@@ -17,7 +17,7 @@ from functools import partial
 import torch
 
 from lifelong.agents import ppo, update
-from lifelong.agents.a2c import Budget
+from lifelong.agents.config import Budget
 from lifelong.agents.learners import learner_for, robot_defaults
 from lifelong.representation import FULL, features_for
 from lifelong.tasks import builtin_tasks

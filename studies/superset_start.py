@@ -19,7 +19,7 @@ import argparse
 import dataclasses
 
 from lifelong import Library
-from lifelong.agents.a2c import Budget
+from lifelong.agents.config import Budget
 from lifelong.composition import operator
 from lifelong.experiments import CompoundKey, Experiment, Group, RunTag, over_scratch, scale_named, summary
 from lifelong.rooms.training import FineTuneRun, FineTuning

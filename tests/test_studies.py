@@ -138,7 +138,8 @@ def test_one_pass_of_sample_reuse_is_a2c():
     """PPO's surrogate at ratio 1 has A2C's gradient: one epoch of one batch gives A2C's weights, to the bit."""
     import numpy as np
 
-    from lifelong.agents.a2c import A2C, A2CConfig, Budget
+    from lifelong.agents.a2c import A2C
+    from lifelong.agents.config import A2CConfig, Budget
     from lifelong.representation import FULL, features_for
     from lifelong.tasks import builtin_tasks
 
@@ -162,7 +163,8 @@ def test_final_weights_of_tail_average_and_extrapolation():
     best iterate is the weights that collected the best rollout."""
     import numpy as np
 
-    from lifelong.agents.a2c import A2C, A2CConfig, Budget
+    from lifelong.agents.a2c import A2C
+    from lifelong.agents.config import A2CConfig, Budget
     from lifelong.representation import FULL, features_for
     from lifelong.tasks import builtin_tasks
 

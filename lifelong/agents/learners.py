@@ -9,12 +9,15 @@ learner in its ``learner`` class variable). A2C is the first, PPO the second; :f
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, fields
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
-from lifelong.agents.ppo import PPO, PPOConfig
+from lifelong.agents.config import A2CConfig, Budget, PPOConfig, TrainResult
 from lifelong.errors import InputError
+
+if TYPE_CHECKING:
+    from lifelong.agents.a2c import ProgressCallback
 
 
 class Learner(Protocol):
@@ -25,8 +28,16 @@ class Learner(Protocol):
 @dataclass(frozen=True)
 class LearnerEntry:
     name: str
-    learner: type
+    source: type | str
+    """The learner class, or where it is (``module:Class``) for a built-in one: torch loads when it trains."""
     config: type[A2CConfig]
+
+    @property
+    def learner(self) -> type:
+        if isinstance(self.source, type):
+            return self.source
+        module, _, name = self.source.partition(":")
+        return getattr(importlib.import_module(module), name)
 
 
 LEARNERS: dict[str, LearnerEntry] = {}
@@ -37,7 +48,7 @@ def register_learner(learner: type, config: type[A2CConfig]) -> LearnerEntry:
     if not (isinstance(config, type) and issubclass(config, A2CConfig)):
         raise InputError("a learner's configuration must be a dataclass subclassing lifelong.A2CConfig")
     name = config.learner
-    if name in LEARNERS and LEARNERS[name].learner is not learner:
+    if name in LEARNERS and LEARNERS[name].source is not learner and LEARNERS[name].learner is not learner:
         raise InputError(f"a learner named {name!r} is already registered; give the configuration another "
                          "`learner` name")
     LEARNERS[name] = LearnerEntry(name, learner, config)
@@ -78,8 +89,8 @@ def config_from_stored(record: dict) -> A2CConfig:
     return entry.config(**record)
 
 
-register_learner(A2C, A2CConfig)
-register_learner(PPO, PPOConfig)
+LEARNERS["a2c"] = LearnerEntry("a2c", "lifelong.agents.a2c:A2C", A2CConfig)
+LEARNERS["ppo"] = LearnerEntry("ppo", "lifelong.agents.ppo:PPO", PPOConfig)
 
 
 def robot_defaults(robot: str | None, learner: str | None = None, **changes) -> A2CConfig:

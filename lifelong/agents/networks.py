@@ -18,6 +18,7 @@ from torch import nn
 
 from lifelong.agents import passes
 from lifelong.agents import spec as spec_module
+from lifelong.agents.config import WEIGHT_INITS
 from lifelong.agents.spec import LOG_STD, NEGATIVE_SLOPE, Head, Network, NetworkSpec, categorical, gaussian, value
 from lifelong.arenas.features import PAPER_FEATURES
 from lifelong.numerics import linalg
@@ -42,9 +43,6 @@ def make_network(inputs: int, hidden: int | Sequence[int], outputs: int) -> Netw
     return NetworkSpec(inputs, hidden_layers(hidden), categorical(outputs) if outputs > 1 else value()).module()
 
 
-WEIGHT_INITS = ("torch", "orthogonal")
-"""How a run's first networks are drawn (``A2CConfig.weight_init``): torch's default for ``nn.Linear``, or
-Stable-Baselines3's orthogonal initialization (:func:`orthogonalize`)."""
 HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN = math.sqrt(2.0), 0.01, 1.0
 """Stable-Baselines3's gains for an orthogonal initialization: the hidden layers, the actor's output (its first
 actions near 0, its first Gaussian means near the middle of the drive's range), the critic's output."""

@@ -9,50 +9,17 @@ reference; where our defaults differ, the field says so.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import ClassVar, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from lifelong.agents import ppo_epoch
-from lifelong.agents.a2c import A2C, A2CConfig
+from lifelong.agents.a2c import A2C
+from lifelong.agents.config import PPOConfig
 from lifelong.agents.networks import sample_actions
 from lifelong.agents.update import Losses, categorical_log_prob, gaussian_log_prob, ppo_gradients
-from lifelong.errors import InputError, TrainingFailed
+from lifelong.errors import TrainingFailed
 from lifelong.numerics import linalg
-
-
-@dataclass(frozen=True)
-class PPOConfig(A2CConfig):
-    """PPO's hyperparameters: A2C's, and the four PPO adds. Stable-Baselines3's defaults, except where noted."""
-
-    learner: ClassVar[str] = "ppo"
-    learning_rate: float = 3e-4
-    entropy_coef: float = 0.0
-    n_steps: int = 64
-    """Steps each robot takes per rollout: 64 x 32 robots = 2,048 samples, SB3's default rollout with one env
-    (SB3 counts 2,048 steps per env)."""
-    optimizer: str = "adam"
-    """Adam, as SB3, with torch's eps of 1e-8 (SB3 passes 1e-5)."""
-    gamma: float = 0.9
-    """The e-puck tasks' discount (docs/tasks.md); SB3's default is 0.99."""
-    n_epochs: int = 10
-    batch_size: int = 64
-    clip_range: float = 0.2
-    gae_lambda: float = 0.95
-    normalize_advantage: bool = True
-    """Per minibatch, as SB3."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in ("n_epochs", "batch_size"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise InputError(f"PPO {name} must be a whole number >= 1, got {value!r}")
-        if not (isinstance(self.clip_range, int | float) and 0 < self.clip_range < 1):
-            raise InputError(f"PPO clip_range must be in (0, 1), got {self.clip_range!r}")
-        if not (isinstance(self.gae_lambda, int | float) and 0 <= self.gae_lambda <= 1):
-            raise InputError(f"PPO gae_lambda must be in [0, 1], got {self.gae_lambda!r}")
 
 
 class PPO(A2C):

@@ -25,6 +25,7 @@ from numba import njit
 
 from lifelong.agents import passes
 from lifelong.agents import spec as network_spec
+from lifelong.agents.config import GRAD_CLIPS, OPTIMIZERS
 from lifelong.agents.passes import Activations
 from lifelong.agents.spec import Network, NetworkSpec
 from lifelong.errors import InputError
@@ -396,8 +397,8 @@ class Optimizer:
     exactly where it stopped.
     """
 
-    KINDS = ("adam", "rmsprop")
-    CLIPS = ("per-network", "joint")
+    KINDS = OPTIMIZERS
+    CLIPS = GRAD_CLIPS
 
     def __init__(self, kind: str, params: FlatParameters, lr: float, max_grad_norm: float,
                  clip: str = "per-network") -> None:

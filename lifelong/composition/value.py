@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from lifelong.agents.a2c import A2CConfig
+from lifelong.agents.config import A2CConfig
 from lifelong.agents.networks import HIDDEN_BIAS, HIDDEN_WEIGHT, OUTPUT_BIAS, OUTPUT_WEIGHT
 from lifelong.agents.spec import LOG_STD, linear_keys, torch_mlp
 from lifelong.agents.update import adam_step

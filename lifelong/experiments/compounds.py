@@ -8,7 +8,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from lifelong.agents.a2c import Budget
+from lifelong.agents.config import Budget
 from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import operators_for
 from lifelong.experiments.keys import CompoundKey, Group, RunTag

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict
 
-from lifelong.agents.a2c import A2CConfig, Budget
+from lifelong.agents.config import A2CConfig, Budget
 from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import operator
 from lifelong.experiments.keys import CompoundKey, Group, RunTag

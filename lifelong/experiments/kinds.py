@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lifelong.agents.a2c import Budget
+from lifelong.agents.config import Budget
 from lifelong.arenas.robot_files import EPUCK
 from lifelong.composition import operators_for
 from lifelong.errors import InputError

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from lifelong.agents.a2c import A2CConfig, Budget
+from lifelong.agents.config import A2CConfig, Budget
 from lifelong.agents.learners import robot_defaults
 from lifelong.arenas.robot_files import EPUCK
 from lifelong.errors import InputError

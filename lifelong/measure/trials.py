@@ -14,7 +14,6 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-import torch
 from gymnasium import spaces
 
 from lifelong.agents.networks import NumpyForward, categorical_draw, numpy_actor, stacked_policy_sample
@@ -23,45 +22,10 @@ from lifelong.agents.spec import LOG_STD, NetworkSpec
 from lifelong.arenas import ArenaSpec, World
 from lifelong.arenas.robot_world import make_world
 from lifelong.errors import InputError, positive_integer, seed_checked
+from lifelong.measure.policy import DRAWN, DRAWS, RANDOM, Policy, by_mean, draws_label  # noqa: F401  (theirs before)
 from lifelong.numerics import portable_math as pm
 from lifelong.representation import canonical, feature_indices
 from lifelong.tasks import RewardFunction
-
-
-class Policy(NamedTuple):
-    """An actor network and the features it reads; ``actor=None`` is the uniform random policy. The actor's
-    weights are torch tensors, or numpy arrays where a policy travels to a worker process."""
-
-    actor: dict[str, torch.Tensor | np.ndarray] | None
-    architecture: dict | None
-    features: tuple[str, ...]
-    robot: str | None = None
-    """The robot the skill was trained on (None: not recorded, taken to be the arena's)."""
-
-
-RANDOM = Policy(None, None, ())
-
-DRAWS = "per-trial"
-"""How evaluations draw actions, as stored with them: one stream per trial, from its seed. Evaluations stored
-before it (``draws`` empty) drew from one stream per batch, and are not reused as if they were equal."""
-
-DRAWN = "per-trial+gaussian-drawn"
-"""The same, where Gaussian skills drew ``mean + std * N(0, 1)`` instead of acting by their mean
-(``deterministic=False``); stored apart, since the two give different rewards."""
-
-
-def by_mean(actions: str) -> bool:
-    """Whether ``--actions`` (``mean`` or ``drawn``) has Gaussian skills act by their mean; other values are
-    refused."""
-    if actions not in ("mean", "drawn"):
-        raise InputError(f"--actions must be mean (a Gaussian skill acts by its mean) or drawn (it draws "
-                         f"mean + std * N(0, 1) as in training), got {actions!r}")
-    return actions == "mean"
-
-
-def draws_label(deterministic: bool = True) -> str:
-    """What an evaluation stores as its ``draws``: :data:`DRAWS`, or :data:`DRAWN` where Gaussian skills drew."""
-    return DRAWS if deterministic else DRAWN
 
 
 class TrialDraws:

@@ -10,11 +10,14 @@ states each and why.
 from __future__ import annotations
 
 import functools
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lifelong.arenas.robot_world import RobotReadings
 from lifelong.rewards import shaped
+
+if TYPE_CHECKING:
+    from lifelong.arenas.robot_world import RobotReadings
 
 ROBOT = "turtlebot3-burger"
 DANGER = 0.25

@@ -10,7 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lifelong.agents.a2c import Budget
+from lifelong.agents.config import Budget
 from lifelong.agents.learners import config_from_stored
 from lifelong.agents.networks import state_arrays, state_tensors
 from lifelong.arenas.robot_files import load_robot

@@ -27,7 +27,8 @@ from typing import TypeVar
 
 import numpy as np
 
-from lifelong.agents.a2c import A2C, A2CConfig, Budget, ProgressCallback, TrainResult
+from lifelong.agents.a2c import A2C, ProgressCallback
+from lifelong.agents.config import A2CConfig, Budget, TrainResult
 from lifelong.agents.learners import learner_for
 from lifelong.agents.logger import run_logger
 from lifelong.agents.networks import state_arrays

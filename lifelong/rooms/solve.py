@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from lifelong.agents.a2c import A2CConfig, Budget
+from lifelong.agents.config import A2CConfig, Budget
 from lifelong.agents.learners import robot_defaults
 from lifelong.composition import OPERATORS
 from lifelong.errors import InputError, plural

@@ -13,23 +13,18 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from importlib.metadata import version as package_version
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import sqlalchemy.exc
-import torch
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from lifelong import skills_db
-from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
-from lifelong.agents.learners import config_from_stored
-from lifelong.agents.networks import architecture, initial_networks, robot_head, state_architecture
+from lifelong.agents.config import A2CConfig, Budget, TrainResult
 from lifelong.arenas.robot_files import EPUCK
-from lifelong.composition import Composed, Constituent
 from lifelong.errors import InputError, LifelongError
-from lifelong.measure.trials import Policy, draws_label
+from lifelong.measure.policy import Policy, draws_label
 from lifelong.rooms.checkpoints import Lock, holder_alive, me
-from lifelong.rooms.scheduler import TrainJob
 from lifelong.rooms.views import (
     ImportedBundle,
     LibraryContents,
@@ -45,6 +40,12 @@ from lifelong.skills_db import NewRun, NewSkill
 from lifelong.skills_db import repository as repo
 from lifelong.skills_db.models import EvaluationRow, LeaseRow, RunRow, SkillRow, TaskRow
 from lifelong.tasks import TaskSpec, resolve_reward
+
+if TYPE_CHECKING:  # the learner, its networks and composition load where weights are made or read
+    import torch
+
+    from lifelong.composition import Composed, Constituent
+    from lifelong.rooms.scheduler import TrainJob
 
 
 class Constituents(NamedTuple):
@@ -195,6 +196,8 @@ class Store:
     @staticmethod
     def _initialization(session, features: Sequence[str], hidden: int, seed: int, robot: str = EPUCK,
                         weight_init: str = "torch") -> int:
+        from lifelong.agents.networks import architecture, initial_networks, robot_head
+
         actor, critic = initial_networks(features, hidden, seed, robot_head(robot), weight_init=weight_init)
         return repo.add_initialization(session, list(features), architecture(actor), seed, actor.state_dict(),
                                        critic.state_dict()).id
@@ -228,6 +231,8 @@ class Store:
         """Store a composed skill; its parents are the constituent skills, in order. Its hyperparameters are the
         first constituent's (what a fine-tuning trains it with), with the hidden widths its network really has
         (an ensemble's or a distilled operator's network is wider)."""
+        from lifelong.agents.networks import state_architecture
+
         arch = state_architecture(composed.actor, sources.architecture)
         hyperparameters = dict(sources.hyperparameters)
         if "hidden" in hyperparameters and "hidden" in arch:
@@ -249,6 +254,8 @@ class Store:
 
     def constituents(self, skill_ids: Sequence[int]) -> Constituents:
         """Load skills (weights verified) to compose them."""
+        from lifelong.composition import Constituent
+
         with self.read() as s:
             skills = [repo.get_skill(s, i) for i in skill_ids]
             parts = [Constituent(*repo.load_weights(k), tuple(k.features),
@@ -265,6 +272,8 @@ class Store:
         """A stored skill's task, settings and weights, to continue training it."""
         with self.read() as s:
             skill = repo.get_skill(s, skill_id)
+            from lifelong.agents.learners import config_from_stored
+
             config = config_from_stored({**skill.hyperparameters, "hidden": skill.architecture["hidden"]})
             return StartingPoint(TaskSpec.model_validate(skill.task.spec), skill.representation, config,
                                  repo.load_weights(skill), tuple(skill.features), skill.init_id)

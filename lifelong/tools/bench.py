@@ -146,7 +146,7 @@ def bench_train(robots: int = 64, steps: int = 100_000, sb3_steps: int = 20_000,
     ``lifelong train --log-dir`` costs."""
     import torch
 
-    from lifelong.agents.a2c import Budget
+    from lifelong.agents.config import Budget
     from lifelong.agents.learners import learner_for, robot_defaults
     from lifelong.agents.networks import hidden_layers
     from lifelong.representation import features_for
@@ -288,7 +288,7 @@ def bench_db(skills: int = 1000, url: str | None = None) -> dict:
 def _bench_db(db: str, skills: int) -> dict:
     import tempfile
 
-    from lifelong.agents.a2c import A2CConfig, Budget, TrainResult
+    from lifelong.agents.config import A2CConfig, Budget, TrainResult
     from lifelong.agents.networks import architecture, initial_networks
     from lifelong.library import Library
     from lifelong.rooms.scheduler import TrainJob

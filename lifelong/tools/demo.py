@@ -13,7 +13,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lifelong.agents.a2c import Budget
+from lifelong.agents.config import Budget
 from lifelong.errors import InputError
 from lifelong.experiments import COMPOUNDS, PRIMITIVES, SCALES, Scale
 from lifelong.library import Library

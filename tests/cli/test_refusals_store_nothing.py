@@ -169,7 +169,7 @@ def test_composing_the_same_skills_again_returns_the_stored_skill_whose_record_m
 
 
 def test_composing_skills_of_different_learners_says_whose_configuration_the_skill_keeps(tmp_path):
-    from lifelong.agents.ppo import PPOConfig
+    from lifelong.agents.config import PPOConfig
 
     lib = lifelong.Library(str(tmp_path / "kb.db"))
     (p1,) = lib.train("p1", budget=Budget(1, 256), config=A2CConfig(robots=4, n_steps=4), executor="inline")

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import torch
 
-from lifelong.agents.a2c import A2C, A2CConfig, Budget
+from lifelong.agents.a2c import A2C
+from lifelong.agents.config import A2CConfig, Budget
 from lifelong.errors import InputError, Interrupted, TrainingFailed
 from lifelong.representation import features_for
 from lifelong.tasks import builtin_tasks

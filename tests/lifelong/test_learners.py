@@ -9,9 +9,10 @@ from lifelong.cli.main import app
 from typer.testing import CliRunner
 
 import lifelong
-from lifelong.agents.a2c import A2C, A2CConfig, Budget
+from lifelong.agents.a2c import A2C
+from lifelong.agents.config import A2CConfig, Budget, PPOConfig
 from lifelong.agents.learners import config_from_stored, learner_config, learner_for, learner_named
-from lifelong.agents.ppo import PPO, PPOConfig
+from lifelong.agents.ppo import PPO
 from lifelong.errors import InputError
 from lifelong.measure.trials import RANDOM, Policy, evaluate_trials
 from lifelong.representation import features_for

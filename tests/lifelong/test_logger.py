@@ -3,7 +3,7 @@ import csv
 import pytest
 import torch
 
-from lifelong.agents.a2c import Budget
+from lifelong.agents.config import Budget
 from lifelong.agents.logger import CSVLogger, EpisodeRecord, TensorBoardLogger, UpdateRecord, run_logger
 from tests.lifelong.test_a2c import interrupted, make
 

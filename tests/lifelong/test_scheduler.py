@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from lifelong import Budget, Library
-from lifelong.agents.a2c import A2CConfig
+from lifelong.agents.config import A2CConfig
 from lifelong.errors import InputError, LifelongError
 from lifelong.rooms.scheduler import TrainJob, parallel_map, run_jobs
 from lifelong.tasks import builtin_tasks

@@ -6,7 +6,8 @@ import torch
 from lifelong.arenas import EPuckVectorEnv
 
 from lifelong import InputError, StatefulReward, primitive
-from lifelong.agents.a2c import A2C, A2CConfig, Budget
+from lifelong.agents.a2c import A2C
+from lifelong.agents.config import A2CConfig, Budget
 from lifelong.measure.trials import RANDOM, evaluate_trials
 from lifelong.representation import features_for
 from tests.lifelong.test_a2c import interrupted

@@ -218,7 +218,7 @@ def test_migrations_apply_from_empty_and_from_every_earlier_revision(database_ur
 def _coordinator(url, seed0):
     """A coordinator as a user runs one: its own Library, training and composing the paper's tasks."""
     from lifelong import Budget, Library
-    from lifelong.agents.a2c import A2CConfig
+    from lifelong.agents.config import A2CConfig
 
     lib = Library(url)
     tiny = A2CConfig(robots=2, n_steps=2)
