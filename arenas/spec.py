@@ -17,7 +17,7 @@ from lifelong.arenas.files import parse_toml, read_text, validated
 from lifelong.arenas.robot_files import EPUCK, RobotSpec, load_robot
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
-from lifelong.numerics import portable_math as pm
+from lifelong.numerics.numpy_math import hypot_array
 
 Point = tuple[float, float]
 START_CLEARANCE = 0.02
@@ -51,7 +51,7 @@ class Box(_Strict):
         x0, y0, x1, y1 = self.bounds()
         dx = np.maximum(np.maximum(x0 - x, 0.0), x - x1)
         dy = np.maximum(np.maximum(y0 - y, 0.0), y - y1)
-        return pm.hypot_array(dx, dy)
+        return hypot_array(dx, dy)
 
 
 class Circle(_Strict):
@@ -71,7 +71,7 @@ class Circle(_Strict):
 
     def distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Distance from points to the disc (0 inside)."""
-        return np.maximum(pm.hypot_array(x - self.center[0], y - self.center[1]) - self.radius, 0.0)
+        return np.maximum(hypot_array(x - self.center[0], y - self.center[1]) - self.radius, 0.0)
 
 
 Shape = Annotated[Union[Box, Circle], Field(discriminator="kind")]
@@ -209,7 +209,7 @@ def free_start_cells(spec: ArenaSpec, resolution: float = 0.02) -> np.ndarray:
     ok = np.ones((len(gy), len(gx)), dtype=bool)
     downward = robot.sensor("ground") or robot.sensor("reflectance")
     # any heading: keep the sensor circle off black
-    reach = float(pm.hypot_array(*np.array(downward.offsets).T).max()) if downward is not None else 0.0
+    reach = float(hypot_array(*np.array(downward.offsets).T).max()) if downward is not None else 0.0
     for shapes, clearance in ((spec.obstacles, margin), (spec.black_regions, reach)):
         for shape in shapes:  # only the cells near a shape can be too near it: its box widened by the clearance
             x0, y0, x1, y1 = shape.bounds()

@@ -42,7 +42,6 @@ from lifelong.cli.options import (
     Workers,
 )
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 from rich.tree import Tree
 
@@ -395,6 +394,8 @@ def train(task: str = typer.Argument(..., help="Task name."),
     if again:
         err.print(f"note: skill(s) {', '.join(map(str, again))} already hold runs with these settings; "
                   "this stores new ones (--reuse returns those instead)")
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=err, transient=True) as progress:
         bars = [progress.add_task(f"{task} seed {s}", total=episodes) for s in seeds]

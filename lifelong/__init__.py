@@ -7,8 +7,11 @@ numba and SQLAlchemy load when something needs them.
 from __future__ import annotations
 
 import importlib
+import importlib.abc
 import importlib.metadata
+import importlib.util
 import os
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -102,7 +105,31 @@ def _register_environments() -> None:
                          vector_entry_point="lifelong.arenas.env:EPuckVectorEnv")
 
 
-_register_environments()
+class _AfterGymnasium(importlib.abc.MetaPathFinder):
+    """Registers the environments as soon as Gymnasium is imported, by whoever imports it, so that ``import
+    lifelong`` does not import it (0.2 s that every CLI command paid, most of which never step a world)."""
+
+    def find_spec(self, name, path, target=None):
+        if name != "gymnasium":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None:
+            return spec
+        run = spec.loader.exec_module
+
+        def exec_module(module) -> None:
+            run(module)
+            _register_environments()
+
+        spec.loader.exec_module = exec_module
+        return spec
+
+
+if "gymnasium" in sys.modules:
+    _register_environments()
+else:
+    sys.meta_path.insert(0, _AfterGymnasium())
 
 
 if TYPE_CHECKING:

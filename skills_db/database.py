@@ -8,16 +8,17 @@ SQLAlchemy URL is accepted; a bare path means a SQLite file. The schema is versi
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from alembic import command
-from alembic.config import Config
-from alembic.runtime.migration import MigrationContext
-from alembic.script import ScriptDirectory
 from lifelong.skills_db.errors import SchemaTooNew
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, create_engine, event, inspect, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.exc import ArgumentError
+
+if TYPE_CHECKING:
+    from alembic.config import Config
 
 DEFAULT_PATH = "skills.db"
 _MIGRATIONS = Path(__file__).with_name("migrations")
@@ -41,14 +42,35 @@ def shown_url(target: str | Path | None = None) -> str:
 
 
 def _alembic_config() -> Config:
+    from alembic.config import Config
+
     cfg = Config()
     cfg.set_main_option("script_location", str(_MIGRATIONS))
     return cfg
 
 
+def known_revisions() -> list[str]:
+    """The schema revisions this code knows, oldest first, read from the migration files' ``revision = "..."``
+    lines: opening an up-to-date knowledge base needs no more (alembic, 0.2 s to import, loads only to migrate;
+    tests/skills_db/test_repository.py holds this to alembic's own reading)."""
+    found = []
+    for path in sorted((_MIGRATIONS / "versions").glob("[0-9]*.py")):
+        match = re.search(r'^revision = "([^"]+)"', path.read_text(), re.M)
+        if match:
+            found.append(match.group(1))
+    return found
+
+
 def schema_head() -> str:
     """The newest schema revision this code knows."""
-    return ScriptDirectory.from_config(_alembic_config()).get_current_head()
+    return known_revisions()[-1]
+
+
+def _current_revision(conn) -> str | None:
+    """The revision alembic stamped into the database, or None for one it never migrated."""
+    if not inspect(conn).has_table("alembic_version"):
+        return None
+    return conn.execute(text("SELECT version_num FROM alembic_version")).scalar()
 
 
 def open_engine(target: str | Path | None = None) -> Engine:
@@ -59,12 +81,11 @@ def open_engine(target: str | Path | None = None) -> Engine:
     """
     url = database_url(target)
     engine = create_engine(url, connect_args={"timeout": 30} if url.startswith("sqlite") else {})
-    cfg = _alembic_config()
-    known = {rev.revision for rev in ScriptDirectory.from_config(cfg).walk_revisions()}
+    known = set(known_revisions())
     # read the revision on a plain connection first: a database that is refused (newer schema, not a database
     # at all) is left byte-identical, where the WAL pragma of every later connection would rewrite its header
     with engine.connect() as conn:
-        current = MigrationContext.configure(conn).get_current_revision()
+        current = _current_revision(conn)
     engine.dispose()
     if current is not None and current not in known:
         raise SchemaTooNew(f"{url}: schema revision {current} is newer than this lifelong knows "
@@ -72,6 +93,9 @@ def open_engine(target: str | Path | None = None) -> Engine:
     if url.startswith("sqlite"):
         _sqlite_safety(engine)
     if current != schema_head():
+        from alembic import command
+
+        cfg = _alembic_config()
         with engine.begin() as conn:
             # coordinators opening a new knowledge base at once migrate it one at a time; each reads the revision
             # again inside its transaction (SQLite's BEGIN IMMEDIATE serialises this already)

@@ -22,6 +22,8 @@ import numpy as np
 from numba import njit, types, vectorize
 from numba.extending import intrinsic
 
+from lifelong.numerics.numpy_math import hypot_array  # noqa: F401  (pm.hypot_array, as before)
+
 
 @intrinsic
 def _bits(typingctx, x):
@@ -349,14 +351,6 @@ def _tanh_array(x):
 
 def _atan2_array(y, x):
     return atan2(y, x)
-
-
-def hypot_array(x, y) -> np.ndarray:
-    """:func:`hypot` elementwise, in numpy: IEEE products, a sum and a correctly rounded square root give the
-    same bits on every CPU without a numba ufunc, whose build (the first in a process starts numba's compiler,
-    about 0.6 s) every command that checks an arena's geometry paid, ``lifelong report`` too."""
-    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
-    return np.sqrt(x * x + y * y)
 
 
 _ARRAY_VERSIONS = {

@@ -1,5 +1,5 @@
-"""Every command imports only what it uses: the commands that read the knowledge base or define a task load
-neither torch nor the simulator, and ``--help`` and ``--version`` not numba either (docs/performance.md, "A quick
+"""Every command imports only what it uses: ``--help``, ``--version`` and the commands that read the knowledge
+base or define a task load neither torch, numba, the simulator nor Gymnasium (docs/performance.md, "The CLI's
 start"). Each runs in a fresh interpreter, which then names the heavy modules it holds."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-HEAVY = ("torch", "numba", "lifelong.arenas.world", "lifelong.agents.a2c", "matplotlib")
+HEAVY = ("torch", "numba", "lifelong.arenas.world", "lifelong.agents.a2c", "matplotlib", "gymnasium", "alembic")
 PROBE = """
 import json, runpy, sys
 sys.argv = ["lifelong", *sys.argv[1:]]
@@ -29,12 +29,12 @@ def loaded(*args: str, cwd=None) -> tuple[int, list[str]]:
 
 
 @pytest.mark.parametrize("args", [("--version",), ("--help",), ("report", "--help")])
-def test_help_and_version_load_neither_torch_nor_numba(args):
+def test_help_and_version_load_nothing_heavy(args):
     code, heavy = loaded(*args)
     assert code in (0, None) and heavy == [], heavy
 
 
-def test_reading_and_defining_load_neither_torch_nor_the_simulator(tmp_path):
+def test_reading_and_defining_load_nothing_heavy(tmp_path):
     db = str(tmp_path / "kb.db")
     steps = [("--db", db, "add-task", "px", "--reward", "lifelong.rewards:avoid_black", "--features", "gL",
               "--arena", "Training_Arena_3"),
@@ -43,4 +43,6 @@ def test_reading_and_defining_load_neither_torch_nor_the_simulator(tmp_path):
     for args in steps:
         code, heavy = loaded(*args, cwd=tmp_path)
         assert code in (0, None), args
-        assert [m for m in heavy if m != "numba"] == [], f"{' '.join(args[2:])} loaded {heavy}"
+        # the first command creates the knowledge base: alembic migrates it; the others find it up to date
+        assert [m for m in heavy if not (m == "alembic" and args is steps[0])] == [], \
+            f"{' '.join(args[2:])} loaded {heavy}"

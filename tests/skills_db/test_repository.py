@@ -303,3 +303,12 @@ def test_two_coordinators_train_the_same_runs_once(database_url):
     assert len({tuple(json.loads(o)["skills"]) for o in outs}) == 1  # both return the same two skills
     assert len({t.name: t for t in lib.report()}["p2"].skills) == 2
     lib.close()
+
+
+def test_the_revisions_read_without_alembic_are_alembics():
+    from alembic.script import ScriptDirectory
+    from lifelong.skills_db.database import _alembic_config, known_revisions
+
+    script = ScriptDirectory.from_config(_alembic_config())
+    assert known_revisions() == [r.revision for r in reversed(list(script.walk_revisions()))]
+    assert schema_head() == script.get_current_head()

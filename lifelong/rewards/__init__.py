@@ -20,26 +20,17 @@ bit (tests/lifelong/test_rewards.py).
 
 from __future__ import annotations
 
-import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
-from lifelong.arenas import epuck_body as robot
 from lifelong.arenas.epuck_body import GROUND_THRESHOLD, IR_MAX_RAW, MAX_STEP
 from lifelong.errors import InputError
-from lifelong.numerics.kernel_cache import forget_if_changed
+from lifelong.rewards.shape import FAILING, FAILING_FORWARD, PROGRESS
 
 if TYPE_CHECKING:
     from lifelong.arenas.world import Readings
 
-PROGRESS = 0.25
-"""P: reward for a full forward step while the task is satisfied."""
-FAILING = 0.25
-"""B: cost per step of failing, whatever the action."""
-FAILING_FORWARD = 0.75
-"""Q: extra cost of a full forward step while failing."""
 
 
 def progress(readings: Readings) -> np.ndarray:
@@ -67,60 +58,38 @@ def black_failure(readings: Readings) -> np.ndarray:
     return (readings.ground_raw > GROUND_THRESHOLD).mean(axis=1)
 
 
-@njit(cache=True, inline="always")
-def _shaped_one(forward, x):
-    """:func:`shaped` of :func:`progress` for one robot, in their order of operations."""
-    f = min(max(forward * (1.0 / MAX_STEP), 0.0), 1.0)
-    return f * (PROGRESS - (PROGRESS + FAILING_FORWARD) * x) - FAILING * x
-
-
-@njit(cache=True)
-def _obstacle_loop(forward, ir_raw, out):
-    for i in range(out.shape[0]):
-        x = ir_raw[i, 0]
-        for s in range(1, ir_raw.shape[1]):
-            x = max(x, ir_raw[i, s])
-        out[i] = _shaped_one(forward[i], x / IR_MAX_RAW)
-
-
-@njit(cache=True)
-def _lost_loop(forward, camera_count, out):
-    for i in range(out.shape[0]):
-        out[i] = _shaped_one(forward[i], 1.0 if camera_count[i] == 0 else 0.0)
-
-
-@njit(cache=True)
-def _black_loop(forward, ground_raw, out):
-    for i in range(out.shape[0]):
-        on = 0.0
-        for g in range(ground_raw.shape[1]):
-            if ground_raw[i, g] > GROUND_THRESHOLD:
-                on += 1.0
-        out[i] = _shaped_one(forward[i], on / ground_raw.shape[1])
-
-
 def avoid_obstacles(readings: Readings) -> np.ndarray:
     """p1: drive, keeping every IR sensor quiet (``shaped(progress, obstacle_failure)``)."""
     out = np.empty(len(readings.forward))
-    _obstacle_loop(readings.forward, readings.ir_raw, out)
+    (_loops or _load()).obstacle_loop(readings.forward, readings.ir_raw, out)
     return out
 
 
 def follow_blue(readings: Readings) -> np.ndarray:
     """p2: drive after the blue robot while the camera recognises it (``shaped(progress, lost_failure)``)."""
     out = np.empty(len(readings.forward))
-    _lost_loop(readings.forward, readings.camera_count, out)
+    (_loops or _load()).lost_loop(readings.forward, readings.camera_count, out)
     return out
 
 
 def avoid_black(readings: Readings) -> np.ndarray:
     """p3: drive, keeping the ground sensors off black (``shaped(progress, black_failure)``)."""
     out = np.empty(len(readings.forward))
-    _black_loop(readings.forward, readings.ground_raw, out)
+    (_loops or _load()).black_loop(readings.forward, readings.ground_raw, out)
     return out
 
 
-forget_if_changed(sys.modules[__name__], robot)  # the loops above compile MAX_STEP and the thresholds in
+_loops = None
+"""The numba loops (:mod:`lifelong.rewards.loops`), loaded at a reward's first call: a command
+that only defines or lists tasks loads no compiler."""
+
+
+def _load():
+    global _loops
+    from lifelong.rewards import loops
+
+    _loops = loops
+    return _loops
 
 
 class StatefulReward:
