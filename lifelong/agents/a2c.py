@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 import torch
@@ -77,20 +77,73 @@ class A2C:
         init: optional (actor, critic) state dicts to start from (fine-tuning, task arithmetic).
     """
 
+    Config: ClassVar[type[A2CConfig]] = A2CConfig
+    """The configuration this learner takes by default (:meth:`on_env`)."""
+
     def __init__(self, reward_fn: RewardFunction, arena: ArenaSpec, features: tuple[str, ...],
                  config: A2CConfig = A2CConfig(), seed: int = 0,
                  init: tuple[dict, dict] | None = None) -> None:
+        env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn, full_state=True)
+        self._setup(env, features, feature_indices(features, env.world.features), robot_head(arena.robot_name),
+                    f"the {arena.robot_name}", config, seed, init)
+
+    @classmethod
+    def on_env(cls, env, config: A2CConfig | None = None, seed: int = 0, features: Sequence[str] | None = None,
+               init: tuple[dict, dict] | None = None) -> A2C:
+        """The learner on any Gymnasium vector env with a flat Box observation and Discrete or Box actions
+        (docs/api.md, "Learners on your own environment"). The env's sub-environments are the robots (the
+        configuration's ``robots`` becomes ``env.num_envs``); ``features`` names the observation's columns
+        (default ``obs0``, ``obs1``, ...). An episode that ends (terminated or truncated) stops its return there;
+        the env must reset a finished sub-environment in the same step (``autoreset_mode=SAME_STEP``), so that
+        no transition spans two episodes. Box actions are drawn unclipped and clipped to the space for the env.
+        Checkpoints need lifelong's own worlds, so ``learn`` takes none here."""
+        from dataclasses import replace
+
+        from gymnasium import spaces
+
+        from lifelong.agents.spec import categorical, gaussian
+
+        obs_space, act_space = env.single_observation_space, env.single_action_space
+        if not isinstance(obs_space, spaces.Box) or len(obs_space.shape) != 1:
+            raise InputError(f"the learner reads a flat Box observation, got {obs_space}: flatten it first "
+                             "(gymnasium.wrappers.vector.FlattenObservation)")
+        if isinstance(act_space, spaces.Discrete):
+            head = categorical(int(act_space.n))
+        elif isinstance(act_space, spaces.Box) and len(act_space.shape) == 1:
+            head = gaussian(act_space.shape[0], act_space.low, act_space.high)
+        else:
+            raise InputError(f"the learner acts in a Discrete or a flat Box action space, got {act_space}")
+        mode = str(env.metadata.get("autoreset_mode", ""))
+        if "SAME_STEP" not in mode:
+            raise InputError(f"the env resets a finished sub-environment {mode or 'in an unknown way'}; make it "
+                             "with autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP (vector_kwargs= in "
+                             "gymnasium.make_vec), so that no transition spans two episodes")
+        width = obs_space.shape[0]
+        names = tuple(features) if features is not None else tuple(f"obs{i}" for i in range(width))
+        if len(names) != width:
+            raise InputError(f"features names {len(names)} columns; the observation has {width}")
+        config = replace(config or cls.Config(), robots=env.num_envs)
+        learner = cls.__new__(cls)
+        learner._setup(env, names, np.arange(width), head, "this env", config, seed, init)
+        if isinstance(act_space, spaces.Box):
+            learner._clip = (act_space.low.astype(np.float32), act_space.high.astype(np.float32))
+        return learner
+
+    _clip: tuple[np.ndarray, np.ndarray] | None = None
+    """A Box action space's bounds, which a draw is clipped to for the env (:meth:`on_env`); None for our envs,
+    whose robots clip."""
+
+    def _setup(self, env, features: tuple[str, ...], columns: np.ndarray, head, where: str, config: A2CConfig,
+               seed: int, init: tuple[dict, dict] | None) -> None:
         torch.set_num_threads(1)
         torch.manual_seed(seed)
         self.config, self.seed, self.features = config, seed, features
-        self.env = EPuckVectorEnv(config.robots, arena, reward_fn=reward_fn, full_state=True)
-        self.columns = feature_indices(features, self.env.world.features)
-        robot = arena.robot_name
-        head = robot_head(robot)
+        self.env = env
+        self.columns = columns
         self.continuous = head.kind == "gaussian"
         if init is not None and (LOG_STD in init[0]) != self.continuous:
             kind = "a Gaussian head (continuous actions)" if LOG_STD in init[0] else "discrete actions"
-            raise InputError(f"a skill with {kind} cannot train on the {robot}, whose actions are "
+            raise InputError(f"a skill with {kind} cannot train on {where}, whose actions are "
                              f"{'continuous' if self.continuous else 'discrete'}: a skill acts only on its own robot")
         self.actor, self.critic = initial_networks(features, config.hidden, seed, head,
                                                      weight_init=config.weight_init)
@@ -119,6 +172,9 @@ class A2C:
         robots, every RNG), so an interrupted and resumed run ends with the same weights as one never
         interrupted; the wall time it reports covers both parts.
         """
+        if checkpoint is not None and not self._world_state():
+            raise InputError("a checkpoint restores lifelong's own world; a learner on an env of your own "
+                             "(A2C.on_env) trains without one")
         standard = [Checkpoint(checkpoint) if checkpoint is not None else None, StopWhen(stop) if stop else None,
                     LogTo(logger) if logger is not None else None, ProgressBar(callback) if callback else None]
         hooks = CallbackList([*callbacks, *(c for c in standard if c is not None)])
@@ -184,20 +240,29 @@ class A2C:
         n, robots = self.config.n_steps, self.config.robots
         obs = np.empty((n, robots, len(self.columns)), np.float32)
         actions = self._action_buffer(n)
-        rewards = np.empty((n, robots))
+        rewards, ended = np.empty((n, robots)), np.zeros((n, robots), bool)
         for t in range(n):
             obs[t] = self._x
             actions[t] = self._draw(self._x)[0]
-            state, rewards[t], *_ = self.env.step(actions[t])
+            state, rewards[t], ended[t] = self._step(actions[t])
             self._x = state[:, self.columns].astype(np.float32)
         if not np.isfinite(rewards).all():
             raise TrainingFailed("the task's reward returned NaN or inf; no weights were kept")
         returns = np.empty_like(rewards)
         running = self._critic_np(self._x)[:, 0].astype(np.float64)
+        stops = ended.any(axis=1) if ended.any() else None  # our tasks never end: no mask on the hot path
         for t in reversed(range(n)):
+            if stops is not None and stops[t]:  # an episode ended at t: its return stops there
+                running = np.where(ended[t], 0.0, running)
             running = rewards[t] + self.config.gamma * running
             returns[t] = running
         return A2C.Rollout(obs, actions, rewards, returns)
+
+    def _step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One step of every robot: (observations, rewards, whether each one's episode ended)."""
+        state, rewards, terminated, truncated, _ = self.env.step(
+            actions if self._clip is None else np.clip(actions, *self._clip))
+        return state, rewards, terminated | truncated
 
     def _action_buffer(self, n: int) -> np.ndarray:
         """(n, robots) action indices, or (n, robots, dim) continuous actions."""
@@ -236,20 +301,30 @@ class A2C:
         opt = self.optimizer
         return _Snapshot(Progress(state.episode, list(state.rewards), state.elapsed), self.params.data.copy(),
                          (opt.m.copy(), opt.v.copy(), opt.steps), self.rng.bit_generator.state,
-                         self.env.world.get_state(), self._x.copy(), reward_state(self.env.reward_fn))
+                         self._world_state(), self._x.copy(), reward_state(getattr(self.env, "reward_fn", None)))
 
     def _restore(self, snap: _Snapshot) -> None:
         self.params.data[:] = snap.params  # the networks' parameters are views of this buffer
         m, v, self.optimizer.steps = snap.moments
         self.optimizer.m[:], self.optimizer.v[:] = m, v
         self.rng.bit_generator.state = snap.rng
-        self.env.world.set_state(snap.world)
+        if snap.world:
+            self.env.world.set_state(snap.world)
         self._x = snap.x.copy()
-        load_reward_state(self.env.reward_fn, snap.reward)
+        load_reward_state(getattr(self.env, "reward_fn", None), snap.reward)
+
+    def _world_state(self) -> dict:
+        """Where our world's robots and RNGs stand; empty on an env of a user's own (:meth:`on_env`), which has
+        none to save: a checkpoint refuses it, and an interrupt keeps the networks' episode boundary only."""
+        world = getattr(self.env, "world", None)
+        return world.get_state() if world is not None else {}
 
     def save_to(self, path: str | Path, state: Progress) -> None:
         """Networks, optimizer moments, progress, and where the robots and every RNG stand."""
-        world = self.env.world.get_state()
+        world = self._world_state()
+        if not world:
+            raise InputError("a checkpoint restores lifelong's own world; a learner on an env of your own "
+                             "(A2C.on_env) trains without one")
         tensors = {f"actor.{k}": v for k, v in self.actor.state_dict().items()}
         tensors |= {f"critic.{k}": v for k, v in self.critic.state_dict().items()}
         tensors |= {"optimizer.m": torch.from_numpy(self.optimizer.m),
@@ -267,6 +342,9 @@ class A2C:
     def resume_from(self, path: str | Path) -> Progress:
         from safetensors import safe_open
 
+        if not self._world_state():
+            raise InputError("a checkpoint restores lifelong's own world; a learner on an env of your own "
+                             "(A2C.on_env) trains without one")
         tensors = load_file(str(path))
         copy_into(self.actor, {k[6:]: v for k, v in tensors.items() if k.startswith("actor.")})
         copy_into(self.critic, {k[7:]: v for k, v in tensors.items() if k.startswith("critic.")})

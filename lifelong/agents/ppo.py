@@ -25,6 +25,7 @@ from lifelong.numerics import linalg
 class PPO(A2C):
     """PPO learner for one task in one arena (the arguments are :class:`~lifelong.agents.a2c.A2C`'s)."""
 
+    Config = PPOConfig
     config: PPOConfig
 
     class Rollout(NamedTuple):
@@ -44,6 +45,7 @@ class PPO(A2C):
         obs = np.empty((n, robots, len(self.columns)), np.float32)
         actions = self._action_buffer(n)
         rewards, values, log_probs = np.empty((n, robots)), np.empty((n, robots)), np.empty((n, robots))
+        ended = np.zeros((n, robots), bool)
         for t in range(n):
             obs[t] = self._x
             values[t] = self._critic_np(self._x)[:, 0]
@@ -55,13 +57,16 @@ class PPO(A2C):
                 logits = self._actor_np(self._x).astype(np.float64)
                 actions[t] = sample_actions(logits, self.rng)
                 log_probs[t] = categorical_log_prob(logits, actions[t])
-            state, rewards[t], *_ = self.env.step(actions[t])
+            state, rewards[t], ended[t] = self._step(actions[t])
             self._x = state[:, self.columns].astype(np.float32)
         if not np.isfinite(rewards).all():
             raise TrainingFailed("the task's reward returned NaN or inf; no weights were kept")
         advantages = np.empty_like(rewards)
         following, running = self._critic_np(self._x)[:, 0].astype(np.float64), np.zeros(robots)
-        for t in reversed(range(n)):  # GAE(lambda); a maintenance task never terminates
+        stops = ended.any(axis=1) if ended.any() else None  # a maintenance task never ends, an env's episodes may
+        for t in reversed(range(n)):  # GAE(lambda)
+            if stops is not None and stops[t]:  # the episode ended at t: nothing after it counts
+                following, running = np.where(ended[t], 0.0, following), np.where(ended[t], 0.0, running)
             delta = rewards[t] + c.gamma * following - values[t]
             running = delta + c.gamma * c.gae_lambda * running
             advantages[t], following = running, values[t]
