@@ -6,6 +6,7 @@ paper ship in ``arenas/data``.
 
 from __future__ import annotations
 
+import functools
 import math
 from importlib import resources
 from pathlib import Path
@@ -264,10 +265,17 @@ def load_arena(name_or_path: str | Path) -> ArenaSpec:
         if str(name_or_path) not in builtin_arena_names():
             raise ArenaError(f"unknown arena {name_or_path!r}: use one of {', '.join(arena_names())} "
                              "or the path of an arena .toml file (a plugin's arenas need its --plugin)")
-        return parse_arena(resources.files("lifelong.arenas.data").joinpath(f"{name_or_path}.toml").read_text(),
-                           source=f"built-in arena {name_or_path}")
+        return _builtin_arena(str(name_or_path))
     text = read_text(path, "arena")
     return parse_arena(text, source=str(path))
+
+
+@functools.cache
+def _builtin_arena(name: str) -> ArenaSpec:
+    """A built-in arena, parsed once a process (its spec is frozen): the built-in tasks name the same few arenas
+    72 times, and each parse checks the geometry again (0.5 s of every ``lifelong report``)."""
+    return parse_arena(resources.files("lifelong.arenas.data").joinpath(f"{name}.toml").read_text(),
+                       source=f"built-in arena {name}")
 
 
 def parse_arena(text: str, source: str = "<arena>") -> ArenaSpec:
