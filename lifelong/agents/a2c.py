@@ -346,8 +346,8 @@ class A2C:
             raise InputError("a checkpoint restores lifelong's own world; a learner on an env of your own "
                              "(A2C.on_env) trains without one")
         tensors = load_file(str(path))
-        copy_into(self.actor, {k[6:]: v for k, v in tensors.items() if k.startswith("actor.")})
-        copy_into(self.critic, {k[7:]: v for k, v in tensors.items() if k.startswith("critic.")})
+        copy_into(self.actor, _under("actor.", tensors))
+        copy_into(self.critic, _under("critic.", tensors))
         with safe_open(str(path), "pt") as f:
             meta = f.metadata()
         self.optimizer.m[:] = tensors["optimizer.m"].numpy()
@@ -355,9 +355,13 @@ class A2C:
         self.optimizer.steps = int(meta["optimizer_steps"])
         world = {k: tensors[f"world.{k}"].numpy() for k in ("poses", "blue", "blue_heading", "steps")}
         self.env.world.set_state(world | {"rngs": json.loads(meta["world.rngs"])})
-        load_reward_state(self.env.reward_fn, {k[7:]: v.numpy() for k, v in tensors.items()
-                                               if k.startswith("reward.")})
+        load_reward_state(self.env.reward_fn, {k: v.numpy() for k, v in _under("reward.", tensors).items()})
         self.rng.bit_generator.state = json.loads(meta["rng"])
         self._x = tensors["obs"].numpy().copy()
         rewards = [float(r) for r in meta["rewards"].split(",") if r]
         return Progress(int(meta["episode"]), rewards, float(meta.get("elapsed", 0.0)))
+
+
+def _under(prefix: str, tensors: dict) -> dict:
+    """The checkpoint's tensors saved under ``prefix`` (``actor.``, ``critic.``, ``reward.``), by their own names."""
+    return {k.removeprefix(prefix): v for k, v in tensors.items() if k.startswith(prefix)}
