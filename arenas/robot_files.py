@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
+import numpy as np
 from lifelong.arenas.errors import ArenaError
 from lifelong.arenas.files import parse_toml, read_text, validated
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, model_validator
@@ -142,13 +143,18 @@ class Camera(_Strict):
 
 
 class Lidar(_Strict):
-    """A planar scanner: ``beams`` evenly spaced rays from the centre, read as ``sectors`` features (``l00``...),
-    each its nearest beam's range normalized to [0, 1] between ``min_range`` and ``max_range``."""
+    """A planar range sensor: ``beams`` rays from the centre, read as ``sectors`` features (``l00``...), each its
+    nearest beam's range normalized to [0, 1] between ``min_range`` and ``max_range``. A lidar scans all around;
+    with ``fov``, the rays fan out ahead (a forward sonar of 5 beams over 90 degrees is ``beams = 5``,
+    ``sectors = 5``, ``fov = 1.5708``)."""
 
     type: Literal["lidar"]
-    """A planar scanner."""
+    """A planar range sensor."""
     beams: PositiveInt
-    """Rays per scan, evenly spaced over 360 degrees."""
+    """Rays per scan: evenly spaced over 360 degrees (beam 0 ahead, counter-clockwise), or over `fov`."""
+    fov: float | None = Field(default=None, gt=0, lt=6.283185307179586)
+    """Field of view in radians, centred ahead: the rays span it from right to left, its edges included (one
+    beam: straight ahead). None: all around."""
     sectors: PositiveInt
     """Features (`l00`, `l01`...): each the nearest beam's range in its sector."""
     min_range: float = Field(ge=0)
@@ -170,6 +176,14 @@ class Lidar(_Strict):
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(f"l{k:02d}" for k in range(self.sectors))
+
+    def angles(self) -> np.ndarray:
+        """Each beam's direction, radians left of the heading."""
+        if self.fov is None:
+            return np.arange(self.beams) * (2.0 * np.pi / self.beams)
+        if self.beams == 1:
+            return np.zeros(1)
+        return -self.fov / 2 + np.arange(self.beams) * (self.fov / (self.beams - 1))
 
 
 class CameraBins(_Strict):

@@ -107,7 +107,7 @@ class RobotWorld(World):
         self.downward: Reflectance | None = robot.sensor("reflectance")
         self.light: LightSensor | None = robot.sensor("light")
         if self.lidar is not None:
-            self._cb, self._sb = beam_directions(self.lidar.beams)
+            self._cb, self._sb = beam_directions(self.lidar)
             self._ranges = np.empty((self.num_robots, self.lidar.beams))
         if self.camera is not None:
             per_pixel = self.camera.fov / self.camera.width
@@ -191,7 +191,7 @@ class RobotWorld(World):
             lidar = self.lidar
             width, height = self.spec.size
             lidar_scan(self.poses, self._cb, self._sb, lidar.max_range, width, height, g.obstacle_segments, g.discs,
-                       self.blue, self.radius, self._ranges)
+                       self.blue, self.radius, self._ranges, lidar.fov is None)
             lidar_sectors(self._ranges, lidar.sectors, lidar.min_range, lidar.max_range, state,
                           self.slices["lidar"].start)
         if self.camera is not None:

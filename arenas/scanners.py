@@ -78,8 +78,10 @@ def _segment_span(x, y, th, beams, x0, y0, x1, y1):
 
 
 @njit(cache=True, error_model="numpy")
-def lidar_scan(poses, cb, sb, max_range, width, height, edges, discs, blue, blue_radius, out):
+def lidar_scan(poses, cb, sb, max_range, width, height, edges, discs, blue, blue_radius, out, ring=True):
     """``out[i, b]``: range of robot i's beam b from its centre to the nearest hit, at most ``max_range``.
+    ``ring``: the beams are evenly spaced all around (a lidar), so an edge or disc is cast only against the
+    beams that can meet it; otherwise (a sensor with a field of view) against every beam.
 
     Args:
         cb, sb: (B,) cosine and sine of each beam's direction in the robot frame (beam 0 ahead).
@@ -106,7 +108,7 @@ def lidar_scan(poses, cb, sb, max_range, width, height, edges, discs, blue, blue
                 continue
             if (x1 - x0) * (y - y0) - (y1 - y0) * (x - x0) > 0.0:
                 continue  # the inside of a box edge: its front face is nearer along any beam through it
-            first, count = _segment_span(x, y, th, beams, x0, y0, x1, y1)
+            first, count = _segment_span(x, y, th, beams, x0, y0, x1, y1) if ring else (0, beams)
             _cast_segment_beams(out, i, x, y, dxs, dys, first, count, x0, y0, x1, y1)
         for k in range(discs.shape[0] + blue.shape[1]):
             if k < discs.shape[0]:
@@ -116,7 +118,7 @@ def lidar_scan(poses, cb, sb, max_range, width, height, edges, discs, blue, blue
             d = pm.hypot(cx - x, cy - y)
             if d - r > cull:
                 continue
-            if d <= r:
+            if d <= r or not ring:
                 first, count = 0, beams
             else:
                 centre = _beam_index(pm.atan2(cy - y, cx - x) - th, beams)
@@ -206,9 +208,9 @@ def reflectance(poses, offsets, black_boxes, black_discs, out, offset):
             out[i, offset + g] = 1.0 if _on_black(gx, gy, black_boxes, black_discs) else 0.0
 
 
-def beam_directions(beams: int) -> tuple[np.ndarray, np.ndarray]:
-    """Cosine and sine of each of ``beams`` evenly spaced directions, beam 0 ahead, counter-clockwise."""
-    angles = np.arange(beams) * (2.0 * np.pi / beams)
+def beam_directions(lidar) -> tuple[np.ndarray, np.ndarray]:
+    """Cosine and sine of each of a range sensor's beam directions (:meth:`Lidar.angles`)."""
+    angles = lidar.angles()
     return pm.cos_array(angles), pm.sin_array(angles)
 
 

@@ -84,7 +84,7 @@ def test_lidar_sees_a_wall_at_the_distance_geometry_says():
     world = make_world(arena, 1)
     world.reset_all([0])
     world.poses[0] = (1.0, 2.0, 0.0)  # facing +x: the wall is 3 m ahead, 1 m behind
-    cb, sb = beam_directions(360)
+    cb, sb = beam_directions(world.robot.sensor("lidar"))  # the Burger's: 360 beams all around
     out = np.empty((1, 360))
     lidar_scan(world.poses, cb, sb, 3.5, 4.0, 4.0, world.geometry.obstacle_segments, world.geometry.discs, world.blue,
                0.1126, out)
@@ -137,3 +137,30 @@ def test_the_e_puck_arenas_still_build_the_e_puck_world():
     from lifelong.arenas import World
 
     assert type(make_world(load_arena("Test_Arena_4"), 2)) is World
+
+
+def test_a_forward_sonar_is_a_range_sensor_with_a_field_of_view(tmp_path):
+    """Five beams fanned over 90 degrees ahead, right to left, one feature each: an obstacle straight ahead is
+    seen by the middle beam alone, one behind by none."""
+    from lifelong.arenas.robot_files import load_robot, register_robot
+
+    robot = tmp_path / "sonar-bot.toml"
+    robot.write_text('name = "sonar-bot"\n[body]\nradius = 0.05\nwheel_radius = 0.02\naxle_length = 0.08\n'
+                     '[drive]\nmax_speed = 0.2\nmax_turn_rate = 2.0\ncontrol_period = 0.1\n'
+                     '[actions]\nkind = "discrete"\nnames = ["left", "forward", "right"]\n'
+                     'speed = [0.0, 1.0, 0.0]\nturn = [1.0, 0.0, -1.0]\n'
+                     '[[sensors]]\ntype = "lidar"\nbeams = 5\nsectors = 5\nfov = 1.5707963267948966\n'
+                     'min_range = 0.0\nmax_range = 1.0\n')
+    register_robot(robot)
+    sonar = load_robot("sonar-bot").sensor("lidar")
+    np.testing.assert_allclose(np.degrees(sonar.angles()), [-45, -22.5, 0, 22.5, 45])
+    arena = parse_arena('name = "sonar"\nrobot = "sonar-bot"\nsize = [3.0, 3.0]\n'
+                        '[[obstacles]]\nkind = "box"\ncenter = [1.8, 1.5]\nsize = [0.1, 0.1]\n')
+    world = make_world(arena, 1)
+    world.reset_all([0])
+    world.poses[0] = (1.25, 1.5, 0.0)  # facing +x: the box's face 0.5 m ahead, walls 1.25 m behind
+    readings = world.readings(np.zeros(1, np.int64), np.zeros(1))
+    ahead = readings.sensor("lidar")[0]
+    assert ahead[2] == pytest.approx(0.5, abs=1e-9) and (np.delete(ahead, 2) == 1.0).all(), ahead
+    world.poses[0] = (1.25, 1.5, np.pi)  # facing -x: nothing within 1 m ahead
+    assert (world.readings(np.zeros(1, np.int64), np.zeros(1)).sensor("lidar")[0] == 1.0).all()
