@@ -940,37 +940,32 @@ def _experiment(name: str, run: Callable, *, scale: str, executor: str, workers:
 FIGURES = Path("out/experiments")
 
 
-@experiment_app.command("table2")
-@handled
-def experiment_table2(scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
-                      as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES,
-                      gamma: Gamma = None, learner: Learner = None, robot: Robot = None, first_seed: FirstSeed = 0,
-                      trials: ScaleTrials = None, actions: Actions = "mean", html: Html = None) -> None:
-    """Table II: the robot's three primitives trained in their scaffolds vs in the test arena, with
+def _table_command(name: str, doc: str) -> None:
+    """``experiment table2`` and ``table3``: one signature, each its runner and its help."""
+
+    def command(scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
+                as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES, gamma: Gamma = None,
+                learner: Learner = None, robot: Robot = None, first_seed: FirstSeed = 0,
+                trials: ScaleTrials = None, actions: Actions = "mean", html: Html = None) -> None:
+        _experiment(name, getattr(lifelong.experiments, name), scale=scale, executor=executor, workers=workers,
+                    as_json=as_json, markdown=markdown, figures=figures, gamma=gamma, learner=learner,
+                    robot=robot or "e-puck", trials=trials, actions=actions, html=html, first_seed=first_seed)
+
+    command.__name__, command.__doc__ = f"experiment_{name}", doc
+    experiment_app.command(name)(handled(command))
+
+
+_table_command("table2", """Table II: the robot's three primitives trained in their scaffolds vs in the test arena, with
     representations #1 and #2.
 
     Example: lifelong experiment table2 --scale quick --markdown out/table2.md
-    """
-    _experiment("table2", lifelong.experiments.table2, scale=scale, executor=executor, workers=workers,
-                as_json=as_json, markdown=markdown, figures=figures, gamma=gamma, learner=learner,
-                robot=robot or "e-puck", trials=trials, actions=actions, html=html, first_seed=first_seed)
-
-
-@experiment_app.command("table3")
-@handled
-def experiment_table3(scale: Scale = "quick", executor: Executor = "process", workers: Workers = None,
-                      as_json: Json = False, markdown: Markdown = None, figures: Figures = FIGURES,
-                      gamma: Gamma = None, learner: Learner = None, robot: Robot = None, first_seed: FirstSeed = 0,
-                      trials: ScaleTrials = None, actions: Actions = "mean", html: Html = None) -> None:
-    """Table III: the robot's four compounds composed by every operator (and method 1 fine-tuned) vs learned
-    from scratch, against the best constituent alone and a random policy.
+    """)
+_table_command("table3", """Table III: the robot's four compounds composed by every operator (and method 1
+    fine-tuned) vs learned from scratch, against the best constituent alone and a random policy.
 
     Example: lifelong experiment table3 --scale quick --markdown out/table3.md ; lifelong experiment table3
     --robot turtlebot3-burger
-    """
-    _experiment("table3", lifelong.experiments.table3, scale=scale, executor=executor, workers=workers,
-                as_json=as_json, markdown=markdown, figures=figures, gamma=gamma, learner=learner,
-                robot=robot or "e-puck", trials=trials, actions=actions, html=html, first_seed=first_seed)
+    """)
 
 
 @experiment_app.command("finetune")
