@@ -869,7 +869,8 @@ def plot_curves(skills: list[int] = typer.Argument(..., help="Skill ids: their t
 @plot_app.command("trajectory")
 @handled
 def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experiment's run tag."),
-                    arena: str = typer.Option("Test_Arena_4", help="Arena name or .toml path."),
+                    arena: str | None = typer.Option(None, help="Arena name or .toml path (default: the skill's "
+                                                     "task's test arena; the paper's tasks: Test_Arena_4)."),
                     steps: int = typer.Option(1500, min=1, help="Steps to run."),
                     seed: int = typer.Option(10_000, min=0, max=MAX_SEED, help="Start seed."),
                     output: Path = typer.Option(Path("out/trajectory.png"), "--out", help="PNG to write.")) -> None:
@@ -881,7 +882,11 @@ def plot_trajectory(skill: str = typer.Argument(..., help="Skill id or an experi
     skill_id = lib.skill_reference(skill)
     if skill_id is None:
         raise InputError(f"{skill!r} is not a skill id or run tag (`lifelong show TASK` lists a task's skills)")
-    path = lib.trajectory_png(skill_id, arena, output, steps, seed)
+    if arena is None:  # the task's test arena as stored (Test_Arena_4 for the paper's; a robot's own for others)
+        spec = lib.task(lib.store.skill_task(skill_id))
+        path = lib.evaluator.trajectory_in(skill_id, spec, spec.arena(scaffolded=False), output, steps, seed)
+    else:
+        path = lib.trajectory_png(skill_id, arena, output, steps, seed)
     err.print(f"wrote {path}")
 
 

@@ -37,6 +37,8 @@ def test_the_khepera_trains_composes_diagnoses_evaluates_reports_and_streams(tmp
     assert diagnosis["conflicts"] and all(set(c["wanted"].values()) <= names for c in diagnosis["conflicts"])
     assert "Khepera_Arena" in ok("evaluate", "K1", "--trials", "2", "--steps", "100")
     assert "K1" in ok("report")
+    ok("plot", "trajectory", str(arbitration["skill"]), "--steps", "100", "--out", str(tmp_path / "k1.png"))
+    assert (tmp_path / "k1.png").stat().st_size > 0  # in the task's own test arena, not the e-puck's
     stream = json.loads(ok("--plugin", "tests.data.tiny_scale", "experiment", "stream", "--robot", "khepera",
                            "--scale", "tiny", "--json"))
     assert [row["task"] for row in stream["rows"]] == ["k1", "k3", "K1", "k2", "K4"]
