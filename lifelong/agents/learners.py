@@ -1,10 +1,11 @@
 """The learner seam: which class trains a skill is data, named by its configuration's ``learner``.
 
 A learner is a class built as ``Learner(reward_fn, arena, features, config, seed, init)`` whose
-``learn(budget, callback=, checkpoint=, logger=, stop=)`` returns a :class:`~lifelong.agents.a2c.TrainResult`,
-with a frozen-dataclass configuration (a subclass of :class:`~lifelong.agents.a2c.A2CConfig`, naming the
+``learn(budget, callback=, checkpoint=, logger=, stop=)`` returns a :class:`~lifelong.agents.config.TrainResult`,
+with a frozen-dataclass configuration (a subclass of :class:`~lifelong.agents.config.A2CConfig`, naming the
 learner in its ``learner`` class variable). A2C is the first, PPO the second; :func:`register_learner` adds one
-(docs/api.md), and ``lifelong train --learner NAME`` and the scheduler's jobs take it by name.
+(docs/api.md states the learner contract, with REINFORCE as an example that is no A2C), and ``lifelong train
+--learner NAME`` and the scheduler's jobs take it by name.
 """
 
 from __future__ import annotations

@@ -152,3 +152,28 @@ def test_the_custom_learner_of_docs_api_md_trains_from_the_cli(tmp_path):
     assert r.returncode == 0, r.stderr
     skill = json.loads(r.stdout.splitlines()[-1])["skills"][0]
     assert lifelong.Library(str(tmp_path / "kb.db")).skill_info(skill).hyperparameters["learner"] == "noisy-a2c"
+
+
+def test_the_reinforce_learner_in_docs_api_md_trains_and_stores_without_being_an_a2c(tmp_path):
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    block = re.search(r"```python\n(# file: my_reinforce.py\n.*?)```", (root / "docs" / "api.md").read_text(),
+                      re.S)[1]
+    (tmp_path / "my_reinforce.py").write_text(block)
+    exe = Path(sys.executable).with_name("lifelong")
+    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(tmp_path)}
+    r = subprocess.run([str(exe), "--db", str(tmp_path / "kb.db"), "--plugin", "my_reinforce", "train", "p1",
+                        "--learner", "reinforce", "--episodes", "2", "--steps", "512", "--executor", "inline"],
+                       cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    skill = json.loads(r.stdout.splitlines()[-1])["skills"][0]
+    lib = lifelong.Library(str(tmp_path / "kb.db"))
+    assert lib.skill_info(skill).hyperparameters["learner"] == "reinforce"
+    r = subprocess.run([str(exe), "--db", str(tmp_path / "kb.db"), "--plugin", "my_reinforce", "evaluate", "p1",
+                        "--trials", "2", "--steps", "100"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "\nclass Reinforce:\n" in block  # a class of its own, no A2C
