@@ -15,13 +15,13 @@ from typing import TYPE_CHECKING
 from lifelong.agents.logger import EpisodeRecord, TrainingLogger, UpdateRecord
 
 if TYPE_CHECKING:
-    from lifelong.agents.a2c import A2C, Progress
+    from lifelong.agents.on_policy import OnPolicy, Progress
 
 
 class Callback:
     """The hooks a learner calls; each does nothing unless overridden."""
 
-    def on_training_start(self, learner: A2C) -> None:
+    def on_training_start(self, learner: OnPolicy) -> None:
         """Before the first update (of a fresh run, or of a resumed one)."""
 
     def should_stop(self) -> bool:
@@ -34,7 +34,7 @@ class Callback:
     def on_episode_end(self, record: EpisodeRecord, episodes: int) -> None:
         """After every episode, ``episodes`` being the run's total."""
 
-    def on_interrupt(self, learner: A2C, progress: Progress) -> str | None:
+    def on_interrupt(self, learner: OnPolicy, progress: Progress) -> str | None:
         """The run stopped; the learner is back at its last episode boundary. Return where it was saved, if
         this callback saved it."""
         return None
@@ -53,7 +53,7 @@ class CallbackList(Callback):
     def wants_updates(self) -> bool:
         return bool(self.update_listeners)
 
-    def on_training_start(self, learner: A2C) -> None:
+    def on_training_start(self, learner: OnPolicy) -> None:
         for c in self.callbacks:
             c.on_training_start(learner)
 
@@ -71,7 +71,7 @@ class CallbackList(Callback):
         for c in self.callbacks:
             c.on_episode_end(record, episodes)
 
-    def on_interrupt(self, learner: A2C, progress: Progress) -> str | None:
+    def on_interrupt(self, learner: OnPolicy, progress: Progress) -> str | None:
         saved = [c.on_interrupt(learner, progress) for c in self.callbacks]
         return next((s for s in saved if s is not None), None)
 
@@ -82,11 +82,11 @@ class Checkpoint(Callback):
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
 
-    def on_training_start(self, learner: A2C) -> None:
+    def on_training_start(self, learner: OnPolicy) -> None:
         if self.path.exists():
             learner.progress = learner.resume_from(self.path)
 
-    def on_interrupt(self, learner: A2C, progress: Progress) -> str | None:
+    def on_interrupt(self, learner: OnPolicy, progress: Progress) -> str | None:
         learner.save_to(self.path, progress)
         return str(self.path)
 
@@ -108,7 +108,7 @@ class LogTo(Callback):
     def __init__(self, logger: TrainingLogger) -> None:
         self.logger = logger
 
-    def on_training_start(self, learner: A2C) -> None:
+    def on_training_start(self, learner: OnPolicy) -> None:
         self.logger.resume(learner.progress.episode)
 
     def on_update(self, record: UpdateRecord) -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
@@ -14,6 +15,8 @@ from lifelong.errors import MAX_COUNT, InputError
 if TYPE_CHECKING:
     import torch
 
+ProgressCallback = Callable[[int, int, float], None]
+"""Called after each episode with (episode, episodes, episode reward)."""
 OPTIMIZERS = ("adam", "rmsprop")
 """The optimizers the hand-written update has (``A2CConfig.optimizer``)."""
 GRAD_CLIPS = ("per-network", "joint")

@@ -18,7 +18,7 @@ from lifelong.agents.config import A2CConfig, Budget, PPOConfig, TrainResult
 from lifelong.errors import InputError
 
 if TYPE_CHECKING:
-    from lifelong.agents.a2c import ProgressCallback
+    from lifelong.agents.config import ProgressCallback
 
 
 class Learner(Protocol):

@@ -1,9 +1,9 @@
 """Proximal policy optimization beside A2C, on the same batched world, networks and hand-written update.
 
-The loop is A2C's (``learn`` -> ``collect_rollouts`` -> ``train``, checkpoints, logs): PPO changes what a
-rollout keeps (the critic's values and the actions' log-probabilities when they were drawn), how advantages
-are estimated (GAE), and the update (clipped surrogate, minibatch epochs). Stable-Baselines3's PPO is the
-reference; where our defaults differ, the field says so.
+The loop is the on-policy base's (``learn`` -> ``collect_rollouts`` -> ``train``, checkpoints, logs), A2C's
+too: PPO changes what a rollout keeps (the critic's values and the actions' log-probabilities when they were
+drawn), how advantages are estimated (GAE), and the update (clipped surrogate, minibatch epochs).
+Stable-Baselines3's PPO is the reference; where our defaults differ, the field says so.
 """
 
 from __future__ import annotations
@@ -14,16 +14,17 @@ from typing import NamedTuple
 import numpy as np
 
 from lifelong.agents import ppo_epoch
-from lifelong.agents.a2c import A2C
 from lifelong.agents.config import PPOConfig
 from lifelong.agents.networks import sample_actions
+from lifelong.agents.on_policy import OnPolicy
 from lifelong.agents.update import Losses, categorical_log_prob, gaussian_log_prob, ppo_gradients
 from lifelong.errors import TrainingFailed
 from lifelong.numerics import linalg
 
 
-class PPO(A2C):
-    """PPO learner for one task in one arena (the arguments are :class:`~lifelong.agents.a2c.A2C`'s)."""
+class PPO(OnPolicy):
+    """PPO learner for one task in one arena (the arguments are :class:`~lifelong.agents.a2c.A2C`'s): A2C's
+    sibling on :class:`~lifelong.agents.on_policy.OnPolicy`."""
 
     Config = PPOConfig
     config: PPOConfig
@@ -38,39 +39,36 @@ class PPO(A2C):
         log_probs: np.ndarray
         advantages: np.ndarray
 
-    def collect_rollouts(self) -> PPO.Rollout:
-        """Run every robot ``n_steps`` steps, keeping each state's value and each action's log-probability."""
-        c = self.config
-        n, robots = c.n_steps, c.robots
-        obs = np.empty((n, robots, len(self.columns)), np.float32)
-        actions = self._action_buffer(n)
-        rewards, values, log_probs = np.empty((n, robots)), np.empty((n, robots)), np.empty((n, robots))
-        ended = np.zeros((n, robots), bool)
-        for t in range(n):
-            obs[t] = self._x
-            values[t] = self._critic_np(self._x)[:, 0]
-            if self.continuous:
-                actions[t], mean = self._draw(self._x)
-                log_probs[t] = gaussian_log_prob(mean.astype(np.float64), self.params.actor.log_std.astype(np.float64),
-                                                 actions[t].astype(np.float64))
-            else:
-                logits = self._actor_np(self._x).astype(np.float64)
-                actions[t] = sample_actions(logits, self.rng)
-                log_probs[t] = categorical_log_prob(logits, actions[t])
-            state, rewards[t], ended[t] = self._step(actions[t])
-            self._x = state[:, self.columns].astype(np.float32)
-        if not np.isfinite(rewards).all():
-            raise TrainingFailed("the task's reward returned NaN or inf; no weights were kept")
+    def _rollout_buffers(self, n: int) -> dict[str, np.ndarray]:
+        robots = self.config.robots
+        return {"values": np.empty((n, robots)), "log_probs": np.empty((n, robots))}
+
+    def _act(self, t: int, x: np.ndarray, extra: dict[str, np.ndarray]) -> np.ndarray:
+        """Step ``t``'s actions, keeping each state's value and each action's log-probability as drawn."""
+        extra["values"][t] = self._critic_np(x)[:, 0]
+        if self.continuous:
+            actions, mean = self._draw(x)
+            extra["log_probs"][t] = gaussian_log_prob(mean.astype(np.float64),
+                                                      self.params.actor.log_std.astype(np.float64),
+                                                      actions.astype(np.float64))
+            return actions
+        logits = self._actor_np(x).astype(np.float64)
+        actions = sample_actions(logits, self.rng)
+        extra["log_probs"][t] = categorical_log_prob(logits, actions)
+        return actions
+
+    def _finish_rollout(self, obs, actions, rewards, ended, stops, extra) -> PPO.Rollout:
+        """GAE(lambda) advantages; a maintenance task never ends, an env's episodes may."""
+        c, values = self.config, extra["values"]
         advantages = np.empty_like(rewards)
-        following, running = self._critic_np(self._x)[:, 0].astype(np.float64), np.zeros(robots)
-        stops = ended.any(axis=1) if ended.any() else None  # a maintenance task never ends, an env's episodes may
-        for t in reversed(range(n)):  # GAE(lambda)
+        following, running = self._critic_np(self._x)[:, 0].astype(np.float64), np.zeros(c.robots)
+        for t in reversed(range(len(rewards))):
             if stops is not None and stops[t]:  # the episode ended at t: nothing after it counts
                 following, running = np.where(ended[t], 0.0, following), np.where(ended[t], 0.0, running)
             delta = rewards[t] + c.gamma * following - values[t]
             running = delta + c.gamma * c.gae_lambda * running
             advantages[t], following = running, values[t]
-        return PPO.Rollout(obs, actions, rewards, advantages + values, values, log_probs, advantages)
+        return PPO.Rollout(obs, actions, rewards, advantages + values, values, extra["log_probs"], advantages)
 
     def train(self, rollout: PPO.Rollout) -> Losses:
         """``n_epochs`` passes over the rollout in shuffled minibatches, one clipped-surrogate step each; returns

@@ -27,11 +27,11 @@ from typing import TypeVar
 
 import numpy as np
 
-from lifelong.agents.a2c import A2C, ProgressCallback
-from lifelong.agents.config import A2CConfig, Budget, TrainResult
+from lifelong.agents.config import A2CConfig, Budget, ProgressCallback, TrainResult
 from lifelong.agents.learners import learner_for
 from lifelong.agents.logger import run_logger
 from lifelong.agents.networks import state_arrays
+from lifelong.agents.on_policy import OnPolicy
 from lifelong.errors import TRACEBACK_ENVIRONMENT, InputError, Interrupted, LifelongError, raised, seed_checked
 from lifelong.representation import features_for
 from lifelong.rooms.stop import STOP_REQUESTED, stops_itself
@@ -167,9 +167,9 @@ def run_job(job: TrainJob, callback: ProgressCallback | None = None) -> TrainRes
     logger = run_logger(Path(job.log_dir) / job.name) if job.log_dir else None
     stop = _stop_requested
     try:
-        # A2C's learn (PPO's, a plugin's that keeps it) checks the stop flag at every update: no signal need
-        # interrupt it; a learner with a learn of its own is interrupted as before
-        checks_stop = isinstance(agent, A2C) and type(agent).learn is A2C.learn
+        # the on-policy loop (A2C's, PPO's, a plugin's that keeps it) checks the stop flag at every update: no
+        # signal need interrupt it; a learner with a learn of its own is interrupted as before
+        checks_stop = isinstance(agent, OnPolicy) and type(agent).learn is OnPolicy.learn
         with stops_itself() if checks_stop else nullcontext():
             result = agent.learn(job.budget, callback=callback, checkpoint=job.checkpoint, logger=logger, stop=stop)
     finally:

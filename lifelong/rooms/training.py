@@ -15,8 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from lifelong.agents.a2c import ProgressCallback
-from lifelong.agents.config import A2CConfig, Budget
+from lifelong.agents.config import A2CConfig, Budget, ProgressCallback
 from lifelong.agents.learners import robot_defaults
 from lifelong.errors import InputError, Interrupted, LifelongError, plural, positive_integer
 from lifelong.paths import output_folder
