@@ -14,16 +14,7 @@ from lifelong.errors import TrainingFailed
 
 
 class A2C(OnPolicy):
-    """A2C learner for one task in one arena.
-
-    Args:
-        reward_fn: the task's batched reward.
-        arena: where it trains.
-        features: the input features (representation) of its networks.
-        config: hyperparameters.
-        seed: seeds the networks, the sampling and the robots' starts; same seed, same weights.
-        init: optional (actor, critic) state dicts to start from (fine-tuning, task arithmetic).
-    """
+    """A2C learner for one task in one arena (the arguments are :class:`~lifelong.agents.on_policy.OnPolicy`'s)."""
 
     Config = A2CConfig
     config: A2CConfig

@@ -23,7 +23,7 @@ from lifelong.numerics import linalg
 
 
 class PPO(OnPolicy):
-    """PPO learner for one task in one arena (the arguments are :class:`~lifelong.agents.a2c.A2C`'s): A2C's
+    """PPO learner for one task in one arena (the arguments are :class:`~lifelong.agents.on_policy.OnPolicy`'s): A2C's
     sibling on :class:`~lifelong.agents.on_policy.OnPolicy`."""
 
     Config = PPOConfig
