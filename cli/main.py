@@ -499,6 +499,10 @@ def solve(task: str = typer.Argument(..., help="A task of the library: a primiti
           increment: int = typer.Option(5_000, help="Training steps per fine-tuning or scratch increment."),
           fine_tune_cap: int | None = typer.Option(None, help="Most of the cap spent fine-tuning a reused or "
                                                    "composed start before learning from scratch (default: cap / 4)."),
+          give_up_early: bool = typer.Option(True, "--give-up-early/--fine-tune-to-cap",
+                                             help="Leave a fine-tuned start for scratch once its check has "
+                                             "stalled (at its pace it would not reach the target within the "
+                                             "fine-tuning cap), or fine-tune it to the cap whatever it does."),
           check_trials: int = typer.Option(5, help="Trials of each check."),
           check_episodes: int = typer.Option(2, help="Episodes of each check trial."),
           check_steps: int = typer.Option(2000, help="Steps per check episode."),
@@ -525,7 +529,7 @@ def solve(task: str = typer.Argument(..., help="A task of the library: a primiti
     check = lifelong.Check(check_trials, check_episodes, check_steps, arena=arena, deterministic=by_mean(actions))
     lib = _library()
     lib.trainer.wait = not no_wait
-    solver = lib.solver(check, lifelong.Limits(increment, cap, fine_tune_cap), workers=workers)
+    solver = lib.solver(check, lifelong.Limits(increment, cap, fine_tune_cap, give_up_early), workers=workers)
     with heartbeat(f"solve {task}", lib, solver.progress):
         sol = solver.solve_task(task, target, target_reward, seed, _budget(constituent_episodes, constituent_steps))
     for step in (h for h in sol.history if h.action == "train-constituent"):

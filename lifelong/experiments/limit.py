@@ -176,7 +176,7 @@ def limit(lib: Library, scale: str = "quick", executor: str = "process", workers
     reps = sorted({op.representation for op in ops} | {FULL})
     prim = exp.primitives([p.name for p in plan.primitives], reps)
     scratch = exp.scratch([c.task.name for c in plan.compounds])
-    limits = replace(limits, fine_tune_cap=limits.cap)  # fine-tune only: no scratch fallback
+    limits = replace(limits, fine_tune_cap=limits.cap, give_up_early=False)  # fine-tune only: no scratch
     solver = lib.solver(check, limits, executor, workers)
     prefix = solve_prefix(s, f"limit-{plan.name}", limits)
     refused: dict[tuple[str, str], str] = {}  # an operator that does not apply to a compound is a finding, not a stop

@@ -73,6 +73,11 @@ class Limits:
     increment: int = 5_000
     cap: int = 100_000
     fine_tune_cap: int | None = None
+    give_up_early: bool = True
+    """Give up on a fine-tuned start before the fine-tuning cap when it has stalled: after two increments or
+    more, its best check's gain per increment so far, kept up for the increments the cap leaves, would not
+    reach the target. False: fine-tune to the cap whatever the curve does (the limit experiment's fine-tuning
+    cost)."""
     config: A2CConfig | None = None
     """None: each task's robot's default (:func:`~lifelong.agents.learners.robot_defaults`)."""
     tuning: FineTuning | None = None
@@ -182,6 +187,10 @@ class _Attempt:
     fine_tuned: int = 0
     check_steps: int = 0
     verdict: str | None = None
+    start_reward: float | None = None
+    """The check reward of the start fine-tuning began from (its pace is measured from there)."""
+    why_scratch: str = ""
+    """Why solve left the fine-tuned start, said on the first step from scratch."""
 
     @property
     def best(self) -> SolveStep | None:
@@ -304,7 +313,7 @@ class Solver:
         self._compose_all([a for a in library if a.verdict is None and a.spec.compound])
         for a in library:
             if a.verdict is None and a.best is not None:
-                a.mode, a.current = "fine-tune", a.best.skill
+                a.mode, a.current, a.start_reward = "fine-tune", a.best.skill, a.best.reward
         while True:
             going = [a for a in attempts if a.verdict is None]
             if not going:
@@ -416,8 +425,12 @@ class Solver:
         fresh: list[tuple[_Attempt, TrainJob]] = []
         further: list[tuple[_Attempt, TrainJob]] = []
         for a in attempts:
-            if a.mode == "fine-tune" and (a.fine_tuned + inc > lim.fine_tuning or a.budgeted + inc > lim.cap):
-                a.mode, a.current = "scratch", None
+            if a.mode == "fine-tune":
+                a.why_scratch = ("" if a.fine_tuned + inc <= lim.fine_tuning and a.budgeted + inc <= lim.cap
+                                 else f"fine-tuning reached its cap of {lim.fine_tuning:,} steps")
+                a.why_scratch = a.why_scratch or (self._stalled(a) if lim.give_up_early else "")
+                if a.why_scratch:
+                    a.mode, a.current = "scratch", None
             if a.budgeted + inc > lim.cap:
                 reached = a.best.reward if a.best else float("nan")
                 a.verdict = (f"stopped at the cap of {lim.cap:,} steps: the best skill reached {reached:.1f} of "
@@ -449,10 +462,25 @@ class Solver:
             a.budgeted += inc
             if a.mode == "fine-tune":
                 a.fine_tuned += inc
-            a.history.append(SolveStep(a.mode, skill, trained, a.spent, reward))
-            a.current = skill
+            a.history.append(SolveStep(a.mode, skill, trained, a.spent, reward, note=a.why_scratch))
+            a.current, a.why_scratch = skill, ""
             if reward >= a.request.target:
                 a.verdict = f"met after {plural(a.spent, 'training step')} ({a.mode})"
+
+    def _stalled(self, a: _Attempt) -> str:
+        """Why ``a``'s fine-tuned start is not worth another increment, or "": at the pace of its best check so
+        far (its gain over the start per increment, after two increments or more), the increments the
+        fine-tuning cap leaves would not reach the target."""
+        tuned = [h.reward for h in a.history if h.action == "fine-tune"]
+        if len(tuned) < 2 or a.start_reward is None:
+            return ""
+        best = max(a.start_reward, *tuned)
+        left = min(self.limits.fine_tuning - a.fine_tuned, self.limits.cap - a.budgeted) // self.limits.increment
+        reach = best + (best - a.start_reward) / len(tuned) * left
+        if reach >= a.request.target:
+            return ""
+        return (f"the fine-tuned start stalled: at its pace ({len(tuned)} increments) it would reach {reach:.1f} "
+                f"of the target {a.request.target:.1f} within the fine-tuning cap")
 
     def _solution(self, a: _Attempt) -> Solution:
         best = a.best
