@@ -95,10 +95,11 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                f"of scratch's {lim['cap']:,}-step budget on each task's check; increments of {lim['increment']:,} "
                f"steps. Training steps, mean over trials: with the library {result['totals']['library']:,.0f}, "
                f"from scratch to the same target {result['totals']['scratch']:,.0f} "
-               f"({_num(result['ratio_scratch_to_library'])}x), scratch's full budget "
-               f"{result['totals']['full']:,.0f} ({_num(result['ratio_full_to_library'])}x). Forward transfer "
-               f"{_num(ft)}. Final tests {s['test_episodes']} x {s['test_steps']} steps{_acting(s)}, normalized "
-               f"(x − random) / (full-budget scratch − random). Wall time {result['wall_time_s']:.0f} s.")
+               f"({_num(result['ratio_scratch_to_library'])}x{_within(result, 'saving', 'x')}), scratch's full "
+               f"budget {result['totals']['full']:,.0f} ({_num(result['ratio_full_to_library'])}x). Forward "
+               f"transfer {_num(ft)}{_within(result, 'forward_transfer')}.{_stream_extras(result)} Final tests "
+               f"{s['test_episodes']} x {s['test_steps']} steps{_acting(s)}, normalized (x − random) / "
+               f"(full-budget scratch − random). Wall time {result['wall_time_s']:.0f} s.")
     header = ["#", "task", "library: how", "library steps", "scratch steps", "cumulative, library / scratch / full",
               "final, library", "final, scratch", "forward transfer"]
     rows = []
@@ -110,6 +111,33 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                      _num(r["normalized"]["library"]), _num(r["normalized"]["scratch"]),
                      _num(r["forward_transfer"])])
     return caption, header, rows
+
+
+def _within(result: dict, name: str, unit: str = "") -> str:
+    """``, 95 % interval 1.2x to 1.6x``: a stream's bootstrap interval of one figure, where it has one."""
+    interval = result.get("intervals", {}).get(name)
+    return "" if interval is None else f"; 95 % interval {_num(interval[0])}{unit} to {_num(interval[1])}{unit}"
+
+
+def _stream_extras(result: dict) -> str:
+    """What a stream adds to its caption: the zero-shot hit rate, what solve paid twice, degenerate compounds."""
+    out = ""
+    zero = result.get("zero_shot")
+    if zero and zero["tried"]:
+        ops = ", ".join(f"m{op} {h['met']} of {h['tried']}" if op in ("1", "2") else f"{op} {h['met']} of {h['tried']}"
+                        for op, h in sorted(zero["by_operator"].items()))
+        out += (f" Zero-shot hit rate: {zero['met']} of {zero['tried']} compound trials met their target with no "
+                f"training ({zero['met'] / zero['tried']:.0%}; composed: {ops}; a constituent alone: "
+                f"{zero['alone_met']}).")
+    if "abandoned" in result:
+        out += (f" Fine-tuning abandoned for scratch: {result['abandoned']:,.0f} steps a trial "
+                f"({result['abandoned'] / result['totals']['library']:.0%} of the library's)."
+                if result["totals"]["library"] else "")
+    for d in result.get("degenerate", []):
+        out += f" DEGENERATE: {d['task']} ({d['why']})."
+    if result.get("ratio_doable"):
+        out += f" Saving over the compounds that are not degenerate and the primitives: {_num(result['ratio_doable'])}x."
+    return out
 
 
 def _limit_table(result: dict) -> tuple[str, list[str], list[list[str]]]:

@@ -3,7 +3,7 @@ the normalized score (x − random) / (reference − random)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -47,21 +47,41 @@ INTERVAL = 0.95
 """The confidence level of every interval the project reports."""
 
 
+def bootstrap_interval(statistic: Callable[[np.ndarray], np.ndarray], trials: int, resamples: int = 2000,
+                       seed: int = 0) -> tuple[float, float] | None:
+    """A 95 % percentile-bootstrap interval over ``trials`` trials: ``statistic`` takes a (resamples, trials)
+    array of trial indices drawn with replacement and gives the statistic of each resample (non-finite values
+    are dropped). None with fewer than two trials or no finite value. The generator has a fixed seed, so a page
+    or a table shows the same interval every time."""
+    if trials < 2:
+        return None
+    picks = np.random.default_rng(seed).integers(0, trials, size=(resamples, trials))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        values = np.asarray(statistic(picks), dtype=float)
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return None
+    tail = (1 - INTERVAL) / 2 * 100
+    low, high = np.percentile(values, [tail, 100 - tail])
+    return float(low), float(high)
+
+
 def bootstrap_normalized(value: Sequence[float], reference: Sequence[float], random: Sequence[float],
                          resamples: int = 2000, seed: int = 0) -> tuple[float, float] | None:
-    """A 95 % percentile-bootstrap interval of ``over_random`` over trials, paired: trial i of each of the three
-    ran from the same seed, so a resample draws the same trial indices for all three. None with fewer than two
-    trials, or when the three do not have the same trials. The generator has a fixed seed, so a page or a table
-    shows the same interval every time."""
+    """The interval of ``over_random`` over trials, paired: trial i of each of the three ran from the same seed,
+    so a resample draws the same trial indices for all three. None when the three do not have the same trials."""
     x, s, r = (np.asarray(a, dtype=float) for a in (value, reference, random))
-    if not len(x) == len(s) == len(r) or len(x) < 2:
+    if not len(x) == len(s) == len(r):
         return None
-    picks = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
-    top, bottom = x[picks].mean(1) - r[picks].mean(1), s[picks].mean(1) - r[picks].mean(1)
-    kept = bottom != 0
-    if not kept.any():
+    return bootstrap_interval(lambda p: (x[p].mean(1) - r[p].mean(1)) / (s[p].mean(1) - r[p].mean(1)), len(x),
+                              resamples, seed)
+
+
+def bootstrap_ratio(numerator: Sequence[float], denominator: Sequence[float], resamples: int = 2000,
+                    seed: int = 0) -> tuple[float, float] | None:
+    """The interval of mean(numerator) / mean(denominator) over paired trials (a saving: scratch's steps over
+    the library's, trial i of both from the same seed)."""
+    a, b = np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
+    if len(a) != len(b):
         return None
-    ratios = top[kept] / bottom[kept]
-    tail = (1 - INTERVAL) / 2 * 100
-    low, high = np.percentile(ratios, [tail, 100 - tail])
-    return float(low), float(high)
+    return bootstrap_interval(lambda p: a[p].sum(1) / b[p].sum(1), len(a), resamples, seed)

@@ -33,7 +33,8 @@ from lifelong.experiments.files import experiment_file
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.runner import Experiment, suite
 from lifelong.experiments.scales import Scale, scale_named
-from lifelong.experiments.stats import over_random, summary
+from lifelong.experiments.doable import check_doable
+from lifelong.experiments.stats import bootstrap_interval, bootstrap_ratio, over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL
 from lifelong.rooms.solve import Check, Limits, Solution, SolveRequest, Strategy, reward_at
@@ -237,6 +238,10 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
     baseline = {n: (float(np.mean(solver.rewards(specs[n], ref[n]))), solver.rewards(specs[n], [None])[0])
                 for n in names}
     goal = {n: reward_at(plan.target, *baseline[n]) for n in names}
+    doable = {n: check_doable(specs[n], [specs[c] for c in specs[n].constituent_names], ref[n],
+                              {c: ref[c] for c in specs[n].constituent_names}, lib.store.policy, check.seeds,
+                              check.episodes, check.steps, check.deterministic)
+              for n in names if specs[n].kind == "and"}
     prefix = solve_prefix(s, f"stream-{plan.name}", limits)
 
     def request(k: int, spec: TaskSpec, i: int, arm: Strategy, known: dict[str, int]) -> SolveRequest:
@@ -267,17 +272,26 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
             "check_random": baseline[spec.name][1],
             "steps": {"library": _mean_steps(library_arm[k]), "scratch": _mean_steps(by_position[k]),
                       "full": float(np.mean([lib.store.trained_steps(r) for r in ref[spec.name]]))},
+            "steps_per_trial": {"library": [x.steps for x in library_arm[k]],
+                                "scratch": [x.steps for x in by_position[k]]},
+            "abandoned": _mean_steps(library_arm[k], _abandoned),
+            "zero_shot": _zero_shot(library_arm[k]),
+            "doable": doable[spec.name].to_dict() if spec.name in doable else None,
             "met": {"library": sum(x.met for x in library_arm[k]), "scratch": sum(x.met for x in by_position[k])},
             "how": _how(library_arm[k]),
             "test": {arm: t[arm] for arm in ("library", "scratch", "reference", "random")},
             "normalized": norm,
             "auc": auc,
+            "auc_per_trial": {arm: [float(c.mean()) for c in cs] for arm, cs in curves.items()},
             "forward_transfer": transfer,
         })
     totals = {arm: float(sum(r["steps"][arm] for r in rows)) for arm in ("library", "scratch", "full")}
     cumulative = {arm: np.cumsum([r["steps"][arm] for r in rows]).tolist() for arm in totals}
     fts = [r["forward_transfer"] for r in rows if r["forward_transfer"] is not None]
     worst = min((r["normalized"]["library"] for r in rows if r["normalized"]["library"] is not None), default=None)
+    degenerate = [{"task": r["task"], "why": r["doable"]["why"]} for r in rows if r["doable"] and not r["doable"]["ok"]]
+    kept = [r for r in rows if not (r["doable"] and not r["doable"]["ok"])]
+    kept_totals = {arm: sum(r["steps"][arm] for r in kept) for arm in ("library", "scratch")}
     return {"experiment": "stream", "stream": plan.name, "robot": robot, "path": str(path), "scale": asdict(s),
             "target": plan.target, "check": asdict(check), "limits": {"increment": limits.increment,
                                                                       "cap": limits.cap,
@@ -286,6 +300,14 @@ def stream(lib: Library, scale: str = "quick", executor: str = "process", worker
             "ratio_scratch_to_library": totals["scratch"] / totals["library"] if totals["library"] else None,
             "ratio_full_to_library": totals["full"] / totals["library"] if totals["library"] else None,
             "forward_transfer": float(np.mean(fts)) if fts else None,
+            "intervals": {"saving": bootstrap_ratio(*_trial_totals(rows)),
+                          "forward_transfer": _transfer_interval(rows)},
+            "amortization": _amortization(rows),
+            "zero_shot": _zero_shot_summary(rows),
+            "abandoned": float(sum(r["abandoned"] for r in rows)),
+            "degenerate": degenerate,
+            "ratio_doable": (kept_totals["scratch"] / kept_totals["library"] if degenerate and kept_totals["library"]
+                             else None),
             "worst_normalized_library": worst, "wall_time_s": time.perf_counter() - started}
 
 
@@ -296,8 +318,79 @@ def _reference_tag(s: Scale, spec: TaskSpec, trial: int) -> RunTag:
     return RunTag.primitive(s.name, spec.name, True, FULL, trial)
 
 
-def _mean_steps(solutions: list[Solution]) -> float:
-    return float(np.mean([x.steps for x in solutions]))
+def _mean_steps(solutions: list[Solution], steps=lambda x: x.steps) -> float:
+    return float(np.mean([steps(x) for x in solutions]))
+
+
+def _abandoned(solution: Solution) -> int:
+    """Steps spent fine-tuning a start that solve then left for learning from scratch: what it paid twice."""
+    if not any(h.action == "scratch" for h in solution.history):
+        return 0
+    return sum(h.steps for h in solution.history if h.action == "fine-tune")
+
+
+def _zero_shot(solutions: list[Solution]) -> dict | None:
+    """Of a compound's trials, how many tried a zero-shot start (composed by which operator) and how many met
+    the target with it or with a constituent alone, before any training; None where no trial composed."""
+    tried = [x for x in solutions if any(h.action == "compose" for h in x.history)]
+    if not tried:
+        return None
+    operators: dict[str, dict[str, int]] = {}
+    alone = met = 0
+    for x in tried:
+        composed = next(h for h in x.history if h.action == "compose")
+        hit = operators.setdefault(composed.method or "1", {"tried": 0, "met": 0})
+        hit["tried"] += 1
+        hit["met"] += composed.reward >= x.target
+        alone_hit = any(h.action == "alone" and h.reward >= x.target for h in x.history)
+        alone += alone_hit
+        met += composed.reward >= x.target or alone_hit
+    return {"tried": len(tried), "met": met, "alone_met": alone, "by_operator": operators}
+
+
+def _zero_shot_summary(rows: list[dict]) -> dict:
+    """The zero-shot hit rate over the stream's compounds' trials: any start, a constituent alone, per operator."""
+    found = [r["zero_shot"] for r in rows if r["zero_shot"]]
+    out = {"tried": sum(z["tried"] for z in found), "met": sum(z["met"] for z in found),
+           "alone_met": sum(z["alone_met"] for z in found), "by_operator": {}}
+    for z in found:
+        for op, hit in z["by_operator"].items():
+            mine = out["by_operator"].setdefault(op, {"tried": 0, "met": 0})
+            mine["tried"] += hit["tried"]
+            mine["met"] += hit["met"]
+    return out
+
+
+def _trial_totals(rows: list[dict], upto: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Each trial's steps over the first ``upto`` tasks (all by default): scratch's, the library's."""
+    cut = rows[:upto]
+    return tuple(np.sum([r["steps_per_trial"][arm] for r in cut], axis=0) for arm in ("scratch", "library"))
+
+
+def _amortization(rows: list[dict]) -> list[dict]:
+    """The cumulative saving (stopping scratch's steps over the library's) after each task, with its 95 %
+    bootstrap interval over trials: how the library pays as the stream goes on."""
+    out = []
+    for k in range(1, len(rows) + 1):
+        scratch, library = _trial_totals(rows, k)
+        ratio = float(scratch.sum() / library.sum()) if library.sum() else None
+        interval = bootstrap_ratio(scratch, library) if library.sum() else None
+        out.append({"tasks": k, "saving": ratio, "interval": interval})
+    return out
+
+
+def _transfer_interval(rows: list[dict]) -> tuple[float, float] | None:
+    """The stream's forward transfer's 95 % bootstrap interval: trials resampled, the same for every task."""
+    aucs = [(np.asarray(r["auc_per_trial"]["library"]), np.asarray(r["auc_per_trial"]["scratch"])) for r in rows]
+
+    def transfer(picks: np.ndarray) -> np.ndarray:
+        per_task = []
+        for lib_auc, scr_auc in aucs:
+            a, b = lib_auc[picks].mean(1), scr_auc[picks].mean(1)
+            per_task.append(np.where(b < 1, (a - b) / np.where(b < 1, 1 - b, 1), np.nan))
+        return np.nanmean(per_task, axis=0)
+
+    return bootstrap_interval(transfer, len(aucs[0][0])) if aucs else None
 
 
 def _how(solutions: list[Solution]) -> dict[str, int]:

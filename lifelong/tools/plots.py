@@ -133,22 +133,40 @@ def trajectory_png(world, path: str | Path, caption: list[str] | None = None) ->
 
 
 def stream_figure(result: dict, out_dir: str | Path) -> Path:
-    """Cumulative training steps against tasks seen: with the library, from scratch to the same target, and
-    scratch's full budget."""
+    """Cumulative training steps against tasks seen (with the library, from scratch to the same target,
+    scratch's full budget) and, beside them, the amortization curve: the cumulative saving against stopping
+    scratch, with its 95 % bootstrap band over trials."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(8, 4))
+    curve = result.get("amortization")
+    fig, axes = plt.subplots(1, 2 if curve else 1, figsize=(13 if curve else 8, 4), squeeze=False)
+    ax = axes[0][0]
     tasks = [r["task"] for r in result["rows"]]
-    x = range(1, len(tasks) + 1)
+    x = list(range(1, len(tasks) + 1))
     for arm, color, label in (("library", "tab:blue", "with the library (solve)"),
                               ("scratch", "tab:orange", "from scratch, to the same target"),
                               ("full", "tab:red", "from scratch, full budget")):
         ax.plot(x, result["cumulative"][arm], marker="o", color=color, label=label)
-    ax.set_xticks(list(x), [f"{i}. {t}" for i, t in zip(x, tasks)], rotation=30, ha="right")
+    ticks = [f"{i}. {t}" for i, t in zip(x, tasks)] if len(tasks) <= 12 else [str(i) for i in x]
+    ax.set_xticks(x, ticks, rotation=30 if len(tasks) <= 12 else 0, ha="right" if len(tasks) <= 12 else "center")
     ax.set_yscale("log")
     ax.set_xlabel("tasks seen")
-    ax.set_ylabel("cumulative training steps (mean over trials)")
+    ax.set_ylabel("training steps, mean over trials")
     ax.set_title(f"stream {result['stream']}, scale {scale_label(result)}")
     ax.legend(fontsize=8)
+    if curve:
+        ax = axes[0][1]
+        kept = [c for c in curve if c["saving"] is not None]
+        ax.plot([c["tasks"] for c in kept], [c["saving"] for c in kept], marker="o", color="tab:blue",
+                label="stopping scratch's steps / the library's")
+        banded = [c for c in kept if c["interval"] is not None]
+        ax.fill_between([c["tasks"] for c in banded], [c["interval"][0] for c in banded],
+                        [c["interval"][1] for c in banded], color="tab:blue", alpha=0.2, label="95 % interval")
+        ax.axhline(1.0, color="grey", lw=0.8, ls="--")
+        ax.set_xticks(x, [str(i) for i in x] if len(x) <= 12 else [str(i) if i % 5 == 0 or i == 1 else "" for i in x])
+        ax.set_xlabel("tasks seen")
+        ax.set_ylabel("cumulative saving (x)")
+        ax.set_title("the amortization curve")
+        ax.legend(fontsize=8)
     return _saved(fig, Path(out_dir) / f"stream_{result['stream']}_{scale_label(result)}.png")
 
 
