@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from lifelong import Library
-from lifelong.experiments import SCALES, stream
+from lifelong.experiments import SCALES, markdown, stream
 from lifelong.experiments.stream import read_stream
 from tests.helpers import invoke, snapshot, tiny_scale
 
@@ -95,10 +95,28 @@ def test_the_built_in_long_streams_draw_24_compounds_of_6_primitives_each(tmp_pa
         assert all(t.and_reward == ("min" if name.endswith("min") else "mean") for t in tasks[6:])
 
 
-def test_a_drawn_stream_runs_end_to_end_at_a_tiny_scale(tmp_path, monkeypatch):
+@pytest.mark.slow
+def test_a_built_in_long_min_stream_runs_at_a_tiny_scale_with_its_intervals_hit_rate_and_doability(tmp_path,
+                                                                                                  monkeypatch):
     monkeypatch.setitem(SCALES, "tiny", tiny_scale(1, 256, 2, 1, 40))
-    path = drawn(tmp_path, compounds=2)
     with Library(str(tmp_path / "kb.db")) as lib:
-        result = stream(lib, "tiny", "inline", path=path)
-    assert [r["task"] for r in result["rows"]][:4] == ["p1", "p2", "p3", "seek-light"] and len(result["rows"]) == 6
-    assert result["totals"]["library"] > 0 and result["stream"] == "drawn"
+        result = stream(lib, "tiny", "inline", path="paper-long-min")
+    rows = result["rows"]
+    assert len(rows) == 30 and [r["kind"] for r in rows[6:]] == ["and"] * 24
+    assert all(len(r["steps_per_trial"]["library"]) == 2 for r in rows)
+    low, high = result["intervals"]["saving"]
+    assert low <= result["ratio_scratch_to_library"] <= high
+    curve = result["amortization"]
+    assert [c["tasks"] for c in curve] == list(range(1, 31)) and curve[-1]["saving"] == pytest.approx(
+        result["ratio_scratch_to_library"])
+    zero = result["zero_shot"]
+    assert zero["tried"] == 2 * 24 and 0 <= zero["met"] <= zero["tried"]
+    assert sum(h["tried"] for h in zero["by_operator"].values()) == zero["tried"]
+    assert all(r["doable"] is None for r in rows[:6]) and all(r["doable"]["arena"] == "Mixed_Test_Arena"
+                                                              for r in rows[6:])
+    flagged = {d["task"] for d in result["degenerate"]}
+    assert flagged == {r["task"] for r in rows[6:] if not r["doable"]["ok"]}
+    assert all(d["why"] for d in result["degenerate"])  # a flagged compound always says why
+    caption = markdown(result).splitlines()[0]
+    assert "95 % interval" in caption and "Zero-shot hit rate" in caption
+    assert all(f"DEGENERATE: {name} (" in caption for name in flagged)
