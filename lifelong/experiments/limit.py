@@ -20,6 +20,7 @@ import random
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -66,6 +67,8 @@ class LimitFile(BaseModel):
     """The composition operators measured zero-shot (`lifelong compose --help` lists them)."""
     target: float = Field(0.95, gt=0, le=2)
     """Fine-tuning stops at this share of scratch's normalized score."""
+    and_reward: Literal["mean", "min"] = "mean"
+    """The ANDs' reward: the constituents' mean (the paper's) or their min (no partial credit)."""
 
 
 @dataclass(frozen=True)
@@ -123,7 +126,7 @@ def read_limit(path: str | Path | None, lib: Library) -> LimitPlan:
     except ArenaError as exc:
         raise InputError(f"{path}: arena: {exc}") from None
     stored = {frozenset(t.constituent_names): t for t in (*every_builtin_task().values(), *lib.tasks())
-              if t.kind == "and" and t.and_reward == "mean"}  # a limit is of ANDs by the mean
+              if t.kind == "and" and t.and_reward == data.and_reward}
     draw = random.Random(data.seed)
     compounds = []
     for n in sorted(set(sizes)):
@@ -135,7 +138,10 @@ def read_limit(path: str | Path | None, lib: Library) -> LimitPlan:
             if names_n in stored and _same_constituents(stored[names_n], parts):
                 task, new = stored[names_n], False
             else:
-                task, new = conjunction("and-" + "-".join(p.name for p in parts), parts, arena, test_arena=arena), True
+                prefix = "and-min-" if data.and_reward == "min" else "and-"
+                task = conjunction(prefix + "-".join(p.name for p in parts), parts, arena, test_arena=arena,
+                                   and_reward=data.and_reward)
+                new = True
             where = task.resolve_arena(None)
             lacks = [f"{what} for {p.name}" for p in parts for what in arena_lacks(where, p.features)]
             if lacks:

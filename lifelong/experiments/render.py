@@ -121,7 +121,11 @@ def _within(result: dict, name: str, unit: str = "") -> str:
 
 def _stream_extras(result: dict) -> str:
     """What a stream adds to its caption: the zero-shot hit rate, what solve paid twice, degenerate compounds."""
-    out = ""
+    finals = {arm: [r["normalized"][arm] for r in result["rows"] if r["normalized"][arm] is not None]
+              for arm in ("library", "scratch")}
+    out = (f" Finals at least 0.9: the library's {sum(x >= 0.9 for x in finals['library'])} of "
+           f"{len(finals['library'])}, scratch's {sum(x >= 0.9 for x in finals['scratch'])} of "
+           f"{len(finals['scratch'])}.")
     zero = result.get("zero_shot")
     if zero and zero["tried"]:
         ops = ", ".join(f"m{op} {h['met']} of {h['tried']}" if op in ("1", "2") else f"{op} {h['met']} of {h['tried']}"

@@ -30,6 +30,7 @@ def write(tmp_path, text: str):
     ('primitives = ["p1", "p3"]\narena = "Nowhere"', "arena"),
     ('primitives = ["p1", "p3"]', "arena"),
     ('primitives = ["p1", "p3"]\narena = "Test_Arena_4"\nsample = 0', "sample"),
+    ('primitives = ["p1", "p3"]\narena = "Test_Arena_4"\nand_reward = "max"', "and_reward"),
 ])
 def test_a_bad_limit_file_is_refused_naming_the_problem(tmp_path, text, message):
     path = write(tmp_path, text)
@@ -85,3 +86,12 @@ def test_a_tiny_limit_run_gives_a_row_per_compound_and_a_band_per_size(tmp_path,
     from lifelong.experiments import markdown
 
     assert "mean of 1" in markdown(result) and "refused" in markdown(result)
+
+
+def test_a_limit_of_min_ands_builds_them_by_the_min_and_the_built_in_one_reads(tmp_path):
+    lib = Library(str(tmp_path / "kb.db"))
+    plan = read_limit(write(tmp_path, 'primitives = ["p1", "p3"]\narena = "Test_Arena_4"\nand_reward = "min"'), lib)
+    assert [(c.task.name, c.task.and_reward, c.new) for c in plan.compounds] == [("and-min-p1-p3", "min", True)]
+    built_in = read_limit("paper-long-min", lib)
+    assert len(built_in.compounds) == 9 and {c.task.and_reward for c in built_in.compounds} == {"min"}
+    assert lib.tasks() == []
