@@ -5,14 +5,13 @@ B7-min, whose light was out of reach, were such compounds).
 The check runs, in the compound's test arena and on solve's check seeds, the random policy, the compound's
 full-budget scratch skills and each constituent's own full-budget skills, scoring every run on every
 constituent's reward. A constituent is *done* by the compound's skill when that skill's reward on it is well
-above the floor (the random policy's): above it by a one-sided Mann-Whitney test (the compound's skills' runs,
-one a skill and start seed, against the random policy's, one a seed), and by at least :data:`SHARE` of the way
+above the floor (the random policy's): above it on the same starts (a one-sided sign test over the pairs of a
+compound skill's run and the random policy's from the same start seed), and by at least :data:`SHARE` of the way
 from the floor to the constituent's own skill.
 """
 
 from __future__ import annotations
 
-import math
 
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -41,8 +40,8 @@ class ConstituentCheck:
     share: float | None
     """(compound − floor) / (own − floor); None where the own skill does no better than the floor."""
     p_value: float | None
-    """One-sided Mann-Whitney, the compound's runs above the random policy's; None where too few runs could
-    ever reach significance."""
+    """One-sided sign test, the compound's runs above the random policy's from the same starts; None where too
+    few pairs differ ever to reach significance."""
 
     @property
     def done(self) -> bool:
@@ -95,7 +94,7 @@ def check_doable(spec: TaskSpec, constituents: Sequence[TaskSpec], compound_skil
                  deterministic: bool = True) -> Doability:
     """The check of the module docstring for the compound ``spec``. ``policy`` loads a stored skill's policy
     (:meth:`~lifelong.rooms.store.Store.policy`)."""
-    from lifelong.experiments.stats import one_sided_mwu
+    from scipy.stats import binomtest  # a second to import: only here
 
     arena = spec.resolve_arena(None)
     groups: list[tuple[str, list]] = [("random", [RANDOM]), ("compound", [policy(k) for k in compound_skills])]
@@ -111,11 +110,11 @@ def check_doable(spec: TaskSpec, constituents: Sequence[TaskSpec], compound_skil
         at += n
     checks = []
     for i, c in enumerate(constituents):
-        floor_runs, compound_runs = by_group["random"][i].ravel(), by_group["compound"][i].ravel()
+        floor_runs, compound_runs = by_group["random"][i][0], by_group["compound"][i]  # (seeds,), (skills, seeds)
         floor, own, mine = float(floor_runs.mean()), float(by_group[c.name][i].mean()), float(compound_runs.mean())
         share = (mine - floor) / (own - floor) if own > floor else None
-        can_reject = 1 / math.comb(len(floor_runs) + len(compound_runs), len(floor_runs)) < ALPHA
-        p = (one_sided_mwu(floor_runs.tolist(), compound_runs.tolist())["p_value"]
-             if can_reject and np.ptp(np.r_[floor_runs, compound_runs]) > 0 else None)
+        wins, losses = int((compound_runs > floor_runs).sum()), int((compound_runs < floor_runs).sum())
+        p = (float(binomtest(wins, wins + losses, 0.5, alternative="greater").pvalue)
+             if 0.5 ** (wins + losses) < ALPHA else None)
         checks.append(ConstituentCheck(c.name, floor, own, mine, share, p))
     return Doability(spec.name, arena.name, tuple(checks))
