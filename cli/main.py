@@ -470,7 +470,8 @@ def compose(task: str = typer.Argument(..., help="A compound task (an AND or an 
     lib = _library()
     lib.trainer.wait = not no_wait
     operator = lifelong.OPERATORS.get(method)
-    missing = lib.missing_primitives(task, operator.representation) if train_missing and operator else []
+    missing = ([m for m in lib.missing_primitives(task, operator.representation) if m not in chosen]
+               if train_missing and operator else [])  # what compose trains: --skill's constituents are not
     with heartbeat(f"compose {task}", lib):
         skill = lib.compose(task, method, weights or None, train_missing,
                             _budget(fine_tune, steps) if fine_tune is not None else None, _budget(episodes, steps),

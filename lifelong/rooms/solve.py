@@ -155,21 +155,26 @@ class Solution:
         return replace(self, history=(*trained, *self.history), steps=self.steps + sum(t.steps for t in trained))
 
 
-def choose_operator(scores: Sequence[CompositionScore], constituents: int, kind: str = "and") -> tuple[str, str]:
+def choose_operator(scores: Sequence[CompositionScore], constituents: int, kind: str = "and",
+                    and_reward: str = "mean") -> tuple[str, str]:
     """The operator for an AND (``kind="or"``: an OR) of ``constituents`` skills and why: the one that scored best
-    on the most stored compounds of that kind and size (m1 on a tie or with no evidence). Only operators of
-    representation #1, which solve trains its primitives in."""
+    on the most stored compounds of that kind, size and (for an AND) reward. With no evidence, or on a tie:
+    and-min for an AND by the min (the operator that composes what that reward asks: every constituent at
+    once), the paper's method #1 otherwise. Only operators of representation #1, which solve trains its
+    primitives in."""
     per_task: dict[str, dict[str, list[float]]] = {}
     for s in scores:
         op = OPERATORS.get(s.method)
         if (s.constituents == constituents and s.kind == kind and op is not None and op.representation == FULL
-                and kind in op.compounds):
+                and kind in op.compounds and (kind != "and" or s.and_reward == and_reward)):
             per_task.setdefault(s.task, {}).setdefault(s.method, []).append(s.reward_per_step)
     wins = Counter(max(methods, key=lambda m, ms=methods: np.mean(ms[m])) for methods in per_task.values())
+    default, why = (("and-min", "and-min, which composes what an AND by the min asks")
+                    if kind == "and" and and_reward == "min" else ("1", "the paper's method #1"))
     if not wins:
-        return "1", (f"no stored evaluation of a composed {kind.upper()} of {constituents}: the paper's "
-                     "method #1")
-    best = max(wins, key=lambda m: (wins[m], m == "1"))
+        by = " by the min" if kind == "and" and and_reward == "min" else ""
+        return default, f"no stored evaluation of a composed {kind.upper()}{by} of {constituents}: {why}"
+    best = max(wins, key=lambda m: (wins[m], m == default))
     return best, f"best on {wins[best]} of {plural(len(per_task), 'stored compound')} of {constituents} skills"
 
 
@@ -342,7 +347,7 @@ class Solver:
         found: list[tuple[_Attempt, int, Action, str | None, str]] = []
         for a in attempts:
             parts = self._constituents(a)
-            chosen, why = choose_operator(scores, len(parts), a.spec.kind)
+            chosen, why = choose_operator(scores, len(parts), a.spec.kind, a.spec.and_reward)
             skill, method = self._compose(a, parts, chosen)
             if method != chosen:
                 why = f"{why}; {chosen} refuses these skills, so m1"

@@ -81,6 +81,8 @@ class CompositionScore(NamedTuple):
     reward_per_step: float
     kind: str = "and"
     """The compound's kind: ``and`` or ``or``."""
+    and_reward: str = "mean"
+    """An AND's reward: its constituents' ``mean`` or ``min``."""
 
 
 class StartingPoint(NamedTuple):
@@ -475,7 +477,8 @@ class Store:
                  .join(EvaluationRow, EvaluationRow.skill_id == SkillRow.id)
                  .where(SkillRow.origin == "composed"))
         with self.read() as s:
-            return [CompositionScore(name, len(spec.get("constituents") or ()), method, mean / steps, spec["kind"])
+            return [CompositionScore(name, len(spec.get("constituents") or ()), method, mean / steps, spec["kind"],
+                                     spec.get("and_reward", "mean"))
                     for name, spec, method, task, arena, mean, steps in s.execute(query)
                     if task in (None, name) and arena == spec["test_arena"]["name"]]
 

@@ -42,6 +42,16 @@ def test_the_operator_is_the_one_that_won_most_compounds_of_that_size():
     assert choose_operator(scores, 5) == ("1", "no stored evaluation of a composed AND of 5: the paper's method #1")
 
 
+def test_an_and_by_the_min_takes_and_min_unless_its_own_kind_of_compound_says_otherwise():
+    by_mean = [CompositionScore("C1", 2, "1", 0.9), CompositionScore("C1", 2, "and-min", 0.1)]
+    assert choose_operator(by_mean, 2)[0] == "1"
+    chosen, why = choose_operator(by_mean, 2, and_reward="min")  # evidence on mean-ANDs says nothing of min-ANDs
+    assert chosen == "and-min" and why.startswith("no stored evaluation of a composed AND by the min of 2")
+    by_min = [CompositionScore("m", 2, "1", 0.9, and_reward="min"), CompositionScore("m", 2, "and-min", 0.1,
+                                                                                      and_reward="min")]
+    assert choose_operator(by_min, 2, and_reward="min")[0] == "1"
+
+
 def test_an_easy_target_is_met_by_composition_and_a_second_call_spends_nothing(lib):
     solver = lib.solver(CHECK, LIMITS, "inline")
     random = solver.rewards(lib.task("C1"), [None])[0]
