@@ -5,9 +5,10 @@ B7-min, whose light was out of reach, were such compounds).
 The check runs, in the compound's test arena and on solve's check seeds, the random policy, the compound's
 full-budget scratch skills and each constituent's own full-budget skills, scoring every run on every
 constituent's reward. A constituent is *done* by the compound's skill when that skill's reward on it is well
-above the floor (the random policy's): above it on the same starts (a one-sided sign test over the pairs of a
-compound skill's run and the random policy's from the same start seed), and by at least :data:`SHARE` of the way
-from the floor to the constituent's own skill.
+above the floor (the random policy's mean on the same starts): above it for the trials' skills (a one-sided
+sign test over trials, each an independently trained skill scored by its mean over the starts, so that five of
+five, or nine of ten, must be above), and by at least :data:`SHARE` of the way from the floor to the
+constituent's own skill.
 """
 
 from __future__ import annotations
@@ -40,8 +41,8 @@ class ConstituentCheck:
     share: float | None
     """(compound − floor) / (own − floor); None where the own skill does no better than the floor."""
     p_value: float | None
-    """One-sided sign test, the compound's runs above the random policy's from the same starts; None where too
-    few pairs differ ever to reach significance."""
+    """One-sided sign test, the compound's trials above the floor; None where too few trials differ from it
+    ever to reach significance."""
 
     @property
     def done(self) -> bool:
@@ -113,7 +114,8 @@ def check_doable(spec: TaskSpec, constituents: Sequence[TaskSpec], compound_skil
         floor_runs, compound_runs = by_group["random"][i][0], by_group["compound"][i]  # (seeds,), (skills, seeds)
         floor, own, mine = float(floor_runs.mean()), float(by_group[c.name][i].mean()), float(compound_runs.mean())
         share = (mine - floor) / (own - floor) if own > floor else None
-        wins, losses = int((compound_runs > floor_runs).sum()), int((compound_runs < floor_runs).sum())
+        trial_means = compound_runs.mean(axis=1)  # a trial is an independently trained skill: the unit
+        wins, losses = int((trial_means > floor).sum()), int((trial_means < floor).sum())
         p = (float(binomtest(wins, wins + losses, 0.5, alternative="greater").pvalue)
              if 0.5 ** (wins + losses) < ALPHA else None)
         checks.append(ConstituentCheck(c.name, floor, own, mine, share, p))
