@@ -161,6 +161,8 @@ class Lidar(_Strict):
     """Range read as 0 (m)."""
     max_range: PositiveFloat
     """Range read as 1, and the farthest it sees (m)."""
+    prefix: str = Field("l", pattern=r"^[A-Za-z][A-Za-z_]{0,15}$")
+    """Its features' names: `l00`, `l01`... (a second range sensor, a sonar beside a lidar, takes another)."""
 
     @model_validator(mode="after")
     def _check(self) -> Lidar:
@@ -175,7 +177,7 @@ class Lidar(_Strict):
 
     @property
     def names(self) -> tuple[str, ...]:
-        return tuple(f"l{k:02d}" for k in range(self.sectors))
+        return tuple(f"{self.prefix}{k:02d}" for k in range(self.sectors))
 
     def angles(self) -> np.ndarray:
         """Each beam's direction, radians left of the heading."""
@@ -200,10 +202,12 @@ class CameraBins(_Strict):
     """Image width (pixels)."""
     min_pixels: PositiveInt
     """Blue pixels needed to recognise a blue robot."""
+    prefix: str = Field("c", pattern=r"^[A-Za-z][A-Za-z_]{0,15}$")
+    """Its features' names: `c0`, `c1`... (a second camera takes another)."""
 
     @property
     def names(self) -> tuple[str, ...]:
-        return tuple(f"c{k}" for k in range(self.bins))
+        return tuple(f"{self.prefix}{k}" for k in range(self.bins))
 
 
 class Reflectance(_Strict):
@@ -256,7 +260,7 @@ class RobotSpec(_Strict):
     actions: Actions
     """Its action space (`kind` discrete or continuous)."""
     sensors: tuple[SensorSpec, ...] = Field(min_length=1)
-    """Its sensors (`[[sensors]]`, each with `type`); at most one of each type."""
+    """Its sensors (`[[sensors]]`, each with `type`); several of one type read under their own feature names."""
     blue_robot: BlueRobotDrive = BlueRobotDrive()
     """How blue robots of its kind drive, where an arena has them (a robot without a camera may leave it out)."""
 
@@ -274,9 +278,9 @@ class RobotSpec(_Strict):
             if isinstance(s, Ground | Reflectance) and any(math.hypot(*o) > self.body.radius for o in s.offsets):
                 raise ValueError(f"sensors.{i}: a downward sensor lies outside the body (radius "
                                  f"{self.body.radius} m)")
-        types = [s.type for s in self.sensors]
-        if len(set(types)) != len(types):
-            raise ValueError("sensors: a robot carries at most one sensor of each type")
+        kernel = [s.type for s in self.sensors if s.type in EPUCK_KERNEL]
+        if len(set(kernel)) != len(kernel):
+            raise ValueError("sensors: the e-puck's kernel simulates one ir, one ground and one camera sensor")
         return self
 
     @property
@@ -320,7 +324,7 @@ class RobotSpec(_Strict):
         return tuple(n for s in self.sensors for n in s.names)
 
     def sensor(self, kind: str):
-        """The robot's sensor of type ``kind``, or None."""
+        """The robot's (first) sensor of type ``kind``, or None."""
         return next((s for s in self.sensors if s.type == kind), None)
 
     def sensor_of(self, feature: str):

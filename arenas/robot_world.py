@@ -67,7 +67,8 @@ class RobotReadings:
     raw = feature
 
     def sensor(self, kind: str) -> np.ndarray:
-        """(N, k) the columns of the robot's sensor of type ``kind``."""
+        """(N, k) the columns of the robot's sensors of type ``kind``, in the robot file's order (one sensor's
+        alone: read its features by name)."""
         if kind not in self._world.slices:
             raise SensorError(f"the {self._world.robot.name} carries no {kind} sensor; it carries "
                               f"{', '.join(self._world.slices)}")
@@ -97,23 +98,21 @@ class RobotWorld(World):
             raise SensorError("the e-puck runs in lifelong.arenas.World; RobotWorld simulates other robots")
         self.features_ = robot.features
         self.index = {name: i for i, name in enumerate(self.features_)}
-        self.slices: dict[str, slice] = {}
+        self._placed: list[tuple[object, slice, dict]] = []
+        """Each sensor, its columns of the state and what its kernel keeps between steps."""
+        columns: dict[str, list[int]] = {}
         start = 0
         for sensor in robot.sensors:
-            self.slices[sensor.type] = slice(start, start + len(sensor.names))
-            start += len(sensor.names)
+            where = slice(start, start + len(sensor.names))
+            columns.setdefault(sensor.type, []).extend(range(where.start, where.stop))
+            self._placed.append((sensor, where, self._kernel_state(sensor)))
+            start = where.stop
+        self.slices: dict[str, slice | np.ndarray] = {
+            kind: slice(cols[0], cols[-1] + 1) if cols == list(range(cols[0], cols[-1] + 1)) else np.array(cols)
+            for kind, cols in columns.items()}
+        """Each sensor type's columns: a slice, or the columns of several sensors of that type."""
         self.lidar: Lidar | None = robot.sensor("lidar")
-        self.camera: CameraBins | None = robot.sensor("camera_bins")
-        self.downward: Reflectance | None = robot.sensor("reflectance")
         self.light: LightSensor | None = robot.sensor("light")
-        if self.lidar is not None:
-            self._cb, self._sb = beam_directions(self.lidar)
-            self._ranges = np.empty((self.num_robots, self.lidar.beams))
-        if self.camera is not None:
-            per_pixel = self.camera.fov / self.camera.width
-            self.camera_range = 2.0 * self.radius / (self.camera.min_pixels * per_pixel)
-        if self.downward is not None:
-            self._offsets = np.array(self.downward.offsets, dtype=np.float64)
         self._light_out = np.empty((self.num_robots, 3))
         drive, body = robot.drive, robot.body
         self.limits = np.array([robot.max_speed, robot.max_turn_rate])
@@ -123,14 +122,31 @@ class RobotWorld(World):
         if not robot.continuous:
             self._velocities = np.array([robot.actions.speed, robot.actions.turn]).T * self.limits
 
+    def _kernel_state(self, sensor) -> dict:
+        """What a sensor's kernel needs from step to step (beam directions and ranges, a camera's reach...)."""
+        if isinstance(sensor, Lidar):
+            cb, sb = beam_directions(sensor)
+            return {"cb": cb, "sb": sb, "ranges": np.empty((self.num_robots, sensor.beams))}
+        if isinstance(sensor, CameraBins):
+            return {"range": 2.0 * self.radius / (sensor.min_pixels * sensor.fov / sensor.width)}
+        if isinstance(sensor, Reflectance):
+            return {"offsets": np.array(sensor.offsets, dtype=np.float64)}
+        return {}
+
+    @property
+    def camera_range(self) -> float:
+        """How far the (first) camera recognises a blue robot, m."""
+        return next(k["range"] for s, _, k in self._placed if isinstance(s, CameraBins))
+
     @property
     def features(self) -> tuple[str, ...]:
         return self.features_
 
     @property
     def observed_features(self) -> tuple[str, ...]:
-        """Every feature but a light sensor's in an arena without lights."""
-        idle = () if self.light is None or self.spec.lights else self.light.names
+        """Every feature but the light sensors' in an arena without lights."""
+        idle = set() if self.spec.lights else {n for s, _, _ in self._placed if isinstance(s, LightSensor)
+                                                for n in s.names}
         return tuple(f for f in self.features_ if f not in idle)
 
     def single_observation_space(self, features: int | None = None) -> spaces.Space:
@@ -187,27 +203,28 @@ class RobotWorld(World):
         """Run every sensor the robot carries on the current poses."""
         g, n = self.geometry, self.num_robots
         state = np.empty((n, len(self.features_)), np.float32)
-        if self.lidar is not None:
-            lidar = self.lidar
-            width, height = self.spec.size
-            lidar_scan(self.poses, self._cb, self._sb, lidar.max_range, width, height, g.obstacle_segments, g.discs,
-                       self.blue, self.radius, self._ranges, lidar.fov is None)
-            lidar_sectors(self._ranges, lidar.sectors, lidar.min_range, lidar.max_range, state,
-                          self.slices["lidar"].start)
-        if self.camera is not None:
-            camera_bins(self.poses, self.blue, self.radius, self.camera.fov, self.camera_range, g.obstacle_segments,
-                        g.discs, state, self.slices["camera_bins"].start, self.camera.bins)
-        if self.downward is not None:
-            reflectance(self.poses, self._offsets, g.black_boxes, g.black_discs, state,
-                        self.slices["reflectance"].start)
-        if self.light is not None:
-            sense_light(self.poses, g.lights, g.obstacle_segments, g.discs, self._light_out)
-            state[:, self.slices["light"]] = np.minimum(self._light_out, 1.0)
+        width, height = self.spec.size
+        lit = False
+        for sensor, where, k in self._placed:
+            if isinstance(sensor, Lidar):
+                lidar_scan(self.poses, k["cb"], k["sb"], sensor.max_range, width, height, g.obstacle_segments,
+                           g.discs, self.blue, self.radius, k["ranges"], sensor.fov is None)
+                lidar_sectors(k["ranges"], sensor.sectors, sensor.min_range, sensor.max_range, state, where.start)
+            elif isinstance(sensor, CameraBins):
+                camera_bins(self.poses, self.blue, self.radius, sensor.fov, k["range"], g.obstacle_segments,
+                            g.discs, state, where.start, sensor.bins)
+            elif isinstance(sensor, Reflectance):
+                reflectance(self.poses, k["offsets"], g.black_boxes, g.black_discs, state, where.start)
+            elif isinstance(sensor, LightSensor):
+                if not lit:  # every light sensor reads the same sectors
+                    sense_light(self.poses, g.lights, g.obstacle_segments, g.discs, self._light_out)
+                    lit = True
+                state[:, where] = np.minimum(self._light_out, 1.0)
         return RobotReadings(state, actions, forward, self)
 
     def ray_ranges(self) -> np.ndarray:
-        """(N, beams) the last scan's beam ranges from each robot's centre (m)."""
-        return self._ranges.copy()
+        """(N, beams) the (first) lidar's last scan: each beam's range from the robot's centre (m)."""
+        return next(k["ranges"] for s, _, k in self._placed if isinstance(s, Lidar)).copy()
 
 
 def probe_readings(robot: str | None, robots: int = 2) -> RobotReadings:

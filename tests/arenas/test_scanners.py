@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from lifelong.arenas import load_arena
+from lifelong.arenas import ArenaError, load_arena
 from lifelong.arenas.robot_world import RobotWorld, make_world
 from lifelong.arenas.scanners import beam_directions, lidar_scan
 from lifelong.arenas.spec import parse_arena
@@ -164,3 +164,50 @@ def test_a_forward_sonar_is_a_range_sensor_with_a_field_of_view(tmp_path):
     assert ahead[2] == pytest.approx(0.5, abs=1e-9) and (np.delete(ahead, 2) == 1.0).all(), ahead
     world.poses[0] = (1.25, 1.5, np.pi)  # facing -x: nothing within 1 m ahead
     assert (world.readings(np.zeros(1, np.int64), np.zeros(1)).sensor("lidar")[0] == 1.0).all()
+
+
+BOT = ('name = "{name}"\n[body]\nradius = 0.05\nwheel_radius = 0.02\naxle_length = 0.08\n'
+       '[drive]\nmax_speed = 0.2\nmax_turn_rate = 2.0\ncontrol_period = 0.1\n'
+       '[actions]\nkind = "discrete"\nnames = ["left", "forward", "right"]\n'
+       'speed = [0.0, 1.0, 0.0]\nturn = [1.0, 0.0, -1.0]\n')
+RING = '[[sensors]]\ntype = "lidar"\nbeams = 16\nsectors = 8\nmin_range = 0.0\nmax_range = 2.0\n'
+SONAR = ('[[sensors]]\ntype = "lidar"\nprefix = "s"\nbeams = 5\nsectors = 5\nfov = 1.5707963267948966\n'
+         'min_range = 0.0\nmax_range = 1.0\n')
+FRONT = '[[sensors]]\ntype = "reflectance"\nnames = ["gFL", "gFR"]\noffsets = [[0.04, 0.01], [0.04, -0.01]]\n'
+REAR = '[[sensors]]\ntype = "reflectance"\nnames = ["gBL", "gBR"]\noffsets = [[-0.04, 0.01], [-0.04, -0.01]]\n'
+
+
+def _readings_of(tmp_path, name: str, sensors: str, pose: tuple[float, float, float]):
+    from lifelong.arenas.robot_files import register_robot
+
+    path = tmp_path / f"{name}.toml"
+    path.write_text(BOT.format(name=name) + sensors)
+    register_robot(path)
+    arena = parse_arena(f'name = "a-{name}"\nrobot = "{name}"\nsize = [3.0, 3.0]\n'
+                        '[[obstacles]]\nkind = "box"\ncenter = [1.8, 1.5]\nsize = [0.1, 0.1]\n'
+                        '[[black_regions]]\nkind = "box"\ncenter = [1.0, 1.5]\nsize = [0.3, 3.0]\n')
+    world = make_world(arena, 1)
+    world.reset_all([0])
+    world.poses[0] = pose
+    return world.readings(np.zeros(1, np.int64), np.zeros(1))
+
+
+def test_a_robot_carries_several_sensors_of_one_type_each_reading_as_it_would_alone(tmp_path):
+    """A lidar ring beside a forward sonar, two pairs of downward sensors: each reads under its own names what
+    it reads on a robot that carries it alone, and ``sensor(type)`` gives the columns of all of that type."""
+    pose = (1.18, 1.5, 0.0)  # the rear pair over black (x <= 1.15), the front pair on white
+    both = _readings_of(tmp_path, "two-of-each", RING + SONAR + FRONT + REAR, pose)
+    assert both.features == (*(f"l{k:02d}" for k in range(8)), *(f"s{k:02d}" for k in range(5)),
+                             "gFL", "gFR", "gBL", "gBR")
+    ring = _readings_of(tmp_path, "ring-only", RING, pose)
+    sonar = _readings_of(tmp_path, "sonar-only", SONAR, pose)
+    assert [both.feature(f"l{k:02d}")[0] for k in range(8)] == ring.state[0].tolist()
+    assert [both.feature(f"s{k:02d}")[0] for k in range(5)] == sonar.state[0].tolist()
+    assert both.sensor("lidar").shape == (1, 13) and both.sensor("reflectance")[0].tolist() == [0, 0, 1, 1]
+
+
+def test_two_range_sensors_under_one_prefix_are_refused_naming_the_names(tmp_path):
+    from lifelong.arenas.robot_files import parse_robot
+
+    with pytest.raises(ArenaError, match="l00, l01, l02, l03, l04 appear twice"):
+        parse_robot(BOT.format(name="clash") + RING + SONAR.replace('prefix = "s"\n', ""))
