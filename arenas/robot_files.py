@@ -92,10 +92,12 @@ Actions = Annotated[Union[DiscreteActions, ContinuousActions], Field(discriminat
 
 
 class Ir(_Strict):
-    """The e-puck's IR proximity sensors (its fused kernel only)."""
+    """IR proximity sensors: a bit each, on when an obstacle, a wall or a blue robot lies within ``range`` of
+    the body along the sensor's bearing (the e-puck's model: raw falls from ``max_raw`` at contact to 0 at
+    ``range``, and the bit is raw > ``threshold``)."""
 
     type: Literal["ir"]
-    """The e-puck's IR kernel."""
+    """IR proximity sensors."""
     names: tuple[str, ...]
     """Feature names, one per sensor."""
     bearings: tuple[float, ...]
@@ -109,10 +111,11 @@ class Ir(_Strict):
 
 
 class Ground(_Strict):
-    """The e-puck's ground sensors (its fused kernel only)."""
+    """Ground sensors: a bit each, 1 when its raw reading (``black_raw`` on black floor, ``white_raw`` on
+    white) is above ``threshold``."""
 
     type: Literal["ground"]
-    """The e-puck's ground kernel."""
+    """Ground sensors in bits."""
     names: tuple[str, ...]
     """Feature names, one per sensor."""
     offsets: tuple[Offset, ...]
@@ -126,10 +129,10 @@ class Ground(_Strict):
 
 
 class Camera(_Strict):
-    """The e-puck's camera: one bit, a blue robot recognised (its fused kernel only)."""
+    """A camera read as one bit: a blue robot recognised (at least ``min_pixels`` of it in view)."""
 
     type: Literal["camera"]
-    """The e-puck's camera kernel."""
+    """A camera in one bit."""
     names: tuple[str, ...]
     """The feature's name (one)."""
     fov: Annotated[float, Field(gt=0, lt=math.pi)]
@@ -233,7 +236,7 @@ class LightSensor(_Strict):
 SensorSpec = Annotated[Union[Ir, Ground, Camera, Lidar, CameraBins, Reflectance, LightSensor],
                        Field(discriminator="type")]
 EPUCK_KERNEL = ("ir", "ground", "camera")
-"""Sensor types only the e-puck's fused kernel simulates."""
+"""Sensor types the e-puck's fused kernel simulates (on another robot, :class:`RobotWorld` does)."""
 
 
 class BlueRobotDrive(_Strict):
@@ -279,7 +282,7 @@ class RobotSpec(_Strict):
                 raise ValueError(f"sensors.{i}: a downward sensor lies outside the body (radius "
                                  f"{self.body.radius} m)")
         kernel = [s.type for s in self.sensors if s.type in EPUCK_KERNEL]
-        if len(set(kernel)) != len(kernel):
+        if self.name == EPUCK and len(set(kernel)) != len(kernel):
             raise ValueError("sensors: the e-puck's kernel simulates one ir, one ground and one camera sensor")
         return self
 
@@ -375,10 +378,6 @@ def load_robot(name_or_path: str | Path | None = None) -> RobotSpec:
     spec = parse_robot(read_text(path, "robot"), source)
     if spec.name == EPUCK and path != builtin_robot_file(EPUCK):
         raise ArenaError(f"{source}: name: {EPUCK!r} is the built-in robot's; give yours another name")
-    if spec.name != EPUCK and any(s.type in EPUCK_KERNEL for s in spec.sensors):
-        kinds = ", ".join(sorted({s.type for s in spec.sensors if s.type in EPUCK_KERNEL}))
-        raise ArenaError(f"{source}: sensors: type {kinds} is simulated by the e-puck's own kernel only; a robot "
-                         "of your own carries lidar, camera_bins, reflectance or light sensors")
     if key in builtin_robot_names():
         _CACHE[key] = spec
     return spec

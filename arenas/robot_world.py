@@ -3,7 +3,8 @@
 A :class:`RobotWorld` is a :class:`~lifelong.arenas.world.World` (starts, blue robots, state save and restore,
 trajectories) whose robot is a disc of the robot file's size, driven at continuous (v, w) or at a file's
 discrete actions, and whose observation is the robot's own features as floats: lidar sectors, camera bins,
-reflectance and light, each in [0, 1]. The kernels are :mod:`lifelong.arenas.scanners` and
+reflectance, light and the e-puck's kinds of sensor on this body (IR, ground and camera bits), each in [0, 1].
+The kernels are :mod:`lifelong.arenas.scanners` and
 :func:`lifelong.arenas.dynamics.step_velocities`.
 """
 
@@ -13,7 +14,7 @@ import numpy as np
 from gymnasium import spaces
 from lifelong.arenas.dynamics import step_velocities
 from lifelong.arenas.features import SensorError
-from lifelong.arenas.robot_files import EPUCK, CameraBins, Lidar, LightSensor, Reflectance
+from lifelong.arenas.robot_files import EPUCK, Camera, CameraBins, Ground, Ir, Lidar, LightSensor, Reflectance
 from lifelong.arenas.scanners import (
     beam_directions,
     camera_bins,
@@ -127,16 +128,22 @@ class RobotWorld(World):
         if isinstance(sensor, Lidar):
             cb, sb = beam_directions(sensor)
             return {"cb": cb, "sb": sb, "ranges": np.empty((self.num_robots, sensor.beams))}
-        if isinstance(sensor, CameraBins):
-            return {"range": 2.0 * self.radius / (sensor.min_pixels * sensor.fov / sensor.width)}
-        if isinstance(sensor, Reflectance):
-            return {"offsets": np.array(sensor.offsets, dtype=np.float64)}
+        if isinstance(sensor, Ir):  # rays from the centre at each bearing, to the body's edge plus its reach
+            bearings = np.array(sensor.bearings, dtype=np.float64)
+            return {"cb": np.cos(bearings), "sb": np.sin(bearings), "ranges": np.empty((self.num_robots,
+                                                                                         len(bearings)))}
+        if isinstance(sensor, CameraBins | Camera):
+            return {"range": 2.0 * self.radius / (sensor.min_pixels * sensor.fov / sensor.width),
+                    "share": np.empty((self.num_robots, 1))}
+        if isinstance(sensor, Reflectance | Ground):
+            return {"offsets": np.array(sensor.offsets, dtype=np.float64),
+                    "black": np.empty((self.num_robots, len(sensor.names)), np.float32)}
         return {}
 
     @property
     def camera_range(self) -> float:
         """How far the (first) camera recognises a blue robot, m."""
-        return next(k["range"] for s, _, k in self._placed if isinstance(s, CameraBins))
+        return next(k["range"] for s, _, k in self._placed if isinstance(s, CameraBins | Camera))
 
     @property
     def features(self) -> tuple[str, ...]:
@@ -215,6 +222,20 @@ class RobotWorld(World):
                             g.discs, state, where.start, sensor.bins)
             elif isinstance(sensor, Reflectance):
                 reflectance(self.poses, k["offsets"], g.black_boxes, g.black_discs, state, where.start)
+            elif isinstance(sensor, Ir):  # the e-puck's model on this body: raw falls linearly over the reach
+                lidar_scan(self.poses, k["cb"], k["sb"], self.radius + sensor.range, width, height,
+                           g.obstacle_segments, g.discs, self.blue, self.radius, k["ranges"], False)
+                gap = np.maximum(k["ranges"] - self.radius, 0.0)
+                raw = np.where(gap < sensor.range, sensor.max_raw * (1.0 - gap / sensor.range), 0.0)
+                state[:, where] = raw > sensor.threshold
+            elif isinstance(sensor, Ground):  # a bit per sensor: its raw reading (black or white) over threshold
+                reflectance(self.poses, k["offsets"], g.black_boxes, g.black_discs, k["black"], 0)
+                raw = np.where(k["black"] > 0.5, sensor.black_raw, sensor.white_raw)
+                state[:, where] = raw > sensor.threshold
+            elif isinstance(sensor, Camera):  # one bit: a blue robot recognised anywhere in the field of view
+                camera_bins(self.poses, self.blue, self.radius, sensor.fov, k["range"], g.obstacle_segments, g.discs,
+                            k["share"], 0, 1)
+                state[:, where] = k["share"] > 0.0
             elif isinstance(sensor, LightSensor):
                 if not lit:  # every light sensor reads the same sectors
                     sense_light(self.poses, g.lights, g.obstacle_segments, g.discs, self._light_out)

@@ -6,7 +6,8 @@ from __future__ import annotations
 from lifelong.arenas import ArenaSpec
 from lifelong.arenas.features import sensor_of
 
-NEEDS = {"reflectance": "black floor", "camera_bins": "a blue robot", "light": "a light"}
+NEEDS = {"reflectance": "black floor", "ground": "black floor", "camera_bins": "a blue robot", "camera": "a blue robot",
+         "light": "a light"}
 """What an arena must hold for another robot's sensor of each type to read anything (the lidar always does)."""
 
 

@@ -35,8 +35,8 @@ def test_the_e_puck_constants_come_from_its_file():
     ("beams = 360", "beams = 100", "must be a multiple of sectors"),
     ("max_range = 3.5", "max_range = 0.1", "min_range (0.12) must be below max_range (0.1)"),
     ('kind = "continuous"', 'kind = "hovering"', "unknown type 'hovering'"),
-    ("[[sensors]]\ntype = \"lidar\"", "[[sensors]]\ntype = \"ir\"\nnames=[]\nbearings=[]\nrange=1\nmax_raw=1\n"
-     "threshold=0\n[[sensors]]\ntype = \"lidar\"", "simulated by the e-puck's own kernel only"),
+    ("[[sensors]]\ntype = \"lidar\"", "[[sensors]]\ntype = \"ir\"\nnames=[\"a\", \"b\"]\nbearings=[0.0]\nrange=1\n"
+     "max_raw=1\nthreshold=0\n[[sensors]]\ntype = \"lidar\"", "2 names but 1 bearings"),
 ])
 def test_bad_robot_files_say_the_file_and_field(tmp_path, old, new, message):
     assert old in BURGER

@@ -211,3 +211,21 @@ def test_two_range_sensors_under_one_prefix_are_refused_naming_the_names(tmp_pat
 
     with pytest.raises(ArenaError, match="l00, l01, l02, l03, l04 appear twice"):
         parse_robot(BOT.format(name="clash") + RING + SONAR.replace('prefix = "s"\n', ""))
+
+
+EPUCK_KINDS = ('[[sensors]]\ntype = "ir"\nnames = ["pF", "pL"]\nbearings = [0.0, 1.5707963267948966]\n'
+               'range = 0.04\nmax_raw = 2000.0\nthreshold = 500.0\n'
+               '[[sensors]]\ntype = "ground"\nnames = ["gC"]\noffsets = [[-0.04, 0.0]]\nblack_raw = 400.0\n'
+               'white_raw = 100.0\nthreshold = 300.0\n'
+               '[[sensors]]\ntype = "camera"\nnames = ["c"]\nfov = 1.0\nwidth = 52\nheight = 39\nmin_pixels = 2\n')
+
+
+def test_ir_ground_and_camera_work_on_any_body(tmp_path):
+    """The e-puck's kinds of sensor on another robot: an IR bit on within its reach of an obstacle (the box's face
+    0.02 m ahead of the body, nothing within 0.04 m to the left), a ground bit on black, a camera bit off with
+    no blue robot in the arena."""
+    readings = _readings_of(tmp_path, "epuck-kinds", EPUCK_KINDS, (1.18, 1.5, 0.0))
+    assert readings.features == ("pF", "pL", "gC", "c")
+    assert readings.state[0].tolist() == [0.0, 0.0, 1.0, 0.0]  # the box is 0.57 m ahead: out of reach
+    near = _readings_of(tmp_path, "epuck-kinds-near", EPUCK_KINDS, (1.68, 1.5, 0.0))  # face at 1.75: 0.02 m
+    assert near.feature("pF")[0] == 1.0 and near.feature("pL")[0] == 0.0 and near.feature("gC")[0] == 0.0
