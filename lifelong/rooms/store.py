@@ -470,17 +470,20 @@ class Store:
 
     def composition_scores(self) -> list[CompositionScore]:
         """Every stored evaluation of a composed skill (before any fine-tuning) on its own task's reward in that
-        task's test arena: the evidence ``solve`` picks an operator by."""
-        query = (select(TaskRow.name, TaskRow.spec, SkillRow.method, EvaluationRow.task, EvaluationRow.arena,
-                        EvaluationRow.mean, EvaluationRow.steps_per_episode)
+        task's test arena: the evidence ``solve`` picks an operator by. A constituent's network stored as a
+        skill of the compound (method 1 with a one-hot weight: solve's ``alone``) is no composition and is left
+        out."""
+        query = (select(TaskRow.name, TaskRow.spec, SkillRow.method, SkillRow.coefficients, EvaluationRow.task,
+                        EvaluationRow.arena, EvaluationRow.mean, EvaluationRow.steps_per_episode)
                  .join(SkillRow, SkillRow.task_id == TaskRow.id)
                  .join(EvaluationRow, EvaluationRow.skill_id == SkillRow.id)
                  .where(SkillRow.origin == "composed"))
         with self.read() as s:
             return [CompositionScore(name, len(spec.get("constituents") or ()), method, mean / steps, spec["kind"],
                                      spec.get("and_reward", "mean"))
-                    for name, spec, method, task, arena, mean, steps in s.execute(query)
-                    if task in (None, name) and arena == spec["test_arena"]["name"]]
+                    for name, spec, method, weights, task, arena, mean, steps in s.execute(query)
+                    if task in (None, name) and arena == spec["test_arena"]["name"]
+                    and not (weights and sum(w != 0 for w in weights) == 1)]
 
     def add_baseline(self, task: str, arena: str, per_trial: list[list[float]], seeds: list[int],
                      steps: int) -> None:

@@ -161,3 +161,15 @@ def test_the_stream_runs_both_arms_and_a_rerun_trains_nothing(tmp_path):
     from lifelong.experiments import figures
 
     assert [p.name for p in figures(finer, tmp_path)] == ["stream_tiny_quick-every2500.png"]  # not the default's
+
+
+def test_a_constituent_stored_alone_is_no_evidence_for_an_operator(lib):
+    """solve's ``alone`` skill is method 1 with a one-hot weight: evaluated, it must not count as method 1's
+    score, or it would vote for method 1 whenever a constituent alone did well."""
+    ids = [lib.store.latest_skill_id(name, origin="trained") for name in ("p1", "p3")]
+    alone = lib.compose_skills("C1", ids, "1", [1.0, 0.0])
+    composed = lib.compose_skills("C1", ids, "1")
+    for skill in (alone, composed):
+        lib.evaluate(skill, trials=1, episodes=1, steps=20)
+    scores = [s for s in lib.store.composition_scores() if s.task == "C1"]
+    assert len(scores) == 1 and scores[0].method == "1"
