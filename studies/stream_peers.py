@@ -16,6 +16,8 @@ Backs: docs/results.md, "Long streams of drawn compounds", the peers.
 
 Run: python studies/stream_peers.py --stream-json out/paper_long_min_quick.json --compounds --seeds 3
      --learners sb3-a2c sb3-ppo [--tasks NAME ...] [--workers 2] [--out out/stream_peers.json]
+     python studies/stream_peers.py --stream-json docs/results/stream-paper-long-min-quick.json --compounds
+     --runs out/stream_peers.json   (the same peers against another run of the stream: trains nothing)
 """
 
 from __future__ import annotations
@@ -117,6 +119,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="out/stream_peers.json")
+    parser.add_argument("--runs", help="a former --out: summarize its runs against --stream-json, training nothing")
     args = parser.parse_args()
     data = json.loads(Path(args.stream_json).read_text())
     stream = data.get("result", data)  # a stored result wraps the experiment's JSON
@@ -128,8 +131,11 @@ def main() -> None:
     jobs = [(learner, str(source), name, seed) for name in tasks for learner in args.learners
             for seed in range(args.seeds)]
     start = time.perf_counter()
-    with ProcessPoolExecutor(args.workers) as pool:
-        runs = list(pool.map(peer, jobs))
+    if args.runs:
+        runs = [r for r in json.loads(Path(args.runs).read_text())["runs"] if r["task"] in tasks]
+    else:
+        with ProcessPoolExecutor(args.workers) as pool:
+            runs = list(pool.map(peer, jobs))
     out = summary(stream, runs, tasks) | {"runs": runs, "wall_s": time.perf_counter() - start,
                                          "stream": stream["stream"], "scale": stream["scale"]["name"]}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

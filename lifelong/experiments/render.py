@@ -102,6 +102,9 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
                f"(full-budget scratch − random). Wall time {result['wall_time_s']:.0f} s.")
     header = ["#", "task", "library: how", "library steps", "scratch steps", "cumulative, library / scratch / full",
               "final, library", "final, scratch", "forward transfer"]
+    checked = any(r.get("doable") for r in result["rows"])
+    if checked:
+        header.append("doable")
     rows = []
     for r, lib_c, scr_c, full_c in zip(result["rows"], *(result["cumulative"][a] for a in ("library", "scratch",
                                                                                               "full"))):
@@ -109,8 +112,22 @@ def _stream_table(result: dict) -> tuple[str, list[str], list[list[str]]]:
         rows.append([str(r["position"] + 1), r["task"], how, f"{r['steps']['library']:,.0f}",
                      f"{r['steps']['scratch']:,.0f}", f"{lib_c:,.0f} / {scr_c:,.0f} / {full_c:,.0f}",
                      _num(r["normalized"]["library"]), _num(r["normalized"]["scratch"]),
-                     _num(r["forward_transfer"])])
+                     _num(r["forward_transfer"]), *([_doable(r.get("doable"))] if checked else [])])
     return caption, header, rows
+
+
+def _doable(check: dict | None) -> str:
+    """``yes``, ``no: p1, seek-light`` (the constituents the compound's scratch skill misses) or blank."""
+    if not check:
+        return ""
+    return "yes" if check["ok"] else "no: " + ", ".join(c["task"] for c in check["constituents"] if
+                                                        not _done(c))
+
+
+def _done(c: dict) -> bool:
+    from lifelong.experiments.doable import ConstituentCheck
+
+    return ConstituentCheck(**c).done
 
 
 def _within(result: dict, name: str, unit: str = "") -> str:
@@ -137,8 +154,12 @@ def _stream_extras(result: dict) -> str:
         out += (f" Fine-tuning abandoned for scratch: {result['abandoned']:,.0f} steps a trial "
                 f"({result['abandoned'] / result['totals']['library']:.0%} of the library's)."
                 if result["totals"]["library"] else "")
-    for d in result.get("degenerate", []):
-        out += f" DEGENERATE: {d['task']} ({d['why']})."
+    degenerate = result.get("degenerate", [])
+    if degenerate:
+        out += (f" DEGENERATE, {len(degenerate)} compounds whose full-budget scratch skill does not earn every "
+                "constituent's reward well above the random policy's in their arena (column doable: the "
+                "constituents it misses; the data says why): "
+                + ", ".join(d["task"] for d in degenerate) + ".")
     if result.get("ratio_doable"):
         out += f" Saving over the compounds that are not degenerate and the primitives: {_num(result['ratio_doable'])}x."
     return out

@@ -146,8 +146,10 @@ def stream_figure(result: dict, out_dir: str | Path) -> Path:
                               ("scratch", "tab:orange", "from scratch, to the same target"),
                               ("full", "tab:red", "from scratch, full budget")):
         ax.plot(x, result["cumulative"][arm], marker="o", color=color, label=label)
-    ticks = [f"{i}. {t}" for i, t in zip(x, tasks)] if len(tasks) <= 12 else [str(i) for i in x]
-    ax.set_xticks(x, ticks, rotation=30 if len(tasks) <= 12 else 0, ha="right" if len(tasks) <= 12 else "center")
+    sparse = [str(i) if i % 5 == 0 or i == 1 else "" for i in x]  # a long stream: every fifth task numbered
+    few = len(tasks) <= 12
+    ax.set_xticks(x, [f"{i}. {t}" for i, t in zip(x, tasks)] if few else sparse, rotation=30 if few else 0,
+                  ha="right" if few else "center")
     ax.set_yscale("log")
     ax.set_xlabel("tasks seen")
     ax.set_ylabel("training steps, mean over trials")
@@ -162,7 +164,7 @@ def stream_figure(result: dict, out_dir: str | Path) -> Path:
         ax.fill_between([c["tasks"] for c in banded], [c["interval"][0] for c in banded],
                         [c["interval"][1] for c in banded], color="tab:blue", alpha=0.2, label="95 % interval")
         ax.axhline(1.0, color="grey", lw=0.8, ls="--")
-        ax.set_xticks(x, [str(i) for i in x] if len(x) <= 12 else [str(i) if i % 5 == 0 or i == 1 else "" for i in x])
+        ax.set_xticks(x, [str(i) for i in x] if few else sparse)
         ax.set_xlabel("tasks seen")
         ax.set_ylabel("cumulative saving (x)")
         ax.set_title("the amortization curve")

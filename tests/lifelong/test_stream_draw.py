@@ -117,6 +117,10 @@ def test_a_built_in_long_min_stream_runs_at_a_tiny_scale_with_its_intervals_hit_
     flagged = {d["task"] for d in result["degenerate"]}
     assert flagged == {r["task"] for r in rows[6:] if not r["doable"]["ok"]}
     assert all(d["why"] for d in result["degenerate"])  # a flagged compound always says why
-    caption = markdown(result).splitlines()[0]
+    table = markdown(result)
+    caption = table.splitlines()[0]
     assert "95 % interval" in caption and "Zero-shot hit rate" in caption
-    assert all(f"DEGENERATE: {name} (" in caption for name in flagged)
+    assert not flagged or ("DEGENERATE" in caption and all(name in caption for name in flagged))
+    for r in rows[6:]:  # the doable column names what a flagged compound's skill misses
+        line = next(line for line in table.splitlines() if f"| {r['task']} |" in line)
+        assert line.rstrip(" |").endswith("yes") == r["doable"]["ok"]
