@@ -32,11 +32,11 @@ from pathlib import Path
 import numpy as np
 import torch
 from burger_peers import Shape, check
+from lifelong.arenas import RobotEnv
 
 from lifelong import Library
 from lifelong.agents.learners import robot_defaults
 from lifelong.agents.networks import hidden_layers
-from lifelong.arenas import RobotEnv
 from lifelong.experiments.stream import read_stream
 
 
@@ -74,10 +74,13 @@ def peer(job: tuple) -> dict:
         model = A2C("MlpPolicy", venv, **common)
     model.set_logger(Logger(None, []))
     observed = RobotEnv(task.arena()).features
+
+    def act(x):
+        return model.predict(x, deterministic=not shape.drawn)[0]
+
     start, curve = time.perf_counter(), []
     for _ in range(limits["increment"], limits["cap"] + 1, limits["increment"]):
         model.learn(total_timesteps=limits["increment"], reset_num_timesteps=False)
-        act = (lambda x: model.predict(x, deterministic=not shape.drawn)[0])
         curve.append((model.num_timesteps, check(act, task, observed, shape=shape)))
         if curve[-1][1] >= row["target"]:
             break

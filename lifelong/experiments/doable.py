@@ -13,11 +13,8 @@ constituent's own skill.
 
 from __future__ import annotations
 
-
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
-
-import numpy as np
 
 from lifelong.experiments.stats import ALPHA
 from lifelong.measure.trials import RANDOM, score_trials

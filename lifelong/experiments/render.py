@@ -161,7 +161,8 @@ def _stream_extras(result: dict) -> str:
                 "constituents it misses; the data says why): "
                 + ", ".join(d["task"] for d in degenerate) + ".")
     if result.get("ratio_doable"):
-        out += f" Saving over the compounds that are not degenerate and the primitives: {_num(result['ratio_doable'])}x."
+        out += (" Saving over the compounds that are not degenerate and the primitives: "
+                f"{_num(result['ratio_doable'])}x.")
     return out
 
 

@@ -28,12 +28,12 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from lifelong.arenas import ArenaError, load_arena
 from lifelong.errors import InputError
+from lifelong.experiments.doable import check_doable
 from lifelong.experiments.draws import arena_lacks
 from lifelong.experiments.files import experiment_file
 from lifelong.experiments.keys import Group, RunTag
 from lifelong.experiments.runner import Experiment, suite
 from lifelong.experiments.scales import Scale, scale_named
-from lifelong.experiments.doable import check_doable
 from lifelong.experiments.stats import bootstrap_interval, bootstrap_ratio, over_random, summary
 from lifelong.library import Library
 from lifelong.representation import FULL

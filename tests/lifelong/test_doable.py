@@ -6,8 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from lifelong.arenas import load_arena
+
 from lifelong.experiments.doable import SHARE, ConstituentCheck, check_doable
 from lifelong.tasks import conjunction, task_from_file
 from tests.helpers import small_library
