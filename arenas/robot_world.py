@@ -113,7 +113,6 @@ class RobotWorld(World):
             for kind, cols in columns.items()}
         """Each sensor type's columns: a slice, or the columns of several sensors of that type."""
         self.lidar: Lidar | None = robot.sensor("lidar")
-        self.light: LightSensor | None = robot.sensor("light")
         self._light_out = np.empty((self.num_robots, 3))
         drive, body = robot.drive, robot.body
         self.limits = np.array([robot.max_speed, robot.max_turn_rate])
@@ -139,11 +138,6 @@ class RobotWorld(World):
             return {"offsets": np.array(sensor.offsets, dtype=np.float64),
                     "black": np.empty((self.num_robots, len(sensor.names)), np.float32)}
         return {}
-
-    @property
-    def camera_range(self) -> float:
-        """How far the (first) camera recognises a blue robot, m."""
-        return next(k["range"] for s, _, k in self._placed if isinstance(s, CameraBins | Camera))
 
     @property
     def features(self) -> tuple[str, ...]:
